@@ -1,0 +1,1 @@
+//! Baseline controllers: not built yet (see the baselines issue).

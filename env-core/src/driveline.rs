@@ -1,0 +1,203 @@
+//! Compliant driveline and vehicle load (MODEL.md eqs. 30-31).
+//!
+//! ```text
+//! J_e ·ω̇_e  = T_e − T_c
+//! J_c2·ω̇_c2 = T_c − T_cg,            T_cg = k_cg·θ_cg + b_cg·(ω_c2 − ω_g),  θ̇_cg = ω_c2 − ω_g
+//! J_g ·ω̇_g  = T_cg − b_g·ω_g − T_gw/r_g, T_gw = k_gw·θ_gw + b_gw·(ω_g/r_g − ω_w), θ̇_gw = ω_g/r_g − ω_w
+//! J_w ·ω̇_w  = T_gw − T_r
+//! ```
+//! `r_g` is the gear ratio times the final drive, `J_w = m·r_w² + J_wheels`, and the road load
+//! `T_r = r_w·(m·g·(f_r·cos α·sat(v/0.1 m/s) + sin α) + ½·ρ_air·C_dA·v·|v|)`, `v = r_w·ω_w`
+//! (the rolling term is saturated linearly below 0.1 m/s so that it vanishes at rest).
+//!
+//! Scheme: semi-implicit (symplectic) Euler: speeds from the torques at the start of the
+//! sub-step, the clutch torque solved implicitly ([`crate::friction`]), then twists from the
+//! new speeds. The fastest mode (disc on the main shaft, ≈ 450 rad/s) spans ≈ 1400 sub-steps.
+
+use crate::friction::Friction;
+use crate::params::{Params, GRAVITY};
+use serde::{Deserialize, Serialize};
+
+/// Speeds [rad/s] and twists [rad] of the driveline.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DrivelineState {
+    /// `ω_e`, engine / flywheel.
+    pub omega_e: f64,
+    /// `ω_c2`, clutch disc.
+    pub omega_c2: f64,
+    /// `ω_g`, gearbox input.
+    pub omega_g: f64,
+    /// `ω_w`, wheel.
+    pub omega_w: f64,
+    /// `θ_cg`, main-shaft twist.
+    pub theta_cg: f64,
+    /// `θ_gw`, drive-shaft twist (at the wheel).
+    pub theta_gw: f64,
+}
+
+/// Energy flows integrated over the simulation [J] (for the energy balance and the metrics).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// `∫ T_e·ω_e dt`, engine work.
+    pub engine_work: f64,
+    /// `∫ T_c·ω_rel dt`, dissipated in the clutch.
+    pub friction_loss: f64,
+    /// `∫` viscous losses of the shafts and the gearbox.
+    pub damping_loss: f64,
+    /// `∫ T_r·ω_w dt`, work against the road load.
+    pub road_work: f64,
+}
+
+/// What one driveline sub-step reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrivelineOutput {
+    /// `T_c` [N m].
+    pub clutch_torque: f64,
+    /// `μ` [-].
+    pub mu: f64,
+    /// `ω̇_w` [rad/s²] over the sub-step.
+    pub wheel_accel: f64,
+}
+
+/// The driveline with its derived constants.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Driveline {
+    j_e: f64,
+    j_c2: f64,
+    j_g: f64,
+    j_w: f64,
+    b_g: f64,
+    k_cg: f64,
+    b_cg: f64,
+    k_gw: f64,
+    b_gw: f64,
+    /// `r_g` [-].
+    ratio: f64,
+    tyre_radius: f64,
+    rolling_force: f64,
+    grade_force: f64,
+    drag_coefficient: f64,
+}
+
+impl Driveline {
+    /// Derived constants for the scenario's gear.
+    pub fn new(p: &Params) -> Self {
+        let d = &p.driveline;
+        let weight = d.vehicle_mass * GRAVITY;
+        Self {
+            j_e: d.engine_inertia,
+            j_c2: d.disc_inertia,
+            j_g: d.gearbox_inertia,
+            j_w: d.wheel_side_inertia(),
+            b_g: d.gearbox_damping,
+            k_cg: d.main_shaft_stiffness,
+            b_cg: d.main_shaft_damping,
+            k_gw: d.drive_shaft_stiffness,
+            b_gw: d.drive_shaft_damping,
+            ratio: p.overall_ratio(),
+            tyre_radius: d.tyre_radius,
+            rolling_force: weight * d.rolling_coefficient * d.grade.cos(),
+            grade_force: weight * d.grade.sin(),
+            drag_coefficient: 0.5 * d.air_density * d.drag_area,
+        }
+    }
+
+    /// `r_g` [-], gear ratio times final drive.
+    pub fn ratio(&self) -> f64 {
+        self.ratio
+    }
+
+    /// Road load torque `T_r` [N m] at wheel speed `ω_w`.
+    #[inline]
+    pub fn road_torque(&self, omega_w: f64) -> f64 {
+        let v = self.tyre_radius * omega_w;
+        let rolling = self.rolling_force * (v / 0.1).clamp(-1.0, 1.0);
+        self.tyre_radius * (rolling + self.grade_force + self.drag_coefficient * v * v.abs())
+    }
+
+    /// Main-shaft and drive-shaft torques `(T_cg, T_gw)` [N m].
+    #[inline]
+    pub fn shaft_torques(&self, s: &DrivelineState) -> (f64, f64) {
+        let t_cg = self.k_cg * s.theta_cg + self.b_cg * (s.omega_c2 - s.omega_g);
+        let t_gw = self.k_gw * s.theta_gw + self.b_gw * (s.omega_g / self.ratio - s.omega_w);
+        (t_cg, t_gw)
+    }
+
+    /// Kinetic energy of all inertias plus elastic energy of both shafts [J].
+    pub fn mechanical_energy(&self, s: &DrivelineState) -> f64 {
+        0.5 * (self.j_e * s.omega_e * s.omega_e
+            + self.j_c2 * s.omega_c2 * s.omega_c2
+            + self.j_g * s.omega_g * s.omega_g
+            + self.j_w * s.omega_w * s.omega_w
+            + self.k_cg * s.theta_cg * s.theta_cg
+            + self.k_gw * s.theta_gw * s.theta_gw)
+    }
+
+    /// Coasting state with the clutch open: the disc, gearbox and wheel decelerate together
+    /// under the road load, each shaft twisted by the torque that this takes (no transient).
+    pub fn coasting(&self, omega_e: f64, omega_c2: f64) -> DrivelineState {
+        let omega_w = omega_c2 / self.ratio;
+        let j_total = self.j_w + (self.j_g + self.j_c2) * self.ratio * self.ratio;
+        let alpha_w = -(self.road_torque(omega_w) + self.ratio * self.b_g * omega_c2) / j_total;
+        let alpha_g = self.ratio * alpha_w;
+        let t_cg = -self.j_c2 * alpha_g;
+        let t_gw = self.road_torque(omega_w) + self.j_w * alpha_w;
+        DrivelineState {
+            omega_e,
+            omega_c2,
+            omega_g: omega_c2,
+            omega_w,
+            theta_cg: t_cg / self.k_cg,
+            theta_gw: t_gw / self.k_gw,
+        }
+    }
+
+    /// One sub-step of `h` [s] with engine torque `T_e` [N m] and clamp load `n_c` [N].
+    #[inline]
+    pub fn step(
+        &self,
+        s: &mut DrivelineState,
+        engine_torque: f64,
+        n_c: f64,
+        friction: &Friction,
+        h: f64,
+        ledger: &mut EnergyLedger,
+    ) -> DrivelineOutput {
+        let old = *s;
+        let (t_cg, t_gw) = self.shaft_torques(&old);
+        let t_r = self.road_torque(old.omega_w);
+        // Flywheel and disc without friction, then the implicit friction solve on their slip.
+        let omega_e_free = old.omega_e + h * engine_torque / self.j_e;
+        let omega_c2_free = old.omega_c2 - h * t_cg / self.j_c2;
+        let g = h * (1.0 / self.j_e + 1.0 / self.j_c2);
+        let fr = friction.solve(omega_e_free - omega_c2_free, g, n_c, engine_torque);
+        s.omega_e = omega_e_free - h * fr.torque / self.j_e;
+        s.omega_c2 = omega_c2_free + h * fr.torque / self.j_c2;
+        s.omega_g =
+            old.omega_g + h * (t_cg - self.b_g * old.omega_g - t_gw / self.ratio) / self.j_g;
+        s.omega_w = old.omega_w + h * (t_gw - t_r) / self.j_w;
+        s.theta_cg = old.theta_cg + h * (s.omega_c2 - s.omega_g);
+        s.theta_gw = old.theta_gw + h * (s.omega_g / self.ratio - s.omega_w);
+        // Work and losses with the mean speeds of the step (consistent with the update above
+        // to first order; the energy-balance test bounds the residual).
+        let mean = |a: f64, b: f64| 0.5 * (a + b);
+        let slip = mean(old.omega_e - old.omega_c2, s.omega_e - s.omega_c2);
+        let d_cg = mean(old.omega_c2 - old.omega_g, s.omega_c2 - s.omega_g);
+        let d_gw = mean(
+            old.omega_g / self.ratio - old.omega_w,
+            s.omega_g / self.ratio - s.omega_w,
+        );
+        ledger.engine_work += h * engine_torque * mean(old.omega_e, s.omega_e);
+        ledger.friction_loss += h * fr.torque * slip;
+        ledger.damping_loss += h
+            * (self.b_cg * (old.omega_c2 - old.omega_g) * d_cg
+                + self.b_gw * (old.omega_g / self.ratio - old.omega_w) * d_gw
+                + self.b_g * old.omega_g * mean(old.omega_g, s.omega_g));
+        ledger.road_work += h * t_r * mean(old.omega_w, s.omega_w);
+        DrivelineOutput {
+            clutch_torque: fr.torque,
+            mu: fr.mu,
+            wheel_accel: (s.omega_w - old.omega_w) / h,
+        }
+    }
+}

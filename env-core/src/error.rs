@@ -1,0 +1,158 @@
+//! The one error type of env-core: every fallible call returns [`Error`].
+
+use std::fmt;
+
+/// One invalid field: its dotted path, the offending value, and why it is rejected.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FieldError {
+    /// Dotted path of the field, e.g. `valve.spool_mass`.
+    pub field: String,
+    /// The rejected value, as text.
+    pub value: String,
+    /// Why it is rejected.
+    pub reason: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}: {}", self.field, self.value, self.reason)
+    }
+}
+
+/// Errors of env-core.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Parameters failed validation; every bad field is listed.
+    #[error("invalid parameters: {}", join(.0))]
+    InvalidParams(Vec<FieldError>),
+    /// A parameter or snapshot file could not be parsed.
+    #[error("cannot parse {what}: {message}")]
+    Parse {
+        /// What was being parsed (file name or format).
+        what: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// An input array or argument has the wrong size or content.
+    #[error("invalid input `{field}`: {reason}")]
+    InvalidInput {
+        /// Name of the argument.
+        field: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// File I/O failed.
+    #[error("I/O error on {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+fn join(errors: &[FieldError]) -> String {
+    errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidInput`].
+    pub fn input(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidInput {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Result alias of env-core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Collects field errors during validation, so that every bad field is reported at once.
+#[derive(Debug, Default)]
+pub struct Validator {
+    prefix: Vec<String>,
+    errors: Vec<FieldError>,
+}
+
+impl Validator {
+    /// An empty validator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Runs `f` with `name` pushed onto the field path.
+    pub fn scope(&mut self, name: &str, f: impl FnOnce(&mut Self)) {
+        self.prefix.push(name.to_string());
+        f(self);
+        self.prefix.pop();
+    }
+
+    fn path(&self, name: &str) -> String {
+        let mut p = self.prefix.join(".");
+        if !p.is_empty() {
+            p.push('.');
+        }
+        p.push_str(name);
+        p
+    }
+
+    /// Records an error on field `name` of the current scope.
+    pub fn fail(&mut self, name: &str, value: impl fmt::Display, reason: impl Into<String>) {
+        let field = self.path(name);
+        self.errors.push(FieldError {
+            field,
+            value: value.to_string(),
+            reason: reason.into(),
+        });
+    }
+
+    /// Checks that `value` is finite; returns whether it is.
+    pub fn finite(&mut self, name: &str, value: f64) -> bool {
+        if value.is_finite() {
+            true
+        } else {
+            self.fail(name, value, "must be finite");
+            false
+        }
+    }
+
+    /// Checks `value > 0` and finite.
+    pub fn positive(&mut self, name: &str, value: f64) {
+        if self.finite(name, value) && value <= 0.0 {
+            self.fail(name, value, "must be > 0");
+        }
+    }
+
+    /// Checks `value >= 0` and finite.
+    pub fn non_negative(&mut self, name: &str, value: f64) {
+        if self.finite(name, value) && value < 0.0 {
+            self.fail(name, value, "must be >= 0");
+        }
+    }
+
+    /// Checks `lo <= value <= hi` and finite.
+    pub fn within(&mut self, name: &str, value: f64, lo: f64, hi: f64) {
+        if self.finite(name, value) && !(lo..=hi).contains(&value) {
+            self.fail(name, value, format!("must lie in [{lo}, {hi}]"));
+        }
+    }
+
+    /// Whether nothing has failed so far.
+    pub fn errors_empty(&self) -> bool {
+        self.errors.is_empty()
+    }
+
+    /// Finishes: `Ok(())` or every recorded error.
+    pub fn finish(self) -> Result<()> {
+        if self.errors.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::InvalidParams(self.errors))
+        }
+    }
+}

@@ -1,0 +1,119 @@
+//! Friction torque of the dry clutch (MODEL.md eqs. 14-16).
+//!
+//! Slip (`|ω_rel| ≥ ω_0`): `T_c = sgn(ω_rel)·R·μ(ω_rel)·n_c` (Coulomb, default) or the paper's
+//! `sgn(ω_rel)·min(|T_e|, R·μ·n_c)` (`paper_torque_cap`). Stick band (`|ω_rel| < ω_0`):
+//! `T_c = s_c·ω_rel` with `s_c = T_c|_{ω_0}/ω_0`, continuous at the band edge.
+//!
+//! The band is stiff (`s_c/J_red` ≈ 3·10⁴ 1/s), so the torque is found implicitly with the
+//! slip speed at the end of the sub-step (backward Euler on `ω_rel`): inside the band the
+//! linear law is solved exactly, so lock-up is reached and held without ringing. Outside, `μ`
+//! is taken at the slip predicted by one fixed-point pass.
+
+use crate::params::FrictionParams;
+
+/// The clutch friction law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Friction {
+    p: FrictionParams,
+}
+
+/// Result of the implicit friction solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionSolution {
+    /// `T_c` [N m] transmitted from the flywheel to the disc.
+    pub torque: f64,
+    /// `μ` [-] at the slip speed used.
+    pub mu: f64,
+}
+
+impl Friction {
+    /// The law with its parameters.
+    pub fn new(p: &FrictionParams) -> Self {
+        Self { p: p.clone() }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FrictionParams {
+        &self.p
+    }
+
+    /// Largest torque magnitude [N m] in slip at `|ω_rel|`, clamp load `n_c` [N].
+    #[inline]
+    pub fn slip_capacity(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
+        let coulomb = self.p.radius * self.p.mu(omega_rel) * n_c;
+        if self.p.paper_torque_cap {
+            coulomb.min(engine_torque.abs())
+        } else {
+            coulomb
+        }
+    }
+
+    /// Explicit law `T_c(ω_rel)` [N m].
+    pub fn torque(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
+        let w0 = self.p.stick_speed;
+        if omega_rel.abs() >= w0 {
+            self.slip_capacity(omega_rel, n_c, engine_torque)
+                .copysign(omega_rel)
+        } else {
+            self.slip_capacity(w0, n_c, engine_torque) / w0 * omega_rel
+        }
+    }
+
+    /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` where `ω*` is the slip speed the step would reach without
+    /// friction and `g = h·(1/J_e + 1/J_c2)`.
+    #[inline]
+    pub fn solve(&self, omega_free: f64, g: f64, n_c: f64, engine_torque: f64) -> FrictionSolution {
+        let w0 = self.p.stick_speed;
+        let edge = self.slip_capacity(w0, n_c, engine_torque);
+        let slope = edge / w0;
+        let stuck = omega_free / (1.0 + g * slope);
+        if stuck.abs() < w0 {
+            return FrictionSolution {
+                torque: slope * stuck,
+                mu: self.p.mu(stuck),
+            };
+        }
+        // The root lies outside the band with the sign of ω*: friction may bring the slip down
+        // to the band edge within this step, never across it (here |ω*| − w0 ≥ g·edge).
+        // μ is taken at the slip predicted with μ(ω*): one fixed-point pass, error O(h²).
+        let limit = (omega_free.abs() - w0) / g;
+        let first = self
+            .slip_capacity(omega_free, n_c, engine_torque)
+            .min(limit);
+        let predicted = omega_free.abs() - g * first;
+        let torque = self.slip_capacity(predicted, n_c, engine_torque).min(limit);
+        FrictionSolution {
+            torque: torque.copysign(omega_free),
+            mu: self.p.mu(predicted),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn continuous_at_band_edge() {
+        let f = Friction::new(&FrictionParams::default());
+        let a = f.torque(1.0 - 1e-9, 4000.0, 100.0);
+        let b = f.torque(1.0 + 1e-9, 4000.0, 100.0);
+        assert!((a - b).abs() < 1e-5);
+    }
+
+    #[test]
+    fn implicit_solution_satisfies_law() {
+        let f = Friction::new(&FrictionParams::default());
+        for &w in &[0.3, -0.7, 5.0, 150.0, -40.0] {
+            let g = 1e-5 * (1.0 / 0.2 + 1.0 / 0.01);
+            let s = f.solve(w, g, 4500.0, 100.0);
+            let after = w - g * s.torque;
+            let law = f.torque(after, 4500.0, 100.0);
+            assert!(
+                (s.torque - law).abs() < 1e-3 * law.abs().max(1.0),
+                "{w}: {} vs {law}",
+                s.torque
+            );
+        }
+    }
+}

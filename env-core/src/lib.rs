@@ -1,0 +1,34 @@
+//! # env-core
+//!
+//! The reference simulator of an electrohydraulically actuated dry clutch (the model of
+//! `MODEL.md`): parameters with units and provenance ([`params`]), one module per physical
+//! part, a plant that steps the whole chain over a control period ([`plant`]), and a
+//! struct-of-arrays batch of N plants stepped in parallel, reproducible bit for bit
+//! ([`batch`]), with seeded domain randomisation ([`randomization`]).
+//!
+//! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`] → [`actuator`]
+//! (chamber, bearing, Belleville hysteresis) → [`plate`] (clamp load) → [`friction`] →
+//! [`driveline`].
+#![warn(missing_docs)]
+
+pub mod actuator;
+pub mod batch;
+pub mod driveline;
+pub mod error;
+pub mod friction;
+pub mod line;
+pub mod params;
+pub mod plant;
+pub mod plate;
+pub mod profile;
+pub mod randomization;
+pub mod rng;
+pub mod solenoid;
+pub mod table;
+pub mod valve;
+
+pub use batch::{Batch, BatchSnapshot};
+pub use error::{Error, Result};
+pub use params::Params;
+pub use plant::{PlantModel, PlantState};
+pub use randomization::Randomization;

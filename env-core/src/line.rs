@@ -1,0 +1,334 @@
+//! Fluid line between valve and chamber: dissipative modal model (MODEL.md eq. 8,
+//! Yang & Tobler 1991), a two-port with inputs `(q_1, p_2)` and outputs `(p_1, q_2)`.
+//!
+//! Mode `i` (two states `p_i`, `q_i`):
+//! `ṗ_i = −(b_i/d)·q_i + a·q_1`, `q̇_i = (b_i/a)·p_i − σ·q_i − d·p_2`, with
+//! `c = sqrt(β_e/ρ)`, `σ = 8ν/r_0²`, `a = 2β_e/(π r_0² l)`, `d = 2π r_0²/(ρ l)`,
+//! `b_i = (−1)^(i+1)·(2i−1)·π·c²/l²`, `ω_i = (2i−1)·π·c/(2l)`.
+//! These poles and residues are exactly those of the Mittag-Leffler expansion of the laminar
+//! line `sech Γ`, so truncation is the only error, and it sits in the DC gains: 6 modes keep
+//! 96.6 % of the laminar resistance and 94.7 % of the pressure and flow transmission.
+//!
+//! **DC correction.** MODEL.md proposes rescaling the modal residues. With two inputs and two
+//! outputs per mode a residue rescaling cannot make all four DC gains exact at once (the
+//! products of input and output scalings are tied), and the best such rescaling leaves 7 %
+//! error in the transfer channels at 80 % of the 5th mode. We instead add the truncated tail's
+//! static part as a direct feedthrough `D` (static residual correction, also known as modal
+//! truncation with residualisation): `p_1 = Σ p_i + D_11·q_1 + D_12·p_2`, `q_2 = Σ q_i +
+//! D_21·q_1`. Every DC gain is then exact, the transfer channels stay within 1.8 % up to 80 %
+//! of the 5th mode, the impedances within 4.3 % of `Z_0` below 80 % of the 1st (see the
+//! frequency-response test). The feedthrough costs nothing here, because the valve solves its
+//! inlet flow implicitly against `p_1` anyway.
+//!
+//! **Discretisation.** The line is linear and time-invariant, so each mode is stepped exactly
+//! (zero-order hold on its inputs) with the matrix exponential of the augmented 4×4 system,
+//! computed with `nalgebra` once per plant. In the scaled states `(p_i, Z_0·q_i)` each block is
+//! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
+
+use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
+use nalgebra::{DMatrix, Matrix2, Matrix4};
+use serde::{Deserialize, Serialize};
+
+/// Modal states of the line [Pa and m³/s]; entries past the mode count stay 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LineState {
+    /// Modal pressures `p_i` [Pa].
+    pub p: [f64; MAX_LINE_MODES],
+    /// Modal flows `q_i` [m³/s].
+    pub q: [f64; MAX_LINE_MODES],
+}
+
+/// The continuous modal model of one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineModel {
+    /// Number of modes `j`.
+    pub modes: usize,
+    /// `c` [m/s], speed of sound.
+    pub sound_speed: f64,
+    /// `σ = 8ν/r_0²` [1/s].
+    pub sigma: f64,
+    /// `a` [Pa s/m³ per s], inlet gain.
+    pub a: f64,
+    /// `d` [m³/(Pa s²)], outlet gain.
+    pub d: f64,
+    /// `b_i` [1/s²].
+    pub b: [f64; MAX_LINE_MODES],
+    /// `ω_i` [rad/s].
+    pub omega: [f64; MAX_LINE_MODES],
+    /// `Z_0 = ρc/(π r_0²)` [Pa s/m³], characteristic impedance.
+    pub z0: f64,
+    /// `R = 8ρνl/(π r_0⁴)` [Pa s/m³], laminar resistance.
+    pub resistance: f64,
+    /// Static feedthrough `[[D_11, D_12], [D_21, D_22]]` of the truncated tail.
+    pub feedthrough: [[f64; 2]; 2],
+    /// Line length [m].
+    pub length: f64,
+    /// `ρ` [kg/m³].
+    pub density: f64,
+}
+
+impl LineModel {
+    /// Builds the model from fluid and geometry.
+    pub fn new(fluid: &FluidParams, line: &LineParams) -> Self {
+        let (rho, nu, beta) = (
+            fluid.density,
+            fluid.kinematic_viscosity,
+            fluid.line_bulk_modulus,
+        );
+        let (l, r0) = (line.length, line.inner_radius);
+        let area = std::f64::consts::PI * r0 * r0;
+        let c = (beta / rho).sqrt();
+        let sigma = 8.0 * nu / (r0 * r0);
+        let a = 2.0 * beta / (area * l);
+        let d = 2.0 * area / (rho * l);
+        let mut b = [0.0; MAX_LINE_MODES];
+        let mut omega = [0.0; MAX_LINE_MODES];
+        for i in 0..line.modes {
+            let k = (2 * i + 1) as f64;
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            b[i] = sign * k * std::f64::consts::PI * c * c / (l * l);
+            omega[i] = k * std::f64::consts::PI * c / (2.0 * l);
+        }
+        let resistance = 8.0 * rho * nu * l / (std::f64::consts::PI * r0.powi(4));
+        let mut m = Self {
+            modes: line.modes,
+            sound_speed: c,
+            sigma,
+            a,
+            d,
+            b,
+            omega,
+            z0: rho * c / area,
+            resistance,
+            feedthrough: [[0.0; 2]; 2],
+            length: l,
+            density: rho,
+        };
+        // Modal DC gains: p1/q1 = Σ aσ/ω_i², p1/p2 = q2/q1 = Σ b_i/ω_i²; exact: R, 1, 1.
+        let (mut r_modal, mut t_modal) = (0.0, 0.0);
+        for i in 0..m.modes {
+            let w2 = m.omega[i] * m.omega[i];
+            r_modal += a * sigma / w2;
+            t_modal += m.b[i] / w2;
+        }
+        m.feedthrough = [[resistance - r_modal, 1.0 - t_modal], [1.0 - t_modal, 0.0]];
+        m
+    }
+
+    /// Continuous state space `(A, B, C, D)` in physical units; states ordered
+    /// `p_1..p_j, q_1..q_j`, inputs `(q_1, p_2)`, outputs `(p_1, q_2)`.
+    pub fn state_space(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let j = self.modes;
+        let mut a = DMatrix::zeros(2 * j, 2 * j);
+        let mut b = DMatrix::zeros(2 * j, 2);
+        let mut c = DMatrix::zeros(2, 2 * j);
+        for i in 0..j {
+            a[(i, j + i)] = -self.b[i] / self.d;
+            a[(j + i, i)] = self.b[i] / self.a;
+            a[(j + i, j + i)] = -self.sigma;
+            b[(i, 0)] = self.a;
+            b[(j + i, 1)] = -self.d;
+            c[(0, i)] = 1.0;
+            c[(1, j + i)] = 1.0;
+        }
+        let f = self.feedthrough;
+        let d = DMatrix::from_row_slice(2, 2, &[f[0][0], f[0][1], f[1][0], f[1][1]]);
+        (a, b, c, d)
+    }
+
+    /// Exact dissipative line (laminar friction) at complex frequency `s`, as
+    /// `[[p1/q1, p1/p2], [q2/q1, q2/p2]]`.
+    pub fn exact_response(&self, s: nalgebra::Complex<f64>) -> [[nalgebra::Complex<f64>; 2]; 2] {
+        let one = nalgebra::Complex::new(1.0, 0.0);
+        let root = (one + self.sigma / s).sqrt();
+        let gamma = s * (self.length / self.sound_speed) * root;
+        let zc = root * self.z0;
+        let (tanh, sech) = (gamma.tanh(), one / gamma.cosh());
+        [[zc * tanh, sech], [sech, -tanh / zc]]
+    }
+
+    /// Modal states at rest with both ends at pressure `p` [Pa] (`q_1 = 0`, `p_2 = p`).
+    pub fn equilibrium(&self, p: f64) -> LineState {
+        // ṗ_i = 0 ⇒ q_i = 0; q̇_i = 0 ⇒ p_i = (a·d/b_i)·p = p·b_i/ω_i² (as ω_i² = b_i²/(a·d)),
+        // so p_1 = p·(Σ b_i/ω_i² + D_12) = p.
+        let mut s = LineState::default();
+        for i in 0..self.modes {
+            s.p[i] = p * self.b[i] / (self.omega[i] * self.omega[i]);
+        }
+        s
+    }
+
+    /// Discretises for sub-step `h` [s].
+    pub fn discretise(&self, h: f64) -> LineStep {
+        let mut step = LineStep {
+            modes: self.modes,
+            phi: [[0.0; 4]; MAX_LINE_MODES],
+            gamma: [[0.0; 4]; MAX_LINE_MODES],
+            inlet_gain: 0.0,
+            feedthrough: self.feedthrough,
+        };
+        let z0 = self.z0;
+        for i in 0..self.modes {
+            // Scaled states (p_i, Z_0 q_i), scaled inputs (Z_0 q_1, p_2): block [[0,-w],[w,-σ]].
+            let w_pq = -self.b[i] / (self.d * z0);
+            let w_qp = z0 * self.b[i] / self.a;
+            let aug = Matrix4::new(
+                0.0,
+                w_pq,
+                self.a / z0,
+                0.0,
+                w_qp,
+                -self.sigma,
+                0.0,
+                -self.d * z0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ) * h;
+            let e = aug.exp();
+            // Back to physical units: x = S⁻¹ x̃ with S = diag(1, Z_0); inputs u = T⁻¹ ũ.
+            let phi = Matrix2::new(e[(0, 0)], e[(0, 1)] * z0, e[(1, 0)] / z0, e[(1, 1)]);
+            let gam = Matrix2::new(e[(0, 2)] * z0, e[(0, 3)], e[(1, 2)], e[(1, 3)] / z0);
+            step.phi[i] = [phi[(0, 0)], phi[(0, 1)], phi[(1, 0)], phi[(1, 1)]];
+            step.gamma[i] = [gam[(0, 0)], gam[(0, 1)], gam[(1, 0)], gam[(1, 1)]];
+            step.inlet_gain += gam[(0, 0)];
+        }
+        step.inlet_gain += self.feedthrough[0][0];
+        step
+    }
+}
+
+/// The line discretised exactly for one sub-step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineStep {
+    modes: usize,
+    /// Per mode `e^{A_i h}` row-major `[pp, pq, qp, qq]`.
+    phi: [[f64; 4]; MAX_LINE_MODES],
+    /// Per mode `∫e^{A_i τ}dτ·B_i` row-major `[p←q_1, p←p_2, q←q_1, q←p_2]`.
+    gamma: [[f64; 4]; MAX_LINE_MODES],
+    /// `∂p_1(h)/∂q_1` [Pa s/m³]: how the end-of-step inlet pressure responds to the held `q_1`.
+    inlet_gain: f64,
+    feedthrough: [[f64; 2]; 2],
+}
+
+/// The line's response over one sub-step before the inlet flow is known.
+#[derive(Debug, Clone, Copy)]
+pub struct LinePrediction {
+    /// Modal states with `q_1 = 0` over the step.
+    pub free: LineState,
+    /// End-of-step `p_1` [Pa] with `q_1 = 0`.
+    pub inlet_pressure_free: f64,
+    /// `∂p_1/∂q_1` [Pa s/m³].
+    pub inlet_gain: f64,
+}
+
+impl LineStep {
+    /// Free response over the step with outlet pressure `p_2` held: `p_1 = free + gain·q_1`.
+    #[inline]
+    pub fn predict(&self, s: &LineState, p_2: f64) -> LinePrediction {
+        let mut free = LineState::default();
+        let mut p_sum = 0.0;
+        for i in 0..self.modes {
+            let (f, g) = (&self.phi[i], &self.gamma[i]);
+            free.p[i] = f[0] * s.p[i] + f[1] * s.q[i] + g[1] * p_2;
+            free.q[i] = f[2] * s.p[i] + f[3] * s.q[i] + g[3] * p_2;
+            p_sum += free.p[i];
+        }
+        LinePrediction {
+            free,
+            inlet_pressure_free: p_sum + self.feedthrough[0][1] * p_2,
+            inlet_gain: self.inlet_gain,
+        }
+    }
+
+    /// Completes the step with the inlet flow `q_1` held: new states, returns `(p_1, q_2)`.
+    #[inline]
+    pub fn finish(&self, pred: &LinePrediction, q_1: f64, s: &mut LineState) -> (f64, f64) {
+        let mut q_sum = 0.0;
+        for i in 0..self.modes {
+            s.p[i] = pred.free.p[i] + self.gamma[i][0] * q_1;
+            s.q[i] = pred.free.q[i] + self.gamma[i][2] * q_1;
+            q_sum += s.q[i];
+        }
+        let p_1 = pred.inlet_pressure_free + pred.inlet_gain * q_1;
+        (p_1, q_sum + self.feedthrough[1][0] * q_1)
+    }
+
+    /// Outputs `(p_1, q_2)` of a state under inputs `(q_1, p_2)`.
+    pub fn outputs(&self, s: &LineState, q_1: f64, p_2: f64) -> (f64, f64) {
+        let f = self.feedthrough;
+        let p: f64 = s.p[..self.modes].iter().sum();
+        let q: f64 = s.q[..self.modes].iter().sum();
+        (
+            p + f[0][0] * q_1 + f[0][1] * p_2,
+            q + f[1][0] * q_1 + f[1][1] * p_2,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dc_gains_are_exact() {
+        let m = LineModel::new(&FluidParams::default(), &LineParams::default());
+        let (a, b, c, d) = m.state_space();
+        let dc = -&c * a.clone().try_inverse().unwrap() * &b + d;
+        assert!((dc[(0, 0)] / m.resistance - 1.0).abs() < 1e-9);
+        assert!((dc[(0, 1)] - 1.0).abs() < 1e-9);
+        assert!((dc[(1, 0)] - 1.0).abs() < 1e-9);
+        assert!(dc[(1, 1)].abs() < 1e-20);
+    }
+
+    #[test]
+    fn discrete_step_matches_full_exponential_and_equilibrium_holds() {
+        let m = LineModel::new(&FluidParams::default(), &LineParams::default());
+        let h = 1e-5;
+        let step = m.discretise(h);
+        let (a, b, _, _) = m.state_space();
+        let n = a.nrows();
+        // Full exponential of the scaled augmented system.
+        let j = m.modes;
+        let mut s = DMatrix::<f64>::identity(n + 2, n + 2);
+        for i in 0..j {
+            s[(j + i, j + i)] = m.z0;
+        }
+        s[(n, n)] = m.z0;
+        let mut aug = DMatrix::zeros(n + 2, n + 2);
+        aug.view_mut((0, 0), (n, n)).copy_from(&a);
+        aug.view_mut((0, n), (n, 2)).copy_from(&b);
+        let sinv = s.clone().try_inverse().unwrap();
+        let e = &sinv * (&s * aug * h * &sinv).exp() * &s;
+        let mut st = LineState::default();
+        st.p[0] = 1e5;
+        st.q[1] = 1e-5;
+        let (q1, p2) = (2e-5, 3e5);
+        let pred = step.predict(&st, p2);
+        let mut next = st;
+        step.finish(&pred, q1, &mut next);
+        let mut x = nalgebra::DVector::zeros(n + 2);
+        for i in 0..j {
+            x[i] = st.p[i];
+            x[j + i] = st.q[i];
+        }
+        x[n] = q1;
+        x[n + 1] = p2;
+        let y = e * x;
+        for i in 0..j {
+            assert!((y[i] - next.p[i]).abs() < 1e-6 * 1e5, "p{i}");
+            assert!((y[j + i] - next.q[i]).abs() < 1e-6 * 1e-5, "q{i}");
+        }
+        // Equilibrium at 30 bar stays put and reads 30 bar at both ends.
+        let eq = m.equilibrium(30e5);
+        let mut s2 = eq;
+        let pred = step.predict(&s2, 30e5);
+        let (p1, q2) = step.finish(&pred, 0.0, &mut s2);
+        assert!((p1 - 30e5).abs() < 1e-3 && q2.abs() < 1e-15, "{p1} {q2}");
+    }
+}

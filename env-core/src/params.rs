@@ -1,0 +1,745 @@
+//! Physical and numerical parameters of one plant, with units and provenance.
+//!
+//! Every field documents its symbol in `MODEL.md`, its unit, its default and where the default
+//! comes from: **S** read in a public source, **L** textbook value, **R** physically reasoned
+//! estimate (kept because the behaviour it yields is sensible; see the consistency tests).
+//! Files (TOML or JSON) may give any subset of fields; the rest keep their defaults. Unknown
+//! fields are rejected, and [`Params::validate`] reports every bad field with its reason.
+
+use crate::error::{Error, Result, Validator};
+use crate::table::Table;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Standard gravity [m/s²] (L).
+pub const GRAVITY: f64 = 9.80665;
+
+/// Largest number of modes of the fluid line.
+pub const MAX_LINE_MODES: usize = 8;
+
+/// All parameters of one plant and its scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    /// Proportional solenoid (MODEL.md eq. 6).
+    pub solenoid: SolenoidParams,
+    /// Spool valve and orifices (eqs. 1-2, 7).
+    pub valve: ValveParams,
+    /// Hydraulic fluid.
+    pub fluid: FluidParams,
+    /// Fluid line between valve and chamber (eq. 8).
+    pub line: LineParams,
+    /// Slave chamber, release bearing and Belleville spring (eqs. 9, 10, 12).
+    pub actuator: ActuatorParams,
+    /// Pressure plate, cushion spring and lining contact (eqs. 11, 13).
+    pub plate: PlateParams,
+    /// Friction torque (eqs. 14-16).
+    pub friction: FrictionParams,
+    /// Driveline and vehicle (eqs. 30-31).
+    pub driveline: DrivelineParams,
+    /// Initial condition and engine torque of the engagement.
+    pub scenario: ScenarioParams,
+    /// Integration settings.
+    pub numerics: NumericsParams,
+}
+
+/// Solenoid: `ḟ_m = (K_fc·i_c − f_m)/τ_c`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolenoidParams {
+    /// `K_fc` [N/A], force constant. Default 13 (R: 0 A puts the spool on its dump stop,
+    /// 0.75 A near centre, 1.5 A on its fill stop).
+    pub force_constant: f64,
+    /// `τ_c` [s], time constant of the coil force. Default 5e-3 (R).
+    pub time_constant: f64,
+    /// `r` [Ω], coil resistance (reported, used for the drive voltage). Default 7 (S).
+    pub resistance: f64,
+    /// Lower end of the current range [A]. Default 0 (R).
+    pub current_min: f64,
+    /// Upper end of the current range [A]. Default 1.5 (R).
+    pub current_max: f64,
+}
+
+impl Default for SolenoidParams {
+    fn default() -> Self {
+        Self {
+            force_constant: 13.0,
+            time_constant: 5e-3,
+            resistance: 7.0,
+            current_min: 0.0,
+            current_max: 1.5,
+        }
+    }
+}
+
+/// Spool valve: `m_v·ẍ_v = f_m − k_v·x_v − b_v·ẋ_v − F_0 − f_flow`, and its orifices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValveParams {
+    /// `m_v` [kg], spool mass. Default 8e-3 (R: ≈250 Hz with `k_v`).
+    pub spool_mass: f64,
+    /// `k_v` [N/m], spool spring rate. Default 2e4 (R).
+    pub spring_rate: f64,
+    /// `F_0` [N], spring preload towards the dump side. Default 10 (R).
+    pub preload: f64,
+    /// `b_v` [N s/m], spool damping. Default 10 (R: ζ ≈ 0.4).
+    pub damping: f64,
+    /// `x_v,max` [m], end stops at `±x_v,max`. Default 0.5e-3 (R).
+    pub stroke: f64,
+    /// `x_fill` [m], overlap on the fill side (the fill port opens for `x_v > x_fill`).
+    /// Default 0.1e-3 (R).
+    pub fill_overlap: f64,
+    /// `x_dump` [m], overlap edge on the dump side (negative; the dump port opens for
+    /// `x_v < x_dump`). Default −0.1e-3 (R).
+    pub dump_overlap: f64,
+    /// `w` [m], area gradient of both ports: `A = w·opening`. Default 4e-3 (R).
+    pub area_gradient: f64,
+    /// `A_max` [m²], full port area (cap of `A`). Default 2e-6 (R).
+    pub port_area_max: f64,
+    /// `C_d` [-], discharge coefficient. Default 0.65 (S).
+    pub discharge_coefficient: f64,
+    /// `C_dv` [-], flow-force coefficient `2·C_d·cos 69°`. Default 0.466 (L: Merritt's jet angle).
+    pub flow_force_coefficient: f64,
+    /// `p_s` [Pa], supply pressure (gauge). Default 45e5 (S: AMT units run 40-55 bar).
+    pub supply_pressure: f64,
+    /// `p_0` [Pa], tank pressure (gauge). Default 0 (S).
+    pub tank_pressure: f64,
+    /// `Δp_tr` [Pa], regularisation of `sqrt|Δp|`: below it the orifice law is laminar,
+    /// `q = C_d·A·sqrt(2/ρ)·Δp/sqrt(Δp_tr)`, which meets the turbulent law at `Δp_tr` with a
+    /// finite slope. Default 1e4 (R: 0.1 bar, below every pressure drop of interest).
+    pub laminar_pressure: f64,
+}
+
+impl Default for ValveParams {
+    fn default() -> Self {
+        let cd = 0.65;
+        Self {
+            spool_mass: 8e-3,
+            spring_rate: 2e4,
+            preload: 10.0,
+            damping: 10.0,
+            stroke: 0.5e-3,
+            fill_overlap: 0.1e-3,
+            dump_overlap: -0.1e-3,
+            area_gradient: 4e-3,
+            port_area_max: 2e-6,
+            discharge_coefficient: cd,
+            flow_force_coefficient: 2.0 * cd * 69f64.to_radians().cos(),
+            supply_pressure: 45e5,
+            tank_pressure: 0.0,
+            laminar_pressure: 1e4,
+        }
+    }
+}
+
+/// Hydraulic oil.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FluidParams {
+    /// `ρ` [kg/m³], density. Default 860 (R: ATF/hydraulic oil at 40 °C).
+    pub density: f64,
+    /// `ν` [m²/s], kinematic viscosity. Default 1.0e-5 (R: 10 cSt).
+    pub kinematic_viscosity: f64,
+    /// `β_e` [Pa], effective bulk modulus in the line (hose compliance lowers it).
+    /// Default 0.8e9 (R).
+    pub line_bulk_modulus: f64,
+    /// `β` [Pa], bulk modulus in the chamber. Default 1.0e9 (R).
+    pub chamber_bulk_modulus: f64,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            density: 860.0,
+            kinematic_viscosity: 1.0e-5,
+            line_bulk_modulus: 0.8e9,
+            chamber_bulk_modulus: 1.0e9,
+        }
+    }
+}
+
+/// Fluid line (dissipative modal model, Yang & Tobler 1991).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LineParams {
+    /// `l` [m], line length. Default 1.0 (R).
+    pub length: f64,
+    /// `r_0` [m], inner radius. Default 2e-3 (R).
+    pub inner_radius: f64,
+    /// `j` [-], number of modes, 1..=8. Default 6 (MODEL.md).
+    pub modes: usize,
+}
+
+impl Default for LineParams {
+    fn default() -> Self {
+        Self {
+            length: 1.0,
+            inner_radius: 2e-3,
+            modes: 6,
+        }
+    }
+}
+
+/// Slave chamber, release bearing and Belleville (diaphragm) spring, all at the bearing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActuatorParams {
+    /// `A_c` [m²], piston area. Default 7e-4 (R: 30 mm bore).
+    pub piston_area: f64,
+    /// `V_0` [m³], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
+    pub dead_volume: f64,
+    /// `m_c1` [kg], moving mass of piston and bearing. Default 0.5 (R).
+    pub bearing_mass: f64,
+    /// `b_c1` [N s/m], bearing damping. Default 100 (R).
+    pub bearing_damping: f64,
+    /// `x_c1,max` [m], bearing travel; end stops at 0 and here. Default 9e-3 (R).
+    pub bearing_travel: f64,
+    /// `f_be(x_c1)` [N over m], Belleville force while the bearing moves in `+x` (opening).
+    /// Default: the Almen-László disc-spring shape `x·((h−x)(h−x/2)+t²)` with h = 7.1 mm,
+    /// t = 4.3 mm, scaled to a 2.2 kN peak near 5 mm (1.9 kN at 9 mm), sampled every 0.5 mm (R).
+    pub belleville_engage: Table,
+    /// `f_bc(x_c1)` [N over m], Belleville force while the bearing moves in `−x` (closing).
+    /// Default 85 % of `f_be` (R).
+    pub belleville_disengage: Table,
+    /// `c_r` [-], lever ratio from bearing force to plate force. Default 4 (R).
+    pub lever_ratio: f64,
+}
+
+/// Breakpoints [m] of the default Belleville tables.
+fn belleville_grid() -> Vec<f64> {
+    (0..19).map(|i| i as f64 * 0.5e-3).collect()
+}
+
+/// Default engage curve [N] at [`belleville_grid`] (see [`ActuatorParams::belleville_engage`]).
+const BELLEVILLE_ENGAGE_N: [f64; 19] = [
+    0.0, 497.8, 918.3, 1267.2, 1550.5, 1774.1, 1943.6, 2065.2, 2144.5, 2187.5, 2200.0, 2187.9,
+    2157.0, 2113.2, 2062.4, 2010.5, 1963.2, 1926.5, 1906.1,
+];
+
+impl Default for ActuatorParams {
+    fn default() -> Self {
+        let engage = Table::new(belleville_grid(), BELLEVILLE_ENGAGE_N.to_vec());
+        Self {
+            piston_area: 7e-4,
+            dead_volume: 1e-5,
+            bearing_mass: 0.5,
+            bearing_damping: 100.0,
+            bearing_travel: 9e-3,
+            belleville_disengage: engage.scaled(0.85),
+            belleville_engage: engage,
+            lever_ratio: 4.0,
+        }
+    }
+}
+
+/// Pressure plate, cushion (clamp) spring and lining contact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlateParams {
+    /// `m_c2` [kg], pressure plate mass. Default 3 (R).
+    pub mass: f64,
+    /// `b_c2` [N s/m], plate damping. Default 1000 (R).
+    pub damping: f64,
+    /// `x_c2,max` [m], lift stop. Default 2e-3 (R).
+    pub lift_stop: f64,
+    /// `f_cu(x_c2)` [N over m], cushion spring pushing the plate closed.
+    /// Default `4.5e3 N + 0.5e6 N/m · x_c2` on 0..2 mm (R).
+    pub cushion: Table,
+    /// `k_1` [N/m], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
+    /// `x_c2 < x_kiss`. Default 2e7 (R).
+    pub lining_stiffness: f64,
+    /// `x_kiss = k_2/k_1` [m], travel over which the clamp load builds up. Default 0.7e-3 (MODEL.md).
+    pub kiss_travel: f64,
+}
+
+impl Default for PlateParams {
+    fn default() -> Self {
+        Self {
+            mass: 3.0,
+            damping: 1000.0,
+            lift_stop: 2e-3,
+            cushion: Table::new(vec![0.0, 2e-3], vec![4.5e3, 4.5e3 + 0.5e6 * 2e-3]),
+            lining_stiffness: 2e7,
+            kiss_travel: 0.7e-3,
+        }
+    }
+}
+
+impl PlateParams {
+    /// `k_2 = k_1·x_kiss` [N], the clamp load at `x_c2 = 0`.
+    pub fn k2(&self) -> f64 {
+        self.lining_stiffness * self.kiss_travel
+    }
+}
+
+/// Friction torque of the dry clutch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FrictionParams {
+    /// `R` [m], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
+    pub radius: f64,
+    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` [m/s];
+    /// units [-], [s/m], [s²/m²], [s³/m³]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
+    /// monotonically from 0.28 at rest to 0.37 at 32 m/s (R; a rising μ(v) avoids judder).
+    pub coefficients: [f64; 4],
+    /// `ω_0` [rad/s], half-width of the stick band. Default 1 (R).
+    pub stick_speed: f64,
+    /// Use the paper's `T_c = sgn(ω_rel)·min(T_e, R·μ·n_c)` cap instead of plain Coulomb
+    /// friction. Default false (the cap stops the clutch from ever braking the engine).
+    pub paper_torque_cap: bool,
+    /// Multiplier on `μ`, for domain randomisation of the lining. Default 1.
+    pub scale: f64,
+}
+
+impl Default for FrictionParams {
+    fn default() -> Self {
+        Self {
+            radius: 0.18,
+            coefficients: [0.28, 8e-3, -2.4e-4, 2.5e-6],
+            stick_speed: 1.0,
+            paper_torque_cap: false,
+            scale: 1.0,
+        }
+    }
+}
+
+impl FrictionParams {
+    /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` [rad/s].
+    #[inline]
+    pub fn mu(&self, omega_rel: f64) -> f64 {
+        let v = self.radius * omega_rel.abs();
+        let [c1, c2, c3, c4] = self.coefficients;
+        self.scale * (((c4 * v + c3) * v + c2) * v + c1)
+    }
+}
+
+/// Driveline and vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DrivelineParams {
+    /// `J_e` [kg m²], engine and flywheel. Default 0.2 (S).
+    pub engine_inertia: f64,
+    /// `J_c2` [kg m²], clutch disc. Default 0.01 (S).
+    pub disc_inertia: f64,
+    /// `J_g` [kg m²], gearbox, at its input shaft. Default 0.02 (R).
+    pub gearbox_inertia: f64,
+    /// `b_g` [N m s/rad], gearbox viscous loss at its input shaft. Default 0.01 (R).
+    pub gearbox_damping: f64,
+    /// `k_cg` [N m/rad], main shaft (torsional damper) stiffness. Default 2000 (S).
+    pub main_shaft_stiffness: f64,
+    /// `b_cg` [N m s/rad], main shaft damping. Default 35 (S).
+    pub main_shaft_damping: f64,
+    /// `k_gw` [N m/rad], drive shaft stiffness (at the wheel). Default 15e3 (R).
+    pub drive_shaft_stiffness: f64,
+    /// `b_gw` [N m s/rad], drive shaft damping. Default 50 (R).
+    pub drive_shaft_damping: f64,
+    /// Gear ratios [-], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
+    pub gear_ratios: Vec<f64>,
+    /// Final drive ratio [-]. Default 4.0 (R).
+    pub final_drive: f64,
+    /// Wheels, axles and brakes [kg m²], added to the vehicle's `m·r_w²`. Default 4 (R).
+    pub wheel_inertia: f64,
+    /// `r_w` [m], tyre rolling radius. Default 0.30 (R).
+    pub tyre_radius: f64,
+    /// `m` [kg], vehicle mass. Default 1300 (R).
+    pub vehicle_mass: f64,
+    /// `f_r` [-], rolling resistance coefficient. Default 0.012 (R).
+    pub rolling_coefficient: f64,
+    /// `C_d·A` [m²], aerodynamic drag area. Default 0.65 (R).
+    pub drag_area: f64,
+    /// Air density [kg/m³]. Default 1.2 (L).
+    pub air_density: f64,
+    /// Road grade [rad], positive uphill. Default 0.
+    pub grade: f64,
+}
+
+impl Default for DrivelineParams {
+    fn default() -> Self {
+        Self {
+            engine_inertia: 0.2,
+            disc_inertia: 0.01,
+            gearbox_inertia: 0.02,
+            gearbox_damping: 0.01,
+            main_shaft_stiffness: 2000.0,
+            main_shaft_damping: 35.0,
+            drive_shaft_stiffness: 15e3,
+            drive_shaft_damping: 50.0,
+            gear_ratios: vec![3.9, 2.2, 1.4, 1.03, 0.8],
+            final_drive: 4.0,
+            wheel_inertia: 4.0,
+            tyre_radius: 0.30,
+            vehicle_mass: 1300.0,
+            rolling_coefficient: 0.012,
+            drag_area: 0.65,
+            air_density: 1.2,
+            grade: 0.0,
+        }
+    }
+}
+
+impl DrivelineParams {
+    /// `J_w` [kg m²]: vehicle mass at the tyre radius plus the wheels.
+    pub fn wheel_side_inertia(&self) -> f64 {
+        self.vehicle_mass * self.tyre_radius * self.tyre_radius + self.wheel_inertia
+    }
+}
+
+/// Where the actuator starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialActuator {
+    /// Closed: no current, no pressure, bearing at rest on its 0 stop, plate clamped by the
+    /// cushion spring (the start of the open-loop validation profile).
+    Closed,
+    /// Fully open: valve on its fill stop, chamber at supply pressure, bearing on its 9 mm stop.
+    Open,
+    /// Pre-filled: valve in its dead zone holding the bearing where the plate just touches
+    /// the lining (`x_c2 = x_kiss`, `n_c = 0`), as AMTs do during synchronisation.
+    KissPoint,
+}
+
+/// The engagement scenario: last phase of a gearshift.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScenarioParams {
+    /// Engaged gear, 1-based index into `driveline.gear_ratios`. Default 2 (after a 1→2 upshift).
+    pub gear: usize,
+    /// `T_e` [N m], engine torque held during the engagement. Default 100 (R: 50-150).
+    pub engine_torque: f64,
+    /// `ω_e(0)` [rad/s], engine speed at the start. Default 450 (R: 4300 rpm).
+    pub engine_speed: f64,
+    /// `ω_rel(0) = ω_e − ω_c2` [rad/s]; positive after an upshift. Default 165 (R: 150-180).
+    pub slip_speed: f64,
+    /// Initial actuator state. Default `open`.
+    pub initial_actuator: InitialActuator,
+}
+
+impl Default for ScenarioParams {
+    fn default() -> Self {
+        Self {
+            gear: 2,
+            engine_torque: 100.0,
+            engine_speed: 450.0,
+            slip_speed: 165.0,
+            initial_actuator: InitialActuator::Open,
+        }
+    }
+}
+
+/// Integration settings (see `plant.rs` for the scheme).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NumericsParams {
+    /// Largest sub-step [s]; a control period is split into `ceil(period/substep)` equal steps.
+    /// Default 1e-5 (chosen by the step-size convergence test).
+    pub max_substep: f64,
+}
+
+impl Default for NumericsParams {
+    fn default() -> Self {
+        Self { max_substep: 1e-5 }
+    }
+}
+
+/// File formats for parameters and snapshots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// TOML.
+    Toml,
+    /// JSON.
+    Json,
+}
+
+impl Format {
+    /// The format named by a file extension (`.toml` or `.json`).
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("toml") => Ok(Format::Toml),
+            Some("json") => Ok(Format::Json),
+            _ => Err(Error::input(
+                "path",
+                format!("{}: extension must be .toml or .json", path.display()),
+            )),
+        }
+    }
+}
+
+impl Params {
+    /// Parses parameters from text and validates them.
+    pub fn from_str_as(text: &str, format: Format) -> Result<Self> {
+        let params: Params = match format {
+            Format::Toml => toml::from_str(text).map_err(|e| Error::Parse {
+                what: "TOML parameters".into(),
+                message: e.to_string(),
+            })?,
+            Format::Json => serde_json::from_str(text).map_err(|e| Error::Parse {
+                what: "JSON parameters".into(),
+                message: e.to_string(),
+            })?,
+        };
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Reads and validates a `.toml` or `.json` parameter file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let format = Format::from_path(path)?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_str_as(&text, format).map_err(|e| match e {
+            Error::Parse { message, .. } => Error::Parse {
+                what: path.display().to_string(),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Serialises to text.
+    pub fn to_string_as(&self, format: Format) -> String {
+        match format {
+            Format::Toml => toml::to_string(self).expect("parameters serialise to TOML"),
+            Format::Json => serde_json::to_string_pretty(self).expect("parameters serialise"),
+        }
+    }
+
+    /// The gear ratio times the final drive: `r_g` of MODEL.md.
+    pub fn overall_ratio(&self) -> f64 {
+        self.driveline.gear_ratios[self.scenario.gear - 1] * self.driveline.final_drive
+    }
+
+    /// Checks every field; reports all bad ones at once.
+    pub fn validate(&self) -> Result<()> {
+        let mut v = Validator::new();
+        v.scope("solenoid", |v| {
+            let s = &self.solenoid;
+            v.positive("force_constant", s.force_constant);
+            v.positive("time_constant", s.time_constant);
+            v.positive("resistance", s.resistance);
+            v.finite("current_min", s.current_min);
+            if v.finite("current_max", s.current_max) && s.current_max <= s.current_min {
+                v.fail("current_max", s.current_max, "must exceed current_min");
+            }
+        });
+        v.scope("valve", |v| {
+            let s = &self.valve;
+            v.positive("spool_mass", s.spool_mass);
+            v.positive("spring_rate", s.spring_rate);
+            v.finite("preload", s.preload);
+            v.non_negative("damping", s.damping);
+            v.positive("stroke", s.stroke);
+            v.finite("fill_overlap", s.fill_overlap);
+            v.finite("dump_overlap", s.dump_overlap);
+            if s.dump_overlap > s.fill_overlap {
+                v.fail(
+                    "dump_overlap",
+                    s.dump_overlap,
+                    format!(
+                        "dead zone inverted: must not exceed fill_overlap = {}",
+                        s.fill_overlap
+                    ),
+                );
+            }
+            if s.fill_overlap >= s.stroke || s.dump_overlap <= -s.stroke {
+                v.fail(
+                    "fill_overlap",
+                    format!("[{}, {}]", s.dump_overlap, s.fill_overlap),
+                    format!("dead zone must lie inside the stroke ±{}", s.stroke),
+                );
+            }
+            v.positive("area_gradient", s.area_gradient);
+            v.positive("port_area_max", s.port_area_max);
+            v.within("discharge_coefficient", s.discharge_coefficient, 1e-3, 1.0);
+            v.within("flow_force_coefficient", s.flow_force_coefficient, 0.0, 2.0);
+            v.finite("tank_pressure", s.tank_pressure);
+            if v.finite("supply_pressure", s.supply_pressure)
+                && s.supply_pressure <= s.tank_pressure
+            {
+                v.fail(
+                    "supply_pressure",
+                    s.supply_pressure,
+                    "must exceed tank_pressure",
+                );
+            }
+            v.positive("laminar_pressure", s.laminar_pressure);
+        });
+        v.scope("fluid", |v| {
+            let s = &self.fluid;
+            v.positive("density", s.density);
+            v.positive("kinematic_viscosity", s.kinematic_viscosity);
+            v.positive("line_bulk_modulus", s.line_bulk_modulus);
+            v.positive("chamber_bulk_modulus", s.chamber_bulk_modulus);
+        });
+        v.scope("line", |v| {
+            let s = &self.line;
+            v.positive("length", s.length);
+            v.positive("inner_radius", s.inner_radius);
+            if !(1..=MAX_LINE_MODES).contains(&s.modes) {
+                v.fail(
+                    "modes",
+                    s.modes,
+                    format!("must lie in 1..={MAX_LINE_MODES}"),
+                );
+            }
+        });
+        v.scope("actuator", |v| {
+            let s = &self.actuator;
+            v.positive("piston_area", s.piston_area);
+            v.positive("dead_volume", s.dead_volume);
+            v.positive("bearing_mass", s.bearing_mass);
+            v.non_negative("bearing_damping", s.bearing_damping);
+            v.positive("bearing_travel", s.bearing_travel);
+            v.positive("lever_ratio", s.lever_ratio);
+            s.belleville_engage.validate(v, "belleville_engage");
+            s.belleville_disengage.validate(v, "belleville_disengage");
+            let (e, c) = (&s.belleville_engage, &s.belleville_disengage);
+            if v.errors_empty() {
+                for (i, &x) in e.x.iter().chain(&c.x).enumerate() {
+                    if c.eval(x) > e.eval(x) + 1e-9 {
+                        v.fail(
+                            "belleville_disengage",
+                            format!("{} N at x = {x} m (point {i})", c.eval(x)),
+                            format!("must not exceed belleville_engage = {} N there", e.eval(x)),
+                        );
+                        break;
+                    }
+                }
+            }
+        });
+        v.scope("plate", |v| {
+            let s = &self.plate;
+            v.positive("mass", s.mass);
+            v.non_negative("damping", s.damping);
+            v.positive("lining_stiffness", s.lining_stiffness);
+            v.positive("kiss_travel", s.kiss_travel);
+            if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.kiss_travel {
+                v.fail(
+                    "lift_stop",
+                    s.lift_stop,
+                    "must exceed kiss_travel (the plate must lift clear)",
+                );
+            }
+            s.cushion.validate(v, "cushion");
+        });
+        v.scope("friction", |v| {
+            let s = &self.friction;
+            v.positive("radius", s.radius);
+            v.positive("stick_speed", s.stick_speed);
+            v.positive("scale", s.scale);
+            for (i, c) in s.coefficients.iter().enumerate() {
+                v.finite(&format!("coefficients[{i}]"), *c);
+            }
+            // μ must stay positive over any slip an engagement can reach (0..1000 rad/s).
+            if s.coefficients.iter().all(|c| c.is_finite()) && s.scale.is_finite() {
+                if let Some(w) = (0..=1000).map(f64::from).find(|&w| s.mu(w) <= 0.0) {
+                    v.fail(
+                        "coefficients",
+                        format!("{:?}", s.coefficients),
+                        format!("μ ≤ 0 at ω_rel = {w} rad/s"),
+                    );
+                }
+            }
+        });
+        v.scope("driveline", |v| {
+            let s = &self.driveline;
+            v.positive("engine_inertia", s.engine_inertia);
+            v.positive("disc_inertia", s.disc_inertia);
+            v.positive("gearbox_inertia", s.gearbox_inertia);
+            v.non_negative("gearbox_damping", s.gearbox_damping);
+            v.positive("main_shaft_stiffness", s.main_shaft_stiffness);
+            v.non_negative("main_shaft_damping", s.main_shaft_damping);
+            v.positive("drive_shaft_stiffness", s.drive_shaft_stiffness);
+            v.non_negative("drive_shaft_damping", s.drive_shaft_damping);
+            if s.gear_ratios.is_empty() {
+                v.fail("gear_ratios", "[]", "needs at least one gear");
+            }
+            for (i, r) in s.gear_ratios.iter().enumerate() {
+                v.positive(&format!("gear_ratios[{i}]"), *r);
+            }
+            v.positive("final_drive", s.final_drive);
+            v.non_negative("wheel_inertia", s.wheel_inertia);
+            v.positive("tyre_radius", s.tyre_radius);
+            v.positive("vehicle_mass", s.vehicle_mass);
+            v.non_negative("rolling_coefficient", s.rolling_coefficient);
+            v.non_negative("drag_area", s.drag_area);
+            v.non_negative("air_density", s.air_density);
+            v.within("grade", s.grade, -0.5, 0.5);
+        });
+        v.scope("scenario", |v| {
+            let s = &self.scenario;
+            if s.gear == 0 || s.gear > self.driveline.gear_ratios.len() {
+                v.fail(
+                    "gear",
+                    s.gear,
+                    format!("must lie in 1..={}", self.driveline.gear_ratios.len()),
+                );
+            }
+            v.finite("engine_torque", s.engine_torque);
+            v.positive("engine_speed", s.engine_speed);
+            if v.finite("slip_speed", s.slip_speed) && s.engine_speed - s.slip_speed <= 0.0 {
+                v.fail(
+                    "slip_speed",
+                    s.slip_speed,
+                    "disc speed engine_speed - slip_speed must be > 0",
+                );
+            }
+        });
+        v.scope("numerics", |v| {
+            v.within("max_substep", self.numerics.max_substep, 1e-7, 1e-3);
+        });
+        v.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_roundtrips() {
+        let p = Params::default();
+        p.validate().unwrap();
+        for f in [Format::Toml, Format::Json] {
+            let q = Params::from_str_as(&p.to_string_as(f), f).unwrap();
+            assert_eq!(p, q);
+        }
+    }
+
+    #[test]
+    fn partial_file_keeps_defaults() {
+        let p = Params::from_str_as("[valve]\nspool_mass = 0.01\n", Format::Toml).unwrap();
+        assert_eq!(p.valve.spool_mass, 0.01);
+        assert_eq!(p.valve.spring_rate, ValveParams::default().spring_rate);
+    }
+
+    #[test]
+    fn reports_every_bad_field() {
+        let mut p = Params::default();
+        p.valve.spool_mass = -1.0;
+        p.valve.dump_overlap = 0.2e-3;
+        p.fluid.density = f64::NAN;
+        p.actuator.belleville_engage.x.swap(3, 4);
+        p.scenario.gear = 9;
+        let msg = p.validate().unwrap_err().to_string();
+        for needle in [
+            "valve.spool_mass = -1: must be > 0",
+            "valve.dump_overlap",
+            "dead zone inverted",
+            "fluid.density = NaN: must be finite",
+            "actuator.belleville_engage.x[",
+            "strictly increasing",
+            "scenario.gear = 9",
+        ] {
+            assert!(msg.contains(needle), "missing {needle:?} in {msg}");
+        }
+    }
+
+    #[test]
+    fn unknown_field_is_a_parse_error() {
+        let e = Params::from_str_as("[valve]\nspool_mas = 0.01\n", Format::Toml).unwrap_err();
+        assert!(e.to_string().contains("spool_mas"), "{e}");
+    }
+}

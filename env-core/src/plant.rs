@@ -1,0 +1,444 @@
+//! One plant: the whole signal chain of MODEL.md §1 stepped over a control period.
+//!
+//! # Integration scheme
+//! A control period (default 1 ms) is split into `n = ceil(period/max_substep)` equal
+//! sub-steps `h` (default 10 µs). Each sub-step runs the parts in signal order, each with
+//! the treatment its stiffness calls for:
+//!
+//! 1. solenoid: exact (linear, current held);
+//! 2. spool: semi-implicit Euler with the previous inlet pressure (≈ 250 Hz, 400 steps a period);
+//! 3. line: exact zero-order-hold step of its modes ([`crate::line`]), with the inlet flow
+//!    solved *implicitly* against the end-of-step inlet pressure: the orifice-line loop is
+//!    stiff when the pressure drop is small (time constant down to ≈ 1 µs);
+//! 4. chamber: explicit with the new line flow and the old bearing velocity;
+//! 5. bearing: Moreau time-stepping of the Belleville hysteresis band under the new pressure;
+//! 6. plate: semi-implicit Euler under the new bearing force;
+//! 7. driveline: semi-implicit Euler with the clutch torque solved implicitly in the slip.
+//!
+//! The staggered order makes every oscillator pair (chamber/bearing, line/chamber, the
+//! driveline shafts) a symplectic Euler pair, which keeps lightly damped modes from gaining or
+//! losing energy numerically; the three implicit pieces remove the stiffness that an explicit
+//! Runge-Kutta would have to resolve with sub-steps of ≈ 1 µs. The scheme is first order; the
+//! step-size convergence test fixes the default `h` (halving it changes every signal of the
+//! Fig. 6 profile by < 0.1 % of its range).
+
+use crate::actuator::{Actuator, BearingState};
+use crate::driveline::{Driveline, DrivelineState, EnergyLedger};
+use crate::error::{Error, Result};
+use crate::friction::Friction;
+use crate::line::{LineModel, LineState, LineStep};
+use crate::params::{InitialActuator, Params, MAX_LINE_MODES};
+use crate::plate::{Plate, PlateState};
+use crate::solenoid::Solenoid;
+use crate::valve::{SpoolState, Valve};
+use serde::{Deserialize, Serialize};
+
+macro_rules! plant_state {
+    ($( #[doc = $doc:literal] $field:ident => $sym:literal, )*) => {
+        /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
+        ///
+        /// Scalars are listed in [`PlantState::NAMES`] (MODEL.md symbols); the line's modal
+        /// states follow as `line_p{i}` and `line_q{i}`.
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        pub struct PlantState {
+            $( #[doc = $doc] pub $field: f64, )*
+            /// Modal states of the fluid line.
+            pub line: LineState,
+        }
+
+        impl PlantState {
+            /// Names of the scalar fields, in storage order.
+            pub const NAMES: &'static [&'static str] = &[$($sym),*];
+            /// Number of stored values: scalars then `2 × MAX_LINE_MODES` line states.
+            pub const LEN: usize = Self::NAMES.len() + 2 * MAX_LINE_MODES;
+
+            /// Builds a state from its values in storage order.
+            #[inline]
+            pub fn read(mut value: impl FnMut(usize) -> f64) -> Self {
+                let mut k = 0;
+                let mut next = || { k += 1; value(k - 1) };
+                let mut s = Self { $( $field: next(), )* line: LineState::default() };
+                for i in 0..MAX_LINE_MODES { s.line.p[i] = next(); }
+                for i in 0..MAX_LINE_MODES { s.line.q[i] = next(); }
+                s
+            }
+
+            /// Visits every value in storage order.
+            #[inline]
+            pub fn write(&self, mut put: impl FnMut(usize, f64)) {
+                let mut k = 0;
+                $( put(k, self.$field); k += 1; )*
+                for i in 0..MAX_LINE_MODES { put(k + i, self.line.p[i]); }
+                for i in 0..MAX_LINE_MODES { put(k + MAX_LINE_MODES + i, self.line.q[i]); }
+            }
+        }
+    };
+}
+
+plant_state! {
+    /// `t` [s], simulated time.
+    t => "t",
+    /// `i_c` [A], coil current applied over the last period (clipped to the range).
+    i_c => "i_c",
+    /// `f_m` [N], magnet force.
+    f_m => "f_m",
+    /// `x_v` [m], spool position (positive towards fill).
+    x_v => "x_v",
+    /// `v_v` [m/s], spool velocity.
+    v_v => "v_v",
+    /// `q_1` [m³/s], valve flow into the line.
+    q_1 => "q_1",
+    /// `p_1` [Pa], line inlet pressure.
+    p_1 => "p_1",
+    /// `q_2` [m³/s], line flow into the chamber.
+    q_2 => "q_2",
+    /// `p_2` [Pa], chamber pressure.
+    p_2 => "p_2",
+    /// `x_c1` [m], bearing position (positive opening).
+    x_c1 => "x_c1",
+    /// `v_c1` [m/s], bearing velocity.
+    v_c1 => "v_c1",
+    /// `f_b` [N], Belleville force at the bearing.
+    f_b => "f_b",
+    /// `x_c2` [m], pressure-plate lift (0 = fully clamped).
+    x_c2 => "x_c2",
+    /// `v_c2` [m/s], plate velocity.
+    v_c2 => "v_c2",
+    /// `n_c` [N], clamp load.
+    n_c => "n_c",
+    /// `μ` [-], friction coefficient.
+    mu => "mu",
+    /// `T_c` [N m], clutch torque.
+    t_c => "T_c",
+    /// `ω_e` [rad/s], engine speed.
+    omega_e => "omega_e",
+    /// `ω_c2` [rad/s], disc speed.
+    omega_c2 => "omega_c2",
+    /// `ω_g` [rad/s], gearbox input speed.
+    omega_g => "omega_g",
+    /// `ω_w` [rad/s], wheel speed.
+    omega_w => "omega_w",
+    /// `θ_cg` [rad], main-shaft twist.
+    theta_cg => "theta_cg",
+    /// `θ_gw` [rad], drive-shaft twist.
+    theta_gw => "theta_gw",
+    /// `ω̇_w` [rad/s²], wheel acceleration over the last sub-step.
+    wheel_accel => "wheel_accel",
+    /// `∫T_e·ω_e dt` [J].
+    engine_work => "engine_work",
+    /// `∫T_c·ω_rel dt` [J].
+    friction_loss => "friction_loss",
+    /// Viscous losses of shafts and gearbox [J].
+    damping_loss => "damping_loss",
+    /// Work against the road load [J].
+    road_work => "road_work",
+}
+
+impl PlantState {
+    /// Index of a scalar by its name in [`PlantState::NAMES`].
+    pub fn index_of(name: &str) -> Option<usize> {
+        Self::NAMES.iter().position(|n| *n == name)
+    }
+
+    /// The driveline part.
+    pub fn driveline(&self) -> DrivelineState {
+        DrivelineState {
+            omega_e: self.omega_e,
+            omega_c2: self.omega_c2,
+            omega_g: self.omega_g,
+            omega_w: self.omega_w,
+            theta_cg: self.theta_cg,
+            theta_gw: self.theta_gw,
+        }
+    }
+
+    /// The energy ledger part.
+    pub fn ledger(&self) -> EnergyLedger {
+        EnergyLedger {
+            engine_work: self.engine_work,
+            friction_loss: self.friction_loss,
+            damping_loss: self.damping_loss,
+            road_work: self.road_work,
+        }
+    }
+
+    /// Whether every value is finite.
+    pub fn is_finite(&self) -> bool {
+        let mut ok = true;
+        self.write(|_, v| ok &= v.is_finite());
+        ok
+    }
+}
+
+/// One plant: its parameters and everything derived from them for a given control period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantModel {
+    params: Params,
+    solenoid: Solenoid,
+    valve: Valve,
+    line_model: LineModel,
+    line: LineStep,
+    actuator: Actuator,
+    plate: Plate,
+    friction: Friction,
+    driveline: Driveline,
+    control_period: f64,
+    substep: f64,
+    substeps: usize,
+}
+
+impl PlantModel {
+    /// Validates `params` and discretises for `control_period` [s].
+    pub fn new(params: Params, control_period: f64) -> Result<Self> {
+        if !(control_period.is_finite() && control_period > 0.0 && control_period <= 1.0) {
+            return Err(Error::input(
+                "control_period",
+                format!("{control_period}: must be finite and in (0, 1] s"),
+            ));
+        }
+        params.validate()?;
+        let substeps = (control_period / params.numerics.max_substep)
+            .ceil()
+            .max(1.0) as usize;
+        let h = control_period / substeps as f64;
+        let line_model = LineModel::new(&params.fluid, &params.line);
+        Ok(Self {
+            solenoid: Solenoid::new(&params.solenoid, h),
+            valve: Valve::new(&params.valve, &params.fluid),
+            line: line_model.discretise(h),
+            line_model,
+            actuator: Actuator::new(&params.actuator, &params.fluid),
+            plate: Plate::new(&params.plate, params.actuator.lever_ratio),
+            friction: Friction::new(&params.friction),
+            driveline: Driveline::new(&params),
+            control_period,
+            substep: h,
+            substeps,
+            params,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Control period [s].
+    pub fn control_period(&self) -> f64 {
+        self.control_period
+    }
+    /// Sub-step `h` [s].
+    pub fn substep(&self) -> f64 {
+        self.substep
+    }
+    /// The valve.
+    pub fn valve(&self) -> &Valve {
+        &self.valve
+    }
+    /// The line's continuous model.
+    pub fn line_model(&self) -> &LineModel {
+        &self.line_model
+    }
+    /// The actuator.
+    pub fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+    /// The plate.
+    pub fn plate(&self) -> &Plate {
+        &self.plate
+    }
+    /// The friction law.
+    pub fn friction(&self) -> &Friction {
+        &self.friction
+    }
+    /// The driveline.
+    pub fn driveline(&self) -> &Driveline {
+        &self.driveline
+    }
+
+    /// Clips a current command to the coil's range [A].
+    pub fn clip_current(&self, i_c: f64) -> f64 {
+        let s = &self.params.solenoid;
+        i_c.clamp(s.current_min, s.current_max)
+    }
+
+    /// The scenario's initial state, at rest in its actuator position (see
+    /// [`InitialActuator`]) with the driveline coasting.
+    pub fn initial_state(&self) -> PlantState {
+        let p = &self.params;
+        let sc = &p.scenario;
+        let (i_c, x_c1, p_2, f_b) = match sc.initial_actuator {
+            InitialActuator::Closed => (
+                p.solenoid.current_min,
+                0.0,
+                p.valve.tank_pressure,
+                self.actuator.belleville(0.0).1,
+            ),
+            InitialActuator::Open => {
+                let x = p.actuator.bearing_travel;
+                (
+                    p.solenoid.current_max,
+                    x,
+                    p.valve.supply_pressure,
+                    self.actuator.belleville(x).0,
+                )
+            }
+            InitialActuator::KissPoint => {
+                // Approached from open (moving −x), the bearing rests on the disengage curve
+                // where the plate just touches: c_r·f_bc(x) = f_cu(x_kiss), first crossing.
+                let f_b = self.plate.cushion(p.plate.kiss_travel) / p.actuator.lever_ratio;
+                let x = first_crossing(
+                    |x| self.actuator.belleville(x).1,
+                    f_b,
+                    p.actuator.bearing_travel,
+                );
+                let v = &p.valve;
+                let hold = (v.preload + v.spring_rate * 0.5 * (v.fill_overlap + v.dump_overlap))
+                    / p.solenoid.force_constant;
+                (
+                    self.clip_current(hold),
+                    x,
+                    f_b / p.actuator.piston_area,
+                    f_b,
+                )
+            }
+        };
+        let f_m = p.solenoid.force_constant * i_c;
+        let x_v = self
+            .valve
+            .static_position(f_m)
+            .clamp(-p.valve.stroke, p.valve.stroke);
+        let x_c2 = self.plate.equilibrium(f_b);
+        let dl = self
+            .driveline
+            .coasting(sc.engine_speed, sc.engine_speed - sc.slip_speed);
+        PlantState {
+            t: 0.0,
+            i_c,
+            f_m,
+            x_v,
+            v_v: 0.0,
+            q_1: 0.0,
+            p_1: p_2,
+            q_2: 0.0,
+            p_2,
+            x_c1,
+            v_c1: 0.0,
+            f_b,
+            x_c2,
+            v_c2: 0.0,
+            n_c: self.plate.clamp_load(x_c2),
+            mu: self.friction.params().mu(sc.slip_speed),
+            t_c: 0.0,
+            omega_e: dl.omega_e,
+            omega_c2: dl.omega_c2,
+            omega_g: dl.omega_g,
+            omega_w: dl.omega_w,
+            theta_cg: dl.theta_cg,
+            theta_gw: dl.theta_gw,
+            wheel_accel: 0.0,
+            engine_work: 0.0,
+            friction_loss: 0.0,
+            damping_loss: 0.0,
+            road_work: 0.0,
+            line: self.line_model.equilibrium(p_2),
+        }
+    }
+
+    /// Advances `s` by one control period with the coil current `i_c` [A] held (clipped to
+    /// the range). `i_c` must be finite; the batch checks this before stepping.
+    pub fn step(&self, s: &mut PlantState, i_c: f64) {
+        let i_c = self.clip_current(i_c);
+        let h = self.substep;
+        let p_0 = self.params.valve.tank_pressure;
+        let t_e = self.params.scenario.engine_torque;
+        let mut spool = SpoolState { x: s.x_v, v: s.v_v };
+        let mut bearing = BearingState {
+            x: s.x_c1,
+            v: s.v_c1,
+            f_b: s.f_b,
+        };
+        let mut plate = PlateState {
+            x: s.x_c2,
+            v: s.v_c2,
+        };
+        let mut dl = s.driveline();
+        let mut ledger = s.ledger();
+        let (mut f_m, mut p_1, mut p_2) = (s.f_m, s.p_1, s.p_2);
+        let (mut q_1, mut q_2, mut n_c) = (s.q_1, s.q_2, s.n_c);
+        let mut line = s.line;
+        let mut out = None;
+        for _ in 0..self.substeps {
+            f_m = self.solenoid.step(f_m, i_c);
+            spool = self.valve.step_spool(spool, f_m, p_1, h);
+            let pred = self.line.predict(&line, p_2);
+            q_1 =
+                self.valve
+                    .inlet_flow_implicit(spool.x, pred.inlet_pressure_free, pred.inlet_gain);
+            (p_1, q_2) = self.line.finish(&pred, q_1, &mut line);
+            p_2 = self.actuator.step_chamber(p_2, q_2, &bearing, h, p_0);
+            bearing = self.actuator.step_bearing(bearing, p_2, h);
+            plate = self.plate.step(plate, bearing.f_b, h);
+            n_c = self.plate.clamp_load(plate.x);
+            out = Some(
+                self.driveline
+                    .step(&mut dl, t_e, n_c, &self.friction, h, &mut ledger),
+            );
+        }
+        let out = out.expect("at least one sub-step");
+        *s = PlantState {
+            t: s.t + self.control_period,
+            i_c,
+            f_m,
+            x_v: spool.x,
+            v_v: spool.v,
+            q_1,
+            p_1,
+            q_2,
+            p_2,
+            x_c1: bearing.x,
+            v_c1: bearing.v,
+            f_b: bearing.f_b,
+            x_c2: plate.x,
+            v_c2: plate.v,
+            n_c,
+            mu: out.mu,
+            t_c: out.clutch_torque,
+            omega_e: dl.omega_e,
+            omega_c2: dl.omega_c2,
+            omega_g: dl.omega_g,
+            omega_w: dl.omega_w,
+            theta_cg: dl.theta_cg,
+            theta_gw: dl.theta_gw,
+            wheel_accel: out.wheel_accel,
+            engine_work: ledger.engine_work,
+            friction_loss: ledger.friction_loss,
+            damping_loss: ledger.damping_loss,
+            road_work: ledger.road_work,
+            line,
+        };
+    }
+}
+
+/// Smallest `x` in `[0, x_max]` where the continuous `f(x)` first reaches `target`
+/// (scanned on a fine grid, refined by bisection); `x_max` if it never does.
+fn first_crossing(f: impl Fn(f64) -> f64, target: f64, x_max: f64) -> f64 {
+    const N: usize = 2000;
+    let mut lo = 0.0;
+    for k in 1..=N {
+        let x = x_max * k as f64 / N as f64;
+        if f(x) >= target {
+            let mut hi = x;
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if f(mid) >= target {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return hi;
+        }
+        lo = x;
+    }
+    x_max
+}

@@ -1,0 +1,101 @@
+//! Pressure plate (MODEL.md eq. 11), cushion spring and clamp load (eq. 13).
+//!
+//! `m_c2·v̇_c2 = −b_c2·v_c2 + c_r·f_b − f_cu(x_c2) + n_c(x_c2)`, with the lining contact
+//! `n_c = k_1·(x_kiss − x_c2)` for `x_c2 < x_kiss` (`k_2 = k_1·x_kiss` at `x_c2 = 0`), else 0.
+//! Contact is stiff (`sqrt(k_1/m_c2)` ≈ 2600 rad/s) but its period spans ≈ 240 default
+//! sub-steps, so semi-implicit Euler (implicit damping) steps it without ringing; the lift
+//! stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
+//! plate never reaches (the load there, `k_2`, is three times the cushion preload).
+
+use crate::params::PlateParams;
+use crate::table::Table;
+
+/// Plate position and velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlateState {
+    /// `x_c2` [m], 0 = fully clamped, positive lifting.
+    pub x: f64,
+    /// `v_c2` [m/s].
+    pub v: f64,
+}
+
+/// The plate with its derived constants.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plate {
+    p: PlateParams,
+    lever_ratio: f64,
+}
+
+impl Plate {
+    /// Derived constants; `lever_ratio` is `c_r`.
+    pub fn new(p: &PlateParams, lever_ratio: f64) -> Self {
+        Self {
+            p: p.clone(),
+            lever_ratio,
+        }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PlateParams {
+        &self.p
+    }
+
+    /// Clamp load `n_c(x_c2)` [N].
+    #[inline]
+    pub fn clamp_load(&self, x: f64) -> f64 {
+        if x < self.p.kiss_travel {
+            self.p.lining_stiffness * (self.p.kiss_travel - x)
+        } else {
+            0.0
+        }
+    }
+
+    /// Cushion spring `f_cu(x_c2)` [N].
+    #[inline]
+    pub fn cushion(&self, x: f64) -> f64 {
+        self.cushion_table().eval(x)
+    }
+
+    fn cushion_table(&self) -> &Table {
+        &self.p.cushion
+    }
+
+    /// Net static force on the plate [N] for bearing force `f_b` (positive lifts).
+    #[inline]
+    pub fn net_force(&self, x: f64, f_b: f64) -> f64 {
+        self.lever_ratio * f_b - self.cushion(x) + self.clamp_load(x)
+    }
+
+    /// Static plate position for bearing force `f_b` [N] (bisection; the net force falls
+    /// monotonically in `x_c2` by consistency check 3), clamped at the lift stop.
+    pub fn equilibrium(&self, f_b: f64) -> f64 {
+        let stop = self.p.lift_stop;
+        if self.net_force(stop, f_b) >= 0.0 {
+            return stop;
+        }
+        let (mut lo, mut hi) = (-stop, stop);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if self.net_force(mid, f_b) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// Semi-implicit Euler step over `h` [s] under bearing force `f_b` [N].
+    #[inline]
+    pub fn step(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
+        let p = &self.p;
+        let force = self.net_force(s.x, f_b);
+        let mut v = (p.mass * s.v + h * force) / (p.mass + h * p.damping);
+        let mut x = s.x + h * v;
+        if x > p.lift_stop {
+            x = p.lift_stop;
+            v = v.min(0.0);
+        }
+        PlateState { x, v }
+    }
+}

@@ -1,0 +1,1 @@
+//! Zenoh bridge: not built yet (see the Zenoh bridge issue).
