@@ -1,0 +1,40 @@
+# The two commands of the README: `make demo` (main job) and `make test` (every test).
+# Both install what they need: the Python venv in .venv (pip's cache lives outside the clone)
+# and the release build of the workspace.
+
+PY      ?= python3
+VENV    := .venv
+VPY     := $(VENV)/bin/python
+CARGO   ?= cargo
+OUT     := out
+
+.PHONY: demo test rust-test py-test build venv lint bench clean-out
+
+build:
+	$(CARGO) build --release --workspace --bins
+
+$(VENV)/.stamp: tests/requirements.txt
+	$(PY) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet -r tests/requirements.txt
+	touch $@
+
+venv: $(VENV)/.stamp
+
+demo: build venv
+	mkdir -p $(OUT)
+	./target/release/clutch-sim open-loop --profile fig6 --out $(OUT)/open_loop.csv
+	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/open_loop.csv $(OUT)/open_loop.png
+	@echo "wrote $(OUT)/open_loop.csv and $(OUT)/open_loop.png"
+
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
+
+rust-test:
+	$(CARGO) test --workspace --all-targets
+
+test: lint rust-test
+
+bench:
+	$(CARGO) bench -p env-core --bench step
