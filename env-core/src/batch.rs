@@ -188,16 +188,16 @@ impl Batch {
     }
 
     /// Runs `f(i, model, state, extra[i])` for every env and stores the states back, in
-    /// parallel over chunks. This is the hook through which controllers and environment logic
+    /// parallel over chunks (`f` may replace the model, e.g. to reset with new parameters). This is the hook through which controllers and environment logic
     /// run inside the batch step at native speed.
     pub fn for_each_mut<T: Send>(
         &mut self,
         extra: &mut [T],
-        f: impl Fn(usize, &PlantModel, &mut PlantState, &mut T) + Sync,
+        f: impl Fn(usize, &mut PlantModel, &mut PlantState, &mut T) + Sync,
     ) {
         assert_eq!(extra.len(), self.len(), "one extra entry per env");
         let n = self.len();
-        let models = &self.models;
+        let models = &mut self.models;
         // Split every column into chunks, then regroup: chunk c gets its slice of each column.
         let n_chunks = n.div_ceil(CHUNK);
         let mut views: Vec<Vec<&mut [f64]>> = (0..n_chunks)
@@ -208,15 +208,22 @@ impl Batch {
                 views[c].push(piece);
             }
         }
-        let run_chunk = |(c, (mut view, extra)): (usize, (Vec<&mut [f64]>, &mut [T]))| {
-            for (j, e) in extra.iter_mut().enumerate() {
-                let i = c * CHUNK + j;
+        type Work<'a, T> = (
+            usize,
+            ((Vec<&'a mut [f64]>, &'a mut [T]), &'a mut [PlantModel]),
+        );
+        let run_chunk = |(c, ((mut view, extra), models)): Work<'_, T>| {
+            for (j, (e, model)) in extra.iter_mut().zip(models.iter_mut()).enumerate() {
                 let mut s = PlantState::read(|k| view[k][j]);
-                f(i, &models[i], &mut s, e);
+                f(c * CHUNK + j, model, &mut s, e);
                 s.write(|k, v| view[k][j] = v);
             }
         };
-        let work = views.into_iter().zip(extra.chunks_mut(CHUNK)).enumerate();
+        let work = views
+            .into_iter()
+            .zip(extra.chunks_mut(CHUNK))
+            .zip(models.chunks_mut(CHUNK))
+            .enumerate();
         match &self.pool {
             Some(pool) if n > CHUNK => {
                 let work: Vec<_> = work.collect();

@@ -13,10 +13,13 @@
 
 pub mod actuator;
 pub mod batch;
+pub mod controller;
 pub mod driveline;
+pub mod env;
 pub mod error;
 pub mod friction;
 pub mod line;
+pub mod metrics;
 pub mod params;
 pub mod plant;
 pub mod plate;
@@ -24,11 +27,15 @@ pub mod profile;
 pub mod randomization;
 pub mod rng;
 pub mod solenoid;
+pub mod spec;
 pub mod table;
 pub mod valve;
 
 pub use batch::{Batch, BatchSnapshot};
+pub use controller::{ControlInput, Controller, ControllerFactory, Sensors};
+pub use env::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Failure, VecEnv};
 pub use error::{Error, Result};
+pub use metrics::EngagementMetrics;
 pub use params::Params;
 pub use plant::{PlantModel, PlantState};
 pub use randomization::Randomization;

@@ -12,6 +12,8 @@
 //! | `engine_torque` [N m] | 50 … 150 | `T_e` |
 //! | `slip_speed` [rad/s] | 150 … 180 | initial slip after the shift |
 //! | `vehicle_mass` [kg] | 1100 … 1700 | `m` (and so `J_w`) |
+//! | `gears` | 2, 3, 4 | engaged gear, uniform over the list (the gear after an upshift) |
+//! | `downshift_probability` | 0.25 | chance that the shift was a downshift: the slip is negative (disc faster than the engine) |
 //!
 //! The draws happen in the order of the table, one uniform number per present range, so a
 //! given seed and index always give the same plant.
@@ -41,6 +43,10 @@ pub struct Randomization {
     pub slip_speed: Option<[f64; 2]>,
     /// Vehicle mass [kg].
     pub vehicle_mass: Option<[f64; 2]>,
+    /// Gears to draw the engaged gear from (1-based), uniformly.
+    pub gears: Option<Vec<usize>>,
+    /// Probability that the shift was a downshift (negative slip), in [0, 1].
+    pub downshift_probability: Option<f64>,
 }
 
 impl Randomization {
@@ -53,6 +59,8 @@ impl Randomization {
             engine_torque: Some([50.0, 150.0]),
             slip_speed: Some([150.0, 180.0]),
             vehicle_mass: Some([1100.0, 1700.0]),
+            gears: Some(vec![2, 3, 4]),
+            downshift_probability: Some(0.25),
         }
     }
 
@@ -65,6 +73,36 @@ impl Randomization {
             ("slip_speed", self.slip_speed),
             ("vehicle_mass", self.vehicle_mass),
         ]
+    }
+
+    /// Checks the ranges and that every corner of them gives valid parameters around `base`
+    /// (so that drawing can never fail later).
+    pub fn validate_against(&self, base: &Params) -> Result<()> {
+        self.validate()?;
+        let ranges = self.ranges();
+        let present: Vec<usize> = (0..ranges.len())
+            .filter(|&k| ranges[k].1.is_some())
+            .collect();
+        let gears = self
+            .gears
+            .clone()
+            .unwrap_or_else(|| vec![base.scenario.gear]);
+        for corner in 0..(1u32 << present.len()) {
+            let pick: Vec<f64> = present
+                .iter()
+                .enumerate()
+                .map(|(b, &k)| ranges[k].1.expect("present")[((corner >> b) & 1) as usize])
+                .collect();
+            for &gear in &gears {
+                for down in [false, true] {
+                    let mut it = pick.iter().copied();
+                    let mut fixed = |r: Option<[f64; 2]>| r.and_then(|_| it.next());
+                    let p = self.apply(base, &mut fixed, gear, down);
+                    p.validate()?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Checks every range: finite, `lo ≤ hi`, and inside physical limits.
@@ -103,6 +141,14 @@ impl Randomization {
                     }
                 }
             }
+            if let Some(g) = &self.gears {
+                if g.is_empty() {
+                    v.fail("gears", "[]", "needs at least one gear");
+                }
+            }
+            if let Some(p) = self.downshift_probability {
+                v.within("downshift_probability", p, 0.0, 1.0);
+            }
         });
         v.finish()
     }
@@ -110,32 +156,67 @@ impl Randomization {
     /// A plant drawn from the ranges around `base`, validated.
     pub fn sample(&self, base: &Params, rng: &mut EnvRng) -> Result<Params> {
         self.validate()?;
-        let mut draw = |r: Option<[f64; 2]>| r.map(|[lo, hi]| lo + (hi - lo) * rng.gen::<f64>());
+        let p = self.draw(base, rng);
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// A plant drawn from the ranges around `base`, without validation: for callers that ran
+    /// [`Randomization::validate_against`] on the same `base` (every draw is then valid).
+    pub fn draw(&self, base: &Params, rng: &mut EnvRng) -> Params {
+        let mut uniform = |r: Option<[f64; 2]>| r.map(|[lo, hi]| lo + (hi - lo) * rng.gen::<f64>());
+        let mut values = Vec::with_capacity(6);
+        for (_, r) in self.ranges() {
+            values.push(uniform(r));
+        }
+        let gear = match &self.gears {
+            Some(g) => g[rng.gen_range(0..g.len())],
+            None => base.scenario.gear,
+        };
+        let down = self
+            .downshift_probability
+            .is_some_and(|p| rng.gen::<f64>() < p);
+        let mut it = values.into_iter();
+        let mut next = |_: Option<[f64; 2]>| it.next().flatten();
+        self.apply(base, &mut next, gear, down)
+    }
+
+    /// Applies drawn values (in table order, `None` for absent ranges) to `base`.
+    fn apply(
+        &self,
+        base: &Params,
+        value: &mut dyn FnMut(Option<[f64; 2]>) -> Option<f64>,
+        gear: usize,
+        downshift: bool,
+    ) -> Params {
         let mut p = base.clone();
-        if let Some(temp) = draw(self.oil_temperature) {
+        if let Some(temp) = value(self.oil_temperature) {
             let dt = temp - REFERENCE_TEMPERATURE;
             p.fluid.kinematic_viscosity *= (-0.025 * dt).exp();
             let beta = 1.0 - 0.004 * dt;
             p.fluid.line_bulk_modulus *= beta;
             p.fluid.chamber_bulk_modulus *= beta;
         }
-        if let Some(s) = draw(self.friction_scale) {
+        if let Some(s) = value(self.friction_scale) {
             p.friction.scale *= s;
         }
-        if let Some(s) = draw(self.clamp_spring_scale) {
+        if let Some(s) = value(self.clamp_spring_scale) {
             p.plate.cushion = p.plate.cushion.scaled(s);
         }
-        if let Some(t) = draw(self.engine_torque) {
+        if let Some(t) = value(self.engine_torque) {
             p.scenario.engine_torque = t;
         }
-        if let Some(w) = draw(self.slip_speed) {
+        if let Some(w) = value(self.slip_speed) {
             p.scenario.slip_speed = w;
         }
-        if let Some(m) = draw(self.vehicle_mass) {
+        if let Some(m) = value(self.vehicle_mass) {
             p.driveline.vehicle_mass = m;
         }
-        p.validate()?;
-        Ok(p)
+        p.scenario.gear = gear;
+        if downshift {
+            p.scenario.slip_speed = -p.scenario.slip_speed.abs();
+        }
+        p
     }
 }
 
@@ -154,6 +235,13 @@ mod tests {
         assert!((50.0..=150.0).contains(&a.scenario.engine_torque));
         assert!((1100.0..=1700.0).contains(&a.driveline.vehicle_mass));
         assert_ne!(a, r.sample(&base, &mut env_rng(7, 4)).unwrap());
+    }
+
+    #[test]
+    fn nominal_ranges_are_valid_everywhere() {
+        Randomization::nominal()
+            .validate_against(&Params::default())
+            .unwrap();
     }
 
     #[test]

@@ -1,0 +1,55 @@
+//! The controller interface: what a baseline (or any native policy) sees and returns.
+//!
+//! Controllers are built from the *nominal* parameters the environment was configured with,
+//! never from the randomised plant they drive: a model-based baseline must cope with the
+//! mismatch, as it would on a real car.
+
+use crate::error::Result;
+use crate::params::Params;
+use crate::plant::PlantState;
+use serde::{Deserialize, Serialize};
+
+/// What a production AMT measures, in SI units (after the configured noise, quantisation and
+/// delay).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Sensors {
+    /// Time since the episode started [s].
+    pub t: f64,
+    /// Bearing position `x_c1` [m].
+    pub x_c1: f64,
+    /// Chamber (line-end) pressure `p_2` [Pa].
+    pub p_2: f64,
+    /// Engine speed `ω_e` [rad/s].
+    pub omega_e: f64,
+    /// Gearbox input-shaft speed `ω_g` [rad/s].
+    pub omega_g: f64,
+    /// Coil current `i_c` [A] applied over the last period.
+    pub i_c: f64,
+}
+
+/// Input of a controller for one control period.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlInput<'a> {
+    /// The measured signals.
+    pub sensors: &'a Sensors,
+    /// The true plant state, only with the `full` observation set (privileged control).
+    pub state: Option<&'a PlantState>,
+}
+
+/// A feedback law giving the coil current each control period.
+pub trait Controller: Send {
+    /// Prepares for a new episode that starts from `sensors`.
+    fn reset(&mut self, sensors: &Sensors);
+    /// Coil current command [A] for the coming period (the environment clips it to the range).
+    fn current(&mut self, input: &ControlInput<'_>) -> f64;
+    /// The clamp-load reference `n_cd` [N] of the last command, if the controller tracks one.
+    fn desired_clamp_load(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// Builds one controller per environment.
+pub trait ControllerFactory: Send + Sync {
+    /// A controller for a plant with nominal parameters `nominal`, run every `control_period` [s].
+    fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>>;
+}
