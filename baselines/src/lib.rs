@@ -1,1 +1,43 @@
-//! Baseline controllers: not built yet (see the baselines issue).
+//! # baselines
+//!
+//! Baseline clutch controllers behind env-core's [`Controller`](env_core::Controller) trait:
+//! the paper's backstepping controller ([`backstepping`]), an open-loop current ramp
+//! ([`ramp`]) and a PI loop on bearing position ([`pi`]); the controller's plant model and
+//! its inversions ([`control_model`]); and [`make_env`], which builds an environment with
+//! the residual mode's baseline resolved by name, so that every front end gets it the same way.
+#![warn(missing_docs)]
+
+pub mod backstepping;
+pub mod control_model;
+pub mod estimator;
+pub mod pi;
+pub mod ramp;
+pub mod trajectory;
+
+use env_core::{ControllerFactory, EnvConfig, Error, Result, VecEnv};
+
+/// Names of the baselines.
+pub const BASELINES: &[&str] = &["backstepping", "ramp", "pi"];
+
+/// The factory of a baseline by name, with default settings.
+pub fn factory(name: &str) -> Result<Box<dyn ControllerFactory>> {
+    match name {
+        "backstepping" => Ok(Box::new(backstepping::BacksteppingFactory::default())),
+        "ramp" => Ok(Box::new(ramp::RampFactory::default())),
+        "pi" => Ok(Box::new(pi::PiFactory::default())),
+        other => Err(Error::input(
+            "controller",
+            format!(
+                "unknown baseline `{other}` (known: {})",
+                BASELINES.join(", ")
+            ),
+        )),
+    }
+}
+
+/// `num_envs` environments of `config`, with the residual baseline `config.residual_controller`.
+pub fn make_env(config: EnvConfig, num_envs: usize, seed: u64) -> Result<VecEnv> {
+    let f = factory(&config.residual_controller)
+        .map_err(|e| Error::input("residual_controller", e.to_string()))?;
+    VecEnv::new(config, num_envs, seed, Some(f.as_ref()))
+}

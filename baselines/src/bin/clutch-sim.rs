@@ -5,7 +5,9 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use env_core::params::{Format, InitialActuator};
 use env_core::profile::{simulate_open_loop, CurrentProfile};
-use env_core::{Error, Params, PlantState};
+use env_core::{
+    ActionMode, AutoReset, EnvConfig, EpisodeSummary, Error, Params, PlantState, Randomization,
+};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -51,6 +53,50 @@ enum Command {
         #[arg(long, default_value = "-")]
         out: String,
     },
+    /// Run one engagement with a baseline controller; print its metrics as JSON and write the
+    /// trajectory (the open-loop columns plus `n_cd` [N], the clamp-load reference, empty
+    /// where the controller has none).
+    Engage {
+        /// Baseline controller.
+        #[arg(long, value_enum, default_value_t = ControllerArg::Backstepping)]
+        controller: ControllerArg,
+        /// Parameter file (.toml or .json); missing fields keep their defaults.
+        #[arg(long)]
+        params: Option<PathBuf>,
+        /// Environment config file (JSON, the fields of env_core::EnvConfig); `--params`
+        /// overrides its `params`.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Seed of the env's generator (randomisation, sensor noise).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Draw the plant from the nominal randomisation ranges.
+        #[arg(long)]
+        randomize: bool,
+        /// Initial actuator state.
+        #[arg(long, value_enum, default_value_t = InitialArg::Open)]
+        initial: InitialArg,
+        /// Output CSV file for the trajectory (none if absent).
+        #[arg(long)]
+        out: Option<String>,
+    },
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ControllerArg {
+    Backstepping,
+    Ramp,
+    Pi,
+}
+
+impl ControllerArg {
+    fn name(self) -> &'static str {
+        match self {
+            ControllerArg::Backstepping => "backstepping",
+            ControllerArg::Ramp => "ramp",
+            ControllerArg::Pi => "pi",
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -119,11 +165,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
         } => {
             let mut p = load_params(params.as_ref())?;
-            p.scenario.initial_actuator = match initial {
-                InitialArg::Closed => InitialActuator::Closed,
-                InitialArg::Open => InitialActuator::Open,
-                InitialArg::KissPoint => InitialActuator::KissPoint,
-            };
+            p.scenario.initial_actuator = initial.actuator();
             let profile = if env_core::profile::BUILTIN_PROFILES.contains(&profile.as_str()) {
                 CurrentProfile::builtin(&profile)?
             } else {
@@ -138,23 +180,106 @@ fn run(cli: Cli) -> Result<(), Error> {
             let states = simulate_open_loop(p, &profile, period, duration)?;
             write_csv(&out, &states)
         }
+        Command::Engage {
+            controller,
+            params,
+            config,
+            seed,
+            randomize,
+            initial,
+            out,
+        } => {
+            let mut cfg = match &config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+                        path: path.display().to_string(),
+                        source,
+                    })?;
+                    EnvConfig::from_json(&text)
+                        .map_err(|e| Error::input(path.display().to_string(), e.to_string()))?
+                }
+                None => EnvConfig::default(),
+            };
+            if params.is_some() {
+                cfg.params = load_params(params.as_ref())?;
+            }
+            cfg.params.scenario.initial_actuator = initial.actuator();
+            if randomize {
+                cfg.randomization = Randomization::nominal();
+            }
+            cfg.action_mode = ActionMode::Residual;
+            cfg.residual_controller = controller.name().into();
+            cfg.autoreset = AutoReset::Disabled;
+            cfg.threads = 1;
+            let (summary, states, refs) = engage(cfg, seed)?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&summary).expect("summary serialises")
+            );
+            if let Some(out) = out {
+                write_csv_with(&out, &states, Some(&refs))?;
+            }
+            Ok(())
+        }
+    }
+}
+
+impl InitialArg {
+    fn actuator(self) -> InitialActuator {
+        match self {
+            InitialArg::Closed => InitialActuator::Closed,
+            InitialArg::Open => InitialActuator::Open,
+            InitialArg::KissPoint => InitialActuator::KissPoint,
+        }
+    }
+}
+
+/// Runs one engagement; returns the summary, the states and the clamp-load references.
+fn engage(
+    config: EnvConfig,
+    seed: u64,
+) -> Result<(EpisodeSummary, Vec<PlantState>, Vec<Option<f64>>), Error> {
+    let mut env = baselines::make_env(config, 1, seed)?;
+    let mut states = vec![env.batch().state(0)];
+    let mut refs = vec![None];
+    loop {
+        env.step(&[0.0])?;
+        states.push(env.batch().state(0));
+        refs.push(env.clamp_load_refs().next().flatten());
+        if let Some(summary) = env.summaries().next().flatten() {
+            return Ok((*summary, states, refs));
+        }
     }
 }
 
 fn write_csv(out: &str, states: &[PlantState]) -> Result<(), Error> {
+    write_csv_with(out, states, None)
+}
+
+fn write_csv_with(
+    out: &str,
+    states: &[PlantState],
+    refs: Option<&[Option<f64>]>,
+) -> Result<(), Error> {
     let index: Vec<usize> = COLUMNS
         .iter()
         .map(|c| PlantState::index_of(c).expect("CSV column is a state variable"))
         .collect();
     let mut text = COLUMNS.join(",");
+    if refs.is_some() {
+        text.push_str(",n_cd");
+    }
     text.push('\n');
-    for s in states {
+    for (j, s) in states.iter().enumerate() {
         let mut values = vec![0.0; PlantState::LEN];
         s.write(|k, v| values[k] = v);
-        let row: Vec<String> = index
+        let mut row: Vec<String> = index
             .iter()
             .map(|&k| format!("{:.9e}", values[k]))
             .collect();
+        if let Some(r) = refs {
+            row.push(r[j].map_or(String::new(), |v| format!("{v:.9e}")));
+        }
         text.push_str(&row.join(","));
         text.push('\n');
     }

@@ -1,0 +1,233 @@
+//! The paper's backstepping controller (MODEL.md eqs. 19-29).
+//!
+//! Reference: an approach in bearing position (open → kiss point), then the clamp-load ramp
+//! `n_cd(t)` ([`crate::trajectory`]). During the ramp, `n_cd → x_c2d` [19] → bearing force
+//! `f_bd` holding it (plate at rest) → `x_c1d` by inverting the mean Belleville curve [20] on
+//! the branch nearest to the measured position; derivatives by the chain rule through the
+//! analytic `ṅ_cd, n̈_cd`. Then three loops:
+//!
+//! - position [21]: `e_x = x_c1 − x_c1d`, `v_c1d = ẋ_c1d − k_x·e_x`;
+//! - velocity [24], derived with the *velocity* error (the printed eq. 24 uses the position
+//!   error, which does not give the claimed error dynamics [25]):
+//!   `p_2cd = (m_c1·(v̇_c1d − k_v·e_v − λ·e_x) + b_c1·v_c1 + f̂_b)/A_c`, with
+//!   `λ = k_x·k_v` weighting `e_x` in `V = ½λe_x² + ½e_v²`, so `V̇ = −λk_x e_x² − k_v e_v²`;
+//!   `f̂_b` is the mean curve (eq. 18) plus the half band in the direction of `v_c1d`, which
+//!   compensates the hysteresis (a departure from the paper's control model: without it the
+//!   band, ±2 bar of chamber pressure, holds the bearing against the small inertial forces
+//!   the loop commands);
+//! - pressure [27]: `q_2cd = V/β·(ṗ_2cd − k_p·e_p − (m_c1·k_v²/A_c)·e_v) + A_c·v_c1d`, where
+//!   `ṗ_2cd` is the analytic feed-forward part `(m_c1·x⃛_c1d + b_c1·ẍ_c1d + f_b'·ẋ_c1d)/A_c`.
+//!   The paper cancels the piston flow with the measured `A_c·v_c1`; we feed the *desired*
+//!   `A_c·v_c1d` forward instead. With the measured velocity every litre the piston needs
+//!   must come from the pressure term, whose gain `V/β·k_p` is tiny (`V/β` ≈ 1.6·10⁻¹⁴ m³/Pa)
+//!   and cannot grow past `k_p·T < 1` in a loop sampled every `T`; with the desired velocity
+//!   the valve flow moves the piston at the speed the position loop asks for (the classical
+//!   flow control of a hydraulic cylinder), and the pressure term only trims;
+//!
+//! then the pipeline inverse → `(q_1d, p_1d)`, the orifice inverse → `x_vd` [29] and the
+//! static spool with flow force → `i_cd` [17], saturated to the current range. Once the ramp
+//! is complete the valve dumps (minimum current), which holds the full clamp load.
+//!
+//! Signals: the bearing position and chamber pressure are measured; the bearing velocity is
+//! taken from the true state with the `full` observation set, otherwise estimated by
+//! [`crate::estimator::VelocityObserver`] from the position. The line flows and `p_1` are not
+//! needed: the pipeline inverse works from the reference.
+
+use crate::control_model::ControlModel;
+use crate::estimator::VelocityObserver;
+use crate::trajectory::Transition;
+use env_core::{ControlInput, Controller, ControllerFactory, Params, Result, Sensors};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the backstepping baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BacksteppingConfig {
+    /// Duration of the approach from the initial bearing position to the kiss point [s].
+    pub approach_time: f64,
+    /// Duration of the clamp-load ramp from 0 to the full load [s].
+    pub ramp_time: f64,
+    /// `k_x` [1/s], position loop gain.
+    pub k_x: f64,
+    /// `k_v` [1/s], velocity loop gain.
+    pub k_v: f64,
+    /// `k_p` [1/s], pressure loop gain.
+    pub k_p: f64,
+    /// Bandwidth of the velocity observer [rad/s].
+    pub observer_bandwidth: f64,
+    /// Valve flow below which the dead-zone inverse is linear [m³/s].
+    pub dead_zone_blend: f64,
+    /// Desired bearing speed at which the hysteresis compensation is complete [m/s].
+    pub hysteresis_speed: f64,
+}
+
+impl Default for BacksteppingConfig {
+    fn default() -> Self {
+        Self {
+            approach_time: 0.12,
+            ramp_time: 0.3,
+            k_x: 40.0,
+            k_v: 120.0,
+            k_p: 300.0,
+            observer_bandwidth: 250.0,
+            dead_zone_blend: 1e-8,
+            hysteresis_speed: 1e-3,
+        }
+    }
+}
+
+/// The references of one control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    /// `x_c1d, ẋ_c1d, ẍ_c1d, x⃛_c1d`.
+    pub position: [f64; 4],
+    /// `n_cd` [N] during the ramp.
+    pub clamp_load: Option<f64>,
+}
+
+/// The backstepping controller of one env.
+#[derive(Debug, Clone)]
+pub struct Backstepping {
+    cfg: BacksteppingConfig,
+    model: ControlModel,
+    observer: VelocityObserver,
+    approach: Transition,
+    ramp: Transition,
+    last_ref: Option<f64>,
+}
+
+impl Backstepping {
+    /// A controller for nominal `params` run every `period` [s].
+    pub fn new(params: &Params, period: f64, cfg: BacksteppingConfig) -> Self {
+        let model = ControlModel::new(params);
+        let full = model.plate().clamp_load(model.plate().equilibrium(0.0));
+        Self {
+            observer: VelocityObserver::new(cfg.observer_bandwidth, period),
+            approach: Transition {
+                start: 0.0,
+                duration: cfg.approach_time,
+                from: 0.0,
+                to: 0.0,
+            },
+            ramp: Transition {
+                start: cfg.approach_time,
+                duration: cfg.ramp_time,
+                from: 0.0,
+                to: full,
+            },
+            model,
+            cfg,
+            last_ref: None,
+        }
+    }
+
+    /// The controller's plant model.
+    pub fn model(&self) -> &ControlModel {
+        &self.model
+    }
+
+    /// Bearing position of the kiss point on the mean curve [m].
+    pub fn kiss_position(&self) -> f64 {
+        let (f, _) = self.model.bearing_force_for_load(0.0);
+        self.model.invert_belleville(f, 0.0).unwrap_or(0.0)
+    }
+
+    /// References at time `t` with the bearing at `x` [m] (for the branch choice).
+    pub fn reference(&self, t: f64, x: f64) -> Reference {
+        if t < self.approach.end() {
+            return Reference {
+                position: self.approach.eval(t),
+                clamp_load: None,
+            };
+        }
+        let [n, dn, ddn, _] = self.ramp.eval(t);
+        let (f, df_dn) = self.model.bearing_force_for_load(n);
+        let xd = self.model.invert_belleville(f, x).unwrap_or(0.0);
+        let [_, b1, b2] = self.model.belleville.eval(xd);
+        let b1 = if b1.abs() < 1e3 {
+            1e3f64.copysign(b1)
+        } else {
+            b1
+        };
+        let (df, ddf) = (df_dn * dn, df_dn * ddn);
+        let v = df / b1;
+        let a = (ddf - b2 * v * v) / b1;
+        Reference {
+            position: [xd, v, a, 0.0],
+            clamp_load: Some(n),
+        }
+    }
+}
+
+impl Controller for Backstepping {
+    fn reset(&mut self, sensors: &Sensors) {
+        self.observer.reset(sensors.x_c1);
+        self.approach = Transition {
+            start: 0.0,
+            duration: self.cfg.approach_time,
+            from: sensors.x_c1,
+            to: self.kiss_position(),
+        };
+        self.last_ref = None;
+    }
+
+    fn current(&mut self, input: &ControlInput<'_>) -> f64 {
+        let s = input.sensors;
+        let v_est = self.observer.update(s.x_c1);
+        let p = &self.model.params;
+        let i_min = p.solenoid.current_min;
+        if s.t >= self.ramp.end() {
+            self.last_ref = Some(self.ramp.to);
+            return i_min;
+        }
+        let v = input.state.map_or(v_est, |st| st.v_c1);
+        let x = s.x_c1;
+        let r = self.reference(s.t, x);
+        self.last_ref = r.clamp_load;
+        let [xd, dxd, ddxd, dddxd] = r.position;
+        let a = &p.actuator;
+        let (m, b, area) = (a.bearing_mass, a.bearing_damping, a.piston_area);
+        let (kx, kv, kp) = (self.cfg.k_x, self.cfg.k_v, self.cfg.k_p);
+        // Position and velocity loops.
+        let e_x = x - xd;
+        let v_d = dxd - kx * e_x;
+        let e_v = v - v_d;
+        let dv_d = ddxd - kx * (v - dxd);
+        // Belleville force: the mean curve plus the hysteresis band in the direction the
+        // bearing is asked to move (the band acts like dry friction, ±143 N at 9 mm, far
+        // more than the bearing's inertial forces, so the mean curve alone leaves it stuck).
+        let [f_mean, _, _] = self.model.belleville.eval(x);
+        let direction = (v_d / self.cfg.hysteresis_speed).clamp(-1.0, 1.0);
+        let f_b = f_mean + direction * self.model.half_band(x);
+        let p_2d = (m * (dv_d - kv * e_v - kx * kv * e_x) + b * v + f_b) / area;
+        // Pressure loop.
+        let [_, f_b1, _] = self.model.belleville.eval(xd);
+        let dp_2d = (m * dddxd + b * ddxd + f_b1 * dxd) / area;
+        let e_p = s.p_2 - p_2d;
+        let volume = a.dead_volume + area * x.max(0.0);
+        let beta = p.fluid.chamber_bulk_modulus;
+        let q_2d = volume / beta * (dp_2d - kp * e_p - m * kv * kv / area * e_v) + area * v_d;
+        // Pipeline, orifice and spool inverses.
+        let (q_1d, p_1d) = self.model.invert_line(q_2d, s.p_2, dp_2d);
+        let x_vd = self
+            .model
+            .invert_orifice(q_1d, p_1d, self.cfg.dead_zone_blend);
+        self.model
+            .current_for_spool(x_vd, p_1d)
+            .clamp(i_min, p.solenoid.current_max)
+    }
+
+    fn desired_clamp_load(&self) -> Option<f64> {
+        self.last_ref
+    }
+}
+
+/// Builds [`Backstepping`] controllers.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BacksteppingFactory(pub BacksteppingConfig);
+
+impl ControllerFactory for BacksteppingFactory {
+    fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>> {
+        Ok(Box::new(Backstepping::new(nominal, control_period, self.0)))
+    }
+}
