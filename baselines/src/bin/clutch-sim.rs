@@ -234,11 +234,11 @@ impl InitialArg {
     }
 }
 
-/// Runs one engagement; returns the summary, the states and the clamp-load references.
-fn engage(
-    config: EnvConfig,
-    seed: u64,
-) -> Result<(EpisodeSummary, Vec<PlantState>, Vec<Option<f64>>), Error> {
+/// One engagement: its summary, the states and the clamp-load references of each period.
+type Engagement = (EpisodeSummary, Vec<PlantState>, Vec<Option<f64>>);
+
+/// Runs one engagement with the residual baseline and zero action.
+fn engage(config: EnvConfig, seed: u64) -> Result<Engagement, Error> {
     let mut env = baselines::make_env(config, 1, seed)?;
     let mut states = vec![env.batch().state(0)];
     let mut refs = vec![None];
