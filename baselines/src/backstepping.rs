@@ -36,7 +36,7 @@
 use crate::control_model::ControlModel;
 use crate::estimator::VelocityObserver;
 use crate::trajectory::Transition;
-use env_core::{ControlInput, Controller, ControllerFactory, Params, Result, Sensors};
+use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the backstepping baseline.
@@ -83,6 +83,16 @@ pub struct Reference {
     pub position: [f64; 4],
     /// `n_cd` [N] during the ramp.
     pub clamp_load: Option<f64>,
+}
+
+/// What [`Backstepping`] changes while it runs (its snapshot).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BacksteppingState {
+    observer: (f64, f64),
+    approach_from: f64,
+    approach_to: f64,
+    last_ref: Option<f64>,
 }
 
 /// The backstepping controller of one env.
@@ -219,6 +229,26 @@ impl Controller for Backstepping {
 
     fn desired_clamp_load(&self) -> Option<f64> {
         self.last_ref
+    }
+
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::to_value(BacksteppingState {
+            observer: self.observer.state(),
+            approach_from: self.approach.from,
+            approach_to: self.approach.to,
+            last_ref: self.last_ref,
+        })
+        .expect("state serialises")
+    }
+
+    fn restore(&mut self, state: &serde_json::Value) -> Result<()> {
+        let s: BacksteppingState = serde_json::from_value(state.clone())
+            .map_err(|e| Error::input("snapshot.controller", format!("backstepping state: {e}")))?;
+        self.observer.set_state(s.observer);
+        self.approach.from = s.approach_from;
+        self.approach.to = s.approach_to;
+        self.last_ref = s.last_ref;
+        Ok(())
     }
 }
 

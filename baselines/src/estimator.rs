@@ -30,6 +30,17 @@ impl VelocityObserver {
         self.v = 0.0;
     }
 
+    /// The estimates `(x̂ [m], v̂ [m/s])`, for controller snapshots.
+    pub fn state(&self) -> (f64, f64) {
+        (self.x, self.v)
+    }
+
+    /// Sets the estimates `(x̂, v̂)` of [`VelocityObserver::state`].
+    pub fn set_state(&mut self, (x, v): (f64, f64)) {
+        self.x = x;
+        self.v = v;
+    }
+
     /// Feeds a measurement [m]; returns the velocity estimate [m/s].
     pub fn update(&mut self, x: f64) -> f64 {
         let w = self.bandwidth;

@@ -10,6 +10,7 @@
 pub mod backstepping;
 pub mod control_model;
 pub mod estimator;
+pub mod evaluation;
 pub mod pi;
 pub mod ramp;
 pub mod trajectory;

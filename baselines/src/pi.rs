@@ -8,7 +8,7 @@
 
 use crate::control_model::ControlModel;
 use crate::trajectory::Transition;
-use env_core::{ControlInput, Controller, ControllerFactory, Params, Result, Sensors};
+use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the PI loop.
@@ -37,6 +37,14 @@ impl Default for PiConfig {
             blend: 0.02,
         }
     }
+}
+
+/// What [`Pi`] changes while it runs (its snapshot).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PiState {
+    approach_from: f64,
+    integral: f64,
 }
 
 /// The PI loop of one env.
@@ -111,6 +119,22 @@ impl Controller for Pi {
             self.integral += e * self.period;
         }
         out
+    }
+
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::to_value(PiState {
+            approach_from: self.approach.from,
+            integral: self.integral,
+        })
+        .expect("state serialises")
+    }
+
+    fn restore(&mut self, state: &serde_json::Value) -> Result<()> {
+        let s: PiState = serde_json::from_value(state.clone())
+            .map_err(|e| Error::input("snapshot.controller", format!("PI state: {e}")))?;
+        self.approach.from = s.approach_from;
+        self.integral = s.integral;
+        Ok(())
     }
 }
 

@@ -1,7 +1,7 @@
 //! Open-loop current ramp, the simplest baseline: from the current at the dump edge of the
 //! dead zone (the valve just starts to release oil) linearly down to the minimum current.
 
-use env_core::{ControlInput, Controller, ControllerFactory, Params, Result, Sensors};
+use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the ramp.
@@ -50,6 +50,22 @@ impl Controller for Ramp {
     fn current(&mut self, input: &ControlInput<'_>) -> f64 {
         let tau = (input.sensors.t / self.duration).clamp(0.0, 1.0);
         self.start + (self.end - self.start) * tau
+    }
+
+    /// The ramp has no state: `null`.
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+
+    fn restore(&mut self, state: &serde_json::Value) -> Result<()> {
+        if state.is_null() {
+            Ok(())
+        } else {
+            Err(Error::input(
+                "snapshot.controller",
+                "the ramp's state is null",
+            ))
+        }
     }
 }
 

@@ -1,8 +1,8 @@
 //! Engagement metrics (MODEL.md §5), accumulated per episode from one sample per control
 //! period, so that every front end reports the same numbers.
 //!
-//! - **lock-up**: `|ω_rel| < ω_lock` held for `t_hold`; engagement time = start of the first
-//!   held lock (episode time).
+//! - **lock-up**: `|ω_rel| < ω_lock` held for `t_hold`; engagement time = the first sample
+//!   time of the first held lock (episode time, so a multiple of the control period).
 //! - **dissipated energy**: `∫|T_c·ω_rel|dt` [J] (from the plant's sub-step ledger).
 //! - **acceleration and jerk**: `a = r_w·ω̇_w` with `ω̇_w` from the plant's right-hand side,
 //!   low-passed by a first-order filter of time constant [`JERK_FILTER_TIME`] (the driveline's
@@ -92,8 +92,8 @@ pub struct EngagementMetrics {
     pub duration: f64,
 }
 
-/// Accumulates [`EngagementMetrics`] sample by sample.
-#[derive(Debug, Clone, PartialEq)]
+/// Accumulates [`EngagementMetrics`] sample by sample (serialisable for environment snapshots).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MetricsAccumulator {
     criteria: LockCriteria,
     period: f64,
@@ -203,8 +203,8 @@ impl MetricsAccumulator {
             return;
         }
         if s.slip.abs() < c.slip_threshold {
-            // The lock starts at the beginning of this period.
-            let start = *self.lock_start.get_or_insert(s.t - self.period);
+            // The lock starts at the first sample that sees it.
+            let start = *self.lock_start.get_or_insert(s.t);
             if s.t - start >= c.hold_time - 1e-9 {
                 self.lock_time = Some(start);
                 self.wheel_at_lock = s.omega_w;
@@ -248,12 +248,11 @@ impl MetricsAccumulator {
     }
 }
 
-/// Mean of the samples with `lo ≤ t < hi` (sample times mark the ends of their periods,
-/// so a sample at `t` covers `(t − T, t]`).
+/// Mean of the samples with `lo ≤ t < hi`.
 fn mean_in(samples: &VecDeque<(f64, f64)>, lo: f64, hi: f64) -> Option<f64> {
     let (sum, n) = samples
         .iter()
-        .filter(|&&(t, _)| t > lo + 1e-9 && t <= hi + 1e-9)
+        .filter(|&&(t, _)| t >= lo - 1e-9 && t < hi - 1e-9)
         .fold((0.0, 0usize), |(s, n), &(_, a)| (s + a, n + 1));
     (n > 0).then(|| sum / n as f64)
 }

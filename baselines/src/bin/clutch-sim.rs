@@ -80,9 +80,25 @@ enum Command {
         #[arg(long)]
         out: Option<String>,
     },
+    /// Run every baseline on the nominal plant and on N randomised plants (nominal ranges)
+    /// and print Markdown tables of success rates and metrics (mean / median / p95).
+    Compare {
+        /// Number of randomised plants.
+        #[arg(long, default_value_t = 200)]
+        n: usize,
+        /// Seed of the randomised set.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Initial actuator state.
+        #[arg(long, value_enum, default_value_t = InitialArg::Open)]
+        initial: InitialArg,
+        /// Also write the reports as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 enum ControllerArg {
     Backstepping,
     Ramp,
@@ -218,6 +234,40 @@ fn run(cli: Cli) -> Result<(), Error> {
             );
             if let Some(out) = out {
                 write_csv_with(&out, &states, Some(&refs))?;
+            }
+            Ok(())
+        }
+        Command::Compare {
+            n,
+            seed,
+            initial,
+            json,
+        } => {
+            use baselines::evaluation::{markdown_table, run_baseline, Report};
+            let mut nominal = EnvConfig::default();
+            nominal.params.scenario.initial_actuator = initial.actuator();
+            nominal.threads = 0;
+            let mut randomized = nominal.clone();
+            randomized.randomization = Randomization::nominal();
+            let mut all = Vec::new();
+            for (title, cfg, count) in [
+                ("nominal plant", &nominal, 1),
+                ("randomised plants", &randomized, n),
+            ] {
+                let mut reports = Vec::new();
+                for &name in baselines::BASELINES {
+                    let episodes = run_baseline(cfg.clone(), name, count, seed)?;
+                    reports.push((name, Report::of(&episodes)));
+                }
+                println!("### {title}\n\n{}", markdown_table(&reports));
+                all.push((title, reports));
+            }
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&all).expect("reports serialise");
+                std::fs::write(&path, text).map_err(|source| Error::Io {
+                    path: path.display().to_string(),
+                    source,
+                })?;
             }
             Ok(())
         }
