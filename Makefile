@@ -23,9 +23,11 @@ venv: $(VENV)/.stamp
 
 demo: build venv
 	mkdir -p $(OUT)
+	./target/release/clutch-sim engage --controller backstepping --out $(OUT)/engagement.csv
+	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/engagement.csv $(OUT)/engagement.png
 	./target/release/clutch-sim open-loop --profile fig6 --out $(OUT)/open_loop.csv
 	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/open_loop.csv $(OUT)/open_loop.png
-	@echo "wrote $(OUT)/open_loop.csv and $(OUT)/open_loop.png"
+	@echo "wrote $(OUT)/engagement.{csv,png} and $(OUT)/open_loop.{csv,png}"
 
 lint:
 	$(CARGO) fmt --all -- --check

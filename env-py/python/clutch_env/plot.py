@@ -19,7 +19,9 @@ def read_csv(path: str) -> dict[str, list[float]]:
         rows = list(csv.DictReader(f))
     if not rows:
         raise ValueError(f"{path}: no rows")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    # Empty cells (e.g. n_cd while the controller has no clamp-load reference) become NaN,
+    # which matplotlib leaves out of the line.
+    return {k: [float(r[k]) if r[k] != "" else float("nan") for r in rows] for k in rows[0]}
 
 
 def plot_trajectory(traj: Mapping[str, Sequence[float]], path: str, title: str = "") -> None:
