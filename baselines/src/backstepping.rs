@@ -35,7 +35,7 @@
 
 use crate::control_model::ControlModel;
 use crate::estimator::VelocityObserver;
-use crate::trajectory::Transition;
+use crate::trajectory::{Shape, Transition};
 use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +47,8 @@ pub struct BacksteppingConfig {
     pub approach_time: f64,
     /// Duration of the clamp-load ramp from 0 to the full load [s].
     pub ramp_time: f64,
+    /// Shape of the approach and of the clamp-load ramp.
+    pub shape: Shape,
     /// `k_x` [1/s], position loop gain.
     pub k_x: f64,
     /// `k_v` [1/s], velocity loop gain.
@@ -66,6 +68,7 @@ impl Default for BacksteppingConfig {
         Self {
             approach_time: 0.12,
             ramp_time: 0.3,
+            shape: Shape::Septic,
             k_x: 40.0,
             k_v: 120.0,
             k_p: 300.0,
@@ -118,12 +121,14 @@ impl Backstepping {
                 duration: cfg.approach_time,
                 from: 0.0,
                 to: 0.0,
+                shape: cfg.shape,
             },
             ramp: Transition {
                 start: cfg.approach_time,
                 duration: cfg.ramp_time,
                 from: 0.0,
                 to: full,
+                shape: cfg.shape,
             },
             model,
             cfg,
@@ -177,6 +182,7 @@ impl Controller for Backstepping {
             duration: self.cfg.approach_time,
             from: sensors.x_c1,
             to: self.kiss_position(),
+            shape: self.cfg.shape,
         };
         self.last_ref = None;
     }

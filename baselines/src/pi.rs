@@ -7,7 +7,7 @@
 //! linearly over `blend` [A] of action) and the integrator frozen while the output saturates.
 
 use crate::control_model::ControlModel;
-use crate::trajectory::Transition;
+use crate::trajectory::{Shape, Transition};
 use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
@@ -81,6 +81,7 @@ impl Pi {
                 duration: cfg.approach_time,
                 from: 0.0,
                 to: kiss,
+                shape: Shape::Septic,
             },
             integral: 0.0,
         }
@@ -95,6 +96,7 @@ impl Pi {
                 duration: self.cfg.ramp_time,
                 from: self.kiss,
                 to: 0.0,
+                shape: Shape::Septic,
             }
             .eval(t)[0]
         }

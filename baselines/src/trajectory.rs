@@ -9,23 +9,50 @@
 
 use serde::{Deserialize, Serialize};
 
-/// `(s, ṡ, s̈, s⃛)` of the septic smoothstep at `τ` (clamped to [0, 1]), per unit `τ`.
-pub fn smoothstep(tau: f64) -> [f64; 4] {
+/// Shape of a smooth transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// `3τ² − 2τ³`: C¹.
+    Cubic,
+    /// `10τ³ − 15τ⁴ + 6τ⁵`: C².
+    Quintic,
+    /// `35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷`: C³.
+    #[default]
+    Septic,
+}
+
+impl Shape {
+    /// Polynomial coefficients of `s(τ)`, lowest power first.
+    fn coefficients(self) -> &'static [f64] {
+        match self {
+            Shape::Cubic => &[0.0, 0.0, 3.0, -2.0],
+            Shape::Quintic => &[0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+            Shape::Septic => &[0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0],
+        }
+    }
+}
+
+/// `(s, ṡ, s̈, s⃛)` of the smoothstep `shape` at `τ` (clamped to [0, 1]), per unit `τ`.
+pub fn smoothstep(shape: Shape, tau: f64) -> [f64; 4] {
     if tau <= 0.0 {
         return [0.0; 4];
     }
     if tau >= 1.0 {
         return [1.0, 0.0, 0.0, 0.0];
     }
-    let t = tau;
-    let t2 = t * t;
-    let t3 = t2 * t;
-    [
-        t2 * t2 * (35.0 - 84.0 * t + 70.0 * t2 - 20.0 * t3),
-        t3 * (140.0 - 420.0 * t + 420.0 * t2 - 140.0 * t3),
-        t2 * (420.0 - 1680.0 * t + 2100.0 * t2 - 840.0 * t3),
-        t * (840.0 - 5040.0 * t + 8400.0 * t2 - 4200.0 * t3),
-    ]
+    let c = shape.coefficients();
+    let mut out = [0.0; 4];
+    for (d, o) in out.iter_mut().enumerate() {
+        // d-th derivative of Σ c_k τ^k, by Horner on the falling-factorial coefficients.
+        let mut acc = 0.0;
+        for k in (d..c.len()).rev() {
+            let falling: f64 = (0..d).map(|j| (k - j) as f64).product();
+            acc = acc * tau + c[k] * falling;
+        }
+        *o = acc;
+    }
+    out
 }
 
 /// A smooth transition from `from` to `to` over `[start, start + duration]`.
@@ -39,12 +66,14 @@ pub struct Transition {
     pub from: f64,
     /// Final value.
     pub to: f64,
+    /// Shape.
+    pub shape: Shape,
 }
 
 impl Transition {
     /// `(y, ẏ, ÿ, y⃛)` at time `t`.
     pub fn eval(&self, t: f64) -> [f64; 4] {
-        let s = smoothstep((t - self.start) / self.duration);
+        let s = smoothstep(self.shape, (t - self.start) / self.duration);
         let d = self.to - self.from;
         let k = 1.0 / self.duration;
         [
@@ -67,26 +96,33 @@ mod tests {
 
     #[test]
     fn derivatives_match_finite_differences() {
-        let tr = Transition {
-            start: 0.1,
-            duration: 0.3,
-            from: 2.0,
-            to: -1.0,
-        };
-        let h = 1e-6;
-        for k in 1..40 {
-            let t = 0.1 + 0.3 * k as f64 / 40.0;
-            let (a, b) = (tr.eval(t - h), tr.eval(t + h));
-            let y = tr.eval(t);
-            for d in 0..3 {
-                let fd = (b[d] - a[d]) / (2.0 * h);
-                assert!(
-                    (fd - y[d + 1]).abs() < 1e-5 * (1.0 + y[d + 1].abs()),
-                    "d{d} at {t}"
-                );
+        for shape in [Shape::Cubic, Shape::Quintic, Shape::Septic] {
+            let tr = Transition {
+                start: 0.1,
+                duration: 0.3,
+                from: 2.0,
+                to: -1.0,
+                shape,
+            };
+            let h = 1e-6;
+            for k in 1..40 {
+                let t = 0.1 + 0.3 * k as f64 / 40.0;
+                let (a, b) = (tr.eval(t - h), tr.eval(t + h));
+                let y = tr.eval(t);
+                for d in 0..3 {
+                    let fd = (b[d] - a[d]) / (2.0 * h);
+                    let tol = 1e-5 * (1.0 + y[d + 1].abs());
+                    assert!((fd - y[d + 1]).abs() < tol, "{shape:?} d{d} at {t}");
+                }
             }
+            assert_eq!(tr.eval(0.0)[0], 2.0);
+            assert_eq!(tr.eval(1.0), [-1.0, 0.0, 0.0, 0.0]);
+            // Continuous at the end: s → 1 and ṡ → 0 from inside.
+            let end = smoothstep(shape, 1.0 - 1e-9);
+            assert!(
+                (end[0] - 1.0).abs() < 1e-6 && end[1].abs() < 1e-6,
+                "{shape:?} {end:?}"
+            );
         }
-        assert_eq!(tr.eval(0.0)[0], 2.0);
-        assert_eq!(tr.eval(1.0), [-1.0, 0.0, 0.0, 0.0]);
     }
 }
