@@ -23,7 +23,9 @@ fn env_step(c: &mut Criterion) {
                 let actions = vec![0.0f32; n];
                 group.throughput(Throughput::Elements(n as u64));
                 let id = BenchmarkId::new(format!("{mode:?}/threads={threads}"), n);
-                group.bench_function(id, |b| b.iter(|| env.step(&actions).expect("valid actions")));
+                group.bench_function(id, |b| {
+                    b.iter(|| env.step(&actions).expect("valid actions"))
+                });
             }
         }
     }

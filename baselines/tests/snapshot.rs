@@ -100,7 +100,7 @@ fn refused_restore_changes_nothing() {
     let cfg = config(ActionMode::Residual, "pi", AutoReset::NextStep);
     let mut a = baselines::make_env(cfg.clone(), N, 1).unwrap();
     for k in 0..10 {
-        a.step(&vec![action(k, 0); N]).unwrap();
+        a.step(&[action(k, 0); N]).unwrap();
     }
     let snap = a.snapshot();
     let before = outputs(&a);
@@ -120,7 +120,7 @@ fn refused_restore_changes_nothing() {
     let bad = EnvSnapshot::from_json(&json.to_string()).unwrap();
     let mut c = baselines::make_env(cfg, N, 1).unwrap();
     for k in 0..10 {
-        c.step(&vec![action(k, 0); N]).unwrap();
+        c.step(&[action(k, 0); N]).unwrap();
     }
     let c_snap = c.snapshot();
     assert!(c.restore(&bad).is_err());

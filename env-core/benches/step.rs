@@ -18,8 +18,9 @@ const PERIOD: f64 = 1e-3;
 const CURRENT: f64 = 0.5;
 /// Periods per episode before every env is reset (outside the timed region). Episodes are
 /// short in use (engagement + settle window ≈ 1 s); without resets the hydraulic states of a
-/// closed clutch decay into subnormal floats after ≈ 10 s simulated, and a step then costs
-/// ≈ 18× more, which would measure that pathology instead of the stepping (see BENCHMARKS.md).
+/// closed clutch decay into subnormal floats after ≈ 10-20 s simulated, and a step then costs
+/// roughly 20× more, which would measure that pathology instead of the stepping (see
+/// BENCHMARKS.md).
 const EPISODE: u64 = 1000;
 
 fn batch_step(c: &mut Criterion) {

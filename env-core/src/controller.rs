@@ -46,6 +46,20 @@ pub trait Controller: Send {
     fn desired_clamp_load(&self) -> Option<f64> {
         None
     }
+    /// The controller's internal state (what [`Controller::reset`] and
+    /// [`Controller::current`] change), for environment snapshots. Default: `null`.
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Resumes from a state of [`Controller::snapshot`]; on error the controller is unchanged.
+    /// Default: refuses, so that a stateful controller that does not implement the pair cannot
+    /// be restored silently wrong.
+    fn restore(&mut self, _state: &serde_json::Value) -> Result<()> {
+        Err(crate::error::Error::input(
+            "snapshot.controller",
+            "this controller does not support snapshots",
+        ))
+    }
 }
 
 /// Builds one controller per environment.

@@ -53,8 +53,6 @@ pub struct EnergyLedger {
 pub struct DrivelineOutput {
     /// `T_c` [N m].
     pub clutch_torque: f64,
-    /// `μ` [-].
-    pub mu: f64,
     /// `ω̇_w` [rad/s²] over the sub-step.
     pub wheel_accel: f64,
 }
@@ -66,6 +64,12 @@ pub struct Driveline {
     j_c2: f64,
     j_g: f64,
     j_w: f64,
+    /// Reciprocals of the inertias and of `r_g` (the step multiplies; divisions are slow).
+    inv_j_e: f64,
+    inv_j_c2: f64,
+    inv_j_g: f64,
+    inv_j_w: f64,
+    inv_ratio: f64,
     b_g: f64,
     k_cg: f64,
     b_cg: f64,
@@ -89,6 +93,11 @@ impl Driveline {
             j_c2: d.disc_inertia,
             j_g: d.gearbox_inertia,
             j_w: d.wheel_side_inertia(),
+            inv_j_e: 1.0 / d.engine_inertia,
+            inv_j_c2: 1.0 / d.disc_inertia,
+            inv_j_g: 1.0 / d.gearbox_inertia,
+            inv_j_w: 1.0 / d.wheel_side_inertia(),
+            inv_ratio: 1.0 / p.overall_ratio(),
             b_g: d.gearbox_damping,
             k_cg: d.main_shaft_stiffness,
             b_cg: d.main_shaft_damping,
@@ -119,7 +128,7 @@ impl Driveline {
     #[inline]
     pub fn shaft_torques(&self, s: &DrivelineState) -> (f64, f64) {
         let t_cg = self.k_cg * s.theta_cg + self.b_cg * (s.omega_c2 - s.omega_g);
-        let t_gw = self.k_gw * s.theta_gw + self.b_gw * (s.omega_g / self.ratio - s.omega_w);
+        let t_gw = self.k_gw * s.theta_gw + self.b_gw * (s.omega_g * self.inv_ratio - s.omega_w);
         (t_cg, t_gw)
     }
 
@@ -167,36 +176,35 @@ impl Driveline {
         let (t_cg, t_gw) = self.shaft_torques(&old);
         let t_r = self.road_torque(old.omega_w);
         // Flywheel and disc without friction, then the implicit friction solve on their slip.
-        let omega_e_free = old.omega_e + h * engine_torque / self.j_e;
-        let omega_c2_free = old.omega_c2 - h * t_cg / self.j_c2;
-        let g = h * (1.0 / self.j_e + 1.0 / self.j_c2);
-        let fr = friction.solve(omega_e_free - omega_c2_free, g, n_c, engine_torque);
-        s.omega_e = omega_e_free - h * fr.torque / self.j_e;
-        s.omega_c2 = omega_c2_free + h * fr.torque / self.j_c2;
-        s.omega_g =
-            old.omega_g + h * (t_cg - self.b_g * old.omega_g - t_gw / self.ratio) / self.j_g;
-        s.omega_w = old.omega_w + h * (t_gw - t_r) / self.j_w;
+        let omega_e_free = old.omega_e + h * engine_torque * self.inv_j_e;
+        let omega_c2_free = old.omega_c2 - h * t_cg * self.inv_j_c2;
+        let g = h * (self.inv_j_e + self.inv_j_c2);
+        let t_c = friction.solve(omega_e_free - omega_c2_free, g, n_c, engine_torque);
+        s.omega_e = omega_e_free - h * t_c * self.inv_j_e;
+        s.omega_c2 = omega_c2_free + h * t_c * self.inv_j_c2;
+        s.omega_g = old.omega_g
+            + h * (t_cg - self.b_g * old.omega_g - t_gw * self.inv_ratio) * self.inv_j_g;
+        s.omega_w = old.omega_w + h * (t_gw - t_r) * self.inv_j_w;
         s.theta_cg = old.theta_cg + h * (s.omega_c2 - s.omega_g);
-        s.theta_gw = old.theta_gw + h * (s.omega_g / self.ratio - s.omega_w);
+        s.theta_gw = old.theta_gw + h * (s.omega_g * self.inv_ratio - s.omega_w);
         // Work and losses with the mean speeds of the step (consistent with the update above
         // to first order; the energy-balance test bounds the residual).
         let mean = |a: f64, b: f64| 0.5 * (a + b);
         let slip = mean(old.omega_e - old.omega_c2, s.omega_e - s.omega_c2);
         let d_cg = mean(old.omega_c2 - old.omega_g, s.omega_c2 - s.omega_g);
         let d_gw = mean(
-            old.omega_g / self.ratio - old.omega_w,
-            s.omega_g / self.ratio - s.omega_w,
+            old.omega_g * self.inv_ratio - old.omega_w,
+            s.omega_g * self.inv_ratio - s.omega_w,
         );
         ledger.engine_work += h * engine_torque * mean(old.omega_e, s.omega_e);
-        ledger.friction_loss += h * fr.torque * slip;
+        ledger.friction_loss += h * t_c * slip;
         ledger.damping_loss += h
             * (self.b_cg * (old.omega_c2 - old.omega_g) * d_cg
-                + self.b_gw * (old.omega_g / self.ratio - old.omega_w) * d_gw
+                + self.b_gw * (old.omega_g * self.inv_ratio - old.omega_w) * d_gw
                 + self.b_g * old.omega_g * mean(old.omega_g, s.omega_g));
         ledger.road_work += h * t_r * mean(old.omega_w, s.omega_w);
         DrivelineOutput {
-            clutch_torque: fr.torque,
-            mu: fr.mu,
+            clutch_torque: t_c,
             wheel_accel: (s.omega_w - old.omega_w) / h,
         }
     }

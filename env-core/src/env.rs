@@ -27,8 +27,14 @@
 //! [`AutoReset::SameStep`]: the env resets in the step that ended it; the final observation
 //! and summary are reported beside the new first observation. [`AutoReset::Disabled`]:
 //! finished envs must be reset with [`VecEnv::reset`] and a mask before stepping again.
+//!
+//! # Snapshots
+//! [`VecEnv::snapshot`] captures everything a step depends on (plants, per-env generators,
+//! metrics accumulators, sensor histories, controllers, the outputs of the last step);
+//! [`VecEnv::restore`] puts an env of the same configuration back there, and it continues
+//! bit for bit as the original would have.
 
-use crate::batch::Batch;
+use crate::batch::{Batch, BatchSnapshot};
 use crate::controller::{ControlInput, Controller, ControllerFactory, Sensors};
 use crate::error::{Error, Result, Validator};
 use crate::metrics::{EngagementMetrics, LockCriteria, MetricsAccumulator, Sample};
@@ -166,6 +172,12 @@ pub struct EnvConfig {
     pub autoreset: AutoReset,
     /// Worker threads for stepping (0 = one per core).
     pub threads: usize,
+    /// Control periods per environment step (the action is held over them). Default 1.
+    pub action_repeat: usize,
+    /// Fixed plants: if not empty, env `i` always runs `fixed_plants[i % len]` instead of a
+    /// draw from `randomization` (evaluation on a fixed scenario set; the residual baseline
+    /// is still built on `params`).
+    pub fixed_plants: Vec<Params>,
 }
 
 impl Default for EnvConfig {
@@ -185,6 +197,8 @@ impl Default for EnvConfig {
             limits: FailureLimits::default(),
             autoreset: AutoReset::NextStep,
             threads: 0,
+            action_repeat: 1,
+            fixed_plants: Vec::new(),
         }
     }
 }
@@ -194,8 +208,22 @@ impl EnvConfig {
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
         self.randomization.validate_against(&self.params)?;
+        for (k, p) in self.fixed_plants.iter().enumerate() {
+            p.validate().map_err(|e| match e {
+                Error::InvalidParams(mut errs) => {
+                    for err in &mut errs {
+                        err.field = format!("fixed_plants[{k}].{}", err.field);
+                    }
+                    Error::InvalidParams(errs)
+                }
+                other => other,
+            })?;
+        }
         let mut v = Validator::new();
         v.within("control_period", self.control_period, 1e-5, 0.1);
+        if !(1..=1000).contains(&self.action_repeat) {
+            v.fail("action_repeat", self.action_repeat, "must lie in 1..=1000");
+        }
         if v.finite("time_limit", self.time_limit) && self.time_limit < self.control_period {
             v.fail(
                 "time_limit",
@@ -289,8 +317,63 @@ pub struct EpisodeSummary {
     pub length: u64,
 }
 
+/// Complete, serialisable state of a [`VecEnv`] (see [`VecEnv::snapshot`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvSnapshot {
+    /// The configuration of the env it was taken from (a restore requires the same).
+    pub config: EnvConfig,
+    /// Plants and their states.
+    pub batch: BatchSnapshot,
+    slots: Vec<SlotSnapshot>,
+}
+
+/// Serialised [`Slot`]. `base_current` is NaN in direct mode, which JSON cannot hold: `None`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct SlotSnapshot {
+    rng: EnvRng,
+    metrics: MetricsAccumulator,
+    controller: serde_json::Value,
+    history: VecDeque<Sensors>,
+    sensors: Sensors,
+    episode_return: f64,
+    length: u64,
+    done: bool,
+    action: f64,
+    obs: Vec<f32>,
+    final_obs: Vec<f32>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    summary: Option<EpisodeSummary>,
+    base_current: Option<f64>,
+    jerk: f64,
+    reset_now: bool,
+}
+
+impl EnvSnapshot {
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// JSON text (floats round-trip exactly).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("snapshot serialises")
+    }
+
+    /// Parses JSON text.
+    pub fn from_json(text: &str) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| Error::Parse {
+            what: "environment snapshot".into(),
+            message: e.to_string(),
+        })
+    }
+}
+
 /// Per-env episode state.
 struct Slot {
+    /// Index of the env in the vector.
+    index: usize,
     rng: EnvRng,
     metrics: MetricsAccumulator,
     controller: Option<Box<dyn Controller>>,
@@ -378,6 +461,7 @@ impl VecEnv {
             .into_iter()
             .enumerate()
             .map(|(i, controller)| Slot {
+                index: i,
                 rng: env_rng(seed, i as u64),
                 metrics: MetricsAccumulator::new(config.lock, config.control_period),
                 controller,
@@ -475,6 +559,20 @@ impl VecEnv {
             });
         self.gather();
         Ok(&self.obs)
+    }
+
+    /// Restarts env `i`'s generator from the stream keyed by `(seed, stream)`, without
+    /// resetting the env: its next [`VecEnv::reset`] without a seed draws from it.
+    /// [`VecEnv::reset`] with a seed uses `stream = i`; a front end that gives each env its own
+    /// seed, or runs env `i` of a vector as a batch of one, names the pair itself.
+    pub fn reseed(&mut self, i: usize, seed: u64, stream: u64) -> Result<()> {
+        let n = self.num_envs();
+        let slot = self
+            .slots
+            .get_mut(i)
+            .ok_or_else(|| Error::input("env", format!("index {i} is out of range (0..{n})")))?;
+        slot.rng = env_rng(seed, stream);
+        Ok(())
     }
 
     /// Steps every env with its action in `[-1, 1]` (values outside are clipped; NaN or
@@ -576,13 +674,144 @@ impl VecEnv {
             .iter()
             .map(|s| s.controller.as_ref().and_then(|c| c.desired_clamp_load()))
     }
+
+    /// The complete state, to resume later with [`VecEnv::restore`].
+    pub fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            config: self.config.clone(),
+            batch: self.batch.snapshot(),
+            slots: self
+                .slots
+                .iter()
+                .map(|s| SlotSnapshot {
+                    rng: s.rng.clone(),
+                    metrics: s.metrics.clone(),
+                    controller: s
+                        .controller
+                        .as_ref()
+                        .map_or(serde_json::Value::Null, |c| c.snapshot()),
+                    history: s.history.clone(),
+                    sensors: s.sensors,
+                    episode_return: s.episode_return,
+                    length: s.length,
+                    done: s.done,
+                    action: s.action,
+                    obs: s.obs.clone(),
+                    final_obs: s.final_obs.clone(),
+                    reward: s.reward,
+                    terminated: s.terminated,
+                    truncated: s.truncated,
+                    summary: s.summary,
+                    base_current: (!s.base_current.is_nan()).then_some(s.base_current),
+                    jerk: s.jerk,
+                    reset_now: s.reset_now,
+                })
+                .collect(),
+        }
+    }
+
+    /// Puts the env back to `snapshot`, taken from an env of the same configuration and size;
+    /// it then continues exactly as the original did (observations and last-step outputs
+    /// included). Everything is checked first: on error nothing changes. A snapshot taken
+    /// while a plant state is non-finite (a `non_finite` failure awaiting its reset) cannot be
+    /// restored.
+    pub fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<()> {
+        if snapshot.config != self.config {
+            return Err(Error::input(
+                "snapshot.config",
+                "differs from the configuration of this environment",
+            ));
+        }
+        let n = self.num_envs();
+        let dim = self.obs_dim();
+        if snapshot.slots.len() != n || snapshot.batch.params.len() != n {
+            return Err(Error::input(
+                "snapshot",
+                format!(
+                    "holds {} envs ({} plants), this environment has {n}",
+                    snapshot.slots.len(),
+                    snapshot.batch.params.len()
+                ),
+            ));
+        }
+        if snapshot.batch.control_period != self.config.control_period {
+            return Err(Error::input(
+                "snapshot.batch.control_period",
+                "differs from the configuration",
+            ));
+        }
+        for (i, s) in snapshot.slots.iter().enumerate() {
+            if s.obs.len() != dim || s.final_obs.len() != dim {
+                return Err(Error::input(
+                    "snapshot",
+                    format!("env {i}: observations do not have {dim} entries"),
+                ));
+            }
+        }
+        let batch = Batch::restore(&snapshot.batch, self.config.threads)?;
+        // Controllers last: roll back those already restored if one refuses.
+        let previous: Vec<serde_json::Value> = self
+            .slots
+            .iter()
+            .map(|s| {
+                s.controller
+                    .as_ref()
+                    .map_or(serde_json::Value::Null, |c| c.snapshot())
+            })
+            .collect();
+        for i in 0..n {
+            if let Some(c) = self.slots[i].controller.as_mut() {
+                if let Err(e) = c.restore(&snapshot.slots[i].controller) {
+                    for (slot, old) in self.slots[..i].iter_mut().zip(&previous) {
+                        if let Some(c) = slot.controller.as_mut() {
+                            c.restore(old)
+                                .expect("a controller restores its own snapshot");
+                        }
+                    }
+                    return Err(Error::input(
+                        "snapshot",
+                        format!("env {i}: controller: {e}"),
+                    ));
+                }
+            }
+        }
+        self.batch = batch;
+        for (slot, s) in self.slots.iter_mut().zip(&snapshot.slots) {
+            slot.rng = s.rng.clone();
+            slot.metrics = s.metrics.clone();
+            slot.history = s.history.clone();
+            slot.sensors = s.sensors;
+            slot.episode_return = s.episode_return;
+            slot.length = s.length;
+            slot.done = s.done;
+            slot.action = s.action;
+            slot.obs.copy_from_slice(&s.obs);
+            slot.final_obs.copy_from_slice(&s.final_obs);
+            slot.reward = s.reward;
+            slot.terminated = s.terminated;
+            slot.truncated = s.truncated;
+            slot.summary = s.summary;
+            slot.base_current = s.base_current.unwrap_or(f64::NAN);
+            slot.jerk = s.jerk;
+            slot.reset_now = s.reset_now;
+        }
+        for (i, slot) in self.slots.iter().enumerate() {
+            self.obs[i * dim..(i + 1) * dim].copy_from_slice(&slot.obs);
+            self.final_obs[i * dim..(i + 1) * dim].copy_from_slice(&slot.final_obs);
+        }
+        Ok(())
+    }
 }
 
 /// Draws a new plant and scenario for one env and puts it at its initial state.
 fn reset_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, slot: &mut Slot) {
     let c = ctx.config;
-    let params = c.randomization.draw(&c.params, &mut slot.rng);
-    // validate_against() at construction guarantees every draw is valid.
+    let params = if c.fixed_plants.is_empty() {
+        c.randomization.draw(&c.params, &mut slot.rng)
+    } else {
+        c.fixed_plants[slot.index % c.fixed_plants.len()].clone()
+    };
+    // validate() at construction guarantees every draw and fixed plant is valid.
     *model = PlantModel::new(params, c.control_period).expect("validated randomisation");
     *state = model.initial_state();
     slot.metrics = MetricsAccumulator::new(c.lock, c.control_period);
@@ -677,59 +906,70 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
     }
     let range = &model.params().solenoid;
     let (i_min, i_max) = (range.current_min, range.current_max);
-    let current = match slot.controller.as_mut() {
-        Some(ctrl) => {
-            let full = (c.observation == ObservationSet::Full).then_some(&*state);
-            let base = ctrl.current(&ControlInput {
-                sensors: &slot.sensors,
-                state: full,
-            });
-            slot.base_current = base;
-            base + c.residual_scale * slot.action
-        }
-        None => i_min + 0.5 * (slot.action + 1.0) * (i_max - i_min),
-    };
-    let energy_before = state.friction_loss;
-    model.step(state, current);
-    slot.length += 1;
-    let finite = state.is_finite();
-    let locked_before = slot.metrics.lock_time().is_some();
-    let sample = Sample {
-        t: state.t,
-        slip: state.omega_e - state.omega_c2,
-        omega_e: state.omega_e,
-        omega_w: state.omega_w,
-        accel: accel_of(model, state),
-        friction_energy: state.friction_loss,
-        clamp_load: state.n_c,
-        clamp_load_ref: slot
-            .controller
-            .as_ref()
-            .and_then(|k| k.desired_clamp_load()),
-    };
-    let jerk = if finite {
-        slot.metrics.push(&sample)
-    } else {
-        0.0
-    };
-    slot.jerk = jerk;
     let w = &c.reward;
     let dt = c.control_period;
-    let mut cost = w.jerk * (jerk / 10.0).powi(2) * dt
-        + w.energy * (state.friction_loss - energy_before) / 1e3;
-    if !locked_before {
-        cost += w.time * dt;
+    let (mut cost, mut failure, mut success, mut finite) = (0.0, None, false, true);
+    // The action is held for `action_repeat` control periods; the baseline of the residual
+    // mode, the metrics and the sensors still run every period.
+    for _ in 0..c.action_repeat {
+        let current = match slot.controller.as_mut() {
+            Some(ctrl) => {
+                let full = (c.observation == ObservationSet::Full).then_some(&*state);
+                let base = ctrl.current(&ControlInput {
+                    sensors: &slot.sensors,
+                    state: full,
+                });
+                slot.base_current = base;
+                base + c.residual_scale * slot.action
+            }
+            None => i_min + 0.5 * (slot.action + 1.0) * (i_max - i_min),
+        };
+        let energy_before = state.friction_loss;
+        model.step(state, current);
+        finite = state.is_finite();
+        let locked_before = slot.metrics.lock_time().is_some();
+        let sample = Sample {
+            t: state.t,
+            slip: state.omega_e - state.omega_c2,
+            omega_e: state.omega_e,
+            omega_w: state.omega_w,
+            accel: accel_of(model, state),
+            friction_energy: state.friction_loss,
+            clamp_load: state.n_c,
+            clamp_load_ref: slot
+                .controller
+                .as_ref()
+                .and_then(|k| k.desired_clamp_load()),
+        };
+        let jerk = if finite {
+            slot.metrics.push(&sample)
+        } else {
+            0.0
+        };
+        slot.jerk = jerk;
+        cost += w.jerk * (jerk / 10.0).powi(2) * dt
+            + w.energy * (state.friction_loss - energy_before) / 1e3;
+        if !locked_before {
+            cost += w.time * dt;
+        }
+        failure = if !finite {
+            Some(Failure::NonFinite)
+        } else if state.omega_e < c.limits.idle_speed {
+            Some(Failure::Stall)
+        } else if state.p_2 > c.limits.max_pressure {
+            Some(Failure::OverPressure)
+        } else {
+            None
+        };
+        success = failure.is_none() && slot.metrics.settled();
+        if finite {
+            slot.sensors = measure(c, state, &mut slot.rng, &mut slot.history);
+        }
+        if success || failure.is_some() || state.t >= c.time_limit - 1e-9 {
+            break;
+        }
     }
-    let failure = if !finite {
-        Some(Failure::NonFinite)
-    } else if state.omega_e < c.limits.idle_speed {
-        Some(Failure::Stall)
-    } else if state.p_2 > c.limits.max_pressure {
-        Some(Failure::OverPressure)
-    } else {
-        None
-    };
-    let success = failure.is_none() && slot.metrics.settled();
+    slot.length += 1;
     if success {
         cost -= w.lock_bonus;
     }
@@ -746,7 +986,6 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
     slot.terminated = success || failure.is_some();
     slot.truncated = !slot.terminated && state.t >= c.time_limit - 1e-9;
     if finite {
-        slot.sensors = measure(c, state, &mut slot.rng, &mut slot.history);
         write_obs(ctx, model, state, &slot.sensors, &mut slot.obs);
     } else {
         slot.obs.iter_mut().for_each(|o| *o = 0.0);
@@ -763,11 +1002,25 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
         slot.final_obs.copy_from_slice(&slot.obs);
         match c.autoreset {
             AutoReset::SameStep => {
-                let (reward, terminated, truncated, summary) =
-                    (slot.reward, slot.terminated, slot.truncated, slot.summary);
+                // The outputs of this step outlive the reset (jerk and base current too: the
+                // accessors report "the last step", as in the other modes).
+                let outputs = (
+                    slot.reward,
+                    slot.terminated,
+                    slot.truncated,
+                    slot.summary,
+                    slot.jerk,
+                    slot.base_current,
+                );
                 reset_env(ctx, model, state, slot);
-                (slot.reward, slot.terminated, slot.truncated, slot.summary) =
-                    (reward, terminated, truncated, summary);
+                (
+                    slot.reward,
+                    slot.terminated,
+                    slot.truncated,
+                    slot.summary,
+                    slot.jerk,
+                    slot.base_current,
+                ) = outputs;
             }
             AutoReset::NextStep | AutoReset::Disabled => slot.done = true,
         }

@@ -15,21 +15,17 @@ use crate::params::FrictionParams;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Friction {
     p: FrictionParams,
-}
-
-/// Result of the implicit friction solve.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrictionSolution {
-    /// `T_c` [N m] transmitted from the flywheel to the disc.
-    pub torque: f64,
-    /// `μ` [-] at the slip speed used.
-    pub mu: f64,
+    /// `R·μ(ω_0)/ω_0` [m s]: stick-band slope per newton of clamp load (constant per plant).
+    band_slope_per_load: f64,
 }
 
 impl Friction {
     /// The law with its parameters.
     pub fn new(p: &FrictionParams) -> Self {
-        Self { p: p.clone() }
+        Self {
+            band_slope_per_load: p.radius * p.mu(p.stick_speed) / p.stick_speed,
+            p: p.clone(),
+        }
     }
 
     /// The parameters.
@@ -59,19 +55,20 @@ impl Friction {
         }
     }
 
-    /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` where `ω*` is the slip speed the step would reach without
-    /// friction and `g = h·(1/J_e + 1/J_c2)`.
+    /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` for the clutch torque [N m], where `ω*` is the slip
+    /// speed the step would reach without friction and `g = h·(1/J_e + 1/J_c2)`.
     #[inline]
-    pub fn solve(&self, omega_free: f64, g: f64, n_c: f64, engine_torque: f64) -> FrictionSolution {
+    pub fn solve(&self, omega_free: f64, g: f64, n_c: f64, engine_torque: f64) -> f64 {
         let w0 = self.p.stick_speed;
-        let edge = self.slip_capacity(w0, n_c, engine_torque);
-        let slope = edge / w0;
+        let coulomb_slope = self.band_slope_per_load * n_c;
+        let slope = if self.p.paper_torque_cap {
+            coulomb_slope.min(engine_torque.abs() / w0)
+        } else {
+            coulomb_slope
+        };
         let stuck = omega_free / (1.0 + g * slope);
         if stuck.abs() < w0 {
-            return FrictionSolution {
-                torque: slope * stuck,
-                mu: self.p.mu(stuck),
-            };
+            return slope * stuck;
         }
         // The root lies outside the band with the sign of ω*: friction may bring the slip down
         // to the band edge within this step, never across it (here |ω*| − w0 ≥ g·edge).
@@ -81,11 +78,9 @@ impl Friction {
             .slip_capacity(omega_free, n_c, engine_torque)
             .min(limit);
         let predicted = omega_free.abs() - g * first;
-        let torque = self.slip_capacity(predicted, n_c, engine_torque).min(limit);
-        FrictionSolution {
-            torque: torque.copysign(omega_free),
-            mu: self.p.mu(predicted),
-        }
+        self.slip_capacity(predicted, n_c, engine_torque)
+            .min(limit)
+            .copysign(omega_free)
     }
 }
 
@@ -106,13 +101,12 @@ mod tests {
         let f = Friction::new(&FrictionParams::default());
         for &w in &[0.3, -0.7, 5.0, 150.0, -40.0] {
             let g = 1e-5 * (1.0 / 0.2 + 1.0 / 0.01);
-            let s = f.solve(w, g, 4500.0, 100.0);
-            let after = w - g * s.torque;
+            let torque = f.solve(w, g, 4500.0, 100.0);
+            let after = w - g * torque;
             let law = f.torque(after, 4500.0, 100.0);
             assert!(
-                (s.torque - law).abs() < 1e-3 * law.abs().max(1.0),
-                "{w}: {} vs {law}",
-                s.torque
+                (torque - law).abs() < 1e-3 * law.abs().max(1.0),
+                "{w}: {torque} vs {law}"
             );
         }
     }

@@ -33,7 +33,7 @@ pub mod valve;
 
 pub use batch::{Batch, BatchSnapshot};
 pub use controller::{ControlInput, Controller, ControllerFactory, Sensors};
-pub use env::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Failure, VecEnv};
+pub use env::{ActionMode, AutoReset, EnvConfig, EnvSnapshot, EpisodeSummary, Failure, VecEnv};
 pub use error::{Error, Result};
 pub use metrics::EngagementMetrics;
 pub use params::Params;

@@ -278,7 +278,8 @@ impl PlateParams {
 pub struct FrictionParams {
     /// `R` [m], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
     pub radius: f64,
-    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` [m/s];
+    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` [m/s]
+    /// (capped at `max_sliding_speed`);
     /// units [-], [s/m], [s²/m²], [s³/m³]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
     /// monotonically from 0.28 at rest to 0.37 at 32 m/s (R; a rising μ(v) avoids judder).
     pub coefficients: [f64; 4],
@@ -289,6 +290,10 @@ pub struct FrictionParams {
     pub paper_torque_cap: bool,
     /// Multiplier on `μ`, for domain randomisation of the lining. Default 1.
     pub scale: f64,
+    /// Sliding speed [m/s] up to which the polynomial holds; beyond it `μ` keeps its value
+    /// there (the default polynomial is fitted over 0-40 m/s and would grow without bound).
+    /// Default 40 (R).
+    pub max_sliding_speed: f64,
 }
 
 impl Default for FrictionParams {
@@ -299,6 +304,7 @@ impl Default for FrictionParams {
             stick_speed: 1.0,
             paper_torque_cap: false,
             scale: 1.0,
+            max_sliding_speed: 40.0,
         }
     }
 }
@@ -307,7 +313,7 @@ impl FrictionParams {
     /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` [rad/s].
     #[inline]
     pub fn mu(&self, omega_rel: f64) -> f64 {
-        let v = self.radius * omega_rel.abs();
+        let v = (self.radius * omega_rel.abs()).min(self.max_sliding_speed);
         let [c1, c2, c3, c4] = self.coefficients;
         self.scale * (((c4 * v + c3) * v + c2) * v + c1)
     }
@@ -431,7 +437,7 @@ impl Default for ScenarioParams {
 #[serde(default, deny_unknown_fields)]
 pub struct NumericsParams {
     /// Largest sub-step [s]; a control period is split into `ceil(period/substep)` equal steps.
-    /// Default 1e-5 (chosen by the step-size convergence test).
+    /// Default 1e-5 (speed against accuracy: see the convergence figures in `plant.rs`).
     pub max_substep: f64,
 }
 
@@ -629,6 +635,7 @@ impl Params {
             v.positive("radius", s.radius);
             v.positive("stick_speed", s.stick_speed);
             v.positive("scale", s.scale);
+            v.positive("max_sliding_speed", s.max_sliding_speed);
             for (i, c) in s.coefficients.iter().enumerate() {
                 v.finite(&format!("coefficients[{i}]"), *c);
             }

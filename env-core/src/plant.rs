@@ -18,9 +18,16 @@
 //! The staggered order makes every oscillator pair (chamber/bearing, line/chamber, the
 //! driveline shafts) a symplectic Euler pair, which keeps lightly damped modes from gaining or
 //! losing energy numerically; the three implicit pieces remove the stiffness that an explicit
-//! Runge-Kutta would have to resolve with sub-steps of ≈ 1 µs. The scheme is first order; the
-//! step-size convergence test fixes the default `h` (halving it changes every signal of the
-//! Fig. 6 profile by < 0.1 % of its range).
+//! Runge-Kutta would have to resolve with sub-steps of ≈ 1 µs. The scheme is first order.
+//! Measured on the Fig. 6 profile (`tests/convergence.rs`), halving the default `h` changes
+//! the smooth signals (positions, speeds, twists) by < 0.1 % of their range, but the signals
+//! that jump at impacts (plate on the lining, bearing and plate on their stops) by 0.2-1.6 %:
+//! the timing of an impact carries the trajectory's first-order error, and `n_c` rises at
+//! `k_1·v` ≈ 5 MN/s there. Meeting 0.1 % everywhere needs a second-order coupling of the
+//! hydraulic chain (not done) or `h` ≈ 0.5 µs.
+//!
+//! Values below 1e-150 are flushed to zero after each period ([`PlantModel::step`]):
+//! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
 
 use crate::actuator::{Actuator, BearingState};
 use crate::driveline::{Driveline, DrivelineState, EnergyLedger};
@@ -349,73 +356,144 @@ impl PlantModel {
     pub fn step(&self, s: &mut PlantState, i_c: f64) {
         let i_c = self.clip_current(i_c);
         let h = self.substep;
+        let mut w = Work::from_state(s);
+        for _ in 0..self.substeps {
+            self.advance(&mut w, i_c, h);
+        }
+        w.flush_tiny();
+        *s = w.into_state(s.t + self.control_period, i_c, self);
+    }
+
+    /// One sub-step of length `h` (see the module docs for the scheme).
+    #[inline(always)]
+    fn advance(&self, w: &mut Work, i_c: f64, h: f64) {
         let p_0 = self.params.valve.tank_pressure;
         let t_e = self.params.scenario.engine_torque;
-        let mut spool = SpoolState { x: s.x_v, v: s.v_v };
-        let mut bearing = BearingState {
-            x: s.x_c1,
-            v: s.v_c1,
-            f_b: s.f_b,
-        };
-        let mut plate = PlateState {
-            x: s.x_c2,
-            v: s.v_c2,
-        };
-        let mut dl = s.driveline();
-        let mut ledger = s.ledger();
-        let (mut f_m, mut p_1, mut p_2) = (s.f_m, s.p_1, s.p_2);
-        let (mut q_1, mut q_2, mut n_c) = (s.q_1, s.q_2, s.n_c);
-        let mut line = s.line;
-        let mut out = None;
-        for _ in 0..self.substeps {
-            f_m = self.solenoid.step(f_m, i_c);
-            spool = self.valve.step_spool(spool, f_m, p_1, h);
-            let pred = self.line.predict(&line, p_2);
-            q_1 =
-                self.valve
-                    .inlet_flow_implicit(spool.x, pred.inlet_pressure_free, pred.inlet_gain);
-            (p_1, q_2) = self.line.finish(&pred, q_1, &mut line);
-            p_2 = self.actuator.step_chamber(p_2, q_2, &bearing, h, p_0);
-            bearing = self.actuator.step_bearing(bearing, p_2, h);
-            plate = self.plate.step(plate, bearing.f_b, h);
-            n_c = self.plate.clamp_load(plate.x);
-            out = Some(
-                self.driveline
-                    .step(&mut dl, t_e, n_c, &self.friction, h, &mut ledger),
-            );
+        w.f_m = self.solenoid.step(w.f_m, i_c);
+        w.spool = self.valve.step_spool(w.spool, w.f_m, w.p_1, h);
+        let pred = self.line.predict(&w.line, w.p_2);
+        w.q_1 =
+            self.valve
+                .inlet_flow_implicit(w.spool.x, pred.inlet_pressure_free, pred.inlet_gain);
+        (w.p_1, w.q_2) = self.line.finish(&pred, w.q_1, &mut w.line);
+        w.p_2 = self.actuator.step_chamber(w.p_2, w.q_2, &w.bearing, h, p_0);
+        w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h);
+        w.plate = self.plate.step(w.plate, w.bearing.f_b, h);
+        w.n_c = self.plate.clamp_load(w.plate.x);
+        let out = self
+            .driveline
+            .step(&mut w.dl, t_e, w.n_c, &self.friction, h, &mut w.ledger);
+        w.t_c = out.clutch_torque;
+        w.wheel_accel = out.wheel_accel;
+    }
+}
+
+/// The evolving values of one plant inside a control period.
+#[derive(Debug, Clone, Copy)]
+struct Work {
+    f_m: f64,
+    spool: SpoolState,
+    line: LineState,
+    p_1: f64,
+    p_2: f64,
+    q_1: f64,
+    q_2: f64,
+    bearing: BearingState,
+    plate: PlateState,
+    n_c: f64,
+    dl: DrivelineState,
+    ledger: EnergyLedger,
+    t_c: f64,
+    wheel_accel: f64,
+}
+
+impl Work {
+    fn from_state(s: &PlantState) -> Self {
+        Self {
+            f_m: s.f_m,
+            spool: SpoolState { x: s.x_v, v: s.v_v },
+            line: s.line,
+            p_1: s.p_1,
+            p_2: s.p_2,
+            q_1: s.q_1,
+            q_2: s.q_2,
+            bearing: BearingState {
+                x: s.x_c1,
+                v: s.v_c1,
+                f_b: s.f_b,
+            },
+            plate: PlateState {
+                x: s.x_c2,
+                v: s.v_c2,
+            },
+            n_c: s.n_c,
+            dl: s.driveline(),
+            ledger: s.ledger(),
+            t_c: s.t_c,
+            wheel_accel: s.wheel_accel,
         }
-        let out = out.expect("at least one sub-step");
-        *s = PlantState {
-            t: s.t + self.control_period,
+    }
+
+    /// Sets values below 1e-150 in magnitude to zero: decaying hydraulic states would
+    /// otherwise sink into subnormal numbers, which cost ≈ 20× per operation, and nothing
+    /// physical lives down there.
+    fn flush_tiny(&mut self) {
+        let flush = |x: &mut f64| {
+            if x.abs() < 1e-150 {
+                *x = 0.0;
+            }
+        };
+        for x in self.line.p.iter_mut().chain(self.line.q.iter_mut()) {
+            flush(x);
+        }
+        for x in [
+            &mut self.spool.v,
+            &mut self.p_1,
+            &mut self.p_2,
+            &mut self.q_1,
+            &mut self.q_2,
+            &mut self.bearing.x,
+            &mut self.bearing.v,
+            &mut self.bearing.f_b,
+            &mut self.plate.v,
+        ] {
+            flush(x);
+        }
+    }
+
+    fn into_state(self, t: f64, i_c: f64, model: &PlantModel) -> PlantState {
+        let dl = self.dl;
+        PlantState {
+            t,
             i_c,
-            f_m,
-            x_v: spool.x,
-            v_v: spool.v,
-            q_1,
-            p_1,
-            q_2,
-            p_2,
-            x_c1: bearing.x,
-            v_c1: bearing.v,
-            f_b: bearing.f_b,
-            x_c2: plate.x,
-            v_c2: plate.v,
-            n_c,
-            mu: out.mu,
-            t_c: out.clutch_torque,
+            f_m: self.f_m,
+            x_v: self.spool.x,
+            v_v: self.spool.v,
+            q_1: self.q_1,
+            p_1: self.p_1,
+            q_2: self.q_2,
+            p_2: self.p_2,
+            x_c1: self.bearing.x,
+            v_c1: self.bearing.v,
+            f_b: self.bearing.f_b,
+            x_c2: self.plate.x,
+            v_c2: self.plate.v,
+            n_c: self.n_c,
+            mu: model.friction.params().mu(dl.omega_e - dl.omega_c2),
+            t_c: self.t_c,
             omega_e: dl.omega_e,
             omega_c2: dl.omega_c2,
             omega_g: dl.omega_g,
             omega_w: dl.omega_w,
             theta_cg: dl.theta_cg,
             theta_gw: dl.theta_gw,
-            wheel_accel: out.wheel_accel,
-            engine_work: ledger.engine_work,
-            friction_loss: ledger.friction_loss,
-            damping_loss: ledger.damping_loss,
-            road_work: ledger.road_work,
-            line,
-        };
+            wheel_accel: self.wheel_accel,
+            engine_work: self.ledger.engine_work,
+            friction_loss: self.ledger.friction_loss,
+            damping_loss: self.ledger.damping_loss,
+            road_work: self.ledger.road_work,
+            line: self.line,
+        }
     }
 }
 

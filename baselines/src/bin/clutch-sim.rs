@@ -96,6 +96,19 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// Print a held-out scenario set as JSON: the nominal plant, then N plants drawn from the
+    /// nominal randomisation ranges with `--seed` (each entry holds the complete parameters).
+    Scenarios {
+        /// Number of randomised plants.
+        #[arg(long, default_value_t = 100)]
+        n: usize,
+        /// Seed of the draws.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Initial actuator state of every scenario.
+        #[arg(long, value_enum, default_value_t = InitialArg::Open)]
+        initial: InitialArg,
+    },
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -235,6 +248,27 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(out) = out {
                 write_csv_with(&out, &states, Some(&refs))?;
             }
+            Ok(())
+        }
+        Command::Scenarios { n, seed, initial } => {
+            let mut base = Params::default();
+            base.scenario.initial_actuator = initial.actuator();
+            let ranges = Randomization::nominal();
+            ranges.validate_against(&base)?;
+            let mut set =
+                vec![serde_json::json!({"name": "nominal", "randomized": false, "params": base})];
+            for i in 0..n {
+                let p = ranges.draw(&base, &mut env_core::rng::env_rng(seed, i as u64));
+                set.push(serde_json::json!({"name": format!("random-{i:03}"), "randomized": true, "params": p}));
+            }
+            let doc = serde_json::json!({
+                "description": format!("nominal plant + {n} plants from Randomization::nominal(), seed {seed}"),
+                "scenarios": set,
+            });
+            println!(
+                "{}",
+                serde_json::to_string(&doc).expect("scenarios serialise")
+            );
             Ok(())
         }
         Command::Compare {
