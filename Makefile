@@ -8,7 +8,7 @@ VPY     := $(VENV)/bin/python
 CARGO   ?= cargo
 OUT     := out
 
-.PHONY: demo test rust-test py-test build venv lint bench clean-out
+.PHONY: demo test rust-test py-test build venv lint bench
 
 build:
 	$(CARGO) build --release --workspace --bins
@@ -33,10 +33,16 @@ lint:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
 
+# Release profile: the tests share their build with the demo and the Python extension.
 rust-test:
-	$(CARGO) test --workspace --all-targets
+	$(CARGO) test --release --workspace --all-targets
 
-test: lint rust-test
+# The package is built from source by pip (maturin backend) on every run: never a stale build.
+py-test: venv
+	$(VPY) -m pip install --quiet ./env-py
+	$(VPY) -m pytest -q tests/python
+
+test: lint rust-test py-test
 
 bench:
 	$(CARGO) bench -p env-core --bench step

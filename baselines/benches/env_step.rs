@@ -16,9 +16,11 @@ fn env_step(c: &mut Criterion) {
     for &n in &[16usize, 1024] {
         for threads in [1usize, 2] {
             for mode in [ActionMode::Direct, ActionMode::Residual] {
-                let mut cfg = EnvConfig::default();
-                cfg.action_mode = mode;
-                cfg.threads = threads;
+                let cfg = EnvConfig {
+                    action_mode: mode,
+                    threads,
+                    ..Default::default()
+                };
                 let mut env = baselines::make_env(cfg, n, 0).expect("valid config");
                 let actions = vec![0.0f32; n];
                 group.throughput(Throughput::Elements(n as u64));

@@ -10,10 +10,12 @@ use env_core::{ActionMode, AutoReset, EnvConfig, Randomization};
 
 #[test]
 fn backstepping_engages_the_nominal_plant_smoothly() {
-    let mut cfg = EnvConfig::default();
-    cfg.action_mode = ActionMode::Residual;
-    cfg.autoreset = AutoReset::Disabled;
-    cfg.threads = 1;
+    let cfg = EnvConfig {
+        action_mode: ActionMode::Residual,
+        autoreset: AutoReset::Disabled,
+        threads: 1,
+        ..Default::default()
+    };
     let mut env = baselines::make_env(cfg, 1, 0).unwrap();
     let full_load = {
         let m = env.batch().model(0);
@@ -53,8 +55,10 @@ fn backstepping_engages_the_nominal_plant_smoothly() {
 
 #[test]
 fn baselines_over_200_randomised_plants() {
-    let mut cfg = EnvConfig::default();
-    cfg.randomization = Randomization::nominal();
+    let cfg = EnvConfig {
+        randomization: Randomization::nominal(),
+        ..Default::default()
+    };
     let mut reports = Vec::new();
     for &name in baselines::BASELINES {
         let episodes = run_baseline(cfg.clone(), name, 200, 2024).unwrap();

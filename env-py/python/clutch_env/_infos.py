@@ -1,0 +1,117 @@
+"""Native step outputs to the info conventions of each front end.
+
+The native ``VecEnv.step`` returns per-env arrays (``jerk``, ``base_current``) and, when episodes end, ``final_obs`` and ``summary`` arrays. A single
+env's info is a dict of Python scalars; the vector env's is that dict batched exactly as
+``gymnasium.vector.VectorEnv._add_info`` batches the infos of N single envs (``_key`` masks,
+``final_obs``/``final_info`` in same-step autoreset), so that both give equal results.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+#: Names of the failure codes of ``summary["failure"]``.
+FAILURES = ("none", "stall", "over_pressure", "non_finite")
+
+#: Summary entries that exist only for some episodes (NaN natively): absent keys in infos.
+OPTIONAL = ("engagement_time", "shuffle", "lurch", "clamp_load_rms_error")
+_BOOL = ("success", "locked")
+_FLOAT = (
+    "episode_return",
+    "dissipated_energy",
+    "peak_jerk",
+    "rms_jerk",
+    "min_engine_speed",
+    "duration",
+)
+#: Per-step entries (``base_current`` in residual mode only).
+STEP_KEYS = ("jerk", "base_current")
+
+
+def step_row(info: dict[str, Any], i: int) -> dict[str, Any]:
+    """The per-step info of env ``i``."""
+    out: dict[str, Any] = {}
+    for key in STEP_KEYS:
+        if key in info:
+            v = float(info[key][i])
+            if not math.isnan(v):
+                out[key] = v
+    return out
+
+
+def summary_row(summary: dict[str, np.ndarray], i: int) -> dict[str, Any]:
+    """The end-of-episode info of env ``i``: outcome, return, length and metrics."""
+    out: dict[str, Any] = {key: bool(summary[key][i]) for key in _BOOL}
+    out["failure"] = FAILURES[int(summary["failure"][i])]
+    out["episode_length"] = int(summary["episode_length"][i])
+    for key in _FLOAT:
+        out[key] = float(summary[key][i])
+    for key in OPTIONAL:
+        v = float(summary[key][i])
+        if not math.isnan(v):
+            out[key] = v
+    return out
+
+
+def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, kind: type) -> None:
+    """Adds ``values`` where ``mask`` as ``_add_info`` would (zeros elsewhere, ``_key`` mask)."""
+    if not mask.any():
+        return
+    if kind is str:
+        array = np.full(len(mask), None, dtype=object)
+    else:
+        array = np.zeros(len(mask), dtype=kind)
+    array[mask] = values[mask]
+    infos[key] = array
+    infos[f"_{key}"] = mask.copy()
+
+
+def _add_step(infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray) -> None:
+    for key in STEP_KEYS:
+        if key in info:
+            values = info[key]
+            _put(infos, key, values, mask & ~np.isnan(values), float)
+
+
+def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np.ndarray) -> None:
+    for key in _BOOL:
+        _put(infos, key, summary[key], mask, bool)
+    failure = np.array(FAILURES, dtype=object)[summary["failure"]]
+    _put(infos, "failure", failure, mask, str)
+    _put(infos, "episode_length", summary["episode_length"], mask, int)
+    for key in _FLOAT:
+        _put(infos, key, summary[key], mask, float)
+    for key in OPTIONAL:
+        values = summary[key]
+        _put(infos, key, values, mask & ~np.isnan(values), float)
+
+
+def vector_infos(
+    info: dict[str, Any], stepped: np.ndarray, done: np.ndarray, same_step: bool
+) -> dict[str, Any]:
+    """Batched infos of one vector step.
+
+    ``stepped``: the envs that stepped (not those autoreset in this step); ``done``: the envs
+    whose episode ended in this step.
+    """
+    infos: dict[str, Any] = {}
+    if not same_step:
+        _add_step(infos, info, stepped)
+        if done.any():
+            _add_summary(infos, info["summary"], done)
+        return infos
+    _add_step(infos, info, stepped & ~done)
+    if done.any():
+        final_obs = np.full(len(done), None, dtype=object)
+        rows = info["final_obs"]
+        for i in np.flatnonzero(done):
+            final_obs[i] = rows[i]
+        infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+        final_info: dict[str, Any] = {}
+        _add_step(final_info, info, done)
+        _add_summary(final_info, info["summary"], done)
+        infos["final_info"], infos["_final_info"] = final_info, done.copy()
+    return infos

@@ -1,0 +1,105 @@
+# Type stubs of the extension module `clutch_env._native` (docs: the Rust `///` comments,
+# shown by `help()`). tests/python/test_env_stubs.py checks them against the module.
+from os import PathLike
+from typing import Any, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+BASELINES: list[str]
+
+SignalRow = tuple[str, str, float, float, float]
+
+class ClutchEnvError(Exception): ...
+class InvalidParamsError(ClutchEnvError, ValueError):
+    errors: list[tuple[str, str, str]]
+
+class InvalidInputError(ClutchEnvError, ValueError):
+    field: str
+
+class ParseError(ClutchEnvError, ValueError):
+    field: str
+
+class InvalidTypeError(ClutchEnvError, TypeError):
+    field: str
+
+class ClutchIOError(ClutchEnvError, OSError): ...
+class InternalError(ClutchEnvError, RuntimeError): ...
+
+class VecEnv:
+    def __init__(
+        self,
+        config_json: str,
+        num_envs: int,
+        seed: int = 0,
+        params_path: str | PathLike[str] | None = None,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def config_json(self) -> str: ...
+    @property
+    def autoreset(self) -> str: ...
+    @property
+    def residual(self) -> bool: ...
+    @property
+    def control_period(self) -> float: ...
+    def signals(self) -> list[SignalRow]: ...
+    def reset(
+        self, seed: int | None = None, mask: npt.NDArray[np.bool_] | None = None
+    ) -> npt.NDArray[np.float32]: ...
+    def reset_each(
+        self,
+        seeds: Sequence[int | None],
+        mask: npt.NDArray[np.bool_] | None = None,
+        stream_offset: int = 0,
+    ) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, actions: npt.NDArray[np.float32], float32_rewards: bool = False
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64] | npt.NDArray[np.float32],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]: ...
+    def plant_columns(self, names: Sequence[str]) -> npt.NDArray[np.float64]: ...
+    def clamp_load_refs(self) -> npt.NDArray[np.float64]: ...
+
+class Policy:
+    def __init__(
+        self,
+        name: str,
+        config_json: str = "{}",
+        params_path: str | PathLike[str] | None = None,
+    ) -> None: ...
+    @property
+    def name(self) -> str: ...
+    def act(
+        self,
+        obs: npt.NDArray[np.float32],
+        episode_start: npt.NDArray[np.bool_] | None = None,
+    ) -> npt.NDArray[np.float32]: ...
+    def reset(self) -> None: ...
+
+def simulate(
+    profile: Sequence[tuple[float, float]] | None = None,
+    profile_name: str | None = None,
+    profile_csv: str | None = None,
+    params_json: str | None = None,
+    params_path: str | PathLike[str] | None = None,
+    initial: str | None = None,
+    control_period: float = 1e-3,
+    duration: float | None = None,
+) -> dict[str, npt.NDArray[np.float64]]: ...
+def bench_native(
+    config_json: str, num_envs: int, steps: int, action: float = 0.0, seed: int = 0
+) -> float: ...
+def default_config_json() -> str: ...
+def nominal_randomization_json() -> str: ...
+def observation_signals(
+    observation: str = "sensors", time_limit: float = 1.5, modes: int = 6
+) -> list[SignalRow]: ...

@@ -1,0 +1,101 @@
+"""The baseline controllers as policies: ``predict`` as SB3 models have it, so that
+``stable_baselines3.common.evaluation.evaluate_policy`` scores a baseline like a learnt policy.
+
+The controllers run natively (the ``baselines`` crate), one per env, built on the env's nominal
+parameters and reset at each episode start. They need an env with ``action_mode="direct"``
+(the residual mode has its baseline built in: its zero action *is* the baseline). With
+``observation="sensors"`` (default) a controller sees what the env measures, noise and delay
+included, and estimates the bearing velocity; with ``"full"`` it also uses the true state, as
+the residual mode's baseline does. Observations must be the env's own (no normalisation).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import _native, _options
+
+
+def _config_json(env: Any) -> str:
+    """The resolved configuration of a clutch_env env, through wrappers."""
+    for candidate in (env, getattr(env, "unwrapped", None)):
+        native = getattr(candidate, "_native", None)
+        if native is not None and hasattr(native, "config_json"):
+            return native.config_json
+    envs = getattr(getattr(env, "unwrapped", env), "envs", None)
+    if envs:  # SyncVectorEnv / DummyVecEnv over ClutchEnv
+        return _config_json(envs[0])
+    raise _options.invalid_type(
+        "env", f"{type(env).__name__} is not a clutch_env environment (or a wrapper of one)"
+    )
+
+
+class BaselinePolicy:
+    """A native baseline controller used as a policy (see the module docs).
+
+    ``Policy(env)`` takes the configuration of ``env`` (a ``ClutchEnv``, ``ClutchVectorEnv``,
+    ``ClutchVecEnv`` or a wrapper of one); ``Policy(**options)`` takes options directly.
+    """
+
+    #: Name of the native controller.
+    controller = ""
+
+    def __init__(self, env: Any = None, **options: Any):
+        if env is not None and options:
+            raise _options.invalid_type("options", "give an env or options, not both")
+        if env is not None:
+            text, path = _config_json(env), None
+        else:
+            text, path = _options.build(options, where=type(self).__name__)
+        self._native = _native.Policy(self.controller, text, path)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Actions for ``observation`` (one ``(obs_dim,)`` or a batch ``(n, obs_dim)``).
+
+        A controller resets where ``episode_start`` is true (SB3 passes it), else when the
+        observed time goes back. ``state`` is passed through; the policy is deterministic.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        batch = np.ascontiguousarray(obs.reshape(1, -1) if single else obs)
+        if batch.ndim != 2:
+            raise _options.invalid_input("observation", f"shape {obs.shape}: expected 1 or 2 axes")
+        starts = None
+        if episode_start is not None:
+            starts = np.ascontiguousarray(np.asarray(episode_start, dtype=np.bool_).reshape(-1))
+        actions = self._native.act(batch, starts)
+        return (actions[0] if single else actions), state
+
+    def reset(self) -> None:
+        """Forgets the controllers' state: the next ``predict`` starts new episodes."""
+        self._native.reset()
+
+
+class Backstepping(BaselinePolicy):
+    """The paper's backstepping controller (clamp-load tracking through the hydraulic chain)."""
+
+    controller = "backstepping"
+
+
+class Ramp(BaselinePolicy):
+    """Open-loop current ramp from the dump edge of the valve's dead zone to zero current."""
+
+    controller = "ramp"
+
+
+class Pi(BaselinePolicy):
+    """PI loop on the bearing position along the approach and closing trajectory."""
+
+    controller = "pi"
+
+
+#: The baseline policies by controller name.
+POLICIES = {cls.controller: cls for cls in (Backstepping, Ramp, Pi)}

@@ -1,0 +1,291 @@
+"""``python -m clutch_env evaluate``: compare policies on a fixed, seeded held-out set.
+
+The set (``clutch_env/scenarios/heldout.json``, written by ``clutch-sim scenarios --n 100
+--seed 777``) holds the complete parameters of the nominal plant and of 100 plants drawn from
+the nominal randomisation ranges; every policy meets exactly these plants (the environment's
+``fixed_plants`` option), and the baselines keep their model of the *nominal* plant.
+
+Policies: ``backstepping``, ``ramp``, ``pi`` (the native baselines, i.e. residual mode with a
+zero action), or a training run directory / ``model.zip`` written by ``train`` (its
+``run.json`` gives the environment options it was trained with).
+
+**Composite engagement cost** (lower is better), per successful episode:
+``J = t_eng/0.5 s + E/10 kJ + j_rms/30 m/s³ + shuffle/2 %`` (each term ≈ 1 for the
+baselines on the nominal plant, so that none dominates by its unit).
+**Failed engagement**: an episode that does not end in a held, settled lock-up: stall,
+over-pressure, non-finite state, or no lock-up within the time limit. Failures have no cost;
+they are counted, and a policy ranks first by failures, then by mean cost.
+
+Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate per
+policy and set), ``episodes.csv`` (every episode), ``nominal_trajectories.png`` (clamp load,
+bearing position and speeds of each policy on the nominal plant, like the paper's Figs. 7-8)
+and ``distributions.png`` (metric distributions over the randomised plants).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+BASELINE_NAMES = ("backstepping", "ramp", "pi")
+METRICS = (
+    ("composite_cost", "composite cost J [-]"),
+    ("engagement_time", "engagement time [s]"),
+    ("dissipated_energy_kj", "dissipated energy [kJ]"),
+    ("rms_jerk", "RMS jerk [m/s³]"),
+    ("peak_jerk", "peak jerk [m/s³]"),
+    ("shuffle", "shuffle [%]"),
+    ("lurch", "lurch [m/s²]"),
+    ("min_engine_speed", "min engine speed [rad/s]"),
+)
+COST_SCALES = {"engagement_time": 0.5, "dissipated_energy_kj": 10.0, "rms_jerk": 30.0, "shuffle": 2.0}
+TRACE = ("t", "n_c", "x_c1", "omega_e", "omega_c2")
+
+
+def composite_cost(ep: dict[str, Any]) -> float:
+    """``J`` of one successful episode (NaN for a failed one)."""
+    if not ep["success"]:
+        return math.nan
+    return sum(ep[k] / s for k, s in COST_SCALES.items())
+
+
+def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
+    """The held-out scenarios (``limit`` keeps the nominal plant and the first ``limit`` others)."""
+    if path is None:
+        text = resources.files("clutch_env").joinpath("scenarios/heldout.json").read_text()
+    else:
+        with open(path) as f:
+            text = f.read()
+    scenarios = json.loads(text)["scenarios"]
+    if limit is not None:
+        nominal = [s for s in scenarios if not s["randomized"]]
+        scenarios = nominal + [s for s in scenarios if s["randomized"]][:limit]
+    return scenarios
+
+
+class Policy:
+    """A policy under evaluation: a native baseline or a trained model."""
+
+    def __init__(self, spec: str):
+        self.spec = spec
+        self.model = None
+        self.vecnormalize_path = None
+        if spec in BASELINE_NAMES:
+            self.name = spec
+            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": spec}
+            return
+        run_dir = spec if os.path.isdir(spec) else os.path.dirname(spec)
+        model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
+        with open(os.path.join(run_dir, "run.json")) as f:
+            run = json.load(f)
+        import stable_baselines3 as sb3
+
+        self.name = f"{run['algo']}-{run['mode']}"
+        self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
+        self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
+        vn = os.path.join(run_dir, "vecnormalize.pkl")
+        self.vecnormalize_path = vn if os.path.exists(vn) else None
+
+    def make_env(self, plants: list[dict[str, Any]]):
+        """A vector env running one episode on each plant."""
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from .sb3 import ClutchVecEnv
+
+        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **self.options)
+        if self.vecnormalize_path is not None:
+            venv = VecNormalize.load(self.vecnormalize_path, venv)
+            venv.training = False
+            venv.norm_reward = False
+        return venv
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self.model is None:
+            return np.zeros((len(obs), 1), dtype=np.float32)
+        action, _ = self.model.predict(obs, deterministic=True)
+        return action
+
+
+def _native(venv):
+    while not hasattr(venv, "_native"):
+        venv = venv.venv
+    return venv._native
+
+
+def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+    """One episode per scenario; returns the episodes and the nominal plant's trajectory."""
+    plants = [s["params"] for s in scenarios]
+    venv = policy.make_env(plants)
+    native = _native(venv)
+    obs = venv.reset()
+    episodes: list[dict[str, Any] | None] = [None] * len(plants)
+    trace = {k: [] for k in (*TRACE, "n_cd")}
+
+    def record() -> None:
+        cols = native.plant_columns(TRACE)
+        for j, k in enumerate(TRACE):
+            trace[k].append(float(cols[j, 0]))  # (len(names), num_envs)
+        trace["n_cd"].append(float(native.clamp_load_refs()[0]))
+
+    nominal_open = True
+    record()
+    while any(e is None for e in episodes):
+        obs, _, dones, infos = venv.step(policy.act(obs))
+        if nominal_open:
+            if dones[0]:
+                # The env has already reset: take the terminal state from the episode's info.
+                nominal_open = False
+            else:
+                record()
+        for i, done in enumerate(dones):
+            if done and episodes[i] is None:
+                d = infos[i]
+                ep = {
+                    "policy": policy.name,
+                    "scenario": scenarios[i]["name"],
+                    "randomized": scenarios[i]["randomized"],
+                    "success": bool(d["success"]),
+                    "failure": d["failure"],
+                    "engagement_time": d.get("engagement_time", math.nan),
+                    "dissipated_energy_kj": d["dissipated_energy"] / 1e3,
+                    "rms_jerk": d["rms_jerk"],
+                    "peak_jerk": d["peak_jerk"],
+                    "shuffle": d.get("shuffle", math.nan),
+                    "lurch": d.get("lurch", math.nan),
+                    "min_engine_speed": d["min_engine_speed"],
+                    "episode_return": d["episode_return"],
+                }
+                ep["composite_cost"] = composite_cost(ep)
+                episodes[i] = ep
+    venv.close()
+    return [e for e in episodes if e is not None], {k: np.asarray(v) for k, v in trace.items()}
+
+
+def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
+    out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
+    out["failures"] = sum(not e["success"] for e in episodes)
+    for key, _ in METRICS:
+        v = np.array([e[key] for e in episodes], dtype=float)
+        v = v[np.isfinite(v)]
+        out[key] = (float(v.mean()), float(np.median(v)), float(np.percentile(v, 95))) if len(v) else None
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.2f}" if abs(x) >= 1 else f"{x:.3f}"
+
+
+def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> None:
+    """``results.md`` and ``results.csv`` from ``results[set][policy]``."""
+    lines = []
+    rows = []
+    for set_name, per_policy in results.items():
+        names = list(per_policy)
+        ranked = sorted(names, key=lambda n: (per_policy[n]["failures"], (per_policy[n]["composite_cost"] or (math.inf,))[0]))
+        lines.append(f"### {set_name}\n")
+        lines.append("| metric | " + " | ".join(names) + " |")
+        lines.append("|---|" + "---|" * len(names))
+        lines.append("| success rate | " + " | ".join(f"{100 * per_policy[n]['success_rate']:.1f} % ({per_policy[n]['episodes']})" for n in names) + " |")
+        for key, label in METRICS:
+            cells = []
+            for n in names:
+                v = per_policy[n][key]
+                cells.append("–" if v is None else " / ".join(_fmt(x) for x in v) if per_policy[n]["episodes"] > 1 else _fmt(v[0]))
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append(f"\nRanking (failures, then mean J): {' < '.join(ranked)}\n")
+        for n in names:
+            s = per_policy[n]
+            rows.append({"set": set_name, "policy": n, "metric": "success_rate", "mean": s["success_rate"], "median": "", "p95": ""})
+            for key, _ in METRICS:
+                v = s[key]
+                rows.append({"set": set_name, "policy": n, "metric": key, "mean": v[0] if v else "", "median": v[1] if v else "", "p95": v[2] if v else ""})
+    with open(os.path.join(out, "results.md"), "w") as f:
+        f.write("Cells: mean / median / p95.\n\n" + "\n".join(lines))
+    with open(os.path.join(out, "results.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["set", "policy", "metric", "mean", "median", "p95"])
+        w.writeheader()
+        w.writerows(rows)
+
+
+def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[str, Any]], out: str) -> None:
+    """The nominal trajectories and the metric distributions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
+    for name, tr in traces.items():
+        line = ax[0].plot(tr["t"], tr["n_c"] / 1e3, label=name)[0]
+        if np.isfinite(tr["n_cd"]).any():
+            ax[0].plot(tr["t"], tr["n_cd"] / 1e3, "--", color=line.get_color(), alpha=0.6, label=f"{name} $n_{{cd}}$")
+        ax[1].plot(tr["t"], tr["x_c1"] * 1e3, color=line.get_color(), label=name)
+        ax[2].plot(tr["t"], tr["omega_e"], color=line.get_color(), label=f"{name} $\\omega_e$")
+        ax[2].plot(tr["t"], tr["omega_c2"], ":", color=line.get_color())
+    ax[0].set_ylabel("clamp load [kN]")
+    ax[1].set_ylabel("bearing $x_{c1}$ [mm]")
+    ax[2].set_ylabel("speed [rad/s] (dotted: disc)")
+    ax[2].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7, loc="best")
+    ax[0].set_title("nominal plant")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "nominal_trajectories.png"), dpi=110)
+    plt.close(fig)
+
+    randomized = [e for e in episodes if e["randomized"]]
+    names = list(dict.fromkeys(e["policy"] for e in randomized))
+    keys = [k for k in METRICS if k[0] != "lurch"]
+    fig, axes = plt.subplots(2, (len(keys) + 1) // 2, figsize=(14, 7))
+    for a, (key, label) in zip(axes.flat, keys):
+        data = [np.array([e[key] for e in randomized if e["policy"] == n and np.isfinite(e[key])]) for n in names]
+        a.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=names, showfliers=True)
+        a.set_title(label, fontsize=9)
+        a.tick_params(axis="x", labelrotation=30, labelsize=7)
+        a.grid(True, alpha=0.3)
+    fig.suptitle("randomised held-out plants")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "distributions.png"), dpi=110)
+    plt.close(fig)
+
+
+def main(args: argparse.Namespace) -> None:
+    """Runs the evaluation and writes every output."""
+    os.makedirs(args.out, exist_ok=True)
+    scenarios = load_scenarios(args.scenarios, args.limit)
+    all_eps: list[dict[str, Any]] = []
+    traces = {}
+    for spec in args.policies:
+        policy = Policy(spec)
+        eps, trace = run_policy(policy, scenarios)
+        all_eps.extend(eps)
+        traces[policy.name] = trace
+    results: dict[str, dict[str, Any]] = {"nominal plant": {}, "randomised plants": {}}
+    for name in traces:
+        mine = [e for e in all_eps if e["policy"] == name]
+        results["nominal plant"][name] = summarize([e for e in mine if not e["randomized"]])
+        results["randomised plants"][name] = summarize([e for e in mine if e["randomized"]])
+    write_tables(results, args.out)
+    with open(os.path.join(args.out, "episodes.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(all_eps[0]))
+        w.writeheader()
+        w.writerows(all_eps)
+    write_plots(traces, all_eps, args.out)
+    print(open(os.path.join(args.out, "results.md")).read())
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command line of ``evaluate``."""
+    p.add_argument("policies", nargs="+", help="backstepping, ramp, pi, or a run directory / model.zip")
+    p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
+    p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
+    p.add_argument("--out", default="results", help="output directory")

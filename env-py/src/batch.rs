@@ -1,0 +1,370 @@
+//! `VecEnv`: N engagement environments (env-core's [`VecEnv`]) behind one Python object.
+//!
+//! Every step is one call: the actions are copied in, the GIL is released while Rust steps
+//! all envs, and observations, rewards and flags come back as fresh numpy arrays (one copy
+//! from the Rust buffers). Panics are caught here; the object is then unusable.
+
+use crate::config;
+use crate::error::{BindError, BindResult, IntoPyResult};
+use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, VecEnv};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+/// N clutch-engagement environments stepped together in Rust (the engine of
+/// `clutch_env.ClutchEnv`, `ClutchVectorEnv` and `sb3.ClutchVecEnv`).
+///
+/// `config_json` holds any subset of the options (the fields of `env_core::EnvConfig`);
+/// `params_path` (a `.toml`/`.json` file) replaces its `params`. Env `i` draws from the random
+/// stream keyed by `(seed, i)`.
+#[pyclass(module = "clutch_env._native", name = "VecEnv")]
+pub struct PyVecEnv {
+    // `#[pyclass]` must be `Sync`; controllers are only `Send`. Methods take `&mut self`, so
+    // the lock is never contended: `get_mut` only proves exclusivity.
+    env: Mutex<VecEnv>,
+    config_json: String,
+    poisoned: bool,
+}
+
+fn mask_slice<'a>(mask: &'a Option<PyReadonlyArray1<'_, bool>>) -> BindResult<Option<&'a [bool]>> {
+    mask.as_ref()
+        .map(|m| {
+            m.as_slice().map_err(|_| {
+                BindError::from(env_core::Error::input(
+                    "reset_mask",
+                    "must be a contiguous array",
+                ))
+            })
+        })
+        .transpose()
+}
+
+impl PyVecEnv {
+    /// Runs `f` on the env with the GIL released, catching panics.
+    fn run<T: Send>(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut VecEnv) -> env_core::Result<T> + Send,
+    ) -> PyResult<T> {
+        if self.poisoned {
+            return Err(BindError::Poisoned.into_py_err(py));
+        }
+        let env = self
+            .env
+            .get_mut()
+            .map_err(|_| BindError::Poisoned.into_py_err(py))?;
+        let out = py.detach(|| catch_unwind(AssertUnwindSafe(|| f(env))));
+        match out {
+            Ok(r) => r.py_result(py),
+            Err(payload) => {
+                self.poisoned = true;
+                Err(BindError::panic(payload).into_py_err(py))
+            }
+        }
+    }
+
+    fn env(&mut self, py: Python<'_>) -> PyResult<&mut VecEnv> {
+        if self.poisoned {
+            return Err(BindError::Poisoned.into_py_err(py));
+        }
+        self.env
+            .get_mut()
+            .map_err(|_| BindError::Poisoned.into_py_err(py))
+    }
+
+    fn config(&mut self, py: Python<'_>) -> PyResult<&EnvConfig> {
+        Ok(self.env(py)?.config())
+    }
+
+    fn observations<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let env = self.env(py)?;
+        Ok(matrix(
+            py,
+            env.observations(),
+            env.num_envs(),
+            env.obs_dim(),
+        ))
+    }
+}
+
+/// A fresh `rows × cols` array holding `data` (row-major).
+pub fn matrix<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    data: &[T],
+    rows: usize,
+    cols: usize,
+) -> Bound<'py, PyArray2<T>> {
+    let array = PyArray2::<T>::zeros(py, [rows, cols], false);
+    // SAFETY: the array was just created, is C-contiguous and no other reference to it exists.
+    unsafe { array.as_slice_mut() }
+        .expect("fresh array is contiguous")
+        .copy_from_slice(data);
+    array
+}
+
+/// One observation entry for Python: `(name, unit, scale, low, high)`.
+pub type SignalRow = (String, String, f64, f64, f64);
+
+/// The rows of `signals`.
+pub fn signal_rows(signals: &[env_core::spec::Signal]) -> Vec<SignalRow> {
+    signals
+        .iter()
+        .map(|s| (s.name.clone(), s.unit.clone(), s.scale, s.low, s.high))
+        .collect()
+}
+
+/// What `step` returns: observations, rewards, terminated, truncated, info.
+type StepOutput<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
+);
+
+fn opt(x: Option<f64>) -> f64 {
+    x.unwrap_or(f64::NAN)
+}
+
+/// The summaries of the episodes that ended, as arrays over all envs (rows of the other envs
+/// hold zeros or NaN).
+fn summary_dict<'py>(py: Python<'py>, env: &VecEnv) -> PyResult<Bound<'py, PyDict>> {
+    let n = env.num_envs();
+    let empty = EpisodeSummary {
+        metrics: Default::default(),
+        success: false,
+        failure: None,
+        episode_return: f64::NAN,
+        length: 0,
+    };
+    let rows: Vec<EpisodeSummary> = env.summaries().map(|s| *s.unwrap_or(&empty)).collect();
+    let d = PyDict::new(py);
+    let f64s = |f: fn(&EpisodeSummary) -> f64| PyArray1::from_iter(py, rows.iter().map(f));
+    let bools = |f: fn(&EpisodeSummary) -> bool| PyArray1::from_iter(py, rows.iter().map(f));
+    d.set_item("success", bools(|s| s.success))?;
+    d.set_item(
+        "failure",
+        PyArray1::from_iter(py, rows.iter().map(|s| s.failure.map_or(0u8, |f| f as u8))),
+    )?;
+    d.set_item("episode_return", f64s(|s| s.episode_return))?;
+    d.set_item(
+        "episode_length",
+        PyArray1::from_iter(py, rows.iter().map(|s| s.length as i64)),
+    )?;
+    d.set_item("locked", bools(|s| s.metrics.locked))?;
+    d.set_item("engagement_time", f64s(|s| opt(s.metrics.engagement_time)))?;
+    d.set_item("dissipated_energy", f64s(|s| s.metrics.dissipated_energy))?;
+    d.set_item("peak_jerk", f64s(|s| s.metrics.peak_jerk))?;
+    d.set_item("rms_jerk", f64s(|s| s.metrics.rms_jerk))?;
+    d.set_item("shuffle", f64s(|s| opt(s.metrics.shuffle)))?;
+    d.set_item("lurch", f64s(|s| opt(s.metrics.lurch)))?;
+    d.set_item("min_engine_speed", f64s(|s| s.metrics.min_engine_speed))?;
+    d.set_item(
+        "clamp_load_rms_error",
+        f64s(|s| opt(s.metrics.clamp_load_rms_error)),
+    )?;
+    d.set_item("duration", f64s(|s| s.metrics.duration))?;
+    debug_assert_eq!(rows.len(), n);
+    Ok(d)
+}
+
+fn mode_name(m: AutoReset) -> &'static str {
+    match m {
+        AutoReset::NextStep => "next_step",
+        AutoReset::SameStep => "same_step",
+        AutoReset::Disabled => "disabled",
+    }
+}
+
+#[pymethods]
+impl PyVecEnv {
+    #[new]
+    #[pyo3(signature = (config_json, num_envs, seed = 0, params_path = None))]
+    fn new(
+        py: Python<'_>,
+        config_json: &str,
+        num_envs: usize,
+        seed: u64,
+        params_path: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let config = config::parse(config_json, params_path.as_deref()).py_result(py)?;
+        let json = config::to_json(&config);
+        // Building N plants discretises N fluid lines: release the GIL for it too.
+        let env = py
+            .detach(|| catch_unwind(|| baselines::make_env(config, num_envs, seed)))
+            .map_err(|p| BindError::panic(p).into_py_err(py))?
+            .py_result(py)?;
+        Ok(Self {
+            env: Mutex::new(env),
+            config_json: json,
+            poisoned: false,
+        })
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&mut self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.env(py)?.num_envs())
+    }
+
+    /// Length of one observation.
+    #[getter]
+    fn obs_dim(&mut self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.env(py)?.obs_dim())
+    }
+
+    /// The resolved configuration (every option, defaults included) as JSON.
+    #[getter]
+    fn config_json(&self) -> String {
+        self.config_json.clone()
+    }
+
+    /// Autoreset mode: `next_step`, `same_step` or `disabled`.
+    #[getter]
+    fn autoreset(&mut self, py: Python<'_>) -> PyResult<&'static str> {
+        Ok(mode_name(self.config(py)?.autoreset))
+    }
+
+    /// Whether the action is a residual over a baseline controller.
+    #[getter]
+    fn residual(&mut self, py: Python<'_>) -> PyResult<bool> {
+        Ok(self.config(py)?.action_mode == ActionMode::Residual)
+    }
+
+    /// Control period [s].
+    #[getter]
+    fn control_period(&mut self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.config(py)?.control_period)
+    }
+
+    /// The observation entries: `(name, unit, scale, low, high)`; entry = SI value / scale.
+    fn signals(&mut self, py: Python<'_>) -> PyResult<Vec<SignalRow>> {
+        Ok(signal_rows(self.env(py)?.signals()))
+    }
+
+    /// Resets the envs selected by `mask` (all if `None`); with `seed`, env `i` restarts its
+    /// generator from `(seed, i)`. Returns every env's observation, `(num_envs, obs_dim)`.
+    #[pyo3(signature = (seed = None, mask = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        mask: Option<PyReadonlyArray1<'py, bool>>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let mask: Option<Vec<bool>> = mask_slice(&mask).py_result(py)?.map(<[bool]>::to_vec);
+        self.run(py, |env| env.reset(seed, mask.as_deref()).map(|_| ()))?;
+        self.observations(py)
+    }
+
+    /// Like `reset`, with one seed per env: env `i` restarts from the stream
+    /// `(seeds[i], stream_offset + i)`, or goes on with its own where `seeds[i]` is `None`.
+    /// (`reset(seed)` is `reset_each([seed] * num_envs)`; a single env standing for env `k`
+    /// of a vector uses `stream_offset = k`.)
+    #[pyo3(signature = (seeds, mask = None, stream_offset = 0))]
+    fn reset_each<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+        mask: Option<PyReadonlyArray1<'py, bool>>,
+        stream_offset: u64,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let mask: Option<Vec<bool>> = mask_slice(&mask).py_result(py)?.map(<[bool]>::to_vec);
+        self.run(py, |env| {
+            let n = env.num_envs();
+            if seeds.len() != n {
+                return Err(env_core::Error::input(
+                    "seed",
+                    format!("has {} entries, the vector has {n} envs", seeds.len()),
+                ));
+            }
+            if mask.as_ref().is_some_and(|m| m.len() != n) {
+                // The core reports the mismatch (before any change).
+                return env.reset(None, mask.as_deref()).map(|_| ());
+            }
+            for (i, seed) in seeds.iter().enumerate() {
+                let selected = mask.as_ref().is_none_or(|m| m[i]);
+                if let (true, Some(s)) = (selected, seed) {
+                    env.reseed(i, *s, stream_offset.wrapping_add(i as u64))?;
+                }
+            }
+            env.reset(None, mask.as_deref()).map(|_| ())
+        })?;
+        self.observations(py)
+    }
+
+    /// Steps every env with its action in `[-1, 1]` (a float32 array of `num_envs` entries;
+    /// values outside are clipped, NaN is rejected and nothing changes).
+    ///
+    /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` [m/s³], in
+    /// residual mode `base_current` [A], and, when an episode ended, `final_obs` and
+    /// `summary` (arrays over all envs, valid in
+    /// the rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
+    /// 3 non_finite). Rewards are float64, or float32 with `float32_rewards` (what SB3
+    /// stores), converted in the one copy out of Rust.
+    #[pyo3(signature = (actions, float32_rewards = false))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, f32>,
+        float32_rewards: bool,
+    ) -> PyResult<StepOutput<'py>> {
+        // Copied: another Python thread could write the array while the GIL is released.
+        let actions: Vec<f32> = match actions.as_slice() {
+            Ok(s) => s.to_vec(),
+            Err(_) => actions.as_array().iter().copied().collect(),
+        };
+        self.run(py, |env| env.step(&actions))?;
+        let residual = self.residual(py)?;
+        let env = self.env(py)?;
+        let (n, dim) = (env.num_envs(), env.obs_dim());
+        let obs = matrix(py, env.observations(), n, dim);
+        let rewards = if float32_rewards {
+            PyArray1::from_iter(py, env.rewards().map(|r| r as f32)).into_any()
+        } else {
+            PyArray1::from_iter(py, env.rewards()).into_any()
+        };
+        let terminated: Vec<bool> = env.terminated().collect();
+        let truncated: Vec<bool> = env.truncated().collect();
+        let info = PyDict::new(py);
+        info.set_item("jerk", PyArray1::from_iter(py, env.jerks()))?;
+        if residual {
+            info.set_item("base_current", PyArray1::from_iter(py, env.base_currents()))?;
+        }
+        if terminated.iter().zip(&truncated).any(|(a, b)| *a || *b) {
+            info.set_item("final_obs", matrix(py, env.final_observations(), n, dim))?;
+            info.set_item("summary", summary_dict(py, env)?)?;
+        }
+        Ok((
+            obs,
+            rewards,
+            PyArray1::from_vec(py, terminated),
+            PyArray1::from_vec(py, truncated),
+            info,
+        ))
+    }
+
+    /// The named plant signals (`PlantState` names, SI units) of every env, `(len(names),
+    /// num_envs)`: the true state, for rendering and analysis.
+    fn plant_columns<'py>(
+        &mut self,
+        py: Python<'py>,
+        names: Vec<String>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let env = self.env(py)?;
+        let n = env.num_envs();
+        let mut data = Vec::with_capacity(names.len() * n);
+        for name in &names {
+            data.extend_from_slice(env.batch().column(name).py_result(py)?);
+        }
+        Ok(matrix(py, &data, names.len(), n))
+    }
+
+    /// Clamp-load reference of each env's baseline controller [N] (NaN without one).
+    fn clamp_load_refs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let env = self.env(py)?;
+        Ok(PyArray1::from_iter(py, env.clamp_load_refs().map(opt)))
+    }
+}

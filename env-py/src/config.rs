@@ -1,0 +1,105 @@
+//! Options: the JSON text that the Python layer builds from keyword arguments, parsed into a
+//! validated [`EnvConfig`] with the failing option named by its dotted path.
+
+use crate::error::{from_serde, BindError, BindResult};
+use env_core::error::Error;
+use env_core::{EnvConfig, Params};
+use std::path::Path;
+
+/// Parses `json` (any subset of the [`EnvConfig`] fields); `params_path` (a `.toml` or
+/// `.json` file) replaces its `params`. Validates everything.
+pub fn parse(json: &str, params_path: Option<&Path>) -> BindResult<EnvConfig> {
+    let de = &mut serde_json::Deserializer::from_str(json);
+    let mut config: EnvConfig = serde_path_to_error::deserialize(&mut *de).map_err(from_serde)?;
+    de.end().map_err(|e| BindError::OptionValue {
+        path: ".".into(),
+        message: e.to_string(),
+    })?;
+    if let Some(path) = params_path {
+        config.params = Params::from_file(path).map_err(params_error)?;
+    } else {
+        config.params.validate().map_err(params_error)?;
+    }
+    config.validate()?;
+    Ok(config)
+}
+
+/// A parameter error: field paths are relative to `params`, so name the option.
+fn params_error(e: Error) -> BindError {
+    match e {
+        Error::InvalidParams(mut errors) => {
+            for err in &mut errors {
+                err.field = format!("params.{}", err.field);
+            }
+            BindError::from(Error::InvalidParams(errors))
+        }
+        other => BindError::about("params", other),
+    }
+}
+
+/// The configuration as JSON (every field, defaults included).
+pub fn to_json(config: &EnvConfig) -> String {
+    serde_json::to_string(config).expect("EnvConfig serialises")
+}
+
+/// Parses a parameter set: JSON text of any subset of the [`Params`] fields, or a file.
+pub fn parse_params(json: Option<&str>, path: Option<&Path>) -> BindResult<Params> {
+    match (json, path) {
+        (_, Some(p)) => Params::from_file(p).map_err(params_error),
+        (Some(text), None) => {
+            let de = &mut serde_json::Deserializer::from_str(text);
+            let params: Params =
+                serde_path_to_error::deserialize(&mut *de).map_err(|e| match from_serde(e) {
+                    BindError::OptionType { path, message } => BindError::OptionType {
+                        path: format!("params.{path}"),
+                        message,
+                    },
+                    BindError::OptionValue { path, message } => BindError::OptionValue {
+                        path: format!("params.{path}"),
+                        message,
+                    },
+                    other => other,
+                })?;
+            params.validate().map_err(params_error)?;
+            Ok(params)
+        }
+        (None, None) => Ok(Params::default()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partial_options_keep_defaults() {
+        let c = parse(r#"{"time_limit": 2.0, "reward": {"jerk": 3}}"#, None).unwrap();
+        assert_eq!(c.time_limit, 2.0);
+        assert_eq!(c.reward.jerk, 3.0);
+        assert_eq!(c.reward.time, 1.0);
+    }
+
+    #[test]
+    fn params_errors_are_prefixed() {
+        let e = parse(r#"{"params": {"valve": {"spool_mass": -1}}}"#, None).unwrap_err();
+        match e {
+            BindError::Core {
+                error: Error::InvalidParams(errs),
+                ..
+            } => assert_eq!(errs[0].field, "params.valve.spool_mass"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn config_errors_name_the_field() {
+        let e = parse(r#"{"control_period": 5}"#, None).unwrap_err();
+        match e {
+            BindError::Core {
+                error: Error::InvalidParams(errs),
+                ..
+            } => assert_eq!(errs[0].field, "control_period"),
+            other => panic!("{other:?}"),
+        }
+    }
+}

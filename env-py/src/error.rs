@@ -1,0 +1,340 @@
+//! The one place where errors become Python exceptions.
+//!
+//! Tree (all in `clutch_env`, raised by every front end of the package):
+//!
+//! ```text
+//! ClutchEnvError(Exception)
+//! ├── InvalidParamsError(ClutchEnvError, ValueError)   env_core::Error::InvalidParams
+//! ├── InvalidInputError(ClutchEnvError, ValueError)    env_core::Error::InvalidInput
+//! ├── ParseError(ClutchEnvError, ValueError)           env_core::Error::Parse, bad option values
+//! ├── InvalidTypeError(ClutchEnvError, TypeError)       an option or argument of the wrong type
+//! ├── ClutchIOError(ClutchEnvError, OSError)           env_core::Error::Io
+//! └── InternalError(ClutchEnvError, RuntimeError)      a Rust panic, caught before the FFI
+//! ```
+//!
+//! Bad input extends `ValueError` (as pydantic's `ValidationError` does), so callers may catch
+//! either the package's class or the builtin one. Every message starts with the option or
+//! argument it is about; `InvalidParamsError.errors` lists `(field, value, reason)` triples and
+//! `InvalidInputError.field` names the argument.
+
+use env_core::error::FieldError;
+use env_core::Error;
+use pyo3::exceptions::{PyException, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
+use std::any::Any;
+
+/// Errors of the binding: the core's, plus what only the binding can detect.
+#[derive(Debug)]
+pub enum BindError {
+    /// An error of env-core, optionally about a named option (prefixed to its message).
+    Core {
+        /// The core error.
+        error: Error,
+        /// The option it came from, if the core does not name it.
+        option: Option<&'static str>,
+    },
+    /// An option of the wrong type (`path` is the dotted option name).
+    OptionType {
+        /// Dotted option name.
+        path: String,
+        /// What was expected and found.
+        message: String,
+    },
+    /// An option with a value that cannot be parsed (unknown field or variant, out of range).
+    OptionValue {
+        /// Dotted option name.
+        path: String,
+        /// Why.
+        message: String,
+    },
+    /// A Rust panic, caught; the object is unusable afterwards.
+    Panic(String),
+    /// An earlier panic left the object in an unknown state.
+    Poisoned,
+}
+
+impl From<Error> for BindError {
+    fn from(error: Error) -> Self {
+        BindError::Core {
+            error,
+            option: None,
+        }
+    }
+}
+
+impl BindError {
+    /// A core error about option `option`.
+    pub fn about(option: &'static str, error: Error) -> Self {
+        BindError::Core {
+            error,
+            option: Some(option),
+        }
+    }
+
+    /// The message of a caught panic payload.
+    pub fn panic(payload: Box<dyn Any + Send>) -> Self {
+        let msg = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        BindError::Panic(msg)
+    }
+}
+
+/// A serde error with its option path: wrong JSON types become [`BindError::OptionType`].
+pub fn from_serde(e: serde_path_to_error::Error<serde_json::Error>) -> BindError {
+    let path = e.path().to_string();
+    let inner = e.inner().to_string();
+    // serde_json appends the position in the JSON text, which the caller never wrote.
+    let message = match inner.rfind(" at line ") {
+        Some(k) => inner[..k].to_string(),
+        None => inner,
+    };
+    // `invalid type: ...` is serde's fixed wording for `de::Error::invalid_type`.
+    if message.starts_with("invalid type") {
+        BindError::OptionType { path, message }
+    } else {
+        BindError::OptionValue { path, message }
+    }
+}
+
+struct Classes {
+    base: Py<PyType>,
+    invalid_params: Py<PyType>,
+    invalid_input: Py<PyType>,
+    parse: Py<PyType>,
+    invalid_type: Py<PyType>,
+    io: Py<PyType>,
+    internal: Py<PyType>,
+}
+
+static CLASSES: PyOnceLock<Classes> = PyOnceLock::new();
+
+fn new_class(
+    py: Python<'_>,
+    name: &str,
+    bases: Vec<Bound<'_, PyType>>,
+    doc: &str,
+) -> PyResult<Py<PyType>> {
+    let dict = PyDict::new(py);
+    dict.set_item("__module__", "clutch_env")?;
+    dict.set_item("__doc__", doc)?;
+    // Classes with several bases (ClutchEnvError and a builtin) need `type(name, bases, dict)`;
+    // `create_exception!` takes one base only.
+    let class = py
+        .get_type::<PyType>()
+        .call1((name, PyTuple::new(py, bases)?, dict))?;
+    Ok(class.cast_into::<PyType>()?.unbind())
+}
+
+fn build(py: Python<'_>) -> PyResult<Classes> {
+    let base = new_class(
+        py,
+        "ClutchEnvError",
+        vec![py.get_type::<PyException>()],
+        "Base class of every error raised by clutch_env.",
+    )?;
+    let with = |name: &str, builtin: Bound<'_, PyType>, doc: &str| {
+        new_class(py, name, vec![base.bind(py).clone(), builtin], doc)
+    };
+    Ok(Classes {
+        invalid_params: with(
+            "InvalidParamsError",
+            py.get_type::<PyValueError>(),
+            "Options or parameters failed validation; `errors` lists (field, value, reason).",
+        )?,
+        invalid_input: with(
+            "InvalidInputError",
+            py.get_type::<PyValueError>(),
+            "An argument (actions, reset mask, seed, ...) is invalid; `field` names it.",
+        )?,
+        parse: with(
+            "ParseError",
+            py.get_type::<PyValueError>(),
+            "An option value or a file could not be parsed (unknown name, bad value).",
+        )?,
+        invalid_type: with(
+            "InvalidTypeError",
+            py.get_type::<PyTypeError>(),
+            "An option or argument has the wrong type.",
+        )?,
+        io: with(
+            "ClutchIOError",
+            py.get_type::<PyOSError>(),
+            "A file could not be read.",
+        )?,
+        internal: with(
+            "InternalError",
+            py.get_type::<PyRuntimeError>(),
+            "A bug in clutch_env (a caught Rust panic); the object that raised it is unusable.",
+        )?,
+        base,
+    })
+}
+
+fn classes(py: Python<'_>) -> PyResult<&Classes> {
+    CLASSES.get_or_try_init(py, || build(py))
+}
+
+/// Adds the exception classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let c = classes(py)?;
+    for (name, class) in [
+        ("ClutchEnvError", &c.base),
+        ("InvalidParamsError", &c.invalid_params),
+        ("InvalidInputError", &c.invalid_input),
+        ("ParseError", &c.parse),
+        ("InvalidTypeError", &c.invalid_type),
+        ("ClutchIOError", &c.io),
+        ("InternalError", &c.internal),
+    ] {
+        m.add(name, class.clone_ref(py))?;
+    }
+    Ok(())
+}
+
+fn raise(
+    py: Python<'_>,
+    pick: fn(&Classes) -> &Py<PyType>,
+    message: String,
+    attrs: &[(&str, Py<PyAny>)],
+) -> PyErr {
+    match classes(py) {
+        Ok(c) => {
+            let err = PyErr::from_type(pick(c).bind(py).clone(), message);
+            let value = err.value(py);
+            for (k, v) in attrs {
+                // Attributes are a convenience; the message alone is complete.
+                let _ = value.setattr(*k, v.clone_ref(py));
+            }
+            err
+        }
+        Err(e) => e,
+    }
+}
+
+fn field_triples(py: Python<'_>, errors: &[FieldError]) -> Py<PyAny> {
+    let items: Vec<(String, String, String)> = errors
+        .iter()
+        .map(|e| (e.field.clone(), e.value.clone(), e.reason.clone()))
+        .collect();
+    items
+        .into_pyobject(py)
+        .map(|l| l.into_any().unbind())
+        .unwrap_or_else(|_| py.None())
+}
+
+fn text(py: Python<'_>, s: &str) -> Py<PyAny> {
+    s.into_pyobject(py)
+        .map(|o| o.into_any().unbind())
+        .unwrap_or_else(|_| py.None())
+}
+
+impl BindError {
+    /// The Python exception.
+    pub fn into_py_err(self, py: Python<'_>) -> PyErr {
+        match self {
+            BindError::Core { error, option } => {
+                let prefix = option.map(|o| format!("{o}: ")).unwrap_or_default();
+                let message = format!("{prefix}{error}");
+                match error {
+                    Error::InvalidParams(errors) => raise(
+                        py,
+                        |c| &c.invalid_params,
+                        message,
+                        &[("errors", field_triples(py, &errors))],
+                    ),
+                    Error::InvalidInput { field, .. } => raise(
+                        py,
+                        |c| &c.invalid_input,
+                        message,
+                        &[("field", text(py, option.unwrap_or(&field)))],
+                    ),
+                    Error::Parse { .. } => raise(py, |c| &c.parse, message, &[]),
+                    Error::Io { .. } => raise(py, |c| &c.io, message, &[]),
+                }
+            }
+            BindError::OptionType { path, message } => raise(
+                py,
+                |c| &c.invalid_type,
+                format!("option `{path}`: {message}"),
+                &[("field", text(py, &path))],
+            ),
+            BindError::OptionValue { path, message } => raise(
+                py,
+                |c| &c.parse,
+                format!("option `{path}`: {message}"),
+                &[("field", text(py, &path))],
+            ),
+            BindError::Panic(msg) => raise(
+                py,
+                |c| &c.internal,
+                format!("internal error (please report): {msg}"),
+                &[],
+            ),
+            BindError::Poisoned => raise(
+                py,
+                |c| &c.internal,
+                "this object hit an internal error earlier and cannot be used: create a new one"
+                    .into(),
+                &[],
+            ),
+        }
+    }
+}
+
+/// Result of the binding's Rust-side work.
+pub type BindResult<T> = std::result::Result<T, BindError>;
+
+/// Converts a [`BindResult`] into a `PyResult`.
+pub trait IntoPyResult<T> {
+    /// The Python-side result.
+    fn py_result(self, py: Python<'_>) -> PyResult<T>;
+}
+
+impl<T, E: Into<BindError>> IntoPyResult<T> for std::result::Result<T, E> {
+    fn py_result(self, py: Python<'_>) -> PyResult<T> {
+        self.map_err(|e| e.into().into_py_err(py))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> BindError {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let r: Result<env_core::EnvConfig, _> = serde_path_to_error::deserialize(de);
+        from_serde(r.unwrap_err())
+    }
+
+    #[test]
+    fn serde_errors_name_the_option() {
+        match parse(r#"{"reward": {"time": "x"}}"#) {
+            BindError::OptionType { path, message } => {
+                assert_eq!(path, "reward.time");
+                assert!(message.starts_with("invalid type"), "{message}");
+                assert!(!message.contains("line"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        match parse(r#"{"observation": "everything"}"#) {
+            BindError::OptionValue { path, message } => {
+                assert_eq!(path, "observation");
+                assert!(message.contains("unknown variant"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        match parse(r#"{"sensors": {"noise": 1}}"#) {
+            BindError::OptionValue { path, message } => {
+                assert!(path.starts_with("sensors"), "{path}");
+                assert!(message.contains("unknown field `noise`"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,68 @@
+"""Training and evaluation commands (issue: training and benchmark), on a tiny budget."""
+
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+from clutch_env import __main__ as cli
+from clutch_env import evaluate, train
+
+
+def test_hyperparams_ship_for_every_algo_and_mode():
+    for algo in train.ALGOS:
+        for mode in train.MODES:
+            hp = train.load_hyperparams(algo, mode)
+            assert hp["env_options"]["action_mode"] == mode
+            assert isinstance(train._parse_policy_kwargs(hp["policy_kwargs"]), dict)
+    with pytest.raises(ValueError, match="no entry `sideways`"):
+        train.load_hyperparams("ppo", "sideways")
+
+
+def test_train_saves_a_model_that_reloads_with_the_same_actions(tmp_path):
+    out = tmp_path / "run"
+    cli.main(["train", "--algo", "ppo", "--mode", "residual", "--total-steps", "1024",
+              "--n-envs", "4", "--out", str(out), "--no-progress-bar",
+              "--env-options", json.dumps({"time_limit": 0.3})])
+    run = json.loads((out / "run.json").read_text())
+    assert run["env_options"]["action_mode"] == "residual" and run["env_options"]["time_limit"] == 0.3
+    assert run["total_timesteps"] >= 1024 and (out / "model.zip").exists()
+    assert (out / "vecnormalize.pkl").exists() and (out / "tb").is_dir()
+    # Reloaded twice through the evaluation's loader: same deterministic actions.
+    a, b = evaluate.Policy(str(out)), evaluate.Policy(str(out / "model.zip"))
+    plants = [s["params"] for s in evaluate.load_scenarios(None, 2)]
+    env = a.make_env(plants)
+    obs = env.reset()
+    for _ in range(5):
+        act_a, act_b = a.act(obs), b.act(obs)
+        np.testing.assert_array_equal(act_a, act_b)
+        obs, *_ = env.step(act_a)
+    env.close()
+
+
+def test_evaluate_writes_tables_and_plots(tmp_path):
+    out = tmp_path / "results"
+    cli.main(["evaluate", "backstepping", "ramp", "--limit", "3", "--out", str(out)])
+    for name in ("results.md", "results.csv", "episodes.csv", "nominal_trajectories.png", "distributions.png"):
+        assert (out / name).stat().st_size > 0, name
+    md = (out / "results.md").read_text()
+    assert "### nominal plant" in md and "### randomised plants" in md and "composite cost" in md
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    policies = {r["policy"] for r in rows}
+    assert policies == {"backstepping", "ramp"}
+    sets = {r["set"] for r in rows}
+    assert sets == {"nominal plant", "randomised plants"}
+    # One success-rate row and one row per metric, per policy and set.
+    assert len(rows) == 2 * 2 * (1 + len(evaluate.METRICS))
+    episodes = list(csv.DictReader(open(out / "episodes.csv")))
+    assert len(episodes) == 2 * (1 + 3)
+    assert all(e["success"] in ("True", "False") for e in episodes)
+
+
+def test_composite_cost_by_hand():
+    ep = {"success": True, "engagement_time": 0.5, "dissipated_energy_kj": 10.0, "rms_jerk": 30.0, "shuffle": 2.0}
+    assert evaluate.composite_cost(ep) == pytest.approx(4.0)
+    assert np.isnan(evaluate.composite_cost({**ep, "success": False}))
+    assert os.path.basename(evaluate.__file__) == "evaluate.py"
