@@ -114,6 +114,9 @@ pub struct TablePair {
     x: Vec<f64>,
     a: Vec<f64>,
     b: Vec<f64>,
+    /// `(x_0, 1/Δx)` when the merged breakpoints are evenly spaced (the default Belleville
+    /// grid): the segment is then found by arithmetic instead of a binary search.
+    uniform: Option<(f64, f64)>,
 }
 
 impl TablePair {
@@ -124,7 +127,18 @@ impl TablePair {
         x.dedup();
         let ya = x.iter().map(|&xi| a.eval(xi)).collect();
         let yb = x.iter().map(|&xi| b.eval(xi)).collect();
-        Self { x, a: ya, b: yb }
+        let dx = (x[x.len() - 1] - x[0]) / (x.len() - 1) as f64;
+        let even = x
+            .iter()
+            .enumerate()
+            .all(|(k, &xk)| (xk - (x[0] + k as f64 * dx)).abs() <= 1e-9 * dx);
+        let uniform = even.then(|| (x[0], 1.0 / dx));
+        Self {
+            x,
+            a: ya,
+            b: yb,
+            uniform,
+        }
     }
 
     /// Both curves at `x` (constant beyond the ends).
@@ -137,7 +151,12 @@ impl TablePair {
         if x >= self.x[n - 1] {
             return (self.a[n - 1], self.b[n - 1]);
         }
-        let k = self.x.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
+        let k = match self.uniform {
+            // Rounding may land on the neighbouring segment at a breakpoint: harmless, the
+            // interpolant is continuous there.
+            Some((x0, inv_dx)) => (((x - x0) * inv_dx) as usize).min(n - 2),
+            None => self.x.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1,
+        };
         let t = (x - self.x[k]) / (self.x[k + 1] - self.x[k]);
         (
             self.a[k] + t * (self.a[k + 1] - self.a[k]),
@@ -169,6 +188,23 @@ mod tests {
             let x = -0.5 + i as f64 * 0.1;
             let (ya, yb) = p.eval(x);
             assert!((ya - a.eval(x)).abs() < 1e-12 && (yb - b.eval(x)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn uniform_grid_matches_binary_search() {
+        let x: Vec<f64> = (0..19).map(|i| i as f64 * 0.5e-3).collect();
+        let y: Vec<f64> = x.iter().map(|v| (v * 700.0).sin()).collect();
+        let t = Table::new(x.clone(), y);
+        let p = TablePair::new(&t, &t.scaled(0.5));
+        assert!(p.uniform.is_some());
+        for i in 0..=900 {
+            let v = i as f64 * 1e-5;
+            let (a, b) = p.eval(v);
+            assert!(
+                (a - t.eval(v)).abs() < 1e-12 && (b - 0.5 * t.eval(v)).abs() < 1e-12,
+                "{v}"
+            );
         }
     }
 
