@@ -18,8 +18,9 @@
 //!
 //! # Reward
 //! `r = −(w_time·T·[not locked] + w_jerk·(j/10 m/s³)²·T + w_energy·ΔE/1 kJ)` per period `T`,
-//! with `ΔE` the friction energy dissipated in the period, plus `+lock_bonus` on success and
-//! `−failure_penalty` on failure.
+//! with `ΔE` the friction energy dissipated in the period, plus `+lock_bonus` on success,
+//! `−failure_penalty` on failure and `−timeout_penalty` when the time limit comes before a
+//! held lock-up (see [`RewardWeights`] for the defaults and why).
 //!
 //! # Autoreset
 //! [`AutoReset::NextStep`] (Gymnasium's default): the step after an episode ended resets that
@@ -94,29 +95,37 @@ pub struct SensorModel {
 }
 
 /// Weights of the per-step cost (see the module docs).
+///
+/// The defaults make the episode cost track the evaluation's composite cost
+/// `t_eng/0.5 s + E/10 kJ + (j_rms/30 m/s³)²`-ish, and make not engaging at all (a timeout)
+/// far costlier than any engagement, so that an agent cannot learn to avoid the jerk and the
+/// heat of an engagement by leaving the clutch open.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardWeights {
-    /// Per second of slipping [1/s]. Default 1.
+    /// Per second of slipping [1/s]. Default 2.
     pub time: f64,
-    /// Per kJ dissipated [1/kJ]. Default 0.5.
+    /// Per kJ dissipated [1/kJ]. Default 0.1.
     pub energy: f64,
-    /// Per second of (10 m/s³)² jerk. Default 1.
+    /// Per second of (10 m/s³)² jerk. Default 0.11 (= 1 per second of (30 m/s³)²).
     pub jerk: f64,
-    /// Added on a successful engagement. Default 1.
+    /// Added on a successful engagement. Default 2.
     pub lock_bonus: f64,
-    /// Subtracted on a failure. Default 5.
+    /// Subtracted on a failure (stall, over-pressure, non-finite state). Default 10.
     pub failure_penalty: f64,
+    /// Subtracted when the time limit ends an episode without a held lock-up. Default 10.
+    pub timeout_penalty: f64,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
         Self {
-            time: 1.0,
-            energy: 0.5,
-            jerk: 1.0,
-            lock_bonus: 1.0,
-            failure_penalty: 5.0,
+            time: 2.0,
+            energy: 0.1,
+            jerk: 0.11,
+            lock_bonus: 2.0,
+            failure_penalty: 10.0,
+            timeout_penalty: 10.0,
         }
     }
 }
@@ -257,6 +266,7 @@ impl EnvConfig {
                 ("jerk", r.jerk),
                 ("lock_bonus", r.lock_bonus),
                 ("failure_penalty", r.failure_penalty),
+                ("timeout_penalty", r.timeout_penalty),
             ] {
                 v.finite(name, x);
             }
@@ -981,10 +991,15 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
     } else {
         -w.failure_penalty
     };
-    slot.reward = reward;
-    slot.episode_return += reward;
     slot.terminated = success || failure.is_some();
     slot.truncated = !slot.terminated && state.t >= c.time_limit - 1e-9;
+    let reward = if slot.truncated && slot.metrics.lock_time().is_none() {
+        reward - w.timeout_penalty
+    } else {
+        reward
+    };
+    slot.reward = reward;
+    slot.episode_return += reward;
     if finite {
         write_obs(ctx, model, state, &slot.sensors, &mut slot.obs);
     } else {
