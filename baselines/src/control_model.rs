@@ -24,6 +24,9 @@ pub struct Spline {
     y: Vec<f64>,
     /// Second derivatives at the knots.
     m: Vec<f64>,
+    /// Monotone pieces `(x_a, x_b, y_a, y_b)` covering the knot range, found once so that an
+    /// inversion only searches the pieces that bracket its target.
+    pieces: Vec<(f64, f64, f64, f64)>,
 }
 
 impl Spline {
@@ -48,7 +51,14 @@ impl Spline {
                 m[i] = (rhs[i] - h[i] * m[i + 1]) / diag[i];
             }
         }
-        Self { x, y, m }
+        let mut spline = Self {
+            x,
+            y,
+            m,
+            pieces: Vec::new(),
+        };
+        spline.pieces = spline.monotone_pieces();
+        spline
     }
 
     fn segment(&self, x: f64) -> usize {
@@ -70,33 +80,42 @@ impl Spline {
         [y, dy, a * m0 + b * m1]
     }
 
-    /// Every `x` in the knot range with `y(x) = target`, found per segment by bisection on
-    /// its monotone pieces.
-    pub fn solve_all(&self, target: f64) -> Vec<f64> {
-        let mut roots = Vec::new();
-        let n = self.x.len();
-        for k in 0..n - 1 {
-            // Split the segment at the zeros of y' (a quadratic), so each piece is monotone.
+    /// Splits every segment at the zeros of `y'` (probed on a fine grid, refined by bisection).
+    fn monotone_pieces(&self) -> Vec<(f64, f64, f64, f64)> {
+        const PROBES: usize = 8;
+        let mut pieces = Vec::new();
+        for k in 0..self.x.len() - 1 {
             let (x0, x1) = (self.x[k], self.x[k + 1]);
             let mut cuts = vec![x0];
-            const PROBES: usize = 8;
             for j in 1..PROBES {
                 let (xa, xb) = (
                     x0 + (x1 - x0) * (j - 1) as f64 / PROBES as f64,
                     x0 + (x1 - x0) * j as f64 / PROBES as f64,
                 );
                 if self.eval(xa)[1] * self.eval(xb)[1] < 0.0 {
-                    cuts.push(bisect(|x| self.eval(x)[1], xa, xb));
+                    cuts.push(bisect(|x| self.eval(x)[1], xa, xb, 60));
                 }
             }
             cuts.push(x1);
             for w in cuts.windows(2) {
-                let (fa, fb) = (self.eval(w[0])[0] - target, self.eval(w[1])[0] - target);
-                if fa == 0.0 {
-                    roots.push(w[0]);
-                } else if fa * fb < 0.0 || (fb == 0.0 && k == n - 2) {
-                    roots.push(bisect(|x| self.eval(x)[0] - target, w[0], w[1]));
-                }
+                pieces.push((w[0], w[1], self.eval(w[0])[0], self.eval(w[1])[0]));
+            }
+        }
+        pieces
+    }
+
+    /// Every `x` in the knot range with `y(x) = target`, by bisection on the monotone pieces
+    /// that bracket it.
+    pub fn solve_all(&self, target: f64) -> Vec<f64> {
+        let mut roots = Vec::new();
+        let last = self.pieces.len() - 1;
+        for (k, &(xa, xb, ya, yb)) in self.pieces.iter().enumerate() {
+            let (fa, fb) = (ya - target, yb - target);
+            if fa == 0.0 {
+                roots.push(xa);
+            } else if fa * fb < 0.0 || (fb == 0.0 && k == last) {
+                // 45 halvings of a ≤ 0.5 mm piece: below 1e-16 m.
+                roots.push(bisect(|x| self.eval(x)[0] - target, xa, xb, 45));
             }
         }
         roots.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
@@ -104,9 +123,9 @@ impl Spline {
     }
 }
 
-fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, iterations: usize) -> f64 {
     let flo = f(lo);
-    for _ in 0..80 {
+    for _ in 0..iterations {
         let mid = 0.5 * (lo + hi);
         if (f(mid) > 0.0) == (flo > 0.0) {
             lo = mid;
