@@ -76,7 +76,7 @@ mod tests {
         let c = parse(r#"{"time_limit": 2.0, "reward": {"jerk": 3}}"#, None).unwrap();
         assert_eq!(c.time_limit, 2.0);
         assert_eq!(c.reward.jerk, 3.0);
-        assert_eq!(c.reward.time, 1.0);
+        assert_eq!(c.reward.time, env_core::env::RewardWeights::default().time);
     }
 
     #[test]
