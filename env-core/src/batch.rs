@@ -58,15 +58,7 @@ impl Batch {
             .into_iter()
             .enumerate()
             .map(|(i, p)| {
-                PlantModel::new(p, control_period).map_err(|e| match e {
-                    Error::InvalidParams(mut errs) => {
-                        for err in &mut errs {
-                            err.field = format!("env[{i}].{}", err.field);
-                        }
-                        Error::InvalidParams(errs)
-                    }
-                    other => other,
-                })
+                PlantModel::new(p, control_period).map_err(|e| e.within(&format!("env[{i}]")))
             })
             .collect::<Result<Vec<_>>>()?;
         let threads = if threads == 0 {

@@ -218,15 +218,8 @@ impl EnvConfig {
         self.params.validate()?;
         self.randomization.validate_against(&self.params)?;
         for (k, p) in self.fixed_plants.iter().enumerate() {
-            p.validate().map_err(|e| match e {
-                Error::InvalidParams(mut errs) => {
-                    for err in &mut errs {
-                        err.field = format!("fixed_plants[{k}].{}", err.field);
-                    }
-                    Error::InvalidParams(errs)
-                }
-                other => other,
-            })?;
+            p.validate()
+                .map_err(|e| e.within(&format!("fixed_plants[{k}]")))?;
         }
         let mut v = Validator::new();
         v.within("control_period", self.control_period, 1e-5, 0.1);

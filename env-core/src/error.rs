@@ -60,6 +60,20 @@ fn join(errors: &[FieldError]) -> String {
 }
 
 impl Error {
+    /// The same error with `prefix.` put before every invalid field's path (for parameters
+    /// nested in a larger structure, e.g. `env[3]`).
+    pub fn within(self, prefix: &str) -> Self {
+        match self {
+            Error::InvalidParams(mut errs) => {
+                for err in &mut errs {
+                    err.field = format!("{prefix}.{}", err.field);
+                }
+                Error::InvalidParams(errs)
+            }
+            other => other,
+        }
+    }
+
     /// Shorthand for [`Error::InvalidInput`].
     pub fn input(field: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidInput {
