@@ -349,6 +349,8 @@ struct SlotSnapshot {
     truncated: bool,
     summary: Option<EpisodeSummary>,
     base_current: Option<f64>,
+    #[serde(default)]
+    base_clamp_load: Option<f64>,
     jerk: f64,
     reset_now: bool,
 }
@@ -395,6 +397,8 @@ struct Slot {
     truncated: bool,
     summary: Option<EpisodeSummary>,
     base_current: f64,
+    /// The baseline's clamp-load reference `n_cd` [N] of the last step (NaN without one).
+    base_clamp_load: f64,
     jerk: f64,
     reset_now: bool,
 }
@@ -481,6 +485,7 @@ impl VecEnv {
                 truncated: false,
                 summary: None,
                 base_current: f64::NAN,
+                base_clamp_load: f64::NAN,
                 jerk: 0.0,
                 reset_now: true,
             })
@@ -666,6 +671,12 @@ impl VecEnv {
         self.slots.iter().map(|s| s.base_current)
     }
 
+    /// The baseline's clamp-load reference `n_cd` [N] of the last step (residual mode with a
+    /// baseline that has one; NaN otherwise).
+    pub fn base_clamp_loads(&self) -> impl Iterator<Item = f64> + '_ {
+        self.slots.iter().map(|s| s.base_clamp_load)
+    }
+
     /// Vehicle jerk of the last step [m/s³].
     pub fn jerks(&self) -> impl Iterator<Item = f64> + '_ {
         self.slots.iter().map(|s| s.jerk)
@@ -706,6 +717,7 @@ impl VecEnv {
                     truncated: s.truncated,
                     summary: s.summary,
                     base_current: (!s.base_current.is_nan()).then_some(s.base_current),
+                    base_clamp_load: (!s.base_clamp_load.is_nan()).then_some(s.base_clamp_load),
                     jerk: s.jerk,
                     reset_now: s.reset_now,
                 })
@@ -795,6 +807,7 @@ impl VecEnv {
             slot.truncated = s.truncated;
             slot.summary = s.summary;
             slot.base_current = s.base_current.unwrap_or(f64::NAN);
+            slot.base_clamp_load = s.base_clamp_load.unwrap_or(f64::NAN);
             slot.jerk = s.jerk;
             slot.reset_now = s.reset_now;
         }
@@ -825,6 +838,7 @@ fn reset_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, 
     slot.done = false;
     slot.jerk = 0.0;
     slot.base_current = f64::NAN;
+    slot.base_clamp_load = f64::NAN;
     slot.sensors = measure(c, state, &mut slot.rng, &mut slot.history);
     if let Some(ctrl) = slot.controller.as_mut() {
         ctrl.reset(&slot.sensors);
@@ -923,6 +937,7 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
                     state: full,
                 });
                 slot.base_current = base;
+                slot.base_clamp_load = ctrl.desired_clamp_load().unwrap_or(f64::NAN);
                 base + c.residual_scale * slot.action
             }
             None => i_min + 0.5 * (slot.action + 1.0) * (i_max - i_min),
@@ -1019,6 +1034,7 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
                     slot.summary,
                     slot.jerk,
                     slot.base_current,
+                    slot.base_clamp_load,
                 );
                 reset_env(ctx, model, state, slot);
                 (
@@ -1028,6 +1044,7 @@ fn step_env(ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState, s
                     slot.summary,
                     slot.jerk,
                     slot.base_current,
+                    slot.base_clamp_load,
                 ) = outputs;
             }
             AutoReset::NextStep | AutoReset::Disabled => slot.done = true,

@@ -299,7 +299,8 @@ impl PyVecEnv {
     /// values outside are clipped, NaN is rejected and nothing changes).
     ///
     /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` [m/s³], in
-    /// residual mode `base_current` [A], and, when an episode ended, `final_obs` and
+    /// residual mode `base_current` [A] and `clamp_load_ref` (the baseline's `n_cd` [N], NaN
+    /// where it has none), and, when an episode ended, `final_obs` and
     /// `summary` (arrays over all envs, valid in
     /// the rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
     /// 3 non_finite). Rewards are float64, or float32 with `float32_rewards` (what SB3
@@ -332,6 +333,8 @@ impl PyVecEnv {
         info.set_item("jerk", PyArray1::from_iter(py, env.jerks()))?;
         if residual {
             info.set_item("base_current", PyArray1::from_iter(py, env.base_currents()))?;
+            let refs = PyArray1::from_iter(py, env.base_clamp_loads());
+            info.set_item("clamp_load_ref", refs)?;
         }
         if terminated.iter().zip(&truncated).any(|(a, b)| *a || *b) {
             info.set_item("final_obs", matrix(py, env.final_observations(), n, dim))?;

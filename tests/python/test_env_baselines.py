@@ -38,6 +38,24 @@ def test_backstepping_engages_like_the_residual_baseline():
     assert info["episode_return"] == pytest.approx(ref["episode_return"], rel=0.1)
 
 
+def test_residual_infos_carry_the_baseline_clamp_load_reference():
+    env = clutch_env.ClutchEnv(action_mode="residual")
+    env.reset(seed=0)
+    refs, done = [], False
+    while not done:
+        _, _, term, trunc, info = env.step([0.0])
+        refs.append(info.get("clamp_load_ref"))
+        done = term or trunc
+    # None during the approach to the kiss point, then n_cd rising to the full clamp load.
+    assert refs[0] is None
+    ramp = np.array([r for r in refs if r is not None])
+    assert len(ramp) > 100 and np.all(np.diff(ramp) >= -1e-9)
+    assert ramp[0] < 0.1 * ramp[-1] and 4e3 < ramp[-1] < 5e3
+    direct = clutch_env.ClutchEnv()
+    direct.reset(seed=0)
+    assert "clamp_load_ref" not in direct.step([0.0])[4]
+
+
 def test_policy_on_vector_env_and_full_observation():
     env = clutch_env.ClutchVectorEnv(3, observation="full")
     policy = Backstepping(env)

@@ -1,7 +1,8 @@
 """Native step outputs to the info conventions of each front end.
 
-The native ``VecEnv.step`` returns per-env arrays (``jerk``, ``base_current``) and, when episodes end, ``final_obs`` and ``summary`` arrays. A single
-env's info is a dict of Python scalars; the vector env's is that dict batched exactly as
+The native ``VecEnv.step`` returns per-env arrays (``jerk``, ``base_current``,
+``clamp_load_ref``) and, when episodes end, ``final_obs`` and ``summary`` arrays; the remote
+client rebuilds that layout from its replies (:func:`summary_arrays`). A single env's info is a dict of Python scalars; the vector env's is that dict batched exactly as
 ``gymnasium.vector.VectorEnv._add_info`` batches the infos of N single envs (``_key`` masks,
 ``final_obs``/``final_info`` in same-step autoreset), so that both give equal results.
 """
@@ -9,7 +10,7 @@ env's info is a dict of Python scalars; the vector env's is that dict batched ex
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -27,8 +28,8 @@ _FLOAT = (
     "min_engine_speed",
     "duration",
 )
-#: Per-step entries (``base_current`` in residual mode only).
-STEP_KEYS = ("jerk", "base_current")
+#: Per-step entries (``base_current`` and ``clamp_load_ref`` in residual mode only).
+STEP_KEYS = ("jerk", "base_current", "clamp_load_ref")
 
 
 def step_row(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -54,6 +55,45 @@ def summary_row(summary: dict[str, np.ndarray], i: int) -> dict[str, Any]:
         if not math.isnan(v):
             out[key] = v
     return out
+
+
+def summary_arrays(rows: Mapping[int, Mapping[str, Any]], num_envs: int) -> dict[str, np.ndarray]:
+    """The native ``summary`` arrays from serialised ``EpisodeSummary`` records (the JSON of
+    the Zenoh protocol) of the envs in ``rows``; other rows hold placeholders."""
+    n = num_envs
+    out: dict[str, np.ndarray] = {key: np.zeros(n, dtype=np.bool_) for key in _BOOL}
+    out["failure"] = np.zeros(n, dtype=np.uint8)
+    out["episode_length"] = np.zeros(n, dtype=np.int64)
+    for key in _FLOAT + OPTIONAL:
+        out[key] = np.full(n, np.nan)
+    for i, s in rows.items():
+        flat = {**s["metrics"], **s}
+        for key in _BOOL:
+            out[key][i] = bool(flat[key])
+        out["failure"][i] = FAILURES.index(s["failure"] or "none")
+        out["episode_length"][i] = int(s["length"])
+        for key in _FLOAT + OPTIONAL:
+            if flat.get(key) is not None:
+                out[key][i] = float(flat[key])
+    return out
+
+
+def sb3_infos(
+    info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray, elapsed: float
+) -> list[dict[str, Any]]:
+    """SB3's list of infos: for each ended env its step and summary infos, the
+    ``terminal_observation``, ``TimeLimit.truncated`` and the ``episode`` record that
+    ``Monitor``/``VecMonitor`` write (``t`` = ``elapsed`` seconds); ``{}`` for the others."""
+    done = terminated | truncated
+    infos: list[dict[str, Any]] = [{} for _ in range(len(done))]
+    for i in np.flatnonzero(done):
+        d = step_row(info, i)
+        d.update(summary_row(info["summary"], i))
+        d["terminal_observation"] = info["final_obs"][i]
+        d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        d["episode"] = {"r": d["episode_return"], "l": d["episode_length"], "t": elapsed}
+        infos[i] = d
+    return infos
 
 
 def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, kind: type) -> None:

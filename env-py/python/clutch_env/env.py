@@ -85,7 +85,8 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
     ``peak_jerk``, ``rms_jerk`` [m/s³], ``shuffle`` [%], ``lurch`` [m/s²],
     ``min_engine_speed`` [rad/s], ``clamp_load_rms_error`` [N], ``duration`` [s]; those that do
     not apply are absent). Every step's ``info`` holds ``jerk`` [m/s³] and, in residual
-    mode, ``base_current`` [A].
+    mode, ``base_current`` [A] and ``clamp_load_ref`` (the baseline's clamp-load reference
+    ``n_cd`` [N], when it has one).
 
     ## Arguments
     ``gymnasium.make("ClutchEngagement-v0", render_mode=None, env_index=0, **options)``.

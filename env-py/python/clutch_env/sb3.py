@@ -120,18 +120,9 @@ class ClutchVecEnv(VecEnv):
         actions, self._actions = self._actions, None
         obs, rewards, terminated, truncated, info = self._native.step(actions, True)
         done = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if done.any():
-            final_obs, summary = info["final_obs"], info["summary"]
-            elapsed = round(time.time() - self._t0, 6)
-            for i in np.flatnonzero(done):
-                d = _infos.step_row(info, i)
-                d.update(_infos.summary_row(summary, i))
-                d["terminal_observation"] = final_obs[i]
-                d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                d["episode"] = {"r": d["episode_return"], "l": d["episode_length"], "t": elapsed}
-                infos[i] = d
-                self.reset_infos[i] = {}
+        infos = _infos.sb3_infos(info, terminated, truncated, round(time.time() - self._t0, 6))
+        for i in np.flatnonzero(done):
+            self.reset_infos[i] = {}
         if self._recorder is not None:
             self._record(done)
         return obs, rewards, done, infos

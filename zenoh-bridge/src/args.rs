@@ -1,0 +1,105 @@
+//! The command line of `clutch-zenoh-server` (zenoh examples' layout: config file, then flags).
+
+use crate::server::{default_zenoh_config, Limits, ServerOptions};
+use clap::Parser;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Serves clutch-env environment sessions over Zenoh.
+///
+/// Clients open sessions (number of envs, environment options, seed) under
+/// `<PREFIX>/<NAME>/open` and step them under `<PREFIX>/<NAME>/<SESSION>/step`; the protocol
+/// is zenoh-bridge/PROTOCOL.md. Without `--config` the server is a Zenoh peer listening on
+/// `tcp/127.0.0.1:7447` with multicast scouting off: no router needed, loopback only.
+/// Logs go to stderr (filter with `--log` or `RUST_LOG`).
+#[derive(Debug, Clone, Parser)]
+#[command(name = "clutch-zenoh-server", version)]
+pub struct Args {
+    /// Zenoh endpoint to listen on, e.g. `tcp/127.0.0.1:7447` (repeatable). Replaces the
+    /// config file's `listen.endpoints`. Default without `--config`: `tcp/127.0.0.1:7447`.
+    #[arg(short, long = "listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Zenoh endpoint to connect to: a router or other peers (repeatable). Replaces the
+    /// config file's `connect.endpoints`.
+    #[arg(short = 'e', long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Zenoh configuration file (JSON5): mode (peer, router, client), endpoints, TLS,
+    /// user/password authentication, access control. Flags given beside it override it.
+    #[arg(short, long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Key prefix: the server serves `<KEY>/<NAME>/**`.
+    #[arg(long, value_name = "KEY", default_value = "clutch")]
+    pub prefix: String,
+    /// Server name in the keys (letters, digits, `-`, `_`, `.`). Default: the Zenoh session
+    /// id, unique per run.
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
+    /// Most sessions open at once; `open` beyond it gets a `limit_exceeded` error.
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    pub max_sessions: usize,
+    /// Most envs per session.
+    #[arg(long, value_name = "N", default_value_t = 4096)]
+    pub max_envs: usize,
+    /// Largest request accepted [bytes]; larger ones get an `oversized` error.
+    #[arg(long, value_name = "BYTES", default_value_t = 64 << 20)]
+    pub max_request_bytes: usize,
+    /// Sessions without a request for this long are closed [s]; 0 = never.
+    #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
+    pub session_timeout: f64,
+    /// Requests queued per session before `busy` errors.
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    pub queue_depth: usize,
+    /// Sessions of at most N envs are stepped on Zenoh's receiving thread (lowest latency);
+    /// larger ones on a worker thread of their own.
+    #[arg(long, value_name = "N", default_value_t = 16)]
+    pub inline_max_envs: usize,
+    /// Log filter (tracing `EnvFilter` syntax, e.g. `info`, `zenoh_bridge=debug`);
+    /// `RUST_LOG` takes precedence when set.
+    #[arg(long, value_name = "FILTER", default_value = "info")]
+    pub log: String,
+}
+
+impl Args {
+    /// The Zenoh configuration: the file (or the embedded default), then the flags.
+    pub fn zenoh_config(&self) -> Result<zenoh::Config, String> {
+        let mut c = match &self.config {
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| format!("cannot load {}: {e}", path.display()))?,
+            None => default_zenoh_config(),
+        };
+        for (key, eps) in [
+            ("listen/endpoints", &self.listen),
+            ("connect/endpoints", &self.connect),
+        ] {
+            if !eps.is_empty() {
+                let json = serde_json::to_string(eps).expect("JSON");
+                c.insert_json5(key, &json)
+                    .map_err(|e| format!("bad endpoint in {eps:?}: {e}"))?;
+            }
+        }
+        Ok(c)
+    }
+
+    /// The server options.
+    pub fn options(&self) -> Result<ServerOptions, String> {
+        if !(self.session_timeout.is_finite() && self.session_timeout >= 0.0) {
+            return Err(format!(
+                "--session-timeout {}: must be >= 0",
+                self.session_timeout
+            ));
+        }
+        Ok(ServerOptions {
+            prefix: self.prefix.clone(),
+            name: self.name.clone(),
+            limits: Limits {
+                max_sessions: self.max_sessions,
+                max_envs: self.max_envs,
+                max_request_bytes: self.max_request_bytes,
+                session_timeout: (self.session_timeout > 0.0)
+                    .then(|| Duration::from_secs_f64(self.session_timeout)),
+                queue_depth: self.queue_depth,
+                inline_max_envs: self.inline_max_envs,
+            },
+        })
+    }
+}

@@ -1,0 +1,129 @@
+//! A remote session and a local env with the same options and seed give bit-identical
+//! trajectories (observations, rewards, flags, final observations, summaries, baseline
+//! currents), through autoresets, in direct and residual mode; snapshot/restore over the wire
+//! resumes exactly; the spec matches the local env.
+
+mod common;
+use common::*;
+use serde_json::json;
+use zenoh_bridge::{Limits, ServerOptions};
+
+/// `inline_max_envs`: 0 serves the session on its worker thread, else on Zenoh's thread.
+fn run(config: serde_json::Value, n: usize, seed: u64, steps: usize, inline_max_envs: usize) {
+    let port = free_port();
+    let options = ServerOptions {
+        limits: Limits {
+            inline_max_envs,
+            ..Limits::default()
+        },
+        ..ServerOptions::default()
+    };
+    let server = start_server(port, "ref", options);
+    let client = client(port);
+    let mut remote = client.open("ref", n, seed, config.clone()).unwrap();
+    let mut env = local(&config, n, seed);
+    let obs = remote.reset(Some(seed + 1), None).unwrap();
+    env.reset(Some(seed + 1), None).unwrap();
+    assert_eq!(obs, env.observations(), "reset obs");
+    let mut ended = 0;
+    for k in 0..steps {
+        let a = actions(k, n, 0);
+        let r = remote.step(&a).unwrap();
+        env.step(&a).unwrap();
+        assert_same_step(&r, &env, &format!("step {k}"));
+        ended += r
+            .terminated
+            .iter()
+            .chain(&r.truncated)
+            .filter(|&&b| b)
+            .count();
+        if k == steps / 3 {
+            // Masked reset with a new seed, on both.
+            let mask: Vec<bool> = (0..n).map(|i| i % 2 == 0).collect();
+            let o = remote.reset(Some(77), Some(&mask)).unwrap();
+            env.reset(Some(77), Some(&mask)).unwrap();
+            assert_eq!(o, env.observations(), "masked reset obs");
+        }
+    }
+    assert!(ended > 0, "the run covers episode ends");
+    remote.close().unwrap();
+    assert_eq!(server.session_count(), 0);
+}
+
+#[test]
+fn direct_mode_same_step_autoreset_with_noise_and_randomisation() {
+    let config = json!({
+        "time_limit": 0.08,
+        "autoreset": "same_step",
+        "randomization": {"engine_torque": [40.0, 120.0], "friction_scale": [0.8, 1.2]},
+        "sensors": {"position_noise": 2e-5, "pressure_noise": 2e3, "delay": 1},
+        "threads": 1,
+    });
+    run(config.clone(), 7, 5, 200, 0);
+    run(config, 7, 5, 200, 64);
+}
+
+#[test]
+fn residual_mode_next_step_autoreset() {
+    let config = json!({
+        "time_limit": 0.06,
+        "action_mode": "residual",
+        "residual_controller": "pi",
+        "threads": 2,
+    });
+    run(config.clone(), 33, 9, 150, 0);
+    run(config, 33, 9, 150, 64);
+}
+
+#[test]
+fn snapshot_restore_over_the_wire_resumes_exactly() {
+    let port = free_port();
+    let _server = start_server(port, "snap", ServerOptions::default());
+    let client = client(port);
+    let config = json!({"time_limit": 0.05, "action_mode": "residual", "threads": 1});
+    let n = 4;
+    let mut remote = client.open("snap", n, 3, config.clone()).unwrap();
+    remote.reset(None, None).unwrap();
+    for k in 0..30 {
+        remote.step(&actions(k, n, 1)).unwrap();
+    }
+    let snap = remote.snapshot().unwrap();
+    let first: Vec<_> = (30..90)
+        .map(|k| remote.step(&actions(k, n, 1)).unwrap())
+        .collect();
+    let obs = remote.restore(&snap).unwrap();
+    assert_eq!(obs.len(), n * remote.obs_dim());
+    let again: Vec<_> = (30..90)
+        .map(|k| remote.step(&actions(k, n, 1)).unwrap())
+        .collect();
+    assert_same_run(&first, &again, "restored in place");
+    // Into another session of the same options.
+    let mut other = client.open("snap", n, 999, config).unwrap();
+    other.restore(&snap).unwrap();
+    let third: Vec<_> = (30..90)
+        .map(|k| other.step(&actions(k, n, 1)).unwrap())
+        .collect();
+    assert_same_run(&first, &third, "restored into another session");
+}
+
+#[test]
+fn spec_matches_the_local_env() {
+    let port = free_port();
+    let _server = start_server(port, "spec", ServerOptions::default());
+    let client = client(port);
+    let config = json!({"observation": "full", "time_limit": 0.5});
+    let mut remote = client.open("spec", 2, 1, config.clone()).unwrap();
+    let env = local(&config, 2, 1);
+    let spec = remote.fetch_spec().unwrap();
+    assert_eq!(&spec, remote.spec());
+    assert_eq!(spec["protocol_version"], 1);
+    assert_eq!(spec["obs_dim"], env.obs_dim());
+    assert_eq!(spec["num_envs"], 2);
+    let low: Vec<f64> = env.signals().iter().map(|s| s.low).collect();
+    assert_eq!(spec["observation"]["low"], json!(low));
+    assert_eq!(spec["config"], serde_json::to_value(env.config()).unwrap());
+    assert_eq!(spec["action"]["shape"], json!([1]));
+    let info = client.info("spec").unwrap();
+    assert_eq!(info["sessions"], 1);
+    assert_eq!(info["protocol_version"], 1);
+}
