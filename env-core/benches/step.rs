@@ -1,5 +1,5 @@
 //! Throughput of `Batch::step`: env-steps per second, one element = one env advanced one
-//! 1 ms control period (100 sub-steps at the default 10 µs), for N envs on 1 and 2 threads.
+//! 1 ms control period (40 sub-steps at the default 25 µs), for N envs on 1 and 2 threads.
 //!
 //! Run: `cargo bench -p env-core --bench step` (filter e.g. `-- batch/threads2`). Results and
 //! the target are in BENCHMARKS.md.

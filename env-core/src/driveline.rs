@@ -10,9 +10,11 @@
 //! `T_r = r_w·(m·g·(f_r·cos α·sat(v/0.1 m/s) + sin α) + ½·ρ_air·C_dA·v·|v|)`, `v = r_w·ω_w`
 //! (the rolling term is saturated linearly below 0.1 m/s so that it vanishes at rest).
 //!
-//! Scheme: semi-implicit (symplectic) Euler: speeds from the torques at the start of the
-//! sub-step, the clutch torque solved implicitly ([`crate::friction`]), then twists from the
-//! new speeds. The fastest mode (disc on the main shaft, ≈ 450 rad/s) spans ≈ 1400 sub-steps.
+//! Scheme: [`Driveline::step`] is semi-implicit (symplectic) Euler: speeds from the torques
+//! of the current state, the clutch torque solved implicitly ([`crate::friction`]), then
+//! twists from the new speeds; [`Driveline::step_adjoint`] is the reverse, and the plant runs
+//! one then the other over half sub-steps (Störmer-Verlet). The fastest mode (disc on the main
+//! shaft, ≈ 450 rad/s) spans ≈ 560 default sub-steps.
 
 use crate::friction::Friction;
 use crate::params::{Params, GRAVITY};
@@ -46,15 +48,6 @@ pub struct EnergyLedger {
     pub damping_loss: f64,
     /// `∫ T_r·ω_w dt`, work against the road load.
     pub road_work: f64,
-}
-
-/// What one driveline sub-step reports.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DrivelineOutput {
-    /// `T_c` [N m].
-    pub clutch_torque: f64,
-    /// `ω̇_w` [rad/s²] over the sub-step.
-    pub wheel_accel: f64,
 }
 
 /// The driveline with its derived constants.
@@ -161,7 +154,8 @@ impl Driveline {
         }
     }
 
-    /// One sub-step of `h` [s] with engine torque `T_e` [N m] and clamp load `n_c` [N].
+    /// One sub-step of `h` [s] with engine torque `T_e` [N m] and clamp load `n_c` [N]:
+    /// speeds (clutch torque implicit), then twists with the new speeds; returns `T_c` [N m].
     #[inline]
     pub fn step(
         &self,
@@ -171,41 +165,93 @@ impl Driveline {
         friction: &Friction,
         h: f64,
         ledger: &mut EnergyLedger,
-    ) -> DrivelineOutput {
+    ) -> f64 {
         let old = *s;
-        let (t_cg, t_gw) = self.shaft_torques(&old);
-        let t_r = self.road_torque(old.omega_w);
+        let (t_c, t_r) = self.kick(s, engine_torque, n_c, friction, h);
+        self.drift(s, h);
+        self.book(&old, s, engine_torque, (t_c, t_r), h, ledger);
+        t_c
+    }
+
+    /// The adjoint of [`Driveline::step`]: twists with the old speeds, then speeds under the
+    /// torques of the new twists (clutch torque implicit). `step` over `h/2` followed by
+    /// torques of the new twists (clutch torque implicit; returned). `step` over `h/2` followed by
+    #[inline]
+    pub fn step_adjoint(
+        &self,
+        s: &mut DrivelineState,
+        engine_torque: f64,
+        n_c: f64,
+        friction: &Friction,
+        h: f64,
+        ledger: &mut EnergyLedger,
+    ) -> f64 {
+        let old = *s;
+        self.drift(s, h);
+        let (t_c, t_r) = self.kick(s, engine_torque, n_c, friction, h);
+        self.book(&old, s, engine_torque, (t_c, t_r), h, ledger);
+        t_c
+    }
+
+    /// Speeds over `h` under the torques of the current state; returns the clutch and road
+    /// torques `(T_c, T_r)` [N m] it applied.
+    #[inline(always)]
+    fn kick(
+        &self,
+        s: &mut DrivelineState,
+        engine_torque: f64,
+        n_c: f64,
+        friction: &Friction,
+        h: f64,
+    ) -> (f64, f64) {
+        let (t_cg, t_gw) = self.shaft_torques(s);
+        let t_r = self.road_torque(s.omega_w);
         // Flywheel and disc without friction, then the implicit friction solve on their slip.
-        let omega_e_free = old.omega_e + h * engine_torque * self.inv_j_e;
-        let omega_c2_free = old.omega_c2 - h * t_cg * self.inv_j_c2;
+        let omega_e_free = s.omega_e + h * engine_torque * self.inv_j_e;
+        let omega_c2_free = s.omega_c2 - h * t_cg * self.inv_j_c2;
         let g = h * (self.inv_j_e + self.inv_j_c2);
         let t_c = friction.solve(omega_e_free - omega_c2_free, g, n_c, engine_torque);
         s.omega_e = omega_e_free - h * t_c * self.inv_j_e;
         s.omega_c2 = omega_c2_free + h * t_c * self.inv_j_c2;
-        s.omega_g = old.omega_g
-            + h * (t_cg - self.b_g * old.omega_g - t_gw * self.inv_ratio) * self.inv_j_g;
-        s.omega_w = old.omega_w + h * (t_gw - t_r) * self.inv_j_w;
-        s.theta_cg = old.theta_cg + h * (s.omega_c2 - s.omega_g);
-        s.theta_gw = old.theta_gw + h * (s.omega_g * self.inv_ratio - s.omega_w);
-        // Work and losses with the mean speeds of the step (consistent with the update above
-        // to first order; the energy-balance test bounds the residual).
+        s.omega_g += h * (t_cg - self.b_g * s.omega_g - t_gw * self.inv_ratio) * self.inv_j_g;
+        s.omega_w += h * (t_gw - t_r) * self.inv_j_w;
+        (t_c, t_r)
+    }
+
+    /// Twists over `h` with the current speeds.
+    #[inline(always)]
+    fn drift(&self, s: &mut DrivelineState, h: f64) {
+        s.theta_cg += h * (s.omega_c2 - s.omega_g);
+        s.theta_gw += h * (s.omega_g * self.inv_ratio - s.omega_w);
+    }
+
+    /// Books the work and losses of a step from `old` to `new` with the clutch and road
+    /// torques `(T_c, T_r)` it applied: torques of the step times
+    /// the mean speeds (consistent with the update to first order; the energy-balance test
+    /// bounds the residual).
+    #[inline(always)]
+    fn book(
+        &self,
+        old: &DrivelineState,
+        new: &DrivelineState,
+        engine_torque: f64,
+        (t_c, t_r): (f64, f64),
+        h: f64,
+        ledger: &mut EnergyLedger,
+    ) {
         let mean = |a: f64, b: f64| 0.5 * (a + b);
-        let slip = mean(old.omega_e - old.omega_c2, s.omega_e - s.omega_c2);
-        let d_cg = mean(old.omega_c2 - old.omega_g, s.omega_c2 - s.omega_g);
+        let slip = mean(old.omega_e - old.omega_c2, new.omega_e - new.omega_c2);
+        let d_cg = mean(old.omega_c2 - old.omega_g, new.omega_c2 - new.omega_g);
         let d_gw = mean(
             old.omega_g * self.inv_ratio - old.omega_w,
-            s.omega_g * self.inv_ratio - s.omega_w,
+            new.omega_g * self.inv_ratio - new.omega_w,
         );
-        ledger.engine_work += h * engine_torque * mean(old.omega_e, s.omega_e);
+        ledger.engine_work += h * engine_torque * mean(old.omega_e, new.omega_e);
         ledger.friction_loss += h * t_c * slip;
         ledger.damping_loss += h
             * (self.b_cg * (old.omega_c2 - old.omega_g) * d_cg
                 + self.b_gw * (old.omega_g * self.inv_ratio - old.omega_w) * d_gw
-                + self.b_g * old.omega_g * mean(old.omega_g, s.omega_g));
-        ledger.road_work += h * t_r * mean(old.omega_w, s.omega_w);
-        DrivelineOutput {
-            clutch_torque: t_c,
-            wheel_accel: (s.omega_w - old.omega_w) / h,
-        }
+                + self.b_g * old.omega_g * mean(old.omega_g, new.omega_g));
+        ledger.road_work += h * t_r * mean(old.omega_w, new.omega_w);
     }
 }

@@ -26,7 +26,7 @@
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
 use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
-use nalgebra::{DMatrix, Matrix2, Matrix4};
+use nalgebra::{DMatrix, Matrix2, Matrix5};
 use serde::{Deserialize, Serialize};
 
 /// Modal states of the line [Pa and m³/s]; entries past the mode count stay 0.
@@ -158,45 +158,39 @@ impl LineModel {
         s
     }
 
-    /// Discretises for sub-step `h` [s].
+    /// Discretises for sub-step `h` [s]: exact for `p_2` held and `q_1` linear over the step.
     pub fn discretise(&self, h: f64) -> LineStep {
         let mut step = LineStep {
             modes: self.modes,
             phi: [[0.0; 4]; MAX_LINE_MODES],
             gamma: [[0.0; 4]; MAX_LINE_MODES],
+            ramp: [[0.0; 2]; MAX_LINE_MODES],
+            hold: [[0.0; 2]; MAX_LINE_MODES],
             inlet_gain: 0.0,
             feedthrough: self.feedthrough,
         };
         let z0 = self.z0;
         for i in 0..self.modes {
-            // Scaled states (p_i, Z_0 q_i), scaled inputs (Z_0 q_1, p_2): block [[0,-w],[w,-σ]].
+            // Scaled states (p_i, Z_0 q_i), scaled inputs (Z_0 q_1, p_2): block [[0,-w],[w,-σ]];
+            // the fifth state is the slope of Z_0 q_1 over the step (first-order hold).
             let w_pq = -self.b[i] / (self.d * z0);
             let w_qp = z0 * self.b[i] / self.a;
-            let aug = Matrix4::new(
-                0.0,
-                w_pq,
-                self.a / z0,
-                0.0,
-                w_qp,
-                -self.sigma,
-                0.0,
-                -self.d * z0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-            ) * h;
-            let e = aug.exp();
+            let mut aug = Matrix5::zeros();
+            aug[(0, 1)] = w_pq;
+            aug[(0, 2)] = self.a / z0;
+            aug[(1, 0)] = w_qp;
+            aug[(1, 1)] = -self.sigma;
+            aug[(1, 3)] = -self.d * z0;
+            aug[(2, 4)] = 1.0 / h;
+            let e = (aug * h).exp();
             // Back to physical units: x = S⁻¹ x̃ with S = diag(1, Z_0); inputs u = T⁻¹ ũ.
             let phi = Matrix2::new(e[(0, 0)], e[(0, 1)] * z0, e[(1, 0)] / z0, e[(1, 1)]);
             let gam = Matrix2::new(e[(0, 2)] * z0, e[(0, 3)], e[(1, 2)], e[(1, 3)] / z0);
             step.phi[i] = [phi[(0, 0)], phi[(0, 1)], phi[(1, 0)], phi[(1, 1)]];
             step.gamma[i] = [gam[(0, 0)], gam[(0, 1)], gam[(1, 0)], gam[(1, 1)]];
-            step.inlet_gain += gam[(0, 0)];
+            step.ramp[i] = [e[(0, 4)] * z0, e[(1, 4)]];
+            step.hold[i] = [gam[(0, 0)] - step.ramp[i][0], gam[(1, 0)] - step.ramp[i][1]];
+            step.inlet_gain += step.ramp[i][0];
         }
         step.inlet_gain += self.feedthrough[0][0];
         step
@@ -209,9 +203,15 @@ pub struct LineStep {
     modes: usize,
     /// Per mode `e^{A_i h}` row-major `[pp, pq, qp, qq]`.
     phi: [[f64; 4]; MAX_LINE_MODES],
-    /// Per mode `∫e^{A_i τ}dτ·B_i` row-major `[p←q_1, p←p_2, q←q_1, q←p_2]`.
+    /// Per mode `∫e^{A_i τ}dτ·B_i` row-major `[p←q_1, p←p_2, q←q_1, q←p_2]`: held inputs.
     gamma: [[f64; 4]; MAX_LINE_MODES],
-    /// `∂p_1(h)/∂q_1` [Pa s/m³]: how the end-of-step inlet pressure responds to the held `q_1`.
+    /// Per mode `∫e^{A_i (h−τ)}·B_i·τ/h dτ` of the `q_1` column `[p←q_1, q←q_1]`: the share
+    /// of the end-of-step `q_1` when it varies linearly over the step.
+    ramp: [[f64; 2]; MAX_LINE_MODES],
+    /// `gamma − ramp` of the `q_1` column: the share of the start-of-step `q_1`.
+    hold: [[f64; 2]; MAX_LINE_MODES],
+    /// `∂p_1(h)/∂q_1(h)` [Pa s/m³]: how the end-of-step inlet pressure responds to the
+    /// end-of-step inlet flow.
     inlet_gain: f64,
     feedthrough: [[f64; 2]; 2],
 }
@@ -219,24 +219,25 @@ pub struct LineStep {
 /// The line's response over one sub-step before the inlet flow is known.
 #[derive(Debug, Clone, Copy)]
 pub struct LinePrediction {
-    /// Modal states with `q_1 = 0` over the step.
+    /// Modal states with `q_1` falling from its start value to 0 over the step.
     pub free: LineState,
-    /// End-of-step `p_1` [Pa] with `q_1 = 0`.
+    /// End-of-step `p_1` [Pa] with the end-of-step `q_1 = 0`.
     pub inlet_pressure_free: f64,
     /// `∂p_1/∂q_1` [Pa s/m³].
     pub inlet_gain: f64,
 }
 
 impl LineStep {
-    /// Free response over the step with outlet pressure `p_2` held: `p_1 = free + gain·q_1`.
+    /// Response over the step with the outlet pressure `p_2` held and the inlet flow varying
+    /// linearly from `q_1_start` to the unknown end value `q_1`: `p_1 = free + gain·q_1`.
     #[inline]
-    pub fn predict(&self, s: &LineState, p_2: f64) -> LinePrediction {
+    pub fn predict(&self, s: &LineState, p_2: f64, q_1_start: f64) -> LinePrediction {
         let mut free = LineState::default();
         let mut p_sum = 0.0;
         for i in 0..self.modes {
-            let (f, g) = (&self.phi[i], &self.gamma[i]);
-            free.p[i] = f[0] * s.p[i] + f[1] * s.q[i] + g[1] * p_2;
-            free.q[i] = f[2] * s.p[i] + f[3] * s.q[i] + g[3] * p_2;
+            let (f, g, k) = (&self.phi[i], &self.gamma[i], &self.hold[i]);
+            free.p[i] = f[0] * s.p[i] + f[1] * s.q[i] + g[1] * p_2 + k[0] * q_1_start;
+            free.q[i] = f[2] * s.p[i] + f[3] * s.q[i] + g[3] * p_2 + k[1] * q_1_start;
             p_sum += free.p[i];
         }
         LinePrediction {
@@ -246,13 +247,14 @@ impl LineStep {
         }
     }
 
-    /// Completes the step with the inlet flow `q_1` held: new states, returns `(p_1, q_2)`.
+    /// Completes the step with the end-of-step inlet flow `q_1`: new states, returns
+    /// `(p_1, q_2)`.
     #[inline]
     pub fn finish(&self, pred: &LinePrediction, q_1: f64, s: &mut LineState) -> (f64, f64) {
         let mut q_sum = 0.0;
         for i in 0..self.modes {
-            s.p[i] = pred.free.p[i] + self.gamma[i][0] * q_1;
-            s.q[i] = pred.free.q[i] + self.gamma[i][2] * q_1;
+            s.p[i] = pred.free.p[i] + self.ramp[i][0] * q_1;
+            s.q[i] = pred.free.q[i] + self.ramp[i][1] * q_1;
             q_sum += s.q[i];
         }
         let p_1 = pred.inlet_pressure_free + pred.inlet_gain * q_1;
@@ -309,7 +311,8 @@ mod tests {
         st.p[0] = 1e5;
         st.q[1] = 1e-5;
         let (q1, p2) = (2e-5, 3e5);
-        let pred = step.predict(&st, p2);
+        // A constant q_1 (start = end): the first-order hold is the held input.
+        let pred = step.predict(&st, p2, q1);
         let mut next = st;
         step.finish(&pred, q1, &mut next);
         let mut x = nalgebra::DVector::zeros(n + 2);
@@ -327,8 +330,41 @@ mod tests {
         // Equilibrium at 30 bar stays put and reads 30 bar at both ends.
         let eq = m.equilibrium(30e5);
         let mut s2 = eq;
-        let pred = step.predict(&s2, 30e5);
+        let pred = step.predict(&s2, 30e5, 0.0);
         let (p1, q2) = step.finish(&pred, 0.0, &mut s2);
         assert!((p1 - 30e5).abs() < 1e-3 && q2.abs() < 1e-15, "{p1} {q2}");
+    }
+
+    #[test]
+    fn first_order_hold_is_exact_for_a_linear_inlet_flow() {
+        // One step of h with q_1 rising linearly equals two steps of h/2 through the midpoint.
+        let m = LineModel::new(&FluidParams::default(), &LineParams::default());
+        let (whole, half) = (m.discretise(1e-5), m.discretise(0.5e-5));
+        let (q0, q1, p2) = (-1e-5, 3e-5, 2e5);
+        let mut a = m.equilibrium(10e5);
+        a.p[2] += 2e4;
+        let mut b = a;
+        let pa = whole.finish(&whole.predict(&a, p2, q0), q1, &mut a);
+        let mid = 0.5 * (q0 + q1);
+        half.finish(&half.predict(&b, p2, q0), mid, &mut b);
+        let pb = half.finish(&half.predict(&b, p2, mid), q1, &mut b);
+        for i in 0..m.modes {
+            assert!(
+                (a.p[i] - b.p[i]).abs() < 1e-9 * 1e6,
+                "p{i}: {} vs {}",
+                a.p[i],
+                b.p[i]
+            );
+            assert!(
+                (a.q[i] - b.q[i]).abs() < 1e-9 * 1e-4,
+                "q{i}: {} vs {}",
+                a.q[i],
+                b.q[i]
+            );
+        }
+        assert!(
+            (pa.0 - pb.0).abs() < 1e-3 && (pa.1 - pb.1).abs() < 1e-13,
+            "{pa:?} {pb:?}"
+        );
     }
 }

@@ -437,13 +437,16 @@ impl Default for ScenarioParams {
 #[serde(default, deny_unknown_fields)]
 pub struct NumericsParams {
     /// Largest sub-step [s]; a control period is split into `ceil(period/substep)` equal steps.
-    /// Default 1e-5 (speed against accuracy: see the convergence figures in `plant.rs`).
+    /// Default 2.5e-5: the largest round divisor of 1 ms at which halving the step changes
+    /// every Fig. 6 signal by < 0.1 % of its range (measured 0.067 %, see `plant.rs`).
     pub max_substep: f64,
 }
 
 impl Default for NumericsParams {
     fn default() -> Self {
-        Self { max_substep: 1e-5 }
+        Self {
+            max_substep: 2.5e-5,
+        }
     }
 }
 

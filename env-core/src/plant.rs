@@ -2,29 +2,39 @@
 //!
 //! # Integration scheme
 //! A control period (default 1 ms) is split into `n = ceil(period/max_substep)` equal
-//! sub-steps `h` (default 10 µs). Each sub-step runs the parts in signal order, each with
-//! the treatment its stiffness calls for:
+//! sub-steps `h` (default 25 µs). Each sub-step is a symmetric (Strang) composition: the
+//! chain in signal order over `h/2`, then in reverse order over `h/2` with each part's
+//! adjoint step, so that every first-order error of the first half is cancelled by the
+//! second and the sub-step is second order. Each part gets the treatment its stiffness
+//! calls for:
 //!
 //! 1. solenoid: exact (linear, current held);
-//! 2. spool: semi-implicit Euler with the previous inlet pressure (≈ 250 Hz, 400 steps a period);
-//! 3. line: exact zero-order-hold step of its modes ([`crate::line`]), with the inlet flow
-//!    solved *implicitly* against the end-of-step inlet pressure: the orifice-line loop is
-//!    stiff when the pressure drop is small (time constant down to ≈ 1 µs);
-//! 4. chamber: explicit with the new line flow and the old bearing velocity;
-//! 5. bearing: Moreau time-stepping of the Belleville hysteresis band under the new pressure;
-//! 6. plate: semi-implicit Euler under the new bearing force;
-//! 7. driveline: semi-implicit Euler with the clutch torque solved implicitly in the slip.
+//! 2. spool, bearing, plate, driveline shafts: Störmer-Verlet (kick-drift, then drift-kick),
+//!    damping implicit in the first kick and explicit in the last (together trapezoidal),
+//!    inelastic stops that also hold the velocity in the second kick;
+//! 3. line: exact step of its modes with the outlet pressure held and the inlet flow
+//!    varying linearly over the half step (first-order hold, [`crate::line`]); the inlet
+//!    flow's end value is solved *implicitly* against the end pressure, because the
+//!    orifice-line loop is stiff when the pressure drop is small (time constant ≈ 1 µs); in
+//!    the second half the spool drifts before the line so that the orifice sees the
+//!    end-of-step opening;
+//! 4. chamber: explicit, charged with exactly the volume the piston swept over the
+//!    sub-step (bearing velocity times `h/2` in the first half, the rest of the actual
+//!    displacement in the second): the bearing's stop then cannot spill or create fluid;
+//! 5. Belleville hysteresis band: Moreau time-stepping in both bearing kicks; the force
+//!    passed to the plate is the band edge at the bearing's new position;
+//! 6. clutch torque: solved implicitly in the slip in both driveline kicks (the stick band
+//!    is stiff); the reported `T_c` is the friction law at the end-of-step slip and load.
 //!
-//! The staggered order makes every oscillator pair (chamber/bearing, line/chamber, the
-//! driveline shafts) a symplectic Euler pair, which keeps lightly damped modes from gaining or
-//! losing energy numerically; the three implicit pieces remove the stiffness that an explicit
-//! Runge-Kutta would have to resolve with sub-steps of ≈ 1 µs. The scheme is first order.
-//! Measured on the Fig. 6 profile (`tests/convergence.rs`), halving the default `h` changes
-//! the smooth signals (positions, speeds, twists) by < 0.1 % of their range, but the signals
-//! that jump at impacts (plate on the lining, bearing and plate on their stops) by 0.2-1.6 %:
-//! the timing of an impact carries the trajectory's first-order error, and `n_c` rises at
-//! `k_1·v` ≈ 5 MN/s there. Meeting 0.1 % everywhere needs a second-order coupling of the
-//! hydraulic chain (not done) or `h` ≈ 0.5 µs.
+//! The parts that are stiff for an explicit method (orifice-line loop, stick band) are
+//! implicit and L-stable, so nothing rings; the others are resolved (fastest: the
+//! chamber-bearing oscillator at ≈ 10⁴ rad/s, `h/2·ω` ≈ 0.12). Measured on the Fig. 6
+//! profile (`tests/convergence.rs`), halving the default `h` changes every signal by at most
+//! 0.067 % of its range (the bearing velocity at its stop) and `h/16` by at most 0.089 %;
+//! with the former first-order scheme at `h` = 10 µs (same cost as 20 µs here) the impacts
+//! cost 0.2-1.6 % per halving. What made the difference: the adjoint second half, the
+//! displacement-consistent chamber (the water hammer when the bearing hits its stop), and
+//! handing the plate the Belleville force of the bearing's new position.
 //!
 //! Values below 1e-150 are flushed to zero after each period ([`PlantModel::step`]):
 //! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
@@ -210,9 +220,9 @@ impl PlantModel {
         let h = control_period / substeps as f64;
         let line_model = LineModel::new(&params.fluid, &params.line);
         Ok(Self {
-            solenoid: Solenoid::new(&params.solenoid, h),
+            solenoid: Solenoid::new(&params.solenoid, 0.5 * h),
             valve: Valve::new(&params.valve, &params.fluid),
-            line: line_model.discretise(h),
+            line: line_model.discretise(0.5 * h),
             line_model,
             actuator: Actuator::new(&params.actuator, &params.fluid),
             plate: Plate::new(&params.plate, params.actuator.lever_ratio),
@@ -356,7 +366,7 @@ impl PlantModel {
     pub fn step(&self, s: &mut PlantState, i_c: f64) {
         let i_c = self.clip_current(i_c);
         let h = self.substep;
-        let mut w = Work::from_state(s);
+        let mut w = Work::from_state(s, self);
         for _ in 0..self.substeps {
             self.advance(&mut w, i_c, h);
         }
@@ -364,27 +374,55 @@ impl PlantModel {
         *s = w.into_state(s.t + self.control_period, i_c, self);
     }
 
-    /// One sub-step of length `h` (see the module docs for the scheme).
+    /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
+    /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`.
     #[inline(always)]
     fn advance(&self, w: &mut Work, i_c: f64, h: f64) {
         let p_0 = self.params.valve.tank_pressure;
         let t_e = self.params.scenario.engine_torque;
+        let h2 = 0.5 * h;
+        w.omega_w_start = w.dl.omega_w;
+        // Signal order.
         w.f_m = self.solenoid.step(w.f_m, i_c);
-        w.spool = self.valve.step_spool(w.spool, w.f_m, w.p_1, h);
-        let pred = self.line.predict(&w.line, w.p_2);
+        w.spool = self.valve.step_spool(w.spool, w.f_m, w.p_1, h2);
+        self.line_and_orifice(w);
+        // The chamber with the bearing's velocity now, then (reverse pass) with the rest of
+        // the volume the piston actually swept over the whole step.
+        let (x_c1, swept) = (w.bearing.x, h2 * w.bearing.v);
+        w.p_2 = self
+            .actuator
+            .step_chamber(w.p_2, w.q_2, x_c1, swept, h2, p_0);
+        w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h2);
+        w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
+        let n_c = self.plate.clamp_load(w.plate.x);
+        self.driveline
+            .step(&mut w.dl, t_e, n_c, &self.friction, h2, &mut w.ledger);
+        // Reverse order, adjoint steps.
+        self.driveline
+            .step_adjoint(&mut w.dl, t_e, n_c, &self.friction, h2, &mut w.ledger);
+        w.plate = self.plate.step_adjoint(w.plate, w.bearing.f_b, h2);
+        w.bearing = self.actuator.step_bearing_adjoint(w.bearing, w.p_2, h2);
+        let rest = w.bearing.x - x_c1 - swept;
+        w.p_2 = self
+            .actuator
+            .step_chamber(w.p_2, w.q_2, w.bearing.x, rest, h2, p_0);
+        // The spool's adjoint step, split around the line so that the orifice sees the
+        // end-of-step opening and the spool's end kick the end-of-step inlet pressure.
+        w.spool = self.valve.drift_spool(w.spool, h2);
+        self.line_and_orifice(w);
+        w.spool = self.valve.kick_spool(w.spool, w.f_m, w.p_1, h2);
+        w.f_m = self.solenoid.step(w.f_m, i_c);
+    }
+
+    /// The line over `h/2` with the valve's inlet flow solved implicitly against it (linear
+    /// in time from its previous value).
+    #[inline(always)]
+    fn line_and_orifice(&self, w: &mut Work) {
+        let pred = self.line.predict(&w.line, w.p_2, w.q_1);
         w.q_1 =
             self.valve
                 .inlet_flow_implicit(w.spool.x, pred.inlet_pressure_free, pred.inlet_gain);
         (w.p_1, w.q_2) = self.line.finish(&pred, w.q_1, &mut w.line);
-        w.p_2 = self.actuator.step_chamber(w.p_2, w.q_2, &w.bearing, h, p_0);
-        w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h);
-        w.plate = self.plate.step(w.plate, w.bearing.f_b, h);
-        w.n_c = self.plate.clamp_load(w.plate.x);
-        let out = self
-            .driveline
-            .step(&mut w.dl, t_e, w.n_c, &self.friction, h, &mut w.ledger);
-        w.t_c = out.clutch_torque;
-        w.wheel_accel = out.wheel_accel;
     }
 }
 
@@ -400,15 +438,14 @@ struct Work {
     q_2: f64,
     bearing: BearingState,
     plate: PlateState,
-    n_c: f64,
     dl: DrivelineState,
     ledger: EnergyLedger,
-    t_c: f64,
-    wheel_accel: f64,
+    /// `ω_w` at the start of the last sub-step [rad/s].
+    omega_w_start: f64,
 }
 
 impl Work {
-    fn from_state(s: &PlantState) -> Self {
+    fn from_state(s: &PlantState, model: &PlantModel) -> Self {
         Self {
             f_m: s.f_m,
             spool: SpoolState { x: s.x_v, v: s.v_v },
@@ -417,20 +454,14 @@ impl Work {
             p_2: s.p_2,
             q_1: s.q_1,
             q_2: s.q_2,
-            bearing: BearingState {
-                x: s.x_c1,
-                v: s.v_c1,
-                f_b: s.f_b,
-            },
+            bearing: model.actuator.bearing(s.x_c1, s.v_c1, s.f_b),
             plate: PlateState {
                 x: s.x_c2,
                 v: s.v_c2,
             },
-            n_c: s.n_c,
             dl: s.driveline(),
             ledger: s.ledger(),
-            t_c: s.t_c,
-            wheel_accel: s.wheel_accel,
+            omega_w_start: s.omega_w,
         }
     }
 
@@ -461,8 +492,17 @@ impl Work {
         }
     }
 
+    /// The state at the end of the period; the outputs of the last sub-step (clamp load,
+    /// clutch torque, wheel acceleration) are evaluated here, once.
     fn into_state(self, t: f64, i_c: f64, model: &PlantModel) -> PlantState {
         let dl = self.dl;
+        let n_c = model.plate.clamp_load(self.plate.x);
+        // The clutch torque of the end state: the law is continuous, and its implicit solution
+        // in the stick band is the band law at the end-of-step slip.
+        let slip = dl.omega_e - dl.omega_c2;
+        let t_c = model
+            .friction
+            .torque(slip, n_c, model.params.scenario.engine_torque);
         PlantState {
             t,
             i_c,
@@ -478,16 +518,16 @@ impl Work {
             f_b: self.bearing.f_b,
             x_c2: self.plate.x,
             v_c2: self.plate.v,
-            n_c: self.n_c,
+            n_c,
             mu: model.friction.params().mu(dl.omega_e - dl.omega_c2),
-            t_c: self.t_c,
+            t_c,
             omega_e: dl.omega_e,
             omega_c2: dl.omega_c2,
             omega_g: dl.omega_g,
             omega_w: dl.omega_w,
             theta_cg: dl.theta_cg,
             theta_gw: dl.theta_gw,
-            wheel_accel: self.wheel_accel,
+            wheel_accel: (dl.omega_w - self.omega_w_start) / model.substep,
             engine_work: self.ledger.engine_work,
             friction_loss: self.ledger.friction_loss,
             damping_loss: self.ledger.damping_loss,

@@ -2,9 +2,9 @@
 //!
 //! `m_c2·v̇_c2 = −b_c2·v_c2 + c_r·f_b − f_cu(x_c2) + n_c(x_c2)`, with the lining contact
 //! `n_c = k_1·(x_kiss − x_c2)` for `x_c2 < x_kiss` (`k_2 = k_1·x_kiss` at `x_c2 = 0`), else 0.
-//! Contact is stiff (`sqrt(k_1/m_c2)` ≈ 2600 rad/s) but its period spans ≈ 240 default
-//! sub-steps, so semi-implicit Euler (implicit damping) steps it without ringing; the lift
-//! stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
+//! Contact is stiff (`sqrt(k_1/m_c2)` ≈ 2600 rad/s) but its period spans ≈ 100 default
+//! sub-steps, so Störmer-Verlet ([`Plate::step`] then [`Plate::step_adjoint`] over half
+//! sub-steps) steps it without ringing; the lift stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
 //! plate never reaches (the load there, `k_2`, is three times the cushion preload).
 
 use crate::params::PlateParams;
@@ -24,6 +24,8 @@ pub struct PlateState {
 pub struct Plate {
     p: PlateParams,
     lever_ratio: f64,
+    /// `1/m_c2` [1/kg].
+    inv_mass: f64,
 }
 
 impl Plate {
@@ -32,6 +34,7 @@ impl Plate {
         Self {
             p: p.clone(),
             lever_ratio,
+            inv_mass: 1.0 / p.mass,
         }
     }
 
@@ -85,7 +88,8 @@ impl Plate {
         0.5 * (lo + hi)
     }
 
-    /// Semi-implicit Euler step over `h` [s] under bearing force `f_b` [N].
+    /// Semi-implicit Euler step (the first half of Störmer-Verlet) over `h` [s] under bearing
+    /// force `f_b` [N].
     #[inline]
     pub fn step(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
         let p = &self.p;
@@ -95,6 +99,24 @@ impl Plate {
         if x > p.lift_stop {
             x = p.lift_stop;
             v = v.min(0.0);
+        }
+        PlateState { x, v }
+    }
+
+    /// The adjoint of [`Plate::step`]: position first with the old velocity (lift stop
+    /// applied), then the velocity under the force at the new position, damping explicit.
+    #[inline]
+    pub fn step_adjoint(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
+        let p = &self.p;
+        let mut v = s.v;
+        let mut x = s.x + h * v;
+        if x > p.lift_stop {
+            x = p.lift_stop;
+            v = v.min(0.0);
+        }
+        v += h * (self.net_force(x, f_b) - p.damping * v) * self.inv_mass;
+        if x >= p.lift_stop {
+            v = v.min(0.0); // the stop holds the plate
         }
         PlateState { x, v }
     }

@@ -2,8 +2,9 @@
 //!
 //! The spool is a mass-spring-damper between end stops, driven by the solenoid force and
 //! loaded by the Bernoulli flow force of whichever port is open. Its eigenfrequency
-//! (≈ 250 Hz, ζ ≈ 0.4) is slow against the sub-step, so it is stepped by semi-implicit Euler
-//! (velocity first, damping implicit, then position) with inelastic stops.
+//! (≈ 250 Hz, ζ ≈ 0.4) is slow against the sub-step, so it is stepped by Störmer-Verlet:
+//! [`Valve::step_spool`] (velocity first, damping implicit, then position) and its adjoint
+//! over half sub-steps, with inelastic stops.
 //!
 //! The orifice law `q = C_d·A·sqrt(2/ρ)·sgn(Δp)·sqrt|Δp|` is regularised by a laminar segment
 //! `q = C_d·A·sqrt(2/ρ)·Δp/sqrt(Δp_tr)` for `|Δp| < Δp_tr` (continuous at `Δp_tr`, finite
@@ -29,6 +30,10 @@ pub struct Valve {
     flow_gain: f64,
     /// `1/sqrt(Δp_tr)`.
     inv_sqrt_laminar: f64,
+    /// `sqrt(Δp_tr)` [sqrt(Pa)].
+    sqrt_laminar: f64,
+    /// `1/m_v` [1/kg].
+    inv_spool_mass: f64,
 }
 
 /// Regularised square-root law `φ(Δp)` [sqrt(Pa)]: `sgn·sqrt|Δp|` above `Δp_tr`, linear below.
@@ -41,17 +46,17 @@ pub fn regularised_sqrt(dp: f64, laminar_pressure: f64) -> f64 {
     }
 }
 
-/// Solves `q = k·φ(d − z·q)` for `q` (`k ≥ 0`, `z ≥ 0`, `φ` = [`regularised_sqrt`]).
+/// Solves `q = k·φ(d − z·q)` for `q` (`k ≥ 0`, `z ≥ 0`, `φ` = [`regularised_sqrt`] with
+/// `Δp_tr` = `laminar_pressure` and `sqrt_laminar` = `sqrt(Δp_tr)`).
 ///
 /// The right side falls in `q` and the left rises, so the root is unique; each branch of `φ`
 /// gives it in closed form (the turbulent branch is a quadratic, written without cancellation).
 #[inline]
-pub fn solve_orifice(k: f64, d: f64, z: f64, laminar_pressure: f64) -> f64 {
+pub fn solve_orifice(k: f64, d: f64, z: f64, laminar_pressure: f64, sqrt_laminar: f64) -> f64 {
     if k <= 0.0 {
         return 0.0;
     }
-    let sqrt_tr = laminar_pressure.sqrt();
-    let q_lam = k * d / (sqrt_tr + k * z);
+    let q_lam = k * d / (sqrt_laminar + k * z);
     if (d - z * q_lam).abs() <= laminar_pressure {
         return q_lam;
     }
@@ -68,6 +73,8 @@ impl Valve {
             p: p.clone(),
             flow_gain: p.discharge_coefficient * (2.0 / fluid.density).sqrt(),
             inv_sqrt_laminar: 1.0 / p.laminar_pressure.sqrt(),
+            sqrt_laminar: p.laminar_pressure.sqrt(),
+            inv_spool_mass: 1.0 / p.spool_mass,
         }
     }
 
@@ -104,26 +111,23 @@ impl Valve {
 
     /// Orifice flow `q_1` when the inlet pressure responds to it as `p_1 = p_free + z·q_1`
     /// (the line over one sub-step): implicit, so the stiff orifice-line loop cannot ring.
-    #[inline]
+    #[inline(always)]
     pub fn inlet_flow_implicit(&self, x_v: f64, p_free: f64, z: f64) -> f64 {
         let (fill, dump) = self.areas(x_v);
-        let tr = self.p.laminar_pressure;
-        if fill > 0.0 {
-            solve_orifice(
-                self.flow_gain * fill,
-                self.p.supply_pressure - p_free,
-                z,
-                tr,
-            )
+        let (port, source) = if fill > 0.0 {
+            (fill, self.p.supply_pressure)
         } else if dump > 0.0 {
-            solve_orifice(self.flow_gain * dump, self.p.tank_pressure - p_free, z, tr)
+            (dump, self.p.tank_pressure)
         } else {
-            0.0
-        }
+            return 0.0;
+        };
+        let (tr, sqrt_tr) = (self.p.laminar_pressure, self.sqrt_laminar);
+        solve_orifice(self.flow_gain * port, source - p_free, z, tr, sqrt_tr)
     }
 
-    /// Semi-implicit Euler step of the spool over `h` [s] under magnet force `f_m` [N] and
-    /// inlet pressure `p_1` [Pa], with inelastic end stops at `±x_v,max`.
+    /// Semi-implicit Euler step (the first half of Störmer-Verlet) of the spool over `h` [s]
+    /// under magnet force `f_m` [N] and inlet pressure `p_1` [Pa], with inelastic end stops
+    /// at `±x_v,max`.
     #[inline]
     pub fn step_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {
         let p = &self.p;
@@ -136,6 +140,37 @@ impl Valve {
         } else if x < -p.stroke {
             x = -p.stroke;
             v = v.max(0.0);
+        }
+        SpoolState { x, v }
+    }
+
+    /// Position over `h` [s] with the velocity held, inelastic end stops. This followed by
+    /// [`Valve::kick_spool`] is the adjoint of [`Valve::step_spool`]: `step_spool` over `h/2`
+    /// then the two over `h/2` is the Störmer-Verlet step of the spool.
+    #[inline]
+    pub fn drift_spool(&self, s: SpoolState, h: f64) -> SpoolState {
+        let stroke = self.p.stroke;
+        let (mut x, mut v) = (s.x + h * s.v, s.v);
+        if x > stroke {
+            x = stroke;
+            v = v.min(0.0);
+        } else if x < -stroke {
+            x = -stroke;
+            v = v.max(0.0);
+        }
+        SpoolState { x, v }
+    }
+
+    /// Velocity over `h` [s] under the force at the current position, damping explicit; a
+    /// stop holds the spool (no velocity into it).
+    #[inline]
+    pub fn kick_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {
+        let p = &self.p;
+        let (x, v) = (s.x, s.v);
+        let force = f_m - p.spring_rate * x - p.preload - self.flow_force(x, p_1) - p.damping * v;
+        let mut v = v + h * force * self.inv_spool_mass;
+        if (x >= p.stroke && v > 0.0) || (x <= -p.stroke && v < 0.0) {
+            v = 0.0;
         }
         SpoolState { x, v }
     }
@@ -174,7 +209,7 @@ mod tests {
             (1e-8, 5e3, 1e12),
             (1e-7, 1e3, 1e9),
         ] {
-            let q = solve_orifice(k, d, z, tr);
+            let q = solve_orifice(k, d, z, tr, tr.sqrt());
             let rhs = k * regularised_sqrt(d - z * q, tr);
             assert!(
                 (q - rhs).abs() <= 1e-12 * q.abs().max(1e-12),

@@ -72,7 +72,6 @@ fn relative_errors(
 }
 
 #[test]
-#[ignore = "fails: the scheme is first order and the Fig. 6 impacts cost 0.2-1.6 % per halving (issue #2 note); run with --ignored"]
 fn fig6_converges_in_the_substep() {
     let h = Params::default().numerics.max_substep;
     let coarse = run(1.0);

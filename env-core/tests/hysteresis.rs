@@ -3,7 +3,6 @@
 //! reversal where the bearing holds still while its force crosses from one curve to the other;
 //! and in the full plant driven open loop, `f_b` never leaves the band between the curves.
 
-use env_core::actuator::BearingState;
 use env_core::params::InitialActuator;
 use env_core::profile::{simulate_open_loop, CurrentProfile};
 use env_core::{Params, PlantModel};
@@ -46,11 +45,7 @@ fn push_and_release(m: &PlantModel, x_top: f64, ramp_time: f64, h: f64) -> Vec<S
     const D: f64 = 2e3; // N s/m: damps the servo-bearing mode (≈ 2000 rad/s, ζ ≈ 0.7)
     let steps = (ramp_time / h).round() as usize;
     let hold = (0.2 / h).round() as usize;
-    let mut s = BearingState {
-        x: 0.0,
-        v: 0.0,
-        f_b: a.belleville(0.0).1,
-    };
+    let mut s = a.bearing(0.0, 0.0, a.belleville(0.0).1);
     let mut out = Vec::with_capacity(2 * steps + hold);
     for k in 0..2 * steps + hold {
         let r = if k <= steps {

@@ -43,7 +43,7 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
     the speeds lock up quickly, with little friction energy and little vehicle jerk. The plant
     (solenoid, spool valve with dead zone and flow forces, 6-mode fluid line, chamber,
     Belleville hysteresis, plate, stick-slip friction, compliant driveline) is simulated in
-    Rust (``env_core``) at 10 µs sub-steps per control period.
+    Rust (``env_core``) at 25 µs sub-steps (second order) per control period.
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``. ``action_mode="direct"``: the coil current

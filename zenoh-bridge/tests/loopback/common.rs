@@ -1,6 +1,5 @@
 //! Helpers of the integration tests: servers and clients on loopback TCP, distinct ports,
 //! a local reference env, bitwise trajectory comparison.
-#![allow(dead_code)]
 
 use env_core::{EnvConfig, VecEnv};
 use std::time::Duration;

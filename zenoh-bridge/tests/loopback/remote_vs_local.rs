@@ -3,8 +3,7 @@
 //! currents), through autoresets, in direct and residual mode; snapshot/restore over the wire
 //! resumes exactly; the spec matches the local env.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use zenoh_bridge::{Limits, ServerOptions};
 

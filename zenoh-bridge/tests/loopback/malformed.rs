@@ -2,8 +2,7 @@
 //! code, and changes nothing: afterwards the session's snapshot is the same and it steps on
 //! exactly as a local env.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use zenoh_bridge::protocol::{self, encode, MsgType, RESET_HAS_MASK};
 use zenoh_bridge::{Client, ErrorCode, Limits, ServerOptions};

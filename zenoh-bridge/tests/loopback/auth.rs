@@ -3,8 +3,7 @@
 //! password, cannot connect; an authenticated user that the access-control policy does not
 //! cover reaches no server; the authorised user is served.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use std::time::Duration;
 use zenoh_bridge::client::{client_config, Client};

@@ -2,8 +2,7 @@
 //! isolated (each equals its own local env); limits; close; request ordering and
 //! retransmission; idle sessions are reaped.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use std::time::{Duration, Instant};
 use zenoh_bridge::protocol::{self, MsgType};

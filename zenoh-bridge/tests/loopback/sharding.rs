@@ -1,8 +1,7 @@
 //! One vector env sharded over two servers, stepped in parallel, equals one local env of all
 //! its envs bit for bit: shard `k` holds envs `a_k..` with their own random streams.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use zenoh_bridge::client::{shard_sizes, ShardedEnv};
 use zenoh_bridge::ServerOptions;

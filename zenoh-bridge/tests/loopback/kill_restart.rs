@@ -2,8 +2,7 @@
 //! (the server is reported lost through its liveliness token); a restarted server serves
 //! new sessions, to new clients and to the old one once Zenoh has reconnected.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use std::time::{Duration, Instant};
 use zenoh_bridge::client::{client_config, Client};

@@ -1,0 +1,13 @@
+//! End-to-end tests of the server and the Rust client over loopback TCP.
+//!
+//! One test binary with a module per concern: every binary links Zenoh, so one link instead
+//! of six keeps the release build of `make test` short.
+
+mod common;
+
+mod auth;
+mod kill_restart;
+mod malformed;
+mod remote_vs_local;
+mod sessions;
+mod sharding;
