@@ -66,21 +66,27 @@ impl Friction {
         } else {
             coulomb_slope
         };
-        let stuck = omega_free / (1.0 + g * slope);
-        if stuck.abs() < w0 {
-            return slope * stuck;
+        // Stuck if the band law alone stops the slip inside the band: |ω*|/(1 + g·s) < ω_0
+        // (tested without the division, which only the stuck case needs).
+        let damped = 1.0 + g * slope;
+        if omega_free.abs() < w0 * damped {
+            return slope * omega_free / damped;
         }
         // The root lies outside the band with the sign of ω*: friction may bring the slip down
-        // to the band edge within this step, never across it (here |ω*| − w0 ≥ g·edge).
+        // to the band edge within this step, never across it (the torque that reaches the edge
+        // is `excess/g`; comparing `g·T` with `excess` keeps the division to that rare case).
         // μ is taken at the slip predicted with μ(ω*): one fixed-point pass, error O(h²).
-        let limit = (omega_free.abs() - w0) / g;
-        let first = self
-            .slip_capacity(omega_free, n_c, engine_torque)
-            .min(limit);
+        let excess = omega_free.abs() - w0;
+        let capped = |capacity: f64| {
+            if g * capacity < excess {
+                capacity
+            } else {
+                excess / g
+            }
+        };
+        let first = capped(self.slip_capacity(omega_free, n_c, engine_torque));
         let predicted = omega_free.abs() - g * first;
-        self.slip_capacity(predicted, n_c, engine_torque)
-            .min(limit)
-            .copysign(omega_free)
+        capped(self.slip_capacity(predicted, n_c, engine_torque)).copysign(omega_free)
     }
 }
 
