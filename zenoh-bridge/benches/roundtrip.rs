@@ -7,8 +7,14 @@
 //! Everything runs on loopback TCP in this process: each server and the client have their
 //! own Zenoh session (server peers listen on 127.0.0.1, the client connects in client mode),
 //! so every request crosses the TCP stack as it would between processes.
+//!
+//! Two references per batch size: the bare get/reply (a queryable answering a prepared
+//! payload at once), and the bare get/reply whose queryable first steps its own copy of the
+//! same env (the same physics in the same place, competing for the same 2 cores with the
+//! Zenoh threads): the remote step over the latter is the bridge's whole overhead.
 
 use env_core::{EnvConfig, VecEnv};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh_bridge::client::{client_config, Client, ShardedEnv};
@@ -73,8 +79,8 @@ fn main() {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
     println!("\n## Round trip per request [µs] (median / p99)\n");
-    println!("| envs per request | request / reply bytes | remote step | bare get/reply | step ÷ bare (median) | local `VecEnv::step` | server's `VecEnv::step` (mean) | remote − local step (median of pairs) | (remote − local) ÷ bare |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| envs per request | request / reply bytes | remote step | bare get/reply | step ÷ bare (median) | local `VecEnv::step` | server's `VecEnv::step` (mean) | remote − local step (median of pairs) | (remote − local) ÷ bare | bare get/reply + the same step in the queryable | step ÷ (bare + step) (median) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let port = free_port();
     let srv = server(port, "bench");
     let c = client(port);
@@ -111,6 +117,23 @@ fn main() {
             })
             .wait()
             .unwrap();
+        // The same, with the queryable stepping its own copy of the env before it answers.
+        let worker = Mutex::new(
+            baselines::make_env(EnvConfig::from_json(&config.to_string()).unwrap(), n, 1).unwrap(),
+        );
+        worker.lock().unwrap().reset(None, None).unwrap();
+        let reply_work = vec![7u8; reply_len];
+        let actions_work = actions.clone();
+        let key_work = format!("bench/bare_work/{n}");
+        let _bare_work = srv
+            .zenoh_session()
+            .declare_queryable(&key_work)
+            .callback(move |q| {
+                worker.lock().unwrap().step(&actions_work).unwrap();
+                let _ = q.reply(q.key_expr().clone(), reply_work.clone()).wait();
+            })
+            .wait()
+            .unwrap();
         let request = vec![3u8; request_len];
         // The same step computed locally (what the server spends per request), interleaved
         // with the two round trips so that all three see the same machine load.
@@ -121,6 +144,7 @@ fn main() {
         let mut bare_t = Vec::with_capacity(k);
         let mut local_t = Vec::with_capacity(k);
         let mut overhead_t = Vec::with_capacity(k);
+        let mut work_t = Vec::with_capacity(k);
         local.reset(None, None).unwrap(); // as the remote env was
         for i in 0..(k + k / 10) {
             let t = Instant::now();
@@ -133,7 +157,11 @@ fn main() {
             let t = Instant::now();
             local.step(&actions).unwrap();
             let l = us(t.elapsed());
+            let t = Instant::now();
+            c.request(&key_work, request.clone()).unwrap();
+            let w = us(t.elapsed());
             if i >= k / 10 {
+                work_t.push(w);
                 step_t.push(s);
                 bare_t.push(b);
                 local_t.push(l);
@@ -151,10 +179,12 @@ fn main() {
         let (bm, bp) = stats(bare_t);
         let (lm, lp) = stats(local_t);
         let (om, _) = stats(overhead_t);
+        let (wm, wp) = stats(work_t);
         println!(
-            "| {n} | {request_len} / {reply_len} | {sm:.0} / {sp:.0} | {bm:.0} / {bp:.0} | {:.2} | {lm:.0} / {lp:.0} | {server_us:.0} | {om:.0} | {:.2} |",
+            "| {n} | {request_len} / {reply_len} | {sm:.0} / {sp:.0} | {bm:.0} / {bp:.0} | {:.2} | {lm:.0} / {lp:.0} | {server_us:.0} | {om:.0} | {:.2} | {wm:.0} / {wp:.0} | {:.2} |",
             sm / bm,
-            om / bm
+            om / bm,
+            sm / wm
         );
         env.close().unwrap();
     }
