@@ -42,6 +42,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import ClutchEnvError, _infos
+from .vector import AUTORESET_OPTIONS, parse_autoreset_mode
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -80,13 +81,6 @@ ERROR_CODES = {
 }
 _INVALID_ARGUMENT = 8
 _UNKNOWN_SESSION = 6
-
-_AUTORESET = {
-    AutoresetMode.NEXT_STEP: "next_step",
-    AutoresetMode.SAME_STEP: "same_step",
-    AutoresetMode.DISABLED: "disabled",
-}
-
 
 # -- errors ------------------------------------------------------------------------------
 class RemoteError(ClutchEnvError):
@@ -559,15 +553,6 @@ def _spaces(spec: Mapping[str, Any]) -> tuple[spaces.Box, spaces.Box]:
     return obs, act
 
 
-def _parse_autoreset_mode(mode: Any) -> AutoresetMode:
-    if isinstance(mode, AutoresetMode):
-        return mode
-    for m, snake in _AUTORESET.items():
-        if mode in (m.value, m.name, snake):
-            return m
-    raise ValueError(f"autoreset_mode: {mode!r} must be one of {[m.value for m in _AUTORESET]}")
-
-
 class RemoteVectorEnv(VectorEnv):
     """``num_envs`` engagement environments hosted by ``clutch-zenoh-server`` processes.
 
@@ -593,8 +578,8 @@ class RemoteVectorEnv(VectorEnv):
                  autoreset_mode: Any = AutoresetMode.NEXT_STEP, servers: Sequence[str] | None = None,
                  prefix: str = "clutch", timeout: float = 10.0, zenoh_config: Any = None,
                  **options: Any):
-        mode = _parse_autoreset_mode(autoreset_mode)
-        config = _config(options, _AUTORESET[mode])
+        mode = parse_autoreset_mode(autoreset_mode)
+        config = _config(options, AUTORESET_OPTIONS[mode])
         self._batch = _RemoteBatch(endpoints, num_envs, config, servers=servers, prefix=prefix,
                                    timeout=timeout, zenoh_config=zenoh_config)
         self.num_envs = self._batch.num_envs

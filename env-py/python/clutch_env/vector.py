@@ -14,7 +14,8 @@ from . import _infos, _native, _options
 from .env import action_space, observation_space
 from .render import RENDER_FPS, RENDER_MODES, SIGNALS, EpisodeRecorder, Renderer
 
-_MODES = {
+#: The native ``autoreset`` option of each Gymnasium autoreset mode.
+AUTORESET_OPTIONS = {
     AutoresetMode.NEXT_STEP: "next_step",
     AutoresetMode.SAME_STEP: "same_step",
     AutoresetMode.DISABLED: "disabled",
@@ -26,11 +27,11 @@ def parse_autoreset_mode(mode: Any) -> AutoresetMode:
     if isinstance(mode, AutoresetMode):
         return mode
     if isinstance(mode, str):
-        for m, snake in _MODES.items():
+        for m, snake in AUTORESET_OPTIONS.items():
             if mode in (m.value, snake, m.name):
                 return m
         raise _options.invalid_input(
-            "autoreset_mode", f"{mode!r} must be one of {[m.value for m in _MODES]}"
+            "autoreset_mode", f"{mode!r} must be one of {[m.value for m in AUTORESET_OPTIONS]}"
         )
     raise _options.invalid_type(
         "autoreset_mode", f"expected an AutoresetMode, got {type(mode).__name__}"
@@ -80,7 +81,7 @@ class ClutchVectorEnv(VectorEnv):
             raise _options.invalid_input("autoreset", "use autoreset_mode=AutoresetMode....")
         text, params_path = _options.build(options, where="ClutchVectorEnv")
         config = json.loads(text)
-        config["autoreset"] = _MODES[mode]
+        config["autoreset"] = AUTORESET_OPTIONS[mode]
         self._native = _native.VecEnv(json.dumps(config), self.num_envs, 0, params_path)
         #: The resolved options (every field, defaults included).
         self.config: dict[str, Any] = json.loads(self._native.config_json)
