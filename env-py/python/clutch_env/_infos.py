@@ -129,6 +129,14 @@ def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np
         _put(infos, key, values, mask & ~np.isnan(values), float)
 
 
+def stepped_envs(next_step: bool, pending: np.ndarray, done: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(stepped, pending)`` of a vector step: the envs that stepped (in next-step autoreset
+    not those reset in this step, ``pending`` from the last one), and the new ``pending``."""
+    if next_step:
+        return ~pending, done
+    return np.ones(len(done), dtype=np.bool_), pending
+
+
 def vector_infos(
     info: dict[str, Any], stepped: np.ndarray, done: np.ndarray, same_step: bool
 ) -> dict[str, Any]:

@@ -24,7 +24,7 @@ DEFAULTS: dict[str, Any] = json.loads(_native.default_config_json())
 _FRONT_OPTIONS = ("render_mode", "autoreset_mode", "seed", "env_index")
 
 
-def _jsonable(value: Any, path: str) -> Any:
+def jsonable(value: Any, path: str) -> Any:
     """``value`` as JSON data (lists, dicts, str, int, float, bool, None)."""
     if value is None or isinstance(value, (bool, str)):
         return value
@@ -46,10 +46,10 @@ def _jsonable(value: Any, path: str) -> Any:
                 raise _native.InvalidTypeError(
                     f"option `{path}`: keys must be strings, got {type(k).__name__} {k!r}"
                 )
-            out[k] = _jsonable(v, f"{path}.{k}")
+            out[k] = jsonable(v, f"{path}.{k}")
         return out
     if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        return [jsonable(v, f"{path}[{i}]") for i, v in enumerate(value)]
     raise _native.InvalidTypeError(
         f"option `{path}`: {type(value).__name__} is not a valid option value"
     )
@@ -85,7 +85,7 @@ def build(options: Mapping[str, Any], *, where: str) -> tuple[str, str | None]:
             )
         if value is None and name in ("params", "randomization"):
             continue
-        config[name] = _jsonable(value, name)
+        config[name] = jsonable(value, name)
     return json.dumps(config), params_path
 
 

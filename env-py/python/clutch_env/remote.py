@@ -27,7 +27,6 @@ arrays, implemented here with ``struct`` and ``numpy`` only.
 from __future__ import annotations
 
 import json
-import math
 import os
 import struct
 import time
@@ -41,7 +40,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import ClutchEnvError, _infos
+from . import ClutchEnvError, _infos, _options
 from .vector import AUTORESET_OPTIONS, parse_autoreset_mode
 
 __all__ = [
@@ -148,26 +147,6 @@ def _decode(buf: bytes, expected: int, request_id: int, server: str) -> tuple[tu
     return h, memoryview(buf)[_HEADER.size:_HEADER.size + bin_len], body
 
 
-def _jsonable(value: Any, path: str) -> Any:
-    """``value`` as JSON data (numpy scalars and arrays included); non-finite floats refused."""
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        f = float(value)
-        if not math.isfinite(f):
-            raise ValueError(f"option `{path}` = {f}: must be finite")
-        return f
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v, f"{path}.{k}") for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v, f"{path}[{i}]") for i, v in enumerate(value)]
-    raise TypeError(f"option `{path}`: {type(value).__name__} is not a valid option value")
-
-
 def _config(options: Mapping[str, Any], autoreset: str) -> dict[str, Any]:
     """The ``EnvConfig`` JSON of keyword options, as the local envs take them: ``params`` may
     be a dict or a ``.toml``/``.json`` file (read here), ``randomization`` a dict or
@@ -194,7 +173,7 @@ def _config(options: Mapping[str, Any], autoreset: str) -> dict[str, Any]:
             value = nominal_randomization()
         if value is None and name in ("params", "randomization"):
             continue
-        config[name] = _jsonable(value, name)
+        config[name] = _options.jsonable(value, name)
     config["autoreset"] = autoreset
     return config
 
@@ -397,25 +376,6 @@ def _parse_step(h: tuple, binary: memoryview, body: bytes) -> dict[str, Any]:
     out["truncated"] = take("u1", n).astype(np.bool_)
     out["episodes"] = json.loads(body)["episodes"] if body else []
     return out
-
-
-def _actions(actions: Any, num_envs: int) -> np.ndarray:
-    a = np.asarray(actions)
-    if a.dtype.kind not in "fiu":
-        raise TypeError(f"actions: dtype {a.dtype} is not a real number type (use float32)")
-    if a.shape not in [(num_envs, 1), (num_envs,)]:
-        raise ValueError(f"actions: shape {a.shape}, expected ({num_envs}, 1) or ({num_envs},)")
-    return np.ascontiguousarray(a, dtype=np.float32).reshape(num_envs)
-
-
-def _check_seed(seed: Any, name: str = "seed") -> int | None:
-    if seed is None:
-        return None
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"{name}: must be an int or None, got {type(seed).__name__}")
-    if not 0 <= int(seed) < 2**64:
-        raise ValueError(f"{name}: {seed} must lie in [0, 2**64)")
-    return int(seed)
 
 
 # -- the sharded remote batch ------------------------------------------------------------
@@ -623,10 +583,10 @@ class RemoteVectorEnv(VectorEnv):
         if isinstance(seed, (list, tuple, np.ndarray)):
             if len(seed) != self.num_envs:
                 raise ValueError(f"seed: has {len(seed)} entries for {self.num_envs} envs")
-            seeds = [_check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+            seeds = [_options.check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
             self._seeded = self._seeded or all(s is not None for s in seeds)
         else:
-            seed = _check_seed(seed)
+            seed = _options.check_seed(seed)
             super().reset(seed=seed)
             if seed is None and not self._seeded:
                 seed = int(self.np_random.integers(2**63))
@@ -644,14 +604,11 @@ class RemoteVectorEnv(VectorEnv):
         """Steps every env with its action (shape ``(num_envs, 1)``), all shards in parallel."""
         if self._needs_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
-        r = self._batch.step(_actions(actions, self.num_envs))
+        r = self._batch.step(_options.actions_array(actions, self.num_envs, single=False))
         terminated, truncated = r["terminated"], r["truncated"]
         done = terminated | truncated
-        if self._mode == AutoresetMode.NEXT_STEP:
-            stepped = ~self._autoreset
-            self._autoreset = done
-        else:
-            stepped = np.ones(self.num_envs, dtype=np.bool_)
+        next_step = self._mode == AutoresetMode.NEXT_STEP
+        stepped, self._autoreset = _infos.stepped_envs(next_step, self._autoreset, done)
         same_step = self._mode == AutoresetMode.SAME_STEP
         infos = _infos.vector_infos(r["info"], stepped, done, same_step)
         return r["obs"], r["rewards"], terminated, truncated, infos
@@ -712,7 +669,7 @@ if _SB3VecEnv is not None:
             super().__init__(self._batch.num_envs, obs_space, act_space)
             self.metadata = {"render_modes": []}
             if seed is not None:
-                self.seed(_check_seed(seed))
+                self.seed(_options.check_seed(seed))
 
         @property
         def server_names(self) -> list[str]:
@@ -724,7 +681,7 @@ if _SB3VecEnv is not None:
             for i, opts in enumerate(self._options):
                 if opts:
                     raise ValueError(f"options: env {i}: unknown reset options {sorted(opts)}")
-            seeds = [_check_seed(s, f"seed[{i}]") for i, s in enumerate(self._seeds)]
+            seeds = [_options.check_seed(s, f"seed[{i}]") for i, s in enumerate(self._seeds)]
             if all(s is None for s in seeds) and not self._seeded:
                 self.seed()
                 seeds = list(self._seeds)
@@ -736,7 +693,7 @@ if _SB3VecEnv is not None:
             return obs
 
         def step_async(self, actions: np.ndarray) -> None:
-            self._actions = _actions(actions, self.num_envs)
+            self._actions = _options.actions_array(actions, self.num_envs, single=False)
 
         def step_wait(self):
             if self._actions is None:

@@ -157,13 +157,8 @@ class ClutchVectorEnv(VectorEnv):
         a = _options.actions_array(actions, self.num_envs, single=False)
         obs, rewards, terminated, truncated, info = self._native.step(a)
         done = terminated | truncated
-        if self._mode == AutoresetMode.NEXT_STEP:
-            stepped = ~self._autoreset
-            self._autoreset = done
-        else:
-            stepped = np.ones(self.num_envs, dtype=np.bool_)
-            if self._mode == AutoresetMode.DISABLED:
-                self._autoreset = self._autoreset | done
+        next_step = self._mode == AutoresetMode.NEXT_STEP
+        stepped, self._autoreset = _infos.stepped_envs(next_step, self._autoreset, done)
         same_step = self._mode == AutoresetMode.SAME_STEP
         infos = _infos.vector_infos(info, stepped, done, same_step)
         if self._recorder is not None:
