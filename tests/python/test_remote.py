@@ -26,11 +26,6 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.vector import AutoresetMode  # noqa: E402
 
 import clutch_env  # noqa: E402
-
-# The source tree's remote.py (pure Python) even when an older wheel is installed.
-_SRC = Path(__file__).resolve().parents[2] / "env-py" / "python" / "clutch_env"
-if (_SRC / "remote.py").exists():
-    clutch_env.__path__.insert(0, str(_SRC))
 from clutch_env import remote  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -293,7 +288,8 @@ def test_bad_inputs_raise_clear_errors_and_change_nothing(servers):
     s = servers("errors")
     with pytest.raises(remote.InvalidRemoteArgumentError, match="time_limit"):
         remote.RemoteVectorEnv([s.endpoint], 2, time_limit=-1.0)
-    with pytest.raises(ValueError, match="no_such_option"):
+    # Unknown names are caught by the option code of the local fronts, with their error.
+    with pytest.raises(clutch_env.InvalidTypeError, match="no_such_option"):
         remote.RemoteVectorEnv([s.endpoint], 2, no_such_option=1)
     with pytest.raises(remote.ServerError, match="limit_exceeded"):
         remote.RemoteVectorEnv([s.endpoint], 5000)
@@ -442,8 +438,6 @@ def test_sessions_closed_at_interpreter_exit(servers):
     script = textwrap.dedent(f"""\
         import sys
         sys.path[:0] = {[p for p in sys.path if p]!r}
-        import clutch_env
-        clutch_env.__path__.insert(0, {str(_SRC)!r})
         from clutch_env import remote
         r = remote.RemoteVectorEnv([{s.endpoint!r}], 2, threads=1)
         r.reset(seed=1)

@@ -1,8 +1,9 @@
 """Native step outputs to the info conventions of each front end.
 
 The native ``VecEnv.step`` returns per-env arrays (``jerk``, ``base_current``,
-``clamp_load_ref``) and, when episodes end, ``final_obs`` and ``summary`` arrays; the remote
-client rebuilds that layout from its replies (:func:`summary_arrays`). A single env's info is a dict of Python scalars; the vector env's is that dict batched exactly as
+``clamp_load_ref``, ``reset_in_step``) and, when episodes end, ``final_obs`` and ``summary``
+arrays; the remote client rebuilds that layout from its replies (:func:`summary_arrays`). A
+single env's info is a dict of Python scalars; the vector env's is that dict batched exactly as
 ``gymnasium.vector.VectorEnv._add_info`` batches the infos of N single envs (``_key`` masks,
 ``final_obs``/``final_info`` in same-step autoreset), so that both give equal results.
 """
@@ -129,22 +130,13 @@ def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np
         _put(infos, key, values, mask & ~np.isnan(values), float)
 
 
-def stepped_envs(next_step: bool, pending: np.ndarray, done: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(stepped, pending)`` of a vector step: the envs that stepped (in next-step autoreset
-    not those reset in this step, ``pending`` from the last one), and the new ``pending``."""
-    if next_step:
-        return ~pending, done
-    return np.ones(len(done), dtype=np.bool_), pending
+def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dict[str, Any]:
+    """Batched infos of one vector step; ``done``: the envs whose episode ended in it.
 
-
-def vector_infos(
-    info: dict[str, Any], stepped: np.ndarray, done: np.ndarray, same_step: bool
-) -> dict[str, Any]:
-    """Batched infos of one vector step.
-
-    ``stepped``: the envs that stepped (not those autoreset in this step); ``done``: the envs
-    whose episode ended in this step.
+    The envs the core reset at the start of the step instead of stepping them (next-step
+    autoreset, ``info["reset_in_step"]``) have no step infos, as in ``SyncVectorEnv``.
     """
+    stepped = ~info["reset_in_step"]
     infos: dict[str, Any] = {}
     if not same_step:
         _add_step(infos, info, stepped)

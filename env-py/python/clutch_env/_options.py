@@ -1,9 +1,11 @@
-"""Keyword options to the JSON configuration of the native core, checked on the way.
+"""Keyword options to the configuration of the native core, checked on the way, and the
+argument checks every front shares.
 
 The option names are the fields of ``env_core::EnvConfig`` (``clutch_env.default_options()``
 lists them with their defaults); the Rust core validates the values and names the option in
 every error. This module only catches what cannot reach Rust as JSON: unknown top-level names,
-Python objects that are not JSON data, and non-finite floats.
+Python objects that are not JSON data, and non-finite floats. Every front, local or remote,
+builds its configuration here (:func:`native_config`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import os
 from typing import Any, Mapping
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 from . import _native
 
@@ -55,8 +58,8 @@ def jsonable(value: Any, path: str) -> Any:
     )
 
 
-def build(options: Mapping[str, Any], *, where: str) -> tuple[str, str | None]:
-    """JSON text of the native configuration and the parameter file path, from keyword options.
+def build(options: Mapping[str, Any], *, where: str) -> tuple[dict[str, Any], str | None]:
+    """The native configuration (JSON data) and the parameter file path of keyword options.
 
     ``params`` may be a dict (any subset of the parameter fields) or a path to a ``.toml`` /
     ``.json`` file; ``randomization`` may be a dict of ranges or ``"nominal"`` (the documented
@@ -66,7 +69,7 @@ def build(options: Mapping[str, Any], *, where: str) -> tuple[str, str | None]:
     params_path = None
     for name, value in options.items():
         if name not in DEFAULTS:
-            known = ", ".join(sorted([*DEFAULTS, *_FRONT_OPTIONS]))
+            known = ", ".join(sorted({*DEFAULTS, *_FRONT_OPTIONS} - {"autoreset"}))
             raise _native.InvalidTypeError(
                 f"{where}() got an unknown option `{name}` (options: {known})"
             )
@@ -86,7 +89,70 @@ def build(options: Mapping[str, Any], *, where: str) -> tuple[str, str | None]:
         if value is None and name in ("params", "randomization"):
             continue
         config[name] = jsonable(value, name)
-    return json.dumps(config), params_path
+    return config, params_path
+
+
+def native_config(
+    options: Mapping[str, Any],
+    *,
+    where: str,
+    autoreset: str,
+    why: str,
+    defaults: Mapping[str, Any] | None = None,
+) -> tuple[dict[str, Any], str | None]:
+    """The configuration of a front: its keyword ``options`` over the front's ``defaults``,
+    with the ``autoreset`` rule the front implements (``why`` says how to choose it: the
+    error when ``options`` try to set it)."""
+    if "autoreset" in options:
+        raise invalid_input("autoreset", why)
+    config, params_path = build({**(defaults or {}), **options}, where=where)
+    config["autoreset"] = autoreset
+    return config, params_path
+
+
+def open_native(num_envs: int, options: Mapping[str, Any], **front: Any) -> _native.VecEnv:
+    """The native batch of a local front (``front``: the arguments of :func:`native_config`)."""
+    config, params_path = native_config(options, **front)
+    return _native.VecEnv(json.dumps(config), num_envs, 0, params_path)
+
+
+def portable_config(options: Mapping[str, Any], **front: Any) -> dict[str, Any]:
+    """:func:`native_config` for a batch that cannot read this machine's files (a remote
+    server): a ``params`` file is read here, by the parser the local fronts use."""
+    config, params_path = native_config(options, **front)
+    if params_path is not None:
+        config["params"] = params_file(params_path)
+    return config
+
+
+def params_file(path: str) -> dict[str, Any]:
+    """Every plant parameter, from a ``.toml``/``.json`` file over the defaults (read and
+    checked natively: the errors of a local front given that file)."""
+    # The native layer reads parameter files only when it builds a batch: one env is enough.
+    batch = _native.VecEnv(json.dumps({"threads": 1}), 1, 0, path)
+    return json.loads(batch.config_json)["params"]
+
+
+#: The native ``autoreset`` option of each Gymnasium autoreset mode.
+AUTORESET_OPTIONS = {
+    AutoresetMode.NEXT_STEP: "next_step",
+    AutoresetMode.SAME_STEP: "same_step",
+    AutoresetMode.DISABLED: "disabled",
+}
+
+
+def parse_autoreset_mode(mode: Any) -> AutoresetMode:
+    """An ``AutoresetMode`` from the enum, its value (``"NextStep"``) or a snake-case name."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str):
+        for m, snake in AUTORESET_OPTIONS.items():
+            if mode in (m.value, snake, m.name):
+                return m
+        raise invalid_input(
+            "autoreset_mode", f"{mode!r} must be one of {[m.value for m in AUTORESET_OPTIONS]}"
+        )
+    raise invalid_type("autoreset_mode", f"expected an AutoresetMode, got {type(mode).__name__}")
 
 
 def invalid_input(field: str, reason: str) -> Exception:
@@ -101,23 +167,6 @@ def invalid_type(field: str, reason: str) -> Exception:
     e = _native.InvalidTypeError(f"{field}: {reason}")
     e.field = field
     return e
-
-
-def check_seed(seed: Any, name: str = "seed") -> int | None:
-    """A seed: ``None`` or an integer in ``[0, 2**64)``."""
-    if seed is None:
-        return None
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise invalid_type(name, f"must be an int or None, got {type(seed).__name__}")
-    seed = int(seed)
-    if not 0 <= seed < 2**64:
-        raise invalid_input(name, f"{seed} must lie in [0, 2**64)")
-    return seed
-
-
-def fill_seeds(seeds: list[int | None], rng: np.random.Generator) -> list[int]:
-    """``seeds`` with every ``None`` replaced by a random seed drawn from ``rng``."""
-    return [int(rng.integers(2**63)) if s is None else s for s in seeds]
 
 
 def check_count(value: Any, name: str, low: int = 1, high: int = 1 << 20) -> int:
@@ -136,18 +185,21 @@ def check_render_mode(render_mode: Any, modes: list[str]) -> str | None:
     return render_mode
 
 
-def actions_array(actions: Any, num_envs: int, *, single: bool) -> np.ndarray:
-    """Contiguous float32 actions of ``num_envs`` entries; a clear error otherwise.
+def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool) -> np.ndarray:
+    """Contiguous float32 actions, ``num_envs * action_dim`` entries; a clear error otherwise.
 
-    Accepted: any real numeric array (or sequence, or a scalar for one env) of shape
-    ``(num_envs, 1)`` or ``(num_envs,)`` (``(1,)`` or ``()`` for a single env). NaN is
-    rejected by the core, which then leaves the env untouched.
+    Accepted: any real numeric array (or sequence) of shape ``(num_envs, action_dim)``
+    (``(action_dim,)`` for a single env); with one action entry also ``(num_envs,)`` (a
+    scalar for a single env). NaN is rejected by the core, which then leaves the env
+    untouched.
     """
     a = np.asarray(actions)
     if a.dtype.kind not in "fiu":
         raise invalid_type("actions", f"dtype {a.dtype} is not a real number type (use float32)")
-    shapes = [(1,), ()] if single else [(num_envs, 1), (num_envs,)]
+    shapes = [(action_dim,)] if single else [(num_envs, action_dim)]
+    if action_dim == 1:
+        shapes.append(() if single else (num_envs,))
     if a.shape not in shapes:
         expected = " or ".join(str(s) for s in shapes)
         raise invalid_input("actions", f"shape {a.shape}, expected {expected}")
-    return np.ascontiguousarray(a, dtype=np.float32).reshape(num_envs)
+    return np.ascontiguousarray(a, dtype=np.float32).reshape(num_envs * action_dim)

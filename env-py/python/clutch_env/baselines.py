@@ -11,6 +11,7 @@ the residual mode's baseline does. Observations must be the env's own (no normal
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -21,9 +22,9 @@ from . import _native, _options
 def _config_json(env: Any) -> str:
     """The resolved configuration of a clutch_env env, through wrappers."""
     for candidate in (env, getattr(env, "unwrapped", None)):
-        native = getattr(candidate, "_native", None)
-        if native is not None and hasattr(native, "config_json"):
-            return native.config_json
+        batch = getattr(candidate, "_batch", None)  # native or remote (``_spec.Batch``)
+        if batch is not None and hasattr(batch, "config_json"):
+            return batch.config_json
     envs = getattr(getattr(env, "unwrapped", env), "envs", None)
     if envs:  # SyncVectorEnv / DummyVecEnv over ClutchEnv
         return _config_json(envs[0])
@@ -36,7 +37,7 @@ class BaselinePolicy:
     """A native baseline controller used as a policy (see the module docs).
 
     ``Policy(env)`` takes the configuration of ``env`` (a ``ClutchEnv``, ``ClutchVectorEnv``,
-    ``ClutchVecEnv`` or a wrapper of one); ``Policy(**options)`` takes options directly.
+    ``ClutchVecEnv``, a remote vector env or a wrapper of one); ``Policy(**options)`` takes options directly.
     """
 
     #: Name of the native controller.
@@ -48,7 +49,8 @@ class BaselinePolicy:
         if env is not None:
             text, path = _config_json(env), None
         else:
-            text, path = _options.build(options, where=type(self).__name__)
+            config, path = _options.build(options, where=type(self).__name__)
+            text = json.dumps(config)
         self._native = _native.Policy(self.controller, text, path)
 
     def predict(
@@ -97,5 +99,5 @@ class Pi(BaselinePolicy):
     controller = "pi"
 
 
-#: The baseline policies by controller name.
+#: The baseline policies by controller name (one per name of the native ``BASELINES``).
 POLICIES = {cls.controller: cls for cls in (Backstepping, Ramp, Pi)}

@@ -5,8 +5,8 @@ The set (``clutch_env/scenarios/heldout.json``, written by ``clutch-sim scenario
 the nominal randomisation ranges; every policy meets exactly these plants (the environment's
 ``fixed_plants`` option), and the baselines keep their model of the *nominal* plant.
 
-Policies: ``backstepping``, ``ramp``, ``pi`` (the native baselines, i.e. residual mode with a
-zero action), or a training run directory / ``model.zip`` written by ``train`` (its
+Policies: the native baselines of ``clutch_env.BASELINES`` (``backstepping``, ``ramp``, ``pi``;
+residual mode with a zero action), or a training run directory / ``model.zip`` written by ``train`` (its
 ``run.json`` gives the environment options it was trained with).
 
 **Composite engagement cost** (lower is better), per successful episode:
@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-BASELINE_NAMES = ("backstepping", "ramp", "pi")
+from ._native import BASELINES
+
 METRICS = (
     ("composite_cost", "composite cost J [-]"),
     ("engagement_time", "engagement time [s]"),
@@ -77,7 +78,7 @@ class Policy:
         self.spec = spec
         self.model = None
         self.vecnormalize_path = None
-        if spec in BASELINE_NAMES:
+        if spec in BASELINES:
             self.name = spec
             self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": spec}
             return
@@ -114,9 +115,10 @@ class Policy:
 
 
 def _native(venv):
-    while not hasattr(venv, "_native"):
+    """The native batch under SB3 wrappers (``VecNormalize``)."""
+    while not hasattr(venv, "_batch"):
         venv = venv.venv
-    return venv._native
+    return venv._batch
 
 
 def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
@@ -285,7 +287,7 @@ def main(args: argparse.Namespace) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``evaluate``."""
-    p.add_argument("policies", nargs="+", help="backstepping, ramp, pi, or a run directory / model.zip")
+    p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)}, or a run directory / model.zip")
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")

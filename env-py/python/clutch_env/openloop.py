@@ -53,6 +53,6 @@ def simulate(
     if isinstance(params, (str, os.PathLike)):
         kwargs["params_path"] = os.fspath(params)
     elif params is not None:
-        text, _ = _options.build({"params": params}, where="simulate")
-        kwargs["params_json"] = json.dumps(json.loads(text)["params"])
+        config, _ = _options.build({"params": params}, where="simulate")
+        kwargs["params_json"] = json.dumps(config["params"])
     return _native.simulate(**kwargs)

@@ -125,3 +125,30 @@ class Renderer:
 
                 plt.close(self._fig)
             self._fig = None
+
+
+class BatchRender:
+    """The render of a local front: records its native batch after every reset and step and
+    draws one env's episode so far."""
+
+    def __init__(self, render_mode: str, native: Any) -> None:
+        self.render_mode = render_mode
+        self._native = native
+        self._recorder = EpisodeRecorder(native.num_envs)
+        self._renderer = Renderer(render_mode)
+
+    def record(self, restarted: np.ndarray | None = None, *, restart_all: bool = False) -> None:
+        """Adds the current sample of every env; ``restarted`` marks the envs whose episode
+        starts with it (``restart_all``: a reset of every env, forgetting the history)."""
+        if restart_all:
+            self._recorder.restart_all()
+            restarted = np.ones(self._recorder.num_envs, dtype=np.bool_)
+        columns = self._native.plant_columns(list(SIGNALS))
+        self._recorder.record(columns, self._native.clamp_load_refs(), restarted)
+
+    def draw(self, i: int, title: str) -> np.ndarray | None:
+        """Env ``i``'s episode so far (an image in ``rgb_array`` mode)."""
+        return self._renderer.render(self._recorder.trajectory(i), title=title)
+
+    def close(self) -> None:
+        self._renderer.close()

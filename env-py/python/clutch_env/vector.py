@@ -1,8 +1,8 @@
-"""``ClutchVectorEnv``: N engagement environments as a native ``gymnasium.vector.VectorEnv``."""
+"""Gymnasium vector fronts over a batch: :class:`ClutchVectorEnv` (the native one, N envs
+stepped in one Rust call) and the base it shares with ``clutch_env.remote.RemoteVectorEnv``."""
 
 from __future__ import annotations
 
-import json
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -10,35 +10,84 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import _infos, _native, _options
-from .env import action_space, observation_space
-from .render import RENDER_FPS, RENDER_MODES, SIGNALS, EpisodeRecorder, Renderer
+from . import _infos, _options
+from ._options import AUTORESET_OPTIONS, parse_autoreset_mode
+from ._seeding import SEED_LISTS, Seeding, reset_mask
+from ._spec import Batch, Spec
+from .render import RENDER_FPS, RENDER_MODES, BatchRender
 
-#: The native ``autoreset`` option of each Gymnasium autoreset mode.
-AUTORESET_OPTIONS = {
-    AutoresetMode.NEXT_STEP: "next_step",
-    AutoresetMode.SAME_STEP: "same_step",
-    AutoresetMode.DISABLED: "disabled",
-}
+__all__ = ["AUTORESET_OPTIONS", "BatchVectorEnv", "ClutchVectorEnv", "parse_autoreset_mode"]
 
 
-def parse_autoreset_mode(mode: Any) -> AutoresetMode:
-    """An ``AutoresetMode`` from the enum, its value (``"NextStep"``) or a snake-case name."""
-    if isinstance(mode, AutoresetMode):
-        return mode
-    if isinstance(mode, str):
-        for m, snake in AUTORESET_OPTIONS.items():
-            if mode in (m.value, snake, m.name):
-                return m
-        raise _options.invalid_input(
-            "autoreset_mode", f"{mode!r} must be one of {[m.value for m in AUTORESET_OPTIONS]}"
-        )
-    raise _options.invalid_type(
-        "autoreset_mode", f"expected an AutoresetMode, got {type(mode).__name__}"
-    )
+class BatchVectorEnv(VectorEnv):
+    """A ``gymnasium.vector.VectorEnv`` over a batch (see ``_spec.Batch``): the spaces,
+    reset, step and infos of :class:`ClutchVectorEnv` and of the remote vector env, which
+    differ only in the batch they open (and pass to :meth:`_start`)."""
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def _start(self, batch: Batch, mode: AutoresetMode) -> None:
+        spec = Spec.of(batch)
+        self._batch = batch
+        self.num_envs = batch.num_envs
+        #: The resolved options (every field, defaults included).
+        self.config: dict[str, Any] = spec.config
+        #: Names of the observation entries.
+        self.observation_names = spec.observation_names
+        self.single_observation_space = spec.observation_space
+        self.single_action_space = spec.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self._mode = mode
+        self._action_dim = spec.action_dim
+        self._seeding = Seeding(self.num_envs)
+        self._needs_reset = True
+        self._pending = np.zeros(self.num_envs, dtype=np.bool_)  # TRANSITION, see step()
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets all envs, or those of ``options["reset_mask"]`` (a bool array)."""
+        mask = reset_mask(options, self.num_envs)
+        seeds = self._seeding.seeds(seed, lambda: self.np_random, full=mask is None)
+        if not isinstance(seed, SEED_LISTS):
+            super().reset(seed=seed)  # Gymnasium's own generator, as any vector env seeds it
+        obs = self._batch.reset_each(seeds, mask)
+        self._needs_reset = False
+        self._pending[slice(None) if mask is None else mask] = False
+        self._restarted(mask, reset=True)
+        return obs, {}
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Steps every env with its action (shape ``(num_envs, action_dim)``)."""
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        a = _options.actions_array(actions, self.num_envs, self._action_dim, single=False)
+        obs, rewards, terminated, truncated, info = self._batch.step(a)
+        done = terminated | truncated
+        if "reset_in_step" not in info:
+            # TRANSITION (issue #10): until the native step reports it, the envs that ended in
+            # the last step of a next-step vector.
+            next_step = self._mode == AutoresetMode.NEXT_STEP
+            info["reset_in_step"] = self._pending
+            self._pending = done.copy() if next_step else np.zeros_like(done)
+        same_step = self._mode == AutoresetMode.SAME_STEP
+        infos = _infos.vector_infos(info, done, same_step)
+        self._restarted(done if same_step else info["reset_in_step"], reset=False)
+        return obs, rewards, terminated, truncated, infos
+
+    def _restarted(self, mask: np.ndarray | None, *, reset: bool) -> None:
+        """Called after every reset (``mask`` ``None``: all envs) and step (``mask``: the
+        envs whose new episode started in it)."""
 
 
-class ClutchVectorEnv(VectorEnv):
+class ClutchVectorEnv(BatchVectorEnv):
     """``num_envs`` engagement environments (see ``ClutchEnv``) stepped in one Rust call.
 
     ``gymnasium.make_vec("ClutchEngagement-v0", num_envs=N,
@@ -74,113 +123,31 @@ class ClutchVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **options: Any,
     ):
-        self.num_envs = _options.check_count(num_envs, "num_envs")
+        num_envs = _options.check_count(num_envs, "num_envs")
         self.render_mode = _options.check_render_mode(render_mode, RENDER_MODES)
         mode = parse_autoreset_mode(autoreset_mode)
-        if "autoreset" in options:
-            raise _options.invalid_input("autoreset", "use autoreset_mode=AutoresetMode....")
-        text, params_path = _options.build(options, where="ClutchVectorEnv")
-        config = json.loads(text)
-        config["autoreset"] = AUTORESET_OPTIONS[mode]
-        self._native = _native.VecEnv(json.dumps(config), self.num_envs, 0, params_path)
-        #: The resolved options (every field, defaults included).
-        self.config: dict[str, Any] = json.loads(self._native.config_json)
-        signals = self._native.signals()
-        #: Names of the observation entries.
-        self.observation_names = tuple(s[0] for s in signals)
-        self.single_observation_space = observation_space(signals)
-        self.single_action_space = action_space()
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self._mode = mode
-        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
-        self._needs_reset = True
-        self._seeded = False
-        self._recorder = EpisodeRecorder(self.num_envs) if self.render_mode else None
-        self._renderer = Renderer(self.render_mode) if self.render_mode else None
+        native = _options.open_native(
+            num_envs,
+            options,
+            where="ClutchVectorEnv",
+            autoreset=AUTORESET_OPTIONS[mode],
+            why="use autoreset_mode=AutoresetMode....",
+        )
+        self._start(native, mode)
+        self._render = BatchRender(self.render_mode, native) if self.render_mode else None
 
-    def reset(
-        self,
-        *,
-        seed: int | Sequence[int | None] | None = None,
-        options: dict[str, Any] | None = None,
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Resets all envs, or those of ``options["reset_mask"]`` (a bool array)."""
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if options:
-            raise _options.invalid_input("options", f"unknown reset options {sorted(options)}")
-        if mask is not None:
-            if not isinstance(mask, np.ndarray):
-                raise _options.invalid_type("reset_mask", f"must be a numpy array, got {type(mask).__name__}")
-            if mask.dtype != np.bool_:
-                raise _options.invalid_type("reset_mask", f"must have dtype bool, got {mask.dtype}")
-            if mask.shape != (self.num_envs,):
-                raise _options.invalid_input("reset_mask", f"shape {mask.shape}, expected ({self.num_envs},)")
-            if not mask.any():
-                raise _options.invalid_input("reset_mask", "selects no env")
-            mask = np.ascontiguousarray(mask)
-        if isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != self.num_envs:
-                raise _options.invalid_input("seed", f"has {len(seed)} entries for {self.num_envs} envs")
-            seeds = [_options.check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
-            if not self._seeded:
-                # Envs never seeded get random seeds, not the construction-time stream.
-                seeds = _options.fill_seeds(seeds, self.np_random)
-            obs = self._native.reset_each(seeds, mask)
-            self._seeded = self._seeded or mask is None
-        else:
-            seed = _options.check_seed(seed)
-            super().reset(seed=seed)
-            if seed is None and not self._seeded:
-                seed = int(self.np_random.integers(2**63))
-            obs = self._native.reset(seed, mask)
-            self._seeded = self._seeded or mask is None
-        if mask is None:
-            self._autoreset[:] = False
-        else:
-            self._autoreset[mask] = False
-        self._needs_reset = False
-        if self._recorder is not None:
-            if mask is None:
-                self._recorder.restart_all()
-            self._record(np.ones(self.num_envs, dtype=np.bool_) if mask is None else mask)
-        return obs, {}
-
-    def step(
-        self, actions: Any
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Steps every env with its action (shape ``(num_envs, 1)``) in one Rust call."""
-        if self._needs_reset:
-            raise gym.error.ResetNeeded("call reset() before step()")
-        a = _options.actions_array(actions, self.num_envs, single=False)
-        obs, rewards, terminated, truncated, info = self._native.step(a)
-        done = terminated | truncated
-        next_step = self._mode == AutoresetMode.NEXT_STEP
-        stepped, self._autoreset = _infos.stepped_envs(next_step, self._autoreset, done)
-        same_step = self._mode == AutoresetMode.SAME_STEP
-        infos = _infos.vector_infos(info, stepped, done, same_step)
-        if self._recorder is not None:
-            self._record(done if same_step else ~stepped)
-        return obs, rewards, terminated, truncated, infos
-
-    def _record(self, restarted: np.ndarray) -> None:
-        assert self._recorder is not None
-        columns = self._native.plant_columns(list(SIGNALS))
-        self._recorder.record(columns, self._native.clamp_load_refs(), restarted)
+    def _restarted(self, mask: np.ndarray | None, *, reset: bool) -> None:
+        if self._render is not None:
+            self._render.record(mask, restart_all=reset and mask is None)
 
     def render(self) -> tuple[np.ndarray | None, ...] | None:
         """One figure per env of its episode so far (``rgb_array``: images)."""
-        if self._renderer is None or self._recorder is None:
+        if self._render is None:
             gym.logger.warn("render() called without a render_mode")
             return None
-        return tuple(
-            self._renderer.render(self._recorder.trajectory(i), title=f"env {i}")
-            for i in range(self.num_envs)
-        )
+        return tuple(self._render.draw(i, title=f"env {i}") for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
         """Closes the render window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
+        if self._render is not None:
+            self._render.close()

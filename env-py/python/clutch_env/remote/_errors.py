@@ -1,0 +1,52 @@
+"""The errors of the remote environments and the protocol's error codes
+(``zenoh-bridge/PROTOCOL.md`` § Errors). Every one is a ``clutch_env.ClutchEnvError``."""
+
+from __future__ import annotations
+
+from .._native import ClutchEnvError
+
+#: Error codes of error replies, by code.
+ERROR_CODES = {
+    1: "malformed", 2: "truncated", 3: "oversized", 4: "unknown_type",
+    5: "unsupported_version", 6: "unknown_session", 7: "out_of_order",
+    8: "invalid_argument", 9: "limit_exceeded", 10: "busy", 11: "internal",
+}
+#: The code of an environment's refusal (a bad option, action, mask, seed or snapshot).
+INVALID_ARGUMENT = 8
+
+
+class RemoteError(ClutchEnvError):
+    """A remote environment failed (base of the errors of ``clutch_env.remote``)."""
+
+
+class ServerError(RemoteError):
+    """The server answered with an error reply: ``code`` (int), ``name``, ``message``."""
+
+    def __init__(self, code: int, message: str, server: str = "?"):
+        self.code = code
+        self.name = ERROR_CODES.get(code, "unknown")
+        self.message = message
+        self.server = server
+        super().__init__(f"server {server!r}: {self.name} ({code}): {message}")
+
+
+class InvalidRemoteArgumentError(ServerError, ValueError):
+    """The environment rejected an option, an action or a snapshot (``invalid_argument``)."""
+
+
+class RemoteTimeoutError(RemoteError, TimeoutError):
+    """No reply within the timeout."""
+
+
+class ServerLostError(RemoteError, ConnectionError):
+    """The server's liveliness token disappeared: its sessions are gone."""
+
+
+class NoServerError(RemoteError, ConnectionError):
+    """No server reachable (endpoint down, wrong prefix, or access denied)."""
+
+
+def server_error(code: int, message: str, server: str) -> ServerError:
+    """The error of an error reply."""
+    cls = InvalidRemoteArgumentError if code == INVALID_ARGUMENT else ServerError
+    return cls(code, message, server)
