@@ -2,6 +2,7 @@
 
 import ast
 import inspect
+import sys
 from pathlib import Path
 
 import clutch_env
@@ -44,7 +45,8 @@ def test_stub_signatures_match():
         assert runtime == set(methods) - {"__init__"}, cname
         for mname, fn in methods.items():
             if mname == "__init__":
-                assert _params(fn) == _runtime_params(cls), cname
+                if sys.version_info >= (3, 10):  # abi3 classes have no text signature before
+                    assert _params(fn) == _runtime_params(cls), cname
             elif not any(isinstance(d, ast.Name) and d.id == "property" for d in fn.decorator_list):
                 assert _params(fn) == _runtime_params(getattr(cls, mname)), f"{cname}.{mname}"
     for cname in [c for c in classes if c.endswith("Error")]:

@@ -212,6 +212,62 @@ def test_remote_equals_local_vector_env(servers, mode, action_mode):
     assert session_count(s.endpoint, "ref") == 0
 
 
+def test_seed_list_with_none_equals_local(servers):
+    """One reset rule for both: ``None`` in a seed list keeps a seeded env's stream and draws
+    from the env's generator before the first seeding."""
+    a, b = servers("none-a"), servers("none-b")
+    r = remote.RemoteVectorEnv([a.endpoint, b.endpoint], 5, **OPTIONS)  # sharded: offsets too
+    l = clutch_env.ClutchVectorEnv(5, **OPTIONS)
+    r.np_random, l.np_random = np.random.default_rng(3), np.random.default_rng(3)
+    seeds = [4, None, 6, None, 8]
+    same(r.reset(seed=seeds), l.reset(seed=seeds), "never seeded")
+    for k in range(40):
+        same(list(r.step(actions(k, 5))), list(l.step(actions(k, 5))), f"step {k}")
+    same(r.reset(seed=seeds), l.reset(seed=seeds), "seeded")
+    for k in range(40):
+        same(list(r.step(actions(k, 5, 1))), list(l.step(actions(k, 5, 1))), f"after reseeding {k}")
+    r.close()
+
+
+def test_options_and_arguments_are_checked_as_locally(servers, tmp_path):
+    s = servers("args")
+    (tmp_path / "p.toml").write_text("[scenario]\nengine_torque = 80.0\n")
+    r = remote.RemoteVectorEnv([s.endpoint], 2, params=tmp_path / "p.toml", randomization="nominal",
+                               threads=1)
+    l = clutch_env.ClutchVectorEnv(2, params=tmp_path / "p.toml", randomization="nominal", threads=1)
+    assert r.config == l.config and r.config["params"]["scenario"]["engine_torque"] == 80.0
+    same(r.reset(seed=2), l.reset(seed=2))
+    # The client-side checks are the local fronts': same error classes and fields.
+    for call in (
+        lambda e: e.reset(options={"reset_mask": [True, False]}),
+        lambda e: e.reset(options={"reset_mask": np.array([False, False])}),
+        lambda e: e.reset(options={"difficulty": 1}),
+        lambda e: e.reset(seed=[1, 2, 3]),
+        lambda e: e.reset(seed=-1),
+        lambda e: e.step(np.zeros((2, 3), np.float32)),
+    ):
+        with pytest.raises(clutch_env.ClutchEnvError) as local_error:
+            call(l)
+        with pytest.raises(type(local_error.value)) as remote_error:
+            call(r)
+        assert str(remote_error.value) == str(local_error.value)
+    with pytest.raises(clutch_env.InvalidInputError, match="snapshot"):
+        r.restore("{}")
+    r.close()
+    for kwargs, error in (
+        ({"num_envs": 0}, clutch_env.InvalidInputError),
+        ({"num_envs": 2.0}, clutch_env.InvalidTypeError),
+        ({"autoreset": "same_step"}, clutch_env.InvalidInputError),
+        ({"autoreset_mode": "sometimes"}, clutch_env.InvalidInputError),
+        ({"randomization": "wild"}, clutch_env.ParseError),
+        ({"params": tmp_path / "missing.toml"}, clutch_env.ClutchIOError),
+    ):
+        with pytest.raises(error):
+            remote.RemoteVectorEnv([s.endpoint], **{"num_envs": 2, **kwargs})
+    with pytest.raises(clutch_env.InvalidInputError, match="endpoints"):
+        remote.RemoteVectorEnv([], 2)
+
+
 def test_one_vector_env_sharded_over_two_servers(servers):
     a, b = servers("shard-a"), servers("shard-b")
     r = remote.RemoteVectorEnv([a.endpoint, b.endpoint], 7, autoreset_mode=AutoresetMode.SAME_STEP,
@@ -266,6 +322,10 @@ def test_sb3_twin_equals_clutch_vec_env(servers):
         ended += int(rd.sum())
     assert ended > 0
     assert r.get_attr("render_mode") == [None] * 4
+    # The attribute methods and env_method are the local front's.
+    r.set_attr("difficulty", 2, indices=[1])
+    assert r.get_attr("difficulty", indices=[1]) == [2] and r.env_is_wrapped(object) == [False] * 4
+    same(r.env_method("reset", seed=4, indices=[0, 3]), l.env_method("reset", seed=4, indices=[0, 3]))
     r.close()
 
 

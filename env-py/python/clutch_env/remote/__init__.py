@@ -90,6 +90,13 @@ class _Remote:
         """The complete remote state (one JSON text per shard), for :meth:`restore`."""
         return self._batch.snapshot()
 
+    def _close_batch(self) -> None:
+        # Also run by the destructor of a front whose construction failed (no batch yet; the
+        # batch closed what it had opened).
+        batch = getattr(self, "_batch", None)
+        if batch is not None:
+            batch.close()
+
 
 class RemoteVectorEnv(_Remote, BatchVectorEnv):
     __doc__ = f"""``num_envs`` engagement environments hosted by ``clutch-zenoh-server`` processes.
@@ -129,7 +136,7 @@ class RemoteVectorEnv(_Remote, BatchVectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Closes the remote sessions and the Zenoh sessions."""
-        self._batch.close()
+        self._close_batch()
 
 
 # -- stable-baselines3 ----------------------------------------------------------------------
@@ -171,7 +178,7 @@ if BatchVecEnv is not None:
 
         def close(self) -> None:
             """Closes the remote sessions and the Zenoh sessions."""
-            self._batch.close()
+            self._close_batch()
 
         def get_images(self) -> Sequence[np.ndarray | None]:
             raise NotImplementedError("remote envs do not render")
