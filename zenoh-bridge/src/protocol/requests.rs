@@ -1,0 +1,392 @@
+//! Requests: what each carries, its encoder, and the decoder that checks every request the
+//! server receives.
+
+use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
+use super::framing::{decode_frame, encode, f32s, Frame, Header, Reader, Writer};
+use serde::{Deserialize, Serialize};
+
+/// Reset request flag: the binary section holds a `u8[n]` mask.
+pub const RESET_HAS_MASK: u8 = 0x01;
+
+/// The JSON of an open request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenRequest {
+    /// Number of envs of the session.
+    pub num_envs: u64,
+    /// Seed of the session's generators.
+    #[serde(default)]
+    pub seed: u64,
+    /// Env `i` of the session draws from the random stream `(seed, stream_offset + i)`: a
+    /// shard holding envs `a..a + m` of a vector passes `a` (PROTOCOL.md § Sharding).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub stream_offset: u64,
+    /// Environment options (`EnvConfig` fields; missing ones keep their defaults).
+    #[serde(default = "empty_object")]
+    pub config: serde_json::Value,
+}
+
+fn empty_object() -> serde_json::Value {
+    serde_json::Value::Object(Default::default())
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
+}
+
+/// The seeding of a reset request (its JSON section).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResetSeeds {
+    /// One seed for every selected env: env `i` restarts from the stream
+    /// `(seed, stream_offset + i)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// One seed (or `null`: keep its stream) per env instead, `n` entries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<Option<u64>>>,
+    /// Offset of the stream index (see [`OpenRequest::stream_offset`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub stream_offset: u64,
+}
+
+impl ResetSeeds {
+    /// One seed for all envs.
+    pub fn all(seed: Option<u64>) -> Self {
+        Self {
+            seed,
+            ..Self::default()
+        }
+    }
+}
+
+/// A decoded request.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    /// Open a session.
+    Open(OpenRequest),
+    /// Reset the envs of `mask` (all if `None`), reseeding them as `seeds` says.
+    Reset {
+        /// New seeds.
+        seeds: ResetSeeds,
+        /// Which envs.
+        mask: Option<Vec<bool>>,
+    },
+    /// Step every env.
+    Step {
+        /// One action per env.
+        actions: Vec<f32>,
+    },
+    /// Spec of the session.
+    Spec,
+    /// Snapshot of the session.
+    Snapshot,
+    /// Restore the session.
+    Restore {
+        /// Snapshot JSON text (as a snapshot reply carries it).
+        snapshot: String,
+    },
+    /// Close the session.
+    Close,
+    /// Server information.
+    Info,
+}
+
+/// Decodes and checks a request (the server's whole input validation short of the
+/// environment's own: see [`Request`]). Total: never panics, whatever the bytes.
+pub fn decode_request(bytes: &[u8], max_len: usize) -> Result<(Header, Request), ProtoError> {
+    let f = decode_frame(bytes, max_len)?;
+    let h = f.header;
+    let req = match h.msg_type {
+        MsgType::Open => decode_open(&f)?,
+        MsgType::Reset => decode_reset(&f)?,
+        MsgType::Step => decode_step(&f)?,
+        MsgType::Restore => decode_restore(&f)?,
+        t @ (MsgType::Spec | MsgType::Snapshot | MsgType::Close | MsgType::Info) => {
+            if !f.is_empty() {
+                return Err(malformed(format!(
+                    "a {} request has no flags, counts or body",
+                    t.op()
+                )));
+            }
+            match t {
+                MsgType::Spec => Request::Spec,
+                MsgType::Snapshot => Request::Snapshot,
+                MsgType::Close => Request::Close,
+                _ => Request::Info,
+            }
+        }
+        t => {
+            return Err(ProtoError::new(
+                ErrorCode::UnknownType,
+                format!("{t:?} is a reply type, not a request"),
+            ))
+        }
+    };
+    Ok((h, req))
+}
+
+fn decode_open(f: &Frame<'_>) -> Result<Request, ProtoError> {
+    let h = &f.header;
+    if h.flags != 0 || h.n != 0 || h.d != 0 || h.bin_len != 0 {
+        return Err(malformed(
+            "an open request has only a JSON body (no flags, counts, binary)",
+        ));
+    }
+    let open: OpenRequest = serde_json::from_str(f.json_str()?)
+        .map_err(|e| malformed(format!("open request JSON: {e}")))?;
+    if !open.config.is_object() {
+        return Err(malformed("open request: `config` must be an object"));
+    }
+    Ok(Request::Open(open))
+}
+
+fn decode_reset(f: &Frame<'_>) -> Result<Request, ProtoError> {
+    let h = &f.header;
+    if h.flags & !RESET_HAS_MASK != 0 || h.d != 0 {
+        return Err(malformed(format!(
+            "reset request: bad flags 0x{:02x} or d",
+            h.flags
+        )));
+    }
+    let mask = if h.flags & RESET_HAS_MASK != 0 {
+        if h.bin_len != h.n {
+            return Err(malformed(format!(
+                "reset mask: {} bytes for n = {}",
+                h.bin_len, h.n
+            )));
+        }
+        if let Some(i) = f.binary.iter().position(|&b| b > 1) {
+            return Err(malformed(format!(
+                "reset mask entry {i} is {} (0 or 1)",
+                f.binary[i]
+            )));
+        }
+        Some(Reader::new(f.binary).flags(f.binary.len()))
+    } else {
+        if h.bin_len != 0 || h.n != 0 {
+            return Err(malformed("reset without mask has no binary section"));
+        }
+        None
+    };
+    let seeds = if f.json.is_empty() {
+        ResetSeeds::default()
+    } else {
+        serde_json::from_str::<ResetSeeds>(f.json_str()?)
+            .map_err(|e| malformed(format!("reset request JSON: {e}")))?
+    };
+    if seeds.seed.is_some() && seeds.seeds.is_some() {
+        return Err(malformed(
+            "reset request: `seed` and `seeds` exclude each other",
+        ));
+    }
+    Ok(Request::Reset { seeds, mask })
+}
+
+fn decode_step(f: &Frame<'_>) -> Result<Request, ProtoError> {
+    let h = &f.header;
+    if h.flags != 0 || h.d != 0 || h.json_len != 0 {
+        return Err(malformed(
+            "a step request has only its actions (no flags, d or JSON)",
+        ));
+    }
+    if u64::from(h.bin_len) != 4 * u64::from(h.n) {
+        return Err(malformed(format!(
+            "step: {} bytes of actions for n = {}",
+            h.bin_len, h.n
+        )));
+    }
+    Ok(Request::Step {
+        actions: f32s(f.binary),
+    })
+}
+
+fn decode_restore(f: &Frame<'_>) -> Result<Request, ProtoError> {
+    let h = &f.header;
+    if h.flags != 0 || h.n != 0 || h.d != 0 || h.bin_len != 0 || h.json_len == 0 {
+        return Err(malformed(
+            "a restore request has only a JSON body: the snapshot",
+        ));
+    }
+    Ok(Request::Restore {
+        snapshot: f.json_str()?.to_string(),
+    })
+}
+
+/// An open request.
+pub fn encode_open(request_id: u64, open: &OpenRequest) -> Vec<u8> {
+    let json = serde_json::to_vec(open).expect("JSON serialises");
+    encode(MsgType::Open, 0, request_id, 0, 0, &[], &json)
+}
+
+/// A reset request with one seed (or none) for all envs.
+pub fn encode_reset(request_id: u64, seed: Option<u64>, mask: Option<&[bool]>) -> Vec<u8> {
+    encode_reset_seeds(request_id, &ResetSeeds::all(seed), mask)
+}
+
+/// A reset request.
+pub fn encode_reset_seeds(request_id: u64, seeds: &ResetSeeds, mask: Option<&[bool]>) -> Vec<u8> {
+    let json = if *seeds == ResetSeeds::default() {
+        Vec::new()
+    } else {
+        serde_json::to_vec(seeds).expect("JSON serialises")
+    };
+    let (flags, n) = match mask {
+        Some(m) => (RESET_HAS_MASK, m.len()),
+        None => (0, 0),
+    };
+    let mut w = Writer::new(MsgType::Reset, flags, request_id, (n, 0), n, json.len());
+    w.flags(mask.unwrap_or_default());
+    w.bytes(&json);
+    w.finish()
+}
+
+/// A step request.
+pub fn encode_step(request_id: u64, actions: &[f32]) -> Vec<u8> {
+    let n = actions.len();
+    let mut w = Writer::new(MsgType::Step, 0, request_id, (n, 0), 4 * n, 0);
+    w.f32s(actions);
+    w.finish()
+}
+
+/// A restore request.
+pub fn encode_restore(request_id: u64, snapshot: &str) -> Vec<u8> {
+    encode(
+        MsgType::Restore,
+        0,
+        request_id,
+        0,
+        0,
+        &[],
+        snapshot.as_bytes(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::framing::{encode_empty, peek_request_id};
+    use super::*;
+
+    const MAX: usize = 1 << 20;
+
+    #[test]
+    fn requests_round_trip() {
+        let open = OpenRequest {
+            num_envs: 3,
+            seed: 7,
+            stream_offset: 3,
+            config: serde_json::json!({"time_limit": 1.0}),
+        };
+        let cases = [
+            (encode_open(1, &open), Request::Open(open.clone())),
+            (
+                encode_reset(2, Some(u64::MAX), Some(&[true, false])),
+                Request::Reset {
+                    seeds: ResetSeeds::all(Some(u64::MAX)),
+                    mask: Some(vec![true, false]),
+                },
+            ),
+            (
+                encode_reset(3, None, None),
+                Request::Reset {
+                    seeds: ResetSeeds::default(),
+                    mask: None,
+                },
+            ),
+            (
+                encode_step(4, &[0.5, -1.0, 2.0]),
+                Request::Step {
+                    actions: vec![0.5, -1.0, 2.0],
+                },
+            ),
+            (
+                encode_reset_seeds(
+                    8,
+                    &ResetSeeds {
+                        seed: None,
+                        seeds: Some(vec![Some(1), None]),
+                        stream_offset: 4,
+                    },
+                    None,
+                ),
+                Request::Reset {
+                    seeds: ResetSeeds {
+                        seed: None,
+                        seeds: Some(vec![Some(1), None]),
+                        stream_offset: 4,
+                    },
+                    mask: None,
+                },
+            ),
+            (encode_empty(MsgType::Spec, 5), Request::Spec),
+            (encode_empty(MsgType::Close, 6), Request::Close),
+            (
+                encode_restore(7, "{}"),
+                Request::Restore {
+                    snapshot: "{}".into(),
+                },
+            ),
+        ];
+        for (bytes, want) in cases {
+            let (h, got) = decode_request(&bytes, MAX).unwrap();
+            assert_eq!(got, want);
+            assert_eq!(h.request_id, peek_request_id(&bytes));
+        }
+    }
+
+    fn code(bytes: &[u8]) -> ErrorCode {
+        decode_request(bytes, 4096).unwrap_err().code
+    }
+
+    /// A message of `msg_type` with flags `flags`, `n = d = 0` unless a binary is given.
+    fn msg(msg_type: MsgType, flags: u8, n: usize, binary: &[u8], json: &[u8]) -> Vec<u8> {
+        encode(msg_type, flags, 1, n, 0, binary, json)
+    }
+
+    #[test]
+    fn every_kind_of_bad_request_has_its_code() {
+        use ErrorCode::*;
+        let good = encode_step(1, &[0.0, 0.5]);
+        assert_eq!(code(b""), Truncated);
+        assert_eq!(code(&good[..20]), Truncated);
+        assert_eq!(code(&good[..good.len() - 1]), Truncated);
+        assert_eq!(
+            code(b"XXXX and more bytes than a header has, surely"),
+            Malformed
+        );
+        let mut trailing = good.clone();
+        trailing.push(0);
+        assert_eq!(code(&trailing), Malformed);
+        let mut v = good.clone();
+        v[4] = 9;
+        assert_eq!(code(&v), UnsupportedVersion);
+        let mut t = good.clone();
+        t[6] = 0x42;
+        assert_eq!(code(&t), UnknownType);
+        t[6] = MsgType::StepOk as u8;
+        assert_eq!(code(&t), UnknownType);
+        assert_eq!(code(&vec![0u8; 5000]), Oversized);
+        let mut huge = good.clone();
+        huge[24..28].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert_eq!(code(&huge), Oversized);
+        // n disagrees with the binary length.
+        let mut n = good.clone();
+        n[16] = 3;
+        assert_eq!(code(&n), Malformed);
+        // Bad JSON, unknown field, wrong type.
+        let bad = [
+            msg(MsgType::Open, 0, 0, &[], b"{"),
+            msg(MsgType::Open, 0, 0, &[], br#"{"num_envs":1,"x":2}"#),
+            msg(MsgType::Open, 0, 0, &[], br#"{"num_envs":-1}"#),
+            msg(MsgType::Reset, RESET_HAS_MASK, 2, &[1, 2], &[]),
+            msg(MsgType::Spec, 1, 0, &[], &[]),
+            msg(MsgType::Reset, 0, 0, &[], br#"{"seed":1,"seeds":[1]}"#),
+            msg(MsgType::Close, 0, 0, &[], b"{}"),
+            msg(MsgType::Restore, 0, 0, &[], &[]),
+            msg(MsgType::Restore, 0, 0, &[], &[0xff, 0xfe]),
+        ];
+        for (k, b) in bad.iter().enumerate() {
+            assert_eq!(code(b), Malformed, "case {k}");
+        }
+    }
+}

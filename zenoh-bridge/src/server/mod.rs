@@ -1,0 +1,128 @@
+//! The server: environment sessions behind one Zenoh queryable.
+//!
+//! Keys (PROTOCOL.md § Keys), under `<prefix>/<server>`:
+//! - `…/open`, `…/info`: server requests, served in order by one control thread;
+//! - `…/<session>/{reset,step,spec,snapshot,restore,close}`: session requests, queued to the
+//!   session's own worker thread, so that each session's requests run in arrival order while
+//!   sessions run in parallel;
+//! - liveliness token `…/alive` while the server runs.
+//!
+//! The queryable's callback only routes by key (it never blocks): every decoding and every
+//! check happens in the thread that owns the state it guards, and any failure is answered
+//! with an error reply without touching that state.
+//!
+//! Modules: `routing` (the Zenoh declarations, routing by key and operation, the session
+//! table, limits, reaping), `session` (one session's worker: its `VecEnv` and the answers
+//! to its operations), `answer` (decoding a query's request, sending replies).
+
+mod answer;
+mod routing;
+mod session;
+
+pub use routing::Server;
+
+use std::sync::{Mutex, MutexGuard};
+use std::time::Duration;
+
+/// Limits of a server.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Open sessions at most.
+    pub max_sessions: usize,
+    /// Envs per session at most.
+    pub max_envs: usize,
+    /// Largest request accepted [bytes].
+    pub max_request_bytes: usize,
+    /// Sessions idle for longer are closed (`None`: never).
+    pub session_timeout: Option<Duration>,
+    /// Requests queued per session before `busy` errors.
+    pub queue_depth: usize,
+    /// Sessions of at most this many envs are stepped on Zenoh's receiving thread (no
+    /// thread hop: the lowest latency); larger ones on a worker thread of their own, so that
+    /// a long step does not hold Zenoh's thread.
+    pub inline_max_envs: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_sessions: 64,
+            max_envs: 4096,
+            max_request_bytes: 64 << 20,
+            session_timeout: Some(Duration::from_secs(600)),
+            queue_depth: 64,
+            inline_max_envs: 16,
+        }
+    }
+}
+
+/// What a server serves, and where.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServerOptions {
+    /// Key prefix (`clutch`): keys are `<prefix>/<server>/…`.
+    pub prefix: String,
+    /// Server name in the keys; `None`: the Zenoh session id.
+    pub name: Option<String>,
+    /// Limits.
+    pub limits: Limits,
+}
+
+impl Default for ServerOptions {
+    fn default() -> Self {
+        Self {
+            prefix: "clutch".into(),
+            name: None,
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// Errors starting a server.
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    /// A bad option.
+    #[error("invalid option `{0}`: {1}")]
+    Option(&'static str, String),
+    /// Zenoh failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+/// Checks a key prefix: one or more chunks, no wildcards or special characters.
+pub fn check_prefix(prefix: &str) -> Result<(), String> {
+    if prefix.is_empty()
+        || prefix.starts_with('/')
+        || prefix.ends_with('/')
+        || prefix.split('/').any(|c| !valid_chunk(c))
+    {
+        return Err(format!(
+            "`{prefix}`: chunks of letters, digits, `-`, `_`, `.` separated by `/`"
+        ));
+    }
+    Ok(())
+}
+
+/// Whether `c` is one key chunk without wildcards or special characters.
+fn valid_chunk(c: &str) -> bool {
+    !c.is_empty()
+        && c.chars()
+            .all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '-' | '_' | '.'))
+}
+
+/// The embedded default: a peer listening on `tcp/127.0.0.1:7447`, multicast scouting off
+/// (no router needed, nothing leaves the loopback interface).
+pub fn default_zenoh_config() -> zenoh::Config {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").expect("valid key");
+    c.insert_json5("listen/endpoints", "[\"tcp/127.0.0.1:7447\"]")
+        .expect("valid key");
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .expect("valid key");
+    c
+}
+
+/// Locks `m`, also after a panic of another holder (the state stays consistent: every
+/// request checks before it changes anything).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
