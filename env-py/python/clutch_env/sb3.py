@@ -46,6 +46,12 @@ class BatchVecEnv(VecEnv):
     and the per-env attribute methods of :class:`ClutchVecEnv` and of the remote one, which
     differ only in the batch they open (and pass to :meth:`_start`) and in rendering."""
 
+    @classmethod
+    def _front(cls) -> dict[str, Any]:
+        """The front arguments of ``_options.native_config``."""
+        return {"where": cls.__name__, "autoreset": SB3_AUTORESET,
+                "why": f"{cls.__name__} resets in the same step (SB3)"}
+
     def _start(self, batch: Batch, seed: Any, metadata: dict[str, Any]) -> None:
         """Called by ``__init__`` once ``render_mode`` is set."""
         spec = Spec.of(batch)
@@ -198,13 +204,7 @@ class ClutchVecEnv(BatchVecEnv):
     ):
         num_envs = _options.check_count(num_envs, "num_envs")
         self.render_mode = _options.check_render_mode(render_mode, RENDER_MODES)
-        native = _options.open_native(
-            num_envs,
-            options,
-            where="ClutchVecEnv",
-            autoreset=SB3_AUTORESET,
-            why="ClutchVecEnv resets in the same step (SB3)",
-        )
+        native = _options.open_native(num_envs, options, **self._front())
         self._render = BatchRender(self.render_mode, native) if self.render_mode else None
         self._start(native, seed, {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS})
 

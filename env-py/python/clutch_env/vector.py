@@ -26,6 +26,12 @@ class BatchVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
+    @classmethod
+    def _front(cls, mode: AutoresetMode) -> dict[str, Any]:
+        """The front arguments of ``_options.native_config`` for autoreset ``mode``."""
+        return {"where": cls.__name__, "autoreset": AUTORESET_OPTIONS[mode],
+                "why": "use autoreset_mode=AutoresetMode...."}
+
     def _start(self, batch: Batch, mode: AutoresetMode) -> None:
         spec = Spec.of(batch)
         self._batch = batch
@@ -126,13 +132,7 @@ class ClutchVectorEnv(BatchVectorEnv):
         num_envs = _options.check_count(num_envs, "num_envs")
         self.render_mode = _options.check_render_mode(render_mode, RENDER_MODES)
         mode = parse_autoreset_mode(autoreset_mode)
-        native = _options.open_native(
-            num_envs,
-            options,
-            where="ClutchVectorEnv",
-            autoreset=AUTORESET_OPTIONS[mode],
-            why="use autoreset_mode=AutoresetMode....",
-        )
+        native = _options.open_native(num_envs, options, **self._front(mode))
         self._start(native, mode)
         self._render = BatchRender(self.render_mode, native) if self.render_mode else None
 

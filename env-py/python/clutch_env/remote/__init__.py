@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from .. import _options
-from ..vector import AUTORESET_OPTIONS, BatchVectorEnv, parse_autoreset_mode
+from ..vector import BatchVectorEnv, parse_autoreset_mode
 from ._errors import (
     ERROR_CODES,
     InvalidRemoteArgumentError,
@@ -119,10 +119,7 @@ class RemoteVectorEnv(_Remote, BatchVectorEnv):
                  **options: Any):
         num_envs = _options.check_count(num_envs, "num_envs")
         mode = parse_autoreset_mode(autoreset_mode)
-        config = _options.portable_config(
-            options, where="RemoteVectorEnv", autoreset=AUTORESET_OPTIONS[mode],
-            why="use autoreset_mode=AutoresetMode....",
-        )
+        config = _options.portable_config(options, **self._front(mode))
         self.render_mode = None
         self._start(RemoteBatch(endpoints, num_envs, config, servers=servers, prefix=prefix,
                                 timeout=timeout, zenoh_config=zenoh_config), mode)
@@ -141,7 +138,7 @@ class RemoteVectorEnv(_Remote, BatchVectorEnv):
 
 # -- stable-baselines3 ----------------------------------------------------------------------
 try:
-    from ..sb3 import SB3_AUTORESET, BatchVecEnv
+    from ..sb3 import BatchVecEnv
 except ImportError:  # pragma: no cover - SB3 is optional
     BatchVecEnv = None
 
@@ -163,10 +160,7 @@ if BatchVecEnv is not None:
                      prefix: str = "clutch", timeout: float = 10.0, zenoh_config: Any = None,
                      **options: Any):
             num_envs = _options.check_count(num_envs, "num_envs")
-            config = _options.portable_config(
-                options, where="RemoteVecEnv", autoreset=SB3_AUTORESET,
-                why="RemoteVecEnv resets in the same step (SB3)",
-            )
+            config = _options.portable_config(options, **self._front())
             self.render_mode = None
             batch = RemoteBatch(endpoints, num_envs, config, servers=servers, prefix=prefix,
                                 timeout=timeout, zenoh_config=zenoh_config)

@@ -44,7 +44,7 @@ class RemoteBatch:
             raise _options.invalid_type("endpoints", f"must be a Zenoh locator or a list of them, got {endpoints!r}")
         if not endpoints:
             raise _options.invalid_input("endpoints", "give at least one Zenoh endpoint, e.g. 'tcp/127.0.0.1:7447'")
-        self.num_envs = _options.check_count(num_envs, "num_envs")
+        self.num_envs = num_envs
         self.links: list[Link] = []
         self.shards: list[Shard] = []
         self._finalizer = weakref.finalize(self, _close_all, self.shards, self.links)
