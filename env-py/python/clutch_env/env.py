@@ -82,6 +82,7 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
+    _render: BatchRender | None = None  # until __init__ opens one
 
     def __init__(self, render_mode: str | None = None, env_index: int = 0, **options: Any):
         self.render_mode = _options.check_render_mode(render_mode, RENDER_MODES)

@@ -194,6 +194,8 @@ class ClutchVecEnv(BatchVecEnv):
     ``get_wrapper_attr``.
     """
 
+    _render: BatchRender | None = None  # until __init__ opens one
+
     def __init__(
         self,
         num_envs: int = 1,

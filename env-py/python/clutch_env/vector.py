@@ -120,6 +120,8 @@ class ClutchVectorEnv(BatchVectorEnv):
         "render_fps": RENDER_FPS,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
+    # Until __init__ opens one (Gymnasium's destructor closes envs whose __init__ failed).
+    _render: BatchRender | None = None
 
     def __init__(
         self,

@@ -74,7 +74,9 @@ _CONNECTION_DOC = """Arguments beside the options: ``endpoints`` (one Zenoh loca
 class _Remote:
     """What both remote fronts add to their local twin's: the shards and snapshots."""
 
-    _batch: RemoteBatch
+    # Until __init__ opens it (the destructors close fronts whose __init__ failed; the batch
+    # closes what it opened itself).
+    _batch: RemoteBatch | None = None
 
     @property
     def server_names(self) -> list[str]:
@@ -91,11 +93,8 @@ class _Remote:
         return self._batch.snapshot()
 
     def _close_batch(self) -> None:
-        # Also run by the destructor of a front whose construction failed (no batch yet; the
-        # batch closed what it had opened).
-        batch = getattr(self, "_batch", None)
-        if batch is not None:
-            batch.close()
+        if self._batch is not None:
+            self._batch.close()
 
 
 class RemoteVectorEnv(_Remote, BatchVectorEnv):

@@ -79,8 +79,15 @@ class RemoteBatch:
         self.obs_dim = int(self.spec["obs_dim"])
 
     def _check_same_spec(self) -> None:
-        """Servers of other versions could resolve the same options differently."""
+        """Servers of other versions could resolve the same options differently, and servers
+        older than the reset-in-step flag cannot say which envs were reset in a step."""
         first = self.shards[0]
+        for s in self.shards:
+            if "signals" not in s.spec["action"]:
+                raise RemoteError(
+                    f"server {s.server!r} is older than this client (its spec has no action "
+                    "signals, its steps no reset-in-step flag): update clutch-zenoh-server"
+                )
         for s in self.shards[1:]:
             for part in ("config", "observation", "action"):
                 if s.spec[part] != first.spec[part]:

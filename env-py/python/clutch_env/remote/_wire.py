@@ -130,16 +130,16 @@ def parse_step(reply: Reply) -> dict[str, Any]:
         out["final_obs"] = take("<f4", n * d).reshape(n, d)
     out["terminated"] = take("u1", n).astype(np.bool_)
     out["truncated"] = take("u1", n).astype(np.bool_)
+    # Sent only when some env was reset in the step: without the flag, none was.
     if flags & STEP_HAS_RESET_IN_STEP:
         out["reset_in_step"] = take("u1", n).astype(np.bool_)
+    else:
+        out["reset_in_step"] = np.zeros(n, dtype=np.bool_)
     out["episodes"] = json.loads(reply.body)["episodes"] if reply.body else []
     return out
 
 
 def signal_rows(space: dict[str, Any]) -> list[SignalRow]:
     """The ``(name, unit, scale, low, high)`` rows of a spec's observation or action."""
-    if "signals" not in space:
-        # TRANSITION (issue #10): a server whose action spec has no signals yet (one entry).
-        return [("action", "", 1.0, float(space["low"]), float(space["high"]))]
     return [(s["name"], s["unit"], float(s["scale"]), float(s["low"]), float(s["high"]))
             for s in space["signals"]]
