@@ -38,7 +38,17 @@ pub fn factory(name: &str) -> Result<Box<dyn ControllerFactory>> {
 
 /// `num_envs` environments of `config`, with the residual baseline `config.residual_controller`.
 pub fn make_env(config: EnvConfig, num_envs: usize, seed: u64) -> Result<VecEnv> {
+    make_env_at(config, num_envs, seed, 0)
+}
+
+/// [`make_env`] as envs `stream_offset..` of a larger vector (see [`VecEnv::new_at`]).
+pub fn make_env_at(
+    config: EnvConfig,
+    num_envs: usize,
+    seed: u64,
+    stream_offset: u64,
+) -> Result<VecEnv> {
     let f = factory(&config.residual_controller)
         .map_err(|e| Error::input("residual_controller", e.to_string()))?;
-    VecEnv::new(config, num_envs, seed, Some(f.as_ref()))
+    VecEnv::new_at(config, num_envs, seed, stream_offset, Some(f.as_ref()))
 }

@@ -61,6 +61,24 @@ impl Batch {
                 PlantModel::new(p, control_period).map_err(|e| e.within(&format!("env[{i}]")))
             })
             .collect::<Result<Vec<_>>>()?;
+        Self::from_models(models, threads)
+    }
+
+    /// A batch of the given plants (one control period for all) at their initial states.
+    pub fn from_models(models: Vec<PlantModel>, threads: usize) -> Result<Self> {
+        let Some(first) = models.first() else {
+            return Err(Error::input("params", "a batch needs at least one env"));
+        };
+        let control_period = first.control_period();
+        if let Some(i) = models
+            .iter()
+            .position(|m| m.control_period() != control_period)
+        {
+            return Err(Error::input(
+                "control_period",
+                format!("plant {i} has another control period than plant 0"),
+            ));
+        }
         let threads = if threads == 0 {
             std::thread::available_parallelism().map_or(1, |n| n.get())
         } else {

@@ -7,25 +7,8 @@
 use crate::error::Result;
 use crate::params::Params;
 use crate::plant::PlantState;
-use serde::{Deserialize, Serialize};
 
-/// What a production AMT measures, in SI units (after the configured noise, quantisation and
-/// delay).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Sensors {
-    /// Time since the episode started [s].
-    pub t: f64,
-    /// Bearing position `x_c1` [m].
-    pub x_c1: f64,
-    /// Chamber (line-end) pressure `p_2` [Pa].
-    pub p_2: f64,
-    /// Engine speed `ω_e` [rad/s].
-    pub omega_e: f64,
-    /// Gearbox input-shaft speed `ω_g` [rad/s].
-    pub omega_g: f64,
-    /// Coil current `i_c` [A] applied over the last period.
-    pub i_c: f64,
-}
+pub use crate::env::sensors::Sensors;
 
 /// Input of a controller for one control period.
 #[derive(Debug, Clone, Copy)]

@@ -20,6 +20,7 @@ pub mod error;
 pub mod friction;
 pub mod line;
 pub mod metrics;
+pub mod names;
 pub mod params;
 pub mod plant;
 pub mod plate;
@@ -32,8 +33,11 @@ pub mod table;
 pub mod valve;
 
 pub use batch::{Batch, BatchSnapshot};
-pub use controller::{ControlInput, Controller, ControllerFactory, Sensors};
-pub use env::{ActionMode, AutoReset, EnvConfig, EnvSnapshot, EpisodeSummary, Failure, VecEnv};
+pub use controller::{ControlInput, Controller, ControllerFactory};
+pub use env::{
+    ActionMap, ActionMode, AutoReset, EnvConfig, EnvSnapshot, EpisodeSummary, Failure, Seeds,
+    Sensors, StepOutputs, VecEnv,
+};
 pub use error::{Error, Result};
 pub use metrics::EngagementMetrics;
 pub use params::Params;

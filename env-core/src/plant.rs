@@ -51,11 +51,12 @@ use crate::valve::{SpoolState, Valve};
 use serde::{Deserialize, Serialize};
 
 macro_rules! plant_state {
-    ($( #[doc = $doc:literal] $field:ident => $sym:literal, )*) => {
+    ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, )*) => {
         /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
         ///
-        /// Scalars are listed in [`PlantState::NAMES`] (MODEL.md symbols); the line's modal
-        /// states follow as `line_p{i}` and `line_q{i}`.
+        /// Scalars are listed in [`PlantState::NAMES`] (MODEL.md symbols) and described, with
+        /// units and observation scales, in [`PlantState::VARIABLES`]; the line's modal states
+        /// follow as `line_p{i}` and `line_q{i}`.
         #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
         pub struct PlantState {
             $( #[doc = $doc] pub $field: f64, )*
@@ -66,6 +67,12 @@ macro_rules! plant_state {
         impl PlantState {
             /// Names of the scalar fields, in storage order.
             pub const NAMES: &'static [&'static str] = &[$($sym),*];
+            /// The scalar fields in storage order: name, SI unit, observation unit and scale.
+            /// The one table from which the full observation set and `clutch-sim`'s CSV
+            /// columns derive.
+            pub const VARIABLES: &'static [StateVariable] = &[
+                $( StateVariable { name: $sym, unit: $unit, observed: $obs }, )*
+            ];
             /// Number of stored values: scalars then `2 × MAX_LINE_MODES` line states.
             pub const LEN: usize = Self::NAMES.len() + 2 * MAX_LINE_MODES;
 
@@ -92,63 +99,82 @@ macro_rules! plant_state {
     };
 }
 
+/// One scalar of [`PlantState`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateVariable {
+    /// Name (MODEL.md symbol).
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Unit and scale (SI value per unit) of its entry in the full observation and in the
+    /// trajectory CSV; `None` for the bookkeeping outputs (energy ledger, wheel acceleration).
+    pub observed: Option<(&'static str, f64)>,
+}
+
+/// Units and scales of the line's modal states `line_p{i}`, `line_q{i}` (SI unit,
+/// observation unit, scale).
+pub const LINE_MODE_UNITS: [(&str, &str, &str, f64); 2] = [
+    ("line_p", "Pa", "bar", 1e5),
+    ("line_q", "m³/s", "1e-4 m³/s", 1e-4),
+];
+
 plant_state! {
     /// `t` [s], simulated time.
-    t => "t",
+    t => "t", "s", Some(("s", 1.0)),
     /// `i_c` [A], coil current applied over the last period (clipped to the range).
-    i_c => "i_c",
+    i_c => "i_c", "A", Some(("A", 1.0)),
     /// `f_m` [N], magnet force.
-    f_m => "f_m",
+    f_m => "f_m", "N", Some(("10 N", 10.0)),
     /// `x_v` [m], spool position (positive towards fill).
-    x_v => "x_v",
+    x_v => "x_v", "m", Some(("mm", 1e-3)),
     /// `v_v` [m/s], spool velocity.
-    v_v => "v_v",
+    v_v => "v_v", "m/s", Some(("m/s", 1.0)),
     /// `q_1` [m³/s], valve flow into the line.
-    q_1 => "q_1",
+    q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)),
     /// `p_1` [Pa], line inlet pressure.
-    p_1 => "p_1",
+    p_1 => "p_1", "Pa", Some(("bar", 1e5)),
     /// `q_2` [m³/s], line flow into the chamber.
-    q_2 => "q_2",
+    q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)),
     /// `p_2` [Pa], chamber pressure.
-    p_2 => "p_2",
+    p_2 => "p_2", "Pa", Some(("bar", 1e5)),
     /// `x_c1` [m], bearing position (positive opening).
-    x_c1 => "x_c1",
+    x_c1 => "x_c1", "m", Some(("mm", 1e-3)),
     /// `v_c1` [m/s], bearing velocity.
-    v_c1 => "v_c1",
+    v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)),
     /// `f_b` [N], Belleville force at the bearing.
-    f_b => "f_b",
+    f_b => "f_b", "N", Some(("kN", 1e3)),
     /// `x_c2` [m], pressure-plate lift (0 = fully clamped).
-    x_c2 => "x_c2",
+    x_c2 => "x_c2", "m", Some(("mm", 1e-3)),
     /// `v_c2` [m/s], plate velocity.
-    v_c2 => "v_c2",
+    v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)),
     /// `n_c` [N], clamp load.
-    n_c => "n_c",
+    n_c => "n_c", "N", Some(("kN", 1e3)),
     /// `μ` [-], friction coefficient.
-    mu => "mu",
+    mu => "mu", "-", Some(("-", 1.0)),
     /// `T_c` [N m], clutch torque.
-    t_c => "T_c",
+    t_c => "T_c", "N m", Some(("100 N m", 100.0)),
     /// `ω_e` [rad/s], engine speed.
-    omega_e => "omega_e",
+    omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)),
     /// `ω_c2` [rad/s], disc speed.
-    omega_c2 => "omega_c2",
+    omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)),
     /// `ω_g` [rad/s], gearbox input speed.
-    omega_g => "omega_g",
+    omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)),
     /// `ω_w` [rad/s], wheel speed.
-    omega_w => "omega_w",
+    omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)),
     /// `θ_cg` [rad], main-shaft twist.
-    theta_cg => "theta_cg",
+    theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)),
     /// `θ_gw` [rad], drive-shaft twist.
-    theta_gw => "theta_gw",
+    theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)),
     /// `ω̇_w` [rad/s²], wheel acceleration over the last sub-step.
-    wheel_accel => "wheel_accel",
+    wheel_accel => "wheel_accel", "rad/s²", None,
     /// `∫T_e·ω_e dt` [J].
-    engine_work => "engine_work",
+    engine_work => "engine_work", "J", None,
     /// `∫T_c·ω_rel dt` [J].
-    friction_loss => "friction_loss",
+    friction_loss => "friction_loss", "J", None,
     /// Viscous losses of shafts and gearbox [J].
-    damping_loss => "damping_loss",
+    damping_loss => "damping_loss", "J", None,
     /// Work against the road load [J].
-    road_work => "road_work",
+    road_work => "road_work", "J", None,
 }
 
 impl PlantState {
@@ -214,12 +240,18 @@ impl PlantModel {
             ));
         }
         params.validate()?;
+        Ok(Self::from_validated(params, control_period))
+    }
+
+    /// [`PlantModel::new`] for parameters and a control period in `(0, 1]` s that have been
+    /// validated already (a validated environment's episode draws): no second validation.
+    pub fn from_validated(params: Params, control_period: f64) -> Self {
         let substeps = (control_period / params.numerics.max_substep)
             .ceil()
             .max(1.0) as usize;
         let h = control_period / substeps as f64;
         let line_model = LineModel::new(&params.fluid, &params.line);
-        Ok(Self {
+        Self {
             solenoid: Solenoid::new(&params.solenoid, 0.5 * h),
             valve: Valve::new(&params.valve, &params.fluid),
             line: line_model.discretise(0.5 * h),
@@ -232,7 +264,7 @@ impl PlantModel {
             substep: h,
             substeps,
             params,
-        })
+        }
     }
 
     /// The parameters.

@@ -1,13 +1,16 @@
 //! Observation and action spaces: names, units, scales and bounds, the one source that every
-//! front end builds its spaces from.
+//! front end builds its spaces from, and the decoding of an observation back to SI units.
 //!
 //! Observations are scaled to O(1) engineering units (mm, bar, kN, 100 rad/s, ...): each entry
 //! is `value / scale`. Bounds are generous physical limits in those units, so that any
-//! reachable state, noise included, lies inside (entries are clipped to them).
+//! reachable state, noise included, lies inside (entries are clipped to them). The `sensors`
+//! set is declared in [`crate::env::sensors`], the full set derives from
+//! [`PlantState::VARIABLES`].
 
-use crate::controller::Sensors;
+use crate::env::sensors::{self, Sensors};
+use crate::env::{ActionMode, EnvConfig};
 use crate::params::MAX_LINE_MODES;
-use crate::plant::PlantState;
+use crate::plant::{PlantState, LINE_MODE_UNITS};
 use serde::{Deserialize, Serialize};
 
 /// Which observation an environment returns.
@@ -22,7 +25,7 @@ pub enum ObservationSet {
     Full,
 }
 
-/// One observation entry.
+/// One observation or action entry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Signal {
     /// Name (MODEL.md symbol).
@@ -37,99 +40,116 @@ pub struct Signal {
     pub high: f64,
 }
 
-fn sig(name: &str, unit: &str, scale: f64, low: f64, high: f64) -> Signal {
-    Signal {
-        name: name.into(),
-        unit: unit.into(),
-        scale,
-        low,
-        high,
-    }
-}
-
 /// Bound for the entries of the full state that have no tighter physical limit.
 const WIDE: f64 = 1e4;
+
+/// Bounds of the coil current's entry [A] (both sets).
+const CURRENT_BOUNDS: (f64, f64) = (-1.0, 5.0);
 
 /// The entries of an observation set; `time_limit` [s] bounds the time entry, `modes` is the
 /// number of line modes (full set only).
 pub fn observation_signals(set: ObservationSet, time_limit: f64, modes: usize) -> Vec<Signal> {
     let t_high = 2.0 * time_limit + 1.0;
     match set {
-        ObservationSet::Sensors => vec![
-            sig("t", "s", 1.0, 0.0, t_high),
-            sig("x_c1", "mm", 1e-3, -1.0, 20.0),
-            sig("p_2", "bar", 1e5, -10.0, 100.0),
-            sig("omega_e", "100 rad/s", 100.0, -20.0, 20.0),
-            sig("omega_g", "100 rad/s", 100.0, -20.0, 20.0),
-            sig("i_c", "A", 1.0, -1.0, 5.0),
-        ],
+        ObservationSet::Sensors => sensors::observation_signals(t_high),
         ObservationSet::Full => {
-            let mut v = vec![
-                sig("t", "s", 1.0, 0.0, t_high),
-                sig("i_c", "A", 1.0, -1.0, 5.0),
-                sig("f_m", "10 N", 10.0, -WIDE, WIDE),
-                sig("x_v", "mm", 1e-3, -WIDE, WIDE),
-                sig("v_v", "m/s", 1.0, -WIDE, WIDE),
-                sig("q_1", "1e-4 m³/s", 1e-4, -WIDE, WIDE),
-                sig("p_1", "bar", 1e5, -WIDE, WIDE),
-                sig("q_2", "1e-4 m³/s", 1e-4, -WIDE, WIDE),
-                sig("p_2", "bar", 1e5, -WIDE, WIDE),
-                sig("x_c1", "mm", 1e-3, -WIDE, WIDE),
-                sig("v_c1", "m/s", 1.0, -WIDE, WIDE),
-                sig("f_b", "kN", 1e3, -WIDE, WIDE),
-                sig("x_c2", "mm", 1e-3, -WIDE, WIDE),
-                sig("v_c2", "m/s", 1.0, -WIDE, WIDE),
-                sig("n_c", "kN", 1e3, -WIDE, WIDE),
-                sig("mu", "-", 1.0, -WIDE, WIDE),
-                sig("T_c", "100 N m", 100.0, -WIDE, WIDE),
-                sig("omega_e", "100 rad/s", 100.0, -WIDE, WIDE),
-                sig("omega_c2", "100 rad/s", 100.0, -WIDE, WIDE),
-                sig("omega_g", "100 rad/s", 100.0, -WIDE, WIDE),
-                sig("omega_w", "100 rad/s", 100.0, -WIDE, WIDE),
-                sig("theta_cg", "0.1 rad", 0.1, -WIDE, WIDE),
-                sig("theta_gw", "0.1 rad", 0.1, -WIDE, WIDE),
-            ];
-            for i in 0..modes {
-                v.push(sig(&format!("line_p{}", i + 1), "bar", 1e5, -WIDE, WIDE));
-            }
-            for i in 0..modes {
-                v.push(sig(
-                    &format!("line_q{}", i + 1),
-                    "1e-4 m³/s",
-                    1e-4,
-                    -WIDE,
-                    WIDE,
-                ));
+            let mut v: Vec<Signal> = PlantState::VARIABLES
+                .iter()
+                .filter_map(|var| {
+                    let (unit, scale) = var.observed?;
+                    let (low, high) = match var.name {
+                        "t" => (0.0, t_high),
+                        "i_c" => CURRENT_BOUNDS,
+                        _ => (-WIDE, WIDE),
+                    };
+                    Some(Signal {
+                        name: var.name.into(),
+                        unit: unit.into(),
+                        scale,
+                        low,
+                        high,
+                    })
+                })
+                .collect();
+            for (prefix, _, unit, scale) in LINE_MODE_UNITS {
+                v.extend((1..=modes).map(|i| Signal {
+                    name: format!("{prefix}{i}"),
+                    unit: unit.into(),
+                    scale,
+                    low: -WIDE,
+                    high: WIDE,
+                }));
             }
             v
         }
     }
 }
 
-/// Writes the scaled sensor observation into `out` (length 6).
-pub fn write_sensor_observation(s: &Sensors, signals: &[Signal], out: &mut [f32]) {
-    let raw = [s.t, s.x_c1, s.p_2, s.omega_e, s.omega_g, s.i_c];
-    for ((o, v), sg) in out.iter_mut().zip(raw).zip(signals) {
-        *o = (v / sg.scale).clamp(sg.low, sg.high) as f32;
+/// Storage index in [`PlantState`] of a full-set entry (line modes after the scalars).
+pub fn state_index(name: &str) -> Option<usize> {
+    if let Some(k) = PlantState::index_of(name) {
+        return Some(k);
+    }
+    LINE_MODE_UNITS
+        .iter()
+        .enumerate()
+        .find_map(|(part, (prefix, ..))| {
+            let i: usize = name.strip_prefix(prefix)?.parse().ok()?;
+            (1..=MAX_LINE_MODES)
+                .contains(&i)
+                .then(|| PlantState::NAMES.len() + part * MAX_LINE_MODES + i - 1)
+        })
+}
+
+/// The storage indices of full-set entries (computed once per environment: the step writes
+/// observations through them).
+pub fn state_indices(signals: &[Signal]) -> Vec<usize> {
+    signals
+        .iter()
+        .map(|sg| state_index(&sg.name).expect("full signal is a state variable"))
+        .collect()
+}
+
+/// Writes the scaled full-state observation into `out`; `index` from [`state_indices`].
+pub fn write_full_observation(
+    s: &PlantState,
+    signals: &[Signal],
+    index: &[usize],
+    out: &mut [f32],
+) {
+    let mut values = [0.0; PlantState::LEN];
+    s.write(|k, v| values[k] = v);
+    for ((o, sg), &k) in out.iter_mut().zip(signals).zip(index) {
+        *o = (values[k] / sg.scale).clamp(sg.low, sg.high) as f32;
     }
 }
 
-/// Writes the scaled full-state observation into `out`.
-pub fn write_full_observation(s: &PlantState, signals: &[Signal], modes: usize, out: &mut [f32]) {
-    let n_scalar = signals.len() - 2 * modes;
-    let mut values = [0.0; PlantState::LEN];
-    s.write(|k, v| values[k] = v);
-    for (k, sg) in signals.iter().enumerate() {
-        let v = if k < n_scalar {
-            values[PlantState::index_of(&sg.name).expect("full signal is a state variable")]
-        } else if k < n_scalar + modes {
-            s.line.p[k - n_scalar]
-        } else {
-            s.line.q[k - n_scalar - modes]
-        };
-        out[k] = (v / sg.scale).clamp(sg.low, sg.high) as f32;
+/// An observation row back in SI units: the sensors and, for the full set, the state (the
+/// inverse of the observation writers, up to clipping and `f32` rounding).
+pub fn decode_observation(
+    set: ObservationSet,
+    signals: &[Signal],
+    row: &[f32],
+) -> (Sensors, Option<PlantState>) {
+    match set {
+        ObservationSet::Sensors => {
+            let mut v = [0.0; Sensors::LEN];
+            for ((x, sg), &o) in v.iter_mut().zip(signals).zip(row) {
+                *x = f64::from(o) * sg.scale;
+            }
+            (Sensors::from_values(v), None)
+        }
+        ObservationSet::Full => {
+            let mut values = [0.0; PlantState::LEN];
+            for (sig, &o) in signals.iter().zip(row) {
+                if let Some(k) = state_index(&sig.name) {
+                    values[k] = f64::from(o) * sig.scale;
+                }
+            }
+            let state = PlantState::read(|k| values[k]);
+            (Sensors::of_state(&state), Some(state))
+        }
     }
-    debug_assert!(modes <= MAX_LINE_MODES);
 }
 
 /// The action: one entry in `[-1, 1]` per env.
@@ -139,3 +159,77 @@ pub fn write_full_observation(s: &PlantState, signals: &[Signal], modes: usize, 
 pub const ACTION_LOW: f32 = -1.0;
 /// Upper bound of the action.
 pub const ACTION_HIGH: f32 = 1.0;
+
+/// The action entries of a configuration (`scale`: amperes per unit action).
+pub fn action_signals(config: &EnvConfig) -> Vec<Signal> {
+    let s = &config.params.solenoid;
+    let (name, scale) = match config.action_mode {
+        ActionMode::Direct => ("i_c", 0.5 * (s.current_max - s.current_min)),
+        ActionMode::Residual => ("delta_i_c", config.residual_scale),
+    };
+    vec![Signal {
+        name: name.into(),
+        unit: "normalised".into(),
+        scale,
+        low: f64::from(ACTION_LOW),
+        high: f64::from(ACTION_HIGH),
+    }]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_set_is_every_observed_state_variable_then_the_modes() {
+        let signals = observation_signals(ObservationSet::Full, 1.5, 6);
+        assert_eq!(signals.len(), 23 + 12);
+        assert_eq!(signals[0].name, "t");
+        assert_eq!(signals[22].name, "theta_gw");
+        assert_eq!(signals[23].name, "line_p1");
+        assert_eq!(signals[34].name, "line_q6");
+        for s in &signals {
+            assert!(state_index(&s.name).is_some(), "{}", s.name);
+        }
+        assert_eq!(state_index("line_p9"), None);
+    }
+
+    #[test]
+    fn decode_full_observation_roundtrips_state_names() {
+        let signals = observation_signals(ObservationSet::Full, 1.5, 6);
+        let row: Vec<f32> = (0..signals.len()).map(|k| k as f32).collect();
+        let (sensors, state) = decode_observation(ObservationSet::Full, &signals, &row);
+        let state = state.unwrap();
+        let k = |name: &str| signals.iter().position(|s| s.name == name).unwrap();
+        assert_eq!(sensors.x_c1, k("x_c1") as f64 * 1e-3);
+        assert_eq!(state.v_c1, k("v_c1") as f64);
+        assert_eq!(state.line.q[5], k("line_q6") as f64 * 1e-4);
+    }
+
+    #[test]
+    fn decode_inverts_the_writers() {
+        let mut s = PlantState {
+            t: 0.5,
+            x_c1: 2e-3,
+            p_2: 1e6,
+            omega_e: 450.0,
+            omega_g: 200.0,
+            i_c: 0.25,
+            ..Default::default()
+        };
+        s.line.p[1] = 3e5;
+        let signals = observation_signals(ObservationSet::Full, 1.5, 6);
+        let mut row = vec![0.0; signals.len()];
+        write_full_observation(&s, &signals, &state_indices(&signals), &mut row);
+        let (_, back) = decode_observation(ObservationSet::Full, &signals, &row);
+        let back = back.unwrap();
+        assert_eq!((back.x_c1 as f32, back.i_c), (2e-3, 0.25));
+        assert_eq!(back.line.p[1], 3e5);
+        let sensor_signals = observation_signals(ObservationSet::Sensors, 1.5, 6);
+        let mut row = vec![0.0; 6];
+        sensors::write_observation(&Sensors::of_state(&s), &sensor_signals, &mut row);
+        let (read, none) = decode_observation(ObservationSet::Sensors, &sensor_signals, &row);
+        assert!(none.is_none());
+        assert_eq!((read.t, read.p_2, read.omega_e), (0.5, 1e6, 450.0));
+    }
+}

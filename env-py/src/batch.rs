@@ -6,7 +6,7 @@
 
 use crate::config;
 use crate::error::{BindError, BindResult, IntoPyResult};
-use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, VecEnv};
+use env_core::{ActionMode, EnvConfig, EpisodeSummary, Seeds, StepOutputs, VecEnv};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -131,8 +131,7 @@ fn opt(x: Option<f64>) -> f64 {
 
 /// The summaries of the episodes that ended, as arrays over all envs (rows of the other envs
 /// hold zeros or NaN).
-fn summary_dict<'py>(py: Python<'py>, env: &VecEnv) -> PyResult<Bound<'py, PyDict>> {
-    let n = env.num_envs();
+fn summary_dict<'py>(py: Python<'py>, out: &StepOutputs<'_>) -> PyResult<Bound<'py, PyDict>> {
     let empty = EpisodeSummary {
         metrics: Default::default(),
         success: false,
@@ -140,7 +139,7 @@ fn summary_dict<'py>(py: Python<'py>, env: &VecEnv) -> PyResult<Bound<'py, PyDic
         episode_return: f64::NAN,
         length: 0,
     };
-    let rows: Vec<EpisodeSummary> = env.summaries().map(|s| *s.unwrap_or(&empty)).collect();
+    let rows: Vec<EpisodeSummary> = out.summaries.iter().map(|s| s.unwrap_or(empty)).collect();
     let d = PyDict::new(py);
     let f64s = |f: fn(&EpisodeSummary) -> f64| PyArray1::from_iter(py, rows.iter().map(f));
     let bools = |f: fn(&EpisodeSummary) -> bool| PyArray1::from_iter(py, rows.iter().map(f));
@@ -167,16 +166,7 @@ fn summary_dict<'py>(py: Python<'py>, env: &VecEnv) -> PyResult<Bound<'py, PyDic
         f64s(|s| opt(s.metrics.clamp_load_rms_error)),
     )?;
     d.set_item("duration", f64s(|s| s.metrics.duration))?;
-    debug_assert_eq!(rows.len(), n);
     Ok(d)
-}
-
-fn mode_name(m: AutoReset) -> &'static str {
-    match m {
-        AutoReset::NextStep => "next_step",
-        AutoReset::SameStep => "same_step",
-        AutoReset::Disabled => "disabled",
-    }
 }
 
 #[pymethods]
@@ -224,8 +214,8 @@ impl PyVecEnv {
 
     /// Autoreset mode: `next_step`, `same_step` or `disabled`.
     #[getter]
-    fn autoreset(&mut self, py: Python<'_>) -> PyResult<&'static str> {
-        Ok(mode_name(self.config(py)?.autoreset))
+    fn autoreset(&mut self, py: Python<'_>) -> PyResult<String> {
+        Ok(env_core::names::serde_name(&self.config(py)?.autoreset))
     }
 
     /// Whether the action is a residual over a baseline controller.
@@ -243,6 +233,11 @@ impl PyVecEnv {
     /// The observation entries: `(name, unit, scale, low, high)`; entry = SI value / scale.
     fn signals(&mut self, py: Python<'_>) -> PyResult<Vec<SignalRow>> {
         Ok(signal_rows(self.env(py)?.signals()))
+    }
+
+    /// The action entries: `(name, unit, scale, low, high)`; `scale` is amperes per unit.
+    fn action_signals(&mut self, py: Python<'_>) -> PyResult<Vec<SignalRow>> {
+        Ok(signal_rows(self.env(py)?.action_signals()))
     }
 
     /// Resets the envs selected by `mask` (all if `None`); with `seed`, env `i` restarts its
@@ -273,24 +268,8 @@ impl PyVecEnv {
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let mask: Option<Vec<bool>> = mask_slice(&mask).py_result(py)?.map(<[bool]>::to_vec);
         self.run(py, |env| {
-            let n = env.num_envs();
-            if seeds.len() != n {
-                return Err(env_core::Error::input(
-                    "seed",
-                    format!("has {} entries, the vector has {n} envs", seeds.len()),
-                ));
-            }
-            if mask.as_ref().is_some_and(|m| m.len() != n) {
-                // The core reports the mismatch (before any change).
-                return env.reset(None, mask.as_deref()).map(|_| ());
-            }
-            for (i, seed) in seeds.iter().enumerate() {
-                let selected = mask.as_ref().is_none_or(|m| m[i]);
-                if let (true, Some(s)) = (selected, seed) {
-                    env.reseed(i, *s, stream_offset.wrapping_add(i as u64))?;
-                }
-            }
-            env.reset(None, mask.as_deref()).map(|_| ())
+            env.reset_with(Seeds::Each(&seeds), mask.as_deref(), stream_offset)
+                .map(|_| ())
         })?;
         self.observations(py)
     }
@@ -299,8 +278,9 @@ impl PyVecEnv {
     /// values outside are clipped, NaN is rejected and nothing changes).
     ///
     /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` [m/s³], in
-    /// residual mode `base_current` [A] and `clamp_load_ref` (the baseline's `n_cd` [N], NaN
-    /// where it has none), and, when an episode ended, `final_obs` and
+    /// `reset_in_step` (the envs autoreset at the start of this step instead of stepping, in
+    /// `next_step` mode), in residual mode `base_current` [A] and `clamp_load_ref` (the
+    /// baseline's `n_cd` [N], NaN where it has none), and, when an episode ended, `final_obs` and
     /// `summary` (arrays over all envs, valid in
     /// the rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
     /// 3 non_finite). Rewards are float64, or float32 with `float32_rewards` (what SB3
@@ -318,35 +298,28 @@ impl PyVecEnv {
             Err(_) => actions.as_array().iter().copied().collect(),
         };
         self.run(py, |env| env.step(&actions))?;
-        let residual = self.residual(py)?;
-        let env = self.env(py)?;
-        let (n, dim) = (env.num_envs(), env.obs_dim());
-        let obs = matrix(py, env.observations(), n, dim);
+        let out = self.env(py)?.outputs();
+        let (n, dim) = (out.num_envs, out.obs_dim);
+        let obs = matrix(py, out.observations, n, dim);
         let rewards = if float32_rewards {
-            PyArray1::from_iter(py, env.rewards().map(|r| r as f32)).into_any()
+            PyArray1::from_iter(py, out.rewards.iter().map(|&r| r as f32)).into_any()
         } else {
-            PyArray1::from_iter(py, env.rewards()).into_any()
+            PyArray1::from_slice(py, out.rewards).into_any()
         };
-        let terminated: Vec<bool> = env.terminated().collect();
-        let truncated: Vec<bool> = env.truncated().collect();
         let info = PyDict::new(py);
-        info.set_item("jerk", PyArray1::from_iter(py, env.jerks()))?;
-        if residual {
-            info.set_item("base_current", PyArray1::from_iter(py, env.base_currents()))?;
-            let refs = PyArray1::from_iter(py, env.base_clamp_loads());
-            info.set_item("clamp_load_ref", refs)?;
+        info.set_item("jerk", PyArray1::from_slice(py, out.jerk))?;
+        info.set_item("reset_in_step", PyArray1::from_slice(py, out.reset_in_step))?;
+        if let (Some(base), Some(refs)) = (out.base_current, out.clamp_load_ref) {
+            info.set_item("base_current", PyArray1::from_slice(py, base))?;
+            info.set_item("clamp_load_ref", PyArray1::from_slice(py, refs))?;
         }
-        if terminated.iter().zip(&truncated).any(|(a, b)| *a || *b) {
-            info.set_item("final_obs", matrix(py, env.final_observations(), n, dim))?;
-            info.set_item("summary", summary_dict(py, env)?)?;
+        if out.any_done() {
+            info.set_item("final_obs", matrix(py, out.final_observations, n, dim))?;
+            info.set_item("summary", summary_dict(py, &out)?)?;
         }
-        Ok((
-            obs,
-            rewards,
-            PyArray1::from_vec(py, terminated),
-            PyArray1::from_vec(py, truncated),
-            info,
-        ))
+        let terminated = PyArray1::from_slice(py, out.terminated);
+        let truncated = PyArray1::from_slice(py, out.truncated);
+        Ok((obs, rewards, terminated, truncated, info))
     }
 
     /// The named plant signals (`PlantState` names, SI units) of every env, `(len(names),

@@ -1,5 +1,7 @@
-//! Options: the JSON text that the Python layer builds from keyword arguments, parsed into a
-//! validated [`EnvConfig`] with the failing option named by its dotted path.
+//! Options: the JSON text that the Python layer builds from keyword arguments, parsed into an
+//! [`EnvConfig`] with the failing option named by its dotted path. The environment validates
+//! the configuration when it is built (once); what builds no environment calls
+//! [`EnvConfig::validate`] itself.
 
 use crate::error::{from_serde, BindError, BindResult};
 use env_core::error::Error;
@@ -7,7 +9,7 @@ use env_core::{EnvConfig, Params};
 use std::path::Path;
 
 /// Parses `json` (any subset of the [`EnvConfig`] fields); `params_path` (a `.toml` or
-/// `.json` file) replaces its `params`. Validates everything.
+/// `.json` file, validated as it is read) replaces its `params`.
 pub fn parse(json: &str, params_path: Option<&Path>) -> BindResult<EnvConfig> {
     let de = &mut serde_json::Deserializer::from_str(json);
     let mut config: EnvConfig = serde_path_to_error::deserialize(&mut *de).map_err(from_serde)?;
@@ -17,10 +19,7 @@ pub fn parse(json: &str, params_path: Option<&Path>) -> BindResult<EnvConfig> {
     })?;
     if let Some(path) = params_path {
         config.params = Params::from_file(path).map_err(params_error)?;
-    } else {
-        config.params.validate().map_err(params_error)?;
     }
-    config.validate()?;
     Ok(config)
 }
 
@@ -79,27 +78,22 @@ mod tests {
         assert_eq!(c.reward.time, env_core::env::RewardWeights::default().time);
     }
 
-    #[test]
-    fn params_errors_are_prefixed() {
-        let e = parse(r#"{"params": {"valve": {"spool_mass": -1}}}"#, None).unwrap_err();
-        match e {
-            BindError::Core {
-                error: Error::InvalidParams(errs),
-                ..
-            } => assert_eq!(errs[0].field, "params.valve.spool_mass"),
+    fn validation_error(json: &str) -> Vec<env_core::error::FieldError> {
+        match parse(json, None).unwrap().validate().unwrap_err() {
+            Error::InvalidParams(errs) => errs,
             other => panic!("{other:?}"),
         }
     }
 
     #[test]
+    fn params_errors_are_prefixed() {
+        let errs = validation_error(r#"{"params": {"valve": {"spool_mass": -1}}}"#);
+        assert_eq!(errs[0].field, "params.valve.spool_mass");
+    }
+
+    #[test]
     fn config_errors_name_the_field() {
-        let e = parse(r#"{"control_period": 5}"#, None).unwrap_err();
-        match e {
-            BindError::Core {
-                error: Error::InvalidParams(errs),
-                ..
-            } => assert_eq!(errs[0].field, "control_period"),
-            other => panic!("{other:?}"),
-        }
+        let errs = validation_error(r#"{"control_period": 5}"#);
+        assert_eq!(errs[0].field, "control_period");
     }
 }

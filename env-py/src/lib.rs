@@ -161,17 +161,7 @@ fn observation_signals(
     time_limit: f64,
     modes: usize,
 ) -> PyResult<Vec<batch::SignalRow>> {
-    let set = match observation {
-        "sensors" => env_core::spec::ObservationSet::Sensors,
-        "full" => env_core::spec::ObservationSet::Full,
-        other => {
-            return Err(BindError::from(env_core::Error::input(
-                "observation",
-                format!("`{other}`: must be `sensors` or `full`"),
-            ))
-            .into_py_err(py))
-        }
-    };
+    let set = env_core::names::parse_name("observation", observation).py_result(py)?;
     Ok(batch::signal_rows(&env_core::spec::observation_signals(
         set, time_limit, modes,
     )))
@@ -197,6 +187,12 @@ mod _native {
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         crate::error::register(m)?;
         m.add("BASELINES", baselines::BASELINES.to_vec())?;
+        // Failure codes of the summaries' `failure` arrays: index = code, 0 = none.
+        let failures = env_core::Failure::ALL.iter().map(|f| f.name());
+        let names: Vec<String> = std::iter::once("none".to_string())
+            .chain(failures)
+            .collect();
+        m.add("FAILURE_NAMES", names)?;
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         Ok(())
     }

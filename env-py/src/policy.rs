@@ -4,9 +4,8 @@
 use crate::batch::matrix;
 use crate::config;
 use crate::error::{BindError, IntoPyResult};
-use env_core::params::MAX_LINE_MODES;
-use env_core::spec::{ObservationSet, Signal};
-use env_core::{ActionMode, ControlInput, Controller, EnvConfig, Error, PlantState, Sensors};
+use env_core::spec::{self, Signal};
+use env_core::{ActionMap, ActionMode, ControlInput, Controller, EnvConfig, Error};
 use numpy::{PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -27,43 +26,6 @@ pub struct Policy {
     signals: Vec<Signal>,
     controllers: Mutex<Vec<Box<dyn Controller>>>,
     last_t: Vec<f64>,
-}
-
-/// Index of each signal in [`PlantState`] storage order (line modes after the scalars).
-fn state_index(sig: &Signal) -> Option<usize> {
-    if let Some(k) = PlantState::index_of(&sig.name) {
-        return Some(k);
-    }
-    let n = PlantState::NAMES.len();
-    let mode = |prefix: &str| {
-        sig.name
-            .strip_prefix(prefix)
-            .and_then(|i| i.parse::<usize>().ok())
-            .filter(|&i| (1..=MAX_LINE_MODES).contains(&i))
-    };
-    mode("line_p")
-        .map(|i| n + i - 1)
-        .or_else(|| mode("line_q").map(|i| n + MAX_LINE_MODES + i - 1))
-}
-
-/// Sensors (and, for the full set, the state) back in SI units from one observation row.
-fn decode(set: ObservationSet, signals: &[Signal], row: &[f32]) -> (Sensors, Option<PlantState>) {
-    let mut values = [0.0; PlantState::LEN];
-    for (sig, &v) in signals.iter().zip(row) {
-        if let Some(k) = state_index(sig) {
-            values[k] = f64::from(v) * sig.scale;
-        }
-    }
-    let state = PlantState::read(|k| values[k]);
-    let sensors = Sensors {
-        t: state.t,
-        x_c1: state.x_c1,
-        p_2: state.p_2,
-        omega_e: state.omega_e,
-        omega_g: state.omega_g,
-        i_c: state.i_c,
-    };
-    (sensors, (set == ObservationSet::Full).then_some(state))
 }
 
 impl Policy {
@@ -88,6 +50,7 @@ impl Policy {
         params_path: Option<std::path::PathBuf>,
     ) -> PyResult<Self> {
         let config = config::parse(config_json, params_path.as_deref()).py_result(py)?;
+        config.validate().py_result(py)?;
         if config.action_mode != ActionMode::Direct {
             return Err(BindError::from(Error::input(
                 "action_mode",
@@ -159,8 +122,7 @@ impl Policy {
             self.last_t = vec![f64::INFINITY; n];
         }
         let set = self.config.observation;
-        let solenoid = &self.config.params.solenoid;
-        let (lo, hi) = (solenoid.current_min, solenoid.current_max);
+        let map = ActionMap::new(&self.config, &self.config.params.solenoid);
         let signals = &self.signals;
         let last_t = &mut self.last_t;
         let controllers = self
@@ -172,7 +134,8 @@ impl Policy {
                 catch_unwind(AssertUnwindSafe(|| {
                     let mut out = Vec::with_capacity(n);
                     for (i, ctrl) in controllers.iter_mut().enumerate() {
-                        let (sensors, state) = decode(set, signals, &rows[i * dim..(i + 1) * dim]);
+                        let row = &rows[i * dim..(i + 1) * dim];
+                        let (sensors, state) = spec::decode_observation(set, signals, row);
                         let start = match &starts {
                             Some(s) => s[i] || fresh,
                             None => fresh || sensors.t < last_t[i],
@@ -185,9 +148,7 @@ impl Policy {
                             sensors: &sensors,
                             state: state.as_ref(),
                         });
-                        // Inverse of the direct mode's map i = lo + (a + 1)/2·(hi − lo).
-                        let a = 2.0 * (i_c - lo) / (hi - lo) - 1.0;
-                        out.push(a.clamp(-1.0, 1.0) as f32);
+                        out.push(map.action(i_c, f64::NAN) as f32);
                     }
                     out
                 }))
@@ -202,36 +163,5 @@ impl Policy {
             c.clear();
         }
         self.last_t.clear();
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn decode_full_observation_roundtrips_state_names() {
-        let signals = env_core::spec::observation_signals(ObservationSet::Full, 1.5, 6);
-        let row: Vec<f32> = (0..signals.len()).map(|k| k as f32).collect();
-        let (sensors, state) = decode(ObservationSet::Full, &signals, &row);
-        let state = state.unwrap();
-        let k = |name: &str| signals.iter().position(|s| s.name == name).unwrap();
-        assert_eq!(sensors.x_c1, k("x_c1") as f64 * 1e-3);
-        assert_eq!(state.v_c1, k("v_c1") as f64);
-        assert_eq!(state.line.q[5], k("line_q6") as f64 * 1e-4);
-    }
-
-    #[test]
-    fn decode_sensor_observation() {
-        let signals = env_core::spec::observation_signals(ObservationSet::Sensors, 1.5, 6);
-        let (s, state) = decode(
-            ObservationSet::Sensors,
-            &signals,
-            &[0.5, 2.0, 10.0, 4.5, 2.0, 0.3],
-        );
-        assert!(state.is_none());
-        assert_eq!((s.t, s.x_c1, s.p_2), (0.5, 2e-3, 1e6));
-        assert_eq!((s.omega_e, s.omega_g), (450.0, 200.0));
-        assert!((s.i_c - 0.3).abs() < 1e-6);
     }
 }

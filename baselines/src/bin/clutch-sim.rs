@@ -142,11 +142,13 @@ enum InitialArg {
 }
 
 /// Columns of the open-loop CSV, MODEL.md symbols.
-const COLUMNS: &[&str] = &[
-    "t", "i_c", "f_m", "x_v", "v_v", "q_1", "p_1", "q_2", "p_2", "x_c1", "v_c1", "f_b", "x_c2",
-    "v_c2", "n_c", "mu", "T_c", "omega_e", "omega_c2", "omega_g", "omega_w", "theta_cg",
-    "theta_gw",
-];
+/// The CSV columns: every observed plant variable, in storage order (SI units).
+fn columns() -> impl Iterator<Item = &'static str> {
+    PlantState::VARIABLES
+        .iter()
+        .filter(|v| v.observed.is_some())
+        .map(|v| v.name)
+}
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -345,11 +347,12 @@ fn write_csv_with(
     states: &[PlantState],
     refs: Option<&[Option<f64>]>,
 ) -> Result<(), Error> {
-    let index: Vec<usize> = COLUMNS
+    let names: Vec<&str> = columns().collect();
+    let index: Vec<usize> = names
         .iter()
         .map(|c| PlantState::index_of(c).expect("CSV column is a state variable"))
         .collect();
-    let mut text = COLUMNS.join(",");
+    let mut text = names.join(",");
     if refs.is_some() {
         text.push_str(",n_cd");
     }

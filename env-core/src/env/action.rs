@@ -1,0 +1,81 @@
+//! The action map: how an action in `[-1, 1]` becomes a coil current, and back (for the
+//! baseline policies that drive a direct-mode environment).
+
+use super::config::{ActionMode, EnvConfig};
+use crate::params::SolenoidParams;
+
+/// Maps actions to coil currents for one plant's current range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActionMap {
+    mode: ActionMode,
+    current_min: f64,
+    current_max: f64,
+    residual_scale: f64,
+}
+
+impl ActionMap {
+    /// The map of `config` on a plant whose solenoid is `solenoid`.
+    pub fn new(config: &EnvConfig, solenoid: &SolenoidParams) -> Self {
+        Self {
+            mode: config.action_mode,
+            current_min: solenoid.current_min,
+            current_max: solenoid.current_max,
+            residual_scale: config.residual_scale,
+        }
+    }
+
+    /// The coil current [A] commanded by `action` (already clipped to `[-1, 1]`); `base` is
+    /// the residual baseline's current [A] (ignored in direct mode). Direct:
+    /// `i_min + (a + 1)/2·(i_max − i_min)`; residual: `base + residual_scale·a`. The plant
+    /// clips the current to its range.
+    #[inline]
+    pub fn current(&self, action: f64, base: f64) -> f64 {
+        match self.mode {
+            ActionMode::Direct => {
+                self.current_min + 0.5 * (action + 1.0) * (self.current_max - self.current_min)
+            }
+            ActionMode::Residual => base + self.residual_scale * action,
+        }
+    }
+
+    /// The action that commands `current` [A] (the inverse of [`ActionMap::current`]),
+    /// clipped to `[-1, 1]`.
+    pub fn action(&self, current: f64, base: f64) -> f64 {
+        let a = match self.mode {
+            ActionMode::Direct => {
+                2.0 * (current - self.current_min) / (self.current_max - self.current_min) - 1.0
+            }
+            ActionMode::Residual if self.residual_scale > 0.0 => {
+                (current - base) / self.residual_scale
+            }
+            ActionMode::Residual => 0.0,
+        };
+        a.clamp(-1.0, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+
+    #[test]
+    fn action_inverts_current() {
+        let p = Params::default();
+        for mode in [ActionMode::Direct, ActionMode::Residual] {
+            let config = EnvConfig {
+                action_mode: mode,
+                ..Default::default()
+            };
+            let map = ActionMap::new(&config, &p.solenoid);
+            for a in [-1.0, -0.3, 0.0, 0.7, 1.0] {
+                let i = map.current(a, 0.6);
+                assert!((map.action(i, 0.6) - a).abs() < 1e-12, "{mode:?} {a}");
+            }
+        }
+        let direct = ActionMap::new(&EnvConfig::default(), &p.solenoid);
+        assert_eq!(direct.current(-1.0, f64::NAN), p.solenoid.current_min);
+        assert_eq!(direct.current(1.0, f64::NAN), p.solenoid.current_max);
+        assert_eq!(direct.action(1e3, f64::NAN), 1.0);
+    }
+}

@@ -1,0 +1,174 @@
+//! Every option of the environment ([`EnvConfig`]) and its validation, run once per
+//! construction.
+
+use super::reward::{FailureLimits, RewardWeights};
+use super::sensors::SensorModel;
+use crate::error::{Error, Result, Validator};
+use crate::metrics::LockCriteria;
+use crate::params::Params;
+use crate::randomization::Randomization;
+use crate::spec::{self, ObservationSet, Signal};
+use serde::{Deserialize, Serialize};
+
+/// How the action becomes a coil current.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMode {
+    /// The action is the (normalised) current.
+    #[default]
+    Direct,
+    /// The action is added to the baseline controller's current.
+    Residual,
+}
+
+/// Autoreset behaviour (Gymnasium's `AutoresetMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoReset {
+    /// Reset on the step after the episode ended.
+    #[default]
+    NextStep,
+    /// Reset in the step that ended the episode.
+    SameStep,
+    /// Never reset automatically.
+    Disabled,
+}
+
+/// Largest number of stepping threads (each is an OS thread of the env's own pool).
+pub const MAX_THREADS: usize = 256;
+
+/// Largest number of fixed plants (each is validated and kept in memory).
+pub const MAX_FIXED_PLANTS: usize = 100_000;
+
+/// Every option of the environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    /// Nominal plant and scenario (the baseline controllers are built on these).
+    pub params: Params,
+    /// Per-episode randomisation around `params` (none by default).
+    pub randomization: Randomization,
+    /// Control period [s]. Default 1e-3.
+    pub control_period: f64,
+    /// Episode time limit [s]. Default 1.5.
+    pub time_limit: f64,
+    /// Observation set. Default `sensors`.
+    pub observation: ObservationSet,
+    /// Sensor noise, quantisation, delay.
+    pub sensors: SensorModel,
+    /// Action mode. Default `direct`.
+    pub action_mode: ActionMode,
+    /// Residual scale [A per unit action]. Default 0.375 (a quarter of the current range).
+    pub residual_scale: f64,
+    /// Baseline controller of the residual mode. Default `backstepping`.
+    pub residual_controller: String,
+    /// Reward weights.
+    pub reward: RewardWeights,
+    /// Lock-up detection.
+    pub lock: LockCriteria,
+    /// Failure limits.
+    pub limits: FailureLimits,
+    /// Autoreset mode. Default `next_step`.
+    pub autoreset: AutoReset,
+    /// Worker threads for stepping (0 = one per core).
+    pub threads: usize,
+    /// Control periods per environment step (the action is held over them). Default 1.
+    pub action_repeat: usize,
+    /// Fixed plants: if not empty, env `i` always runs `fixed_plants[i % len]` instead of a
+    /// draw from `randomization` (evaluation on a fixed scenario set; the residual baseline
+    /// is still built on `params`).
+    pub fixed_plants: Vec<Params>,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            params: Params::default(),
+            randomization: Randomization::default(),
+            control_period: 1e-3,
+            time_limit: 1.5,
+            observation: ObservationSet::Sensors,
+            sensors: SensorModel::default(),
+            action_mode: ActionMode::Direct,
+            residual_scale: 0.375,
+            residual_controller: "backstepping".into(),
+            reward: RewardWeights::default(),
+            lock: LockCriteria::default(),
+            limits: FailureLimits::default(),
+            autoreset: AutoReset::NextStep,
+            threads: 0,
+            action_repeat: 1,
+            fixed_plants: Vec::new(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// Checks every option (parameters and randomisation included). Parameter errors are
+    /// named by their path from the config (`params.valve.spool_mass`, `fixed_plants[3]....`).
+    pub fn validate(&self) -> Result<()> {
+        self.params.validate().map_err(|e| e.within("params"))?;
+        self.randomization.validate_against(&self.params)?;
+        if self.fixed_plants.len() > MAX_FIXED_PLANTS {
+            return Err(Error::input(
+                "fixed_plants",
+                format!(
+                    "has {} entries: at most {MAX_FIXED_PLANTS}",
+                    self.fixed_plants.len()
+                ),
+            ));
+        }
+        for (k, p) in self.fixed_plants.iter().enumerate() {
+            p.validate()
+                .map_err(|e| e.within(&format!("fixed_plants[{k}]")))?;
+        }
+        let mut v = Validator::new();
+        v.within("control_period", self.control_period, 1e-5, 0.1);
+        if !(1..=1000).contains(&self.action_repeat) {
+            v.fail("action_repeat", self.action_repeat, "must lie in 1..=1000");
+        }
+        if v.finite("time_limit", self.time_limit) && self.time_limit < self.control_period {
+            v.fail(
+                "time_limit",
+                self.time_limit,
+                "must be at least one control period",
+            );
+        }
+        v.scope("sensors", |v| self.sensors.check(v));
+        v.non_negative("residual_scale", self.residual_scale);
+        if self.threads > MAX_THREADS {
+            v.fail(
+                "threads",
+                self.threads,
+                format!("must be at most {MAX_THREADS} (0 = one per core)"),
+            );
+        }
+        v.scope("reward", |v| self.reward.check(v));
+        v.scope("lock", |v| {
+            v.positive("slip_threshold", self.lock.slip_threshold);
+            v.non_negative("hold_time", self.lock.hold_time);
+            v.non_negative("settle_time", self.lock.settle_time);
+        });
+        v.scope("limits", |v| self.limits.check(v));
+        v.finish()
+    }
+
+    /// Parses a JSON config (missing fields keep their defaults) without validating it: the
+    /// environment validates once, when it is built.
+    pub fn from_json(text: &str) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| Error::Parse {
+            what: "environment config".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// The observation entries of this configuration.
+    pub fn observation_signals(&self) -> Vec<Signal> {
+        spec::observation_signals(self.observation, self.time_limit, self.params.line.modes)
+    }
+
+    /// The action entries of this configuration.
+    pub fn action_signals(&self) -> Vec<Signal> {
+        spec::action_signals(self)
+    }
+}

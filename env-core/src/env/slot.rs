@@ -1,0 +1,228 @@
+//! One env of the vector: its episode state ([`SlotState`], serialisable, so that a
+//! snapshot is a copy) and the episode rules run inside the batch step: reset, the action
+//! map, reward, termination and autoreset.
+
+use super::action::ActionMap;
+use super::config::{AutoReset, EnvConfig};
+use super::outputs::{EpisodeSummary, StepRow};
+use super::reward::StepEnd;
+use super::sensors::{self, Sensors};
+use crate::controller::{ControlInput, Controller};
+use crate::metrics::{MetricsAccumulator, Sample};
+use crate::plant::{PlantModel, PlantState};
+use crate::rng::EnvRng;
+use crate::spec::{self, ObservationSet, Signal};
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Everything of an env's episode but the plant and the controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct SlotState {
+    pub rng: EnvRng,
+    pub metrics: MetricsAccumulator,
+    /// Past readings for the sensor delay (the newest last).
+    pub history: VecDeque<Sensors>,
+    /// The delayed reading the observation and the baseline see.
+    pub sensors: Sensors,
+    pub episode_return: f64,
+    pub length: u64,
+    /// The episode has ended and the env awaits a reset.
+    pub done: bool,
+    /// The action of the step being run, clipped to `[-1, 1]`.
+    pub action: f64,
+    pub obs: Vec<f32>,
+    pub final_obs: Vec<f32>,
+    /// Outputs of the last step.
+    pub last: StepRow,
+    /// Selected by the reset in progress.
+    pub reset_now: bool,
+}
+
+/// One env: its index in the vector, its state and its residual baseline.
+pub(crate) struct Slot {
+    pub index: usize,
+    pub state: SlotState,
+    pub controller: Option<Box<dyn Controller>>,
+}
+
+/// Read-only context shared by every env during a step.
+pub(crate) struct Context<'a> {
+    pub config: &'a EnvConfig,
+    pub signals: &'a [Signal],
+    /// Storage indices of the full observation's entries (empty for the sensor set).
+    pub full_index: &'a [usize],
+}
+
+impl SlotState {
+    /// A fresh state for observations of `dim` entries (the env resets it before use).
+    pub fn new(rng: EnvRng, config: &EnvConfig, dim: usize) -> Self {
+        Self {
+            rng,
+            metrics: MetricsAccumulator::new(config.lock, config.control_period),
+            history: VecDeque::new(),
+            sensors: Sensors::default(),
+            episode_return: 0.0,
+            length: 0,
+            done: false,
+            action: 0.0,
+            obs: vec![0.0; dim],
+            final_obs: vec![0.0; dim],
+            last: StepRow::default(),
+            reset_now: true,
+        }
+    }
+}
+
+impl Slot {
+    /// Draws a new plant and scenario and puts the env at its initial state.
+    pub fn reset(&mut self, ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState) {
+        let c = ctx.config;
+        let st = &mut self.state;
+        let params = if c.fixed_plants.is_empty() {
+            c.randomization.draw(&c.params, &mut st.rng)
+        } else {
+            c.fixed_plants[self.index % c.fixed_plants.len()].clone()
+        };
+        // Construction validated every draw and fixed plant; an unchanged plant keeps its
+        // discretisation.
+        if model.params() != &params {
+            *model = PlantModel::from_validated(params, c.control_period);
+        }
+        *state = model.initial_state();
+        st.metrics = MetricsAccumulator::new(c.lock, c.control_period);
+        st.metrics.start(state.omega_e, accel_of(model, state));
+        st.history.clear();
+        st.episode_return = 0.0;
+        st.length = 0;
+        st.done = false;
+        st.last = StepRow::default();
+        st.sensors = c.sensors.measure(state, &mut st.rng, &mut st.history);
+        if let Some(ctrl) = self.controller.as_mut() {
+            ctrl.reset(&st.sensors);
+        }
+        write_obs(ctx, state, &st.sensors, &mut st.obs);
+    }
+
+    /// One environment step: `action_repeat` control periods with the action held.
+    pub fn step(&mut self, ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState) {
+        let c = ctx.config;
+        if self.state.done {
+            // NEXT_STEP autoreset (Disabled never gets here: the vector refused the step).
+            self.reset(ctx, model, state);
+            self.state.last.reset_in_step = true;
+            return;
+        }
+        let map = ActionMap::new(c, &model.params().solenoid);
+        let dt = c.control_period;
+        let st = &mut self.state;
+        let (mut cost, mut failure, mut success, mut finite) = (0.0, None, false, true);
+        // The action is held for `action_repeat` control periods; the baseline of the
+        // residual mode, the metrics and the sensors still run every period.
+        for _ in 0..c.action_repeat {
+            let base = match self.controller.as_mut() {
+                Some(ctrl) => {
+                    let full = (c.observation == ObservationSet::Full).then_some(&*state);
+                    let base = ctrl.current(&ControlInput {
+                        sensors: &st.sensors,
+                        state: full,
+                    });
+                    st.last.base_current = Some(base);
+                    st.last.base_clamp_load = ctrl.desired_clamp_load();
+                    base
+                }
+                None => f64::NAN,
+            };
+            let energy_before = state.friction_loss;
+            model.step(state, map.current(st.action, base));
+            finite = state.is_finite();
+            let locked_before = st.metrics.lock_time().is_some();
+            let sample = Sample {
+                t: state.t,
+                slip: state.omega_e - state.omega_c2,
+                omega_e: state.omega_e,
+                omega_w: state.omega_w,
+                accel: accel_of(model, state),
+                friction_energy: state.friction_loss,
+                clamp_load: state.n_c,
+                clamp_load_ref: self
+                    .controller
+                    .as_ref()
+                    .and_then(|k| k.desired_clamp_load()),
+            };
+            let jerk = if finite {
+                st.metrics.push(&sample)
+            } else {
+                0.0
+            };
+            st.last.jerk = jerk;
+            c.reward.add_period_cost(
+                &mut cost,
+                dt,
+                jerk,
+                state.friction_loss - energy_before,
+                !locked_before,
+            );
+            failure = c.limits.failure(state, finite);
+            success = failure.is_none() && st.metrics.settled();
+            if finite {
+                st.sensors = c.sensors.measure(state, &mut st.rng, &mut st.history);
+            }
+            if success || failure.is_some() || state.t >= c.time_limit - 1e-9 {
+                break;
+            }
+        }
+        st.length += 1;
+        let terminated = success || failure.is_some();
+        let truncated = !terminated && state.t >= c.time_limit - 1e-9;
+        let reward = c.reward.step_reward(
+            cost,
+            StepEnd {
+                success,
+                failure,
+                timed_out_unlocked: truncated && st.metrics.lock_time().is_none(),
+            },
+        );
+        st.last.reward = reward;
+        st.last.terminated = terminated;
+        st.last.truncated = truncated;
+        st.last.reset_in_step = false;
+        st.episode_return += reward;
+        if finite {
+            write_obs(ctx, state, &st.sensors, &mut st.obs);
+        } else {
+            st.obs.iter_mut().for_each(|o| *o = 0.0);
+        }
+        st.last.summary = None;
+        if terminated || truncated {
+            st.last.summary = Some(EpisodeSummary {
+                metrics: st.metrics.finish(),
+                success,
+                failure,
+                episode_return: st.episode_return,
+                length: st.length,
+            });
+            st.final_obs.copy_from_slice(&st.obs);
+            match c.autoreset {
+                AutoReset::SameStep => {
+                    // The outputs of this step outlive the reset: the accessors report "the
+                    // last step", as in the other modes.
+                    let outputs = st.last;
+                    self.reset(ctx, model, state);
+                    self.state.last = outputs;
+                }
+                AutoReset::NextStep | AutoReset::Disabled => st.done = true,
+            }
+        }
+    }
+}
+
+fn accel_of(model: &PlantModel, s: &PlantState) -> f64 {
+    model.params().driveline.tyre_radius * s.wheel_accel
+}
+
+fn write_obs(ctx: &Context<'_>, s: &PlantState, sensors: &Sensors, out: &mut [f32]) {
+    match ctx.config.observation {
+        ObservationSet::Sensors => sensors::write_observation(sensors, ctx.signals, out),
+        ObservationSet::Full => spec::write_full_observation(s, ctx.signals, ctx.full_index, out),
+    }
+}
