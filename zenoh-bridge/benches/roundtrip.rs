@@ -51,6 +51,11 @@ fn client(port: u16) -> Client {
     c
 }
 
+/// A local env of `n` envs as the server builds it (seed 1).
+fn local_env(config: &serde_json::Value, n: usize) -> VecEnv {
+    baselines::make_env(EnvConfig::from_json(&config.to_string()).unwrap(), n, 1).unwrap()
+}
+
 /// Median and 99th percentile [µs].
 fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
@@ -92,20 +97,9 @@ fn main() {
         // The sizes of this request and its reply, for the bare echo.
         let request_len = protocol::encode_step(0, &actions).len();
         let reply_len = {
-            let r = env.step(&actions).unwrap();
-            let parts = protocol::StepReplyParts {
-                n,
-                d: r.d,
-                rewards: &r.rewards,
-                jerk: &r.jerk,
-                residual: None,
-                obs: &r.obs,
-                final_obs: None,
-                terminated: &r.terminated,
-                truncated: &r.truncated,
-                infos: &[],
-            };
-            protocol::encode_step_reply(0, &parts).len()
+            let mut e = local_env(&config, n);
+            e.step(&actions).unwrap();
+            protocol::encode_step_reply(0, &e.outputs()).len()
         };
         let reply = vec![7u8; reply_len];
         let key = format!("bench/bare/{n}");
@@ -118,9 +112,7 @@ fn main() {
             .wait()
             .unwrap();
         // The same, with the queryable stepping its own copy of the env before it answers.
-        let worker = Mutex::new(
-            baselines::make_env(EnvConfig::from_json(&config.to_string()).unwrap(), n, 1).unwrap(),
-        );
+        let worker = Mutex::new(local_env(&config, n));
         worker.lock().unwrap().reset(None, None).unwrap();
         let reply_work = vec![7u8; reply_len];
         let actions_work = actions.clone();
@@ -137,8 +129,7 @@ fn main() {
         let request = vec![3u8; request_len];
         // The same step computed locally (what the server spends per request), interleaved
         // with the two round trips so that all three see the same machine load.
-        let mut local: VecEnv =
-            baselines::make_env(EnvConfig::from_json(&config.to_string()).unwrap(), n, 1).unwrap();
+        let mut local = local_env(&config, n);
         let info0 = c.info("bench").unwrap();
         let mut step_t = Vec::with_capacity(k);
         let mut bare_t = Vec::with_capacity(k);

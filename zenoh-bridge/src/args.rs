@@ -40,10 +40,10 @@ pub struct Args {
     /// Most envs per session.
     #[arg(long, value_name = "N", default_value_t = 4096)]
     pub max_envs: usize,
-    /// Largest request accepted [bytes]; larger ones get an `oversized` error.
+    /// Largest request accepted, in bytes; larger ones get an `oversized` error.
     #[arg(long, value_name = "BYTES", default_value_t = 64 << 20)]
     pub max_request_bytes: usize,
-    /// Sessions without a request for this long are closed [s]; 0 = never.
+    /// Sessions without a request for this many seconds are closed; 0 = never.
     #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
     pub session_timeout: f64,
     /// Requests queued per session before `busy` errors.

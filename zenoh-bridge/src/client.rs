@@ -691,6 +691,7 @@ impl ShardedEnv {
             out.obs.extend(&r.obs);
             out.terminated.extend(&r.terminated);
             out.truncated.extend(&r.truncated);
+            out.reset_in_step.extend(&r.reset_in_step);
             if let Some(b) = &r.base_current {
                 out.base_current.get_or_insert_with(Vec::new).extend(b);
             }

@@ -8,7 +8,7 @@ use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
 pub const MAGIC: [u8; 4] = *b"CLZB";
 /// Protocol version spoken by this crate.
 pub const VERSION: u16 = 1;
-/// Header length [bytes].
+/// Header length \[bytes\].
 pub const HEADER_LEN: usize = 32;
 
 /// The fixed header.
@@ -26,9 +26,9 @@ pub struct Header {
     pub n: u32,
     /// Observation dimension.
     pub d: u32,
-    /// Length of the binary section [bytes].
+    /// Length of the binary section \[bytes\].
     pub bin_len: u32,
-    /// Length of the JSON section [bytes].
+    /// Length of the JSON section \[bytes\].
     pub json_len: u32,
 }
 
@@ -186,6 +186,11 @@ impl Writer {
     /// Appends raw bytes.
     pub(super) fn bytes(&mut self, b: &[u8]) {
         self.out.extend_from_slice(b);
+    }
+
+    /// Appends `len` zero bytes.
+    pub(super) fn zeros(&mut self, len: usize) {
+        self.out.resize(self.out.len() + len, 0);
     }
 
     /// Appends `f32`s.

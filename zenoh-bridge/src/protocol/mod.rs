@@ -34,7 +34,8 @@ pub use framing::{
 };
 pub use replies::{
     decode_obs, decode_reply, encode_error, encode_json_reply, encode_obs_reply, encode_step_reply,
-    reply_error, spec_json, StepReply, StepReplyParts, STEP_HAS_FINAL_OBS, STEP_HAS_RESIDUAL,
+    reply_error, spec_json, StepReply, STEP_HAS_FINAL_OBS, STEP_HAS_RESET_IN_STEP,
+    STEP_HAS_RESIDUAL,
 };
 pub use requests::{
     decode_request, encode_open, encode_reset, encode_reset_seeds, encode_restore, encode_step,

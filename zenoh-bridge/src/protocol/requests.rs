@@ -3,6 +3,7 @@
 
 use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
 use super::framing::{decode_frame, encode, f32s, Frame, Header, Reader, Writer};
+use env_core::Seeds;
 use serde::{Deserialize, Serialize};
 
 /// Reset request flag: the binary section holds a `u8[n]` mask.
@@ -56,6 +57,16 @@ impl ResetSeeds {
         Self {
             seed,
             ..Self::default()
+        }
+    }
+
+    /// The seeds as the env's reset takes them (with [`ResetSeeds::stream_offset`]). The
+    /// decoder has refused `seed` and `seeds` together.
+    pub fn as_seeds(&self) -> Seeds<'_> {
+        match (&self.seeds, self.seed) {
+            (Some(each), _) => Seeds::Each(each),
+            (None, Some(seed)) => Seeds::All(seed),
+            (None, None) => Seeds::Keep,
         }
     }
 }

@@ -31,7 +31,7 @@ pub struct Limits {
     pub max_sessions: usize,
     /// Envs per session at most.
     pub max_envs: usize,
-    /// Largest request accepted [bytes].
+    /// Largest request accepted \[bytes\].
     pub max_request_bytes: usize,
     /// Sessions idle for longer are closed (`None`: never).
     pub session_timeout: Option<Duration>,

@@ -362,12 +362,6 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Ve
                     ),
                 ));
             }
-            if open.num_envs == 0 {
-                return Err(ProtoError::new(
-                    ErrorCode::InvalidArgument,
-                    "num_envs must be at least 1",
-                ));
-            }
             if open.num_envs > l.max_envs as u64 {
                 return Err(ProtoError::new(
                     ErrorCode::LimitExceeded,

@@ -4,10 +4,8 @@
 use super::answer::{self, invalid, send_error};
 use super::lock;
 use super::routing::Shared;
-use crate::protocol::{
-    self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request, StepReplyParts,
-};
-use env_core::{ActionMode, EnvConfig, EnvSnapshot, VecEnv};
+use crate::protocol::{self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request};
+use env_core::{EnvConfig, EnvSnapshot, VecEnv};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
@@ -15,20 +13,13 @@ use std::time::Instant;
 use tracing::{debug, info};
 use zenoh::query::Query;
 
-/// The env of an open request (its number of envs already checked against the limits).
+/// The env of an open request (its number of envs already checked against the server's
+/// limits): env `i` draws from the stream `(seed, stream_offset + i)`. The env validates the
+/// configuration, once.
 pub(super) fn open_env(open: &OpenRequest) -> Result<VecEnv, ProtoError> {
     let config = EnvConfig::from_json(&open.config.to_string()).map_err(invalid)?;
-    let n = open.num_envs as usize;
-    let mut env = baselines::make_env(config, n, open.seed).map_err(invalid)?;
-    if open.stream_offset != 0 {
-        // As if these were envs `stream_offset..` of one larger vector.
-        for i in 0..n {
-            env.reseed(i, open.seed, open.stream_offset.wrapping_add(i as u64))
-                .map_err(invalid)?;
-        }
-        env.reset(None, None).map_err(invalid)?;
-    }
-    Ok(env)
+    let n = usize::try_from(open.num_envs).unwrap_or(usize::MAX);
+    baselines::make_env_at(config, n, open.seed, open.stream_offset).map_err(invalid)
 }
 
 /// What a queued session's worker thread receives.
@@ -181,7 +172,10 @@ impl SessionWorker {
         let d = self.env.obs_dim();
         Ok(match req {
             Request::Reset { seeds, mask } => {
-                let obs = reset(&mut self.env, &seeds, mask.as_deref()).map_err(invalid)?;
+                let obs = self
+                    .env
+                    .reset_with(seeds.as_seeds(), mask.as_deref(), seeds.stream_offset)
+                    .map_err(invalid)?;
                 self.reset_done = true;
                 (
                     protocol::encode_obs_reply(MsgType::ResetOk, rid, n, d, obs),
@@ -200,7 +194,7 @@ impl SessionWorker {
                 let nanos = t.elapsed().as_nanos() as u64;
                 self.shared.steps.fetch_add(1, Ordering::Relaxed);
                 self.shared.step_nanos.fetch_add(nanos, Ordering::Relaxed);
-                (self.step_reply(rid), false)
+                (protocol::encode_step_reply(rid, &self.env.outputs()), false)
             }
             Request::Spec => (
                 protocol::encode_json_reply(MsgType::SpecOk, rid, &self.spec),
@@ -238,88 +232,4 @@ impl SessionWorker {
             }
         })
     }
-
-    fn step_reply(&self, rid: u64) -> Vec<u8> {
-        let env = &self.env;
-        let (n, d) = (env.num_envs(), env.obs_dim());
-        let rewards: Vec<f64> = env.rewards().collect();
-        let terminated: Vec<bool> = env.terminated().collect();
-        let truncated: Vec<bool> = env.truncated().collect();
-        let ended: Vec<usize> = (0..n).filter(|&i| terminated[i] || truncated[i]).collect();
-        let final_obs = (!ended.is_empty()).then(|| {
-            let mut f = vec![0.0f32; n * d];
-            let src = env.final_observations();
-            for &i in &ended {
-                f[i * d..(i + 1) * d].copy_from_slice(&src[i * d..(i + 1) * d]);
-            }
-            f
-        });
-        let jerk: Vec<f64> = env.jerks().collect();
-        let residual: Option<(Vec<f64>, Vec<f64>)> =
-            (env.config().action_mode == ActionMode::Residual).then(|| {
-                (
-                    env.base_currents().collect(),
-                    env.base_clamp_loads().collect(),
-                )
-            });
-        let infos = if ended.is_empty() {
-            Vec::new()
-        } else {
-            let episodes: Vec<serde_json::Value> = env
-                .summaries()
-                .enumerate()
-                .filter_map(|(i, s)| s.map(|s| serde_json::json!({"env": i, "summary": s})))
-                .collect();
-            serde_json::json!({ "episodes": episodes })
-                .to_string()
-                .into_bytes()
-        };
-        protocol::encode_step_reply(
-            rid,
-            &StepReplyParts {
-                n,
-                d,
-                rewards: &rewards,
-                jerk: &jerk,
-                residual: residual.as_ref().map(|(b, c)| (b.as_slice(), c.as_slice())),
-                obs: env.observations(),
-                final_obs: final_obs.as_deref(),
-                terminated: &terminated,
-                truncated: &truncated,
-                infos: &infos,
-            },
-        )
-    }
-}
-
-/// A reset as `env-py`'s `reset_each` does it: the selected envs with a seed restart their
-/// generators from `(seed, stream_offset + i)`, then they reset. Checked first: on error
-/// nothing changes.
-fn reset<'a>(
-    env: &'a mut VecEnv,
-    seeds: &protocol::ResetSeeds,
-    mask: Option<&[bool]>,
-) -> env_core::Result<&'a [f32]> {
-    let n = env.num_envs();
-    if mask.is_some_and(|m| m.len() != n) {
-        return env.reset(None, mask); // the core reports the mismatch, changing nothing
-    }
-    let per_env: Vec<Option<u64>> = match (&seeds.seeds, seeds.seed) {
-        (Some(each), _) => {
-            if each.len() != n {
-                return Err(env_core::Error::input(
-                    "seeds",
-                    format!("has {} entries, the vector has {n} envs", each.len()),
-                ));
-            }
-            each.clone()
-        }
-        (None, seed) => vec![seed; n],
-    };
-    for (i, seed) in per_env.into_iter().enumerate() {
-        if let (true, Some(s)) = (mask.is_none_or(|m| m[i]), seed) {
-            env.reseed(i, s, seeds.stream_offset.wrapping_add(i as u64))?;
-        }
-    }
-    env.reset(None, mask)
 }

@@ -93,6 +93,11 @@ pub fn assert_same_step(remote: &StepReply, env: &VecEnv, what: &str) {
         env.truncated().collect::<Vec<_>>(),
         "{what}: truncated"
     );
+    assert_eq!(
+        remote.reset_in_step,
+        env.outputs().reset_in_step,
+        "{what}: reset in step"
+    );
     let ended: Vec<usize> = (0..n)
         .filter(|&i| remote.terminated[i] || remote.truncated[i])
         .collect();
@@ -163,6 +168,7 @@ pub fn reply_bits(r: &StepReply) -> (Vec<u64>, String) {
         r.terminated
             .iter()
             .chain(&r.truncated)
+            .chain(&r.reset_in_step)
             .map(|&b| u64::from(b)),
     );
     if let Some(f) = &r.final_obs {

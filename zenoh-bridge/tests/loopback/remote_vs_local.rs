@@ -1,10 +1,12 @@
 //! A remote session and a local env with the same options and seed give bit-identical
 //! trajectories (observations, rewards, flags, final observations, summaries, baseline
 //! currents), through autoresets, in direct and residual mode; snapshot/restore over the wire
-//! resumes exactly; the spec matches the local env.
+//! resumes exactly; the spec matches the local env; the step reply's reset-in-step mask is the
+//! local env's.
 
 use crate::common::*;
 use serde_json::json;
+use zenoh_bridge::protocol::{self, MsgType, STEP_HAS_RESET_IN_STEP};
 use zenoh_bridge::{Limits, ServerOptions};
 
 /// `inline_max_envs`: 0 serves the session on its worker thread, else on Zenoh's thread.
@@ -121,8 +123,57 @@ fn spec_matches_the_local_env() {
     let low: Vec<f64> = env.signals().iter().map(|s| s.low).collect();
     assert_eq!(spec["observation"]["low"], json!(low));
     assert_eq!(spec["config"], serde_json::to_value(env.config()).unwrap());
-    assert_eq!(spec["action"]["shape"], json!([1]));
+    let action = env.action_signals();
+    assert_eq!(spec["action"]["shape"], json!([action.len()]));
+    assert_eq!(spec["action"]["signals"], json!(action));
+    let low: Vec<f64> = action.iter().map(|s| s.low).collect();
+    assert_eq!(spec["action"]["low"], json!(low));
+    let high: Vec<f64> = action.iter().map(|s| s.high).collect();
+    assert_eq!(spec["action"]["high"], json!(high));
     let info = client.info("spec").unwrap();
     assert_eq!(info["sessions"], 1);
     assert_eq!(info["protocol_version"], 1);
+}
+
+#[test]
+fn reset_in_step_mask_is_the_local_envs() {
+    let port = free_port();
+    let _server = start_server(port, "autoreset", ServerOptions::default());
+    let c = client(port);
+    // `next_step` autoreset: an env whose episode ended is reset by the next step instead of
+    // stepping; short episodes of different lengths (randomised engine torque).
+    let config = json!({
+        "time_limit": 0.03,
+        "autoreset": "next_step",
+        "randomization": {"engine_torque": [40.0, 120.0]},
+        "threads": 1,
+    });
+    let n = 5;
+    let mut remote = c.open("autoreset", n, 4, config.clone()).unwrap();
+    let mut env = local(&config, n, 4);
+    remote.reset(None, None).unwrap();
+    env.reset(None, None).unwrap();
+    // Raw requests, to see the flag: set exactly when some env was reset in the step.
+    let key = remote.key(MsgType::Step);
+    let first_id = remote.next_request_id();
+    let (mut with_mask, mut without) = (0, 0);
+    for k in 0..120 {
+        let a = actions(k, n, 5);
+        let id = first_id + k as u64;
+        let bytes = c.request(&key, protocol::encode_step(id, &a)).unwrap();
+        env.step(&a).unwrap();
+        let f = protocol::decode_reply(&bytes, MsgType::StepOk, id).unwrap();
+        let r = protocol::StepReply::decode(&f).unwrap();
+        let local_mask = env.outputs().reset_in_step;
+        assert_eq!(r.reset_in_step, local_mask, "step {k}: reset in step");
+        let flagged = f.header.flags & STEP_HAS_RESET_IN_STEP != 0;
+        assert_eq!(flagged, local_mask.contains(&true), "step {k}: flag");
+        if flagged {
+            with_mask += 1;
+        } else {
+            without += 1;
+        }
+        assert_same_step(&r, &env, &format!("step {k}"));
+    }
+    assert!(with_mask > 0 && without > 0, "{with_mask} / {without}");
 }
