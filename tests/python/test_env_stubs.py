@@ -1,5 +1,7 @@
 """The checked-in type stubs describe the extension module (a small stubtest)."""
 
+from __future__ import annotations
+
 import ast
 import inspect
 import sys
@@ -18,6 +20,12 @@ def _stub_tree():
     return functions, classes
 
 
+def _stub_constants() -> set[str]:
+    """The module constants the stub declares (``NAME: type``)."""
+    tree = ast.parse(STUB.read_text())
+    return {n.target.id for n in tree.body if isinstance(n, ast.AnnAssign)}
+
+
 def _params(fn: ast.FunctionDef) -> list[str]:
     names = [a.arg for a in fn.args.args]
     return [n for n in names if n != "self"]
@@ -29,8 +37,10 @@ def _runtime_params(obj) -> list[str]:
 
 def test_stub_lists_every_public_name():
     functions, classes = _stub_tree()
-    public = {n for n in dir(_native) if not n.startswith("_")} - {"BASELINES"}
-    assert public == set(functions) | set(classes)
+    public = {n for n in dir(_native) if not n.startswith("_")}
+    constants = _stub_constants()
+    assert public == (set(functions) | set(classes) | constants) - {"__version__"}
+    assert "__version__" in constants and hasattr(_native, "__version__")
     assert (STUB.parent / "py.typed").exists()
 
 

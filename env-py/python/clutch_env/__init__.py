@@ -4,6 +4,7 @@
 - ``gymnasium.make_vec("ClutchEngagement-v0", num_envs=N, vectorization_mode="vector_entry_point")``:
   :class:`ClutchVectorEnv`, N envs stepped in one Rust call;
 - :class:`clutch_env.sb3.ClutchVecEnv`: the same batch as a stable-baselines3 ``VecEnv``;
+- :mod:`clutch_env.remote`: the same vector fronts over envs hosted by ``clutch-zenoh-server``;
 - :mod:`clutch_env.baselines`: the baseline controllers as policies;
 - :func:`simulate`: open-loop runs for notebooks.
 

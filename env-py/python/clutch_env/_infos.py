@@ -15,8 +15,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-#: Names of the failure codes of ``summary["failure"]``.
-FAILURES = ("none", "stall", "over_pressure", "non_finite")
+from . import _native
+
+#: Names of the failure codes of ``summary["failure"]`` (code ``k`` is ``FAILURES[k]``).
+FAILURES = tuple(_native.FAILURE_NAMES)
 
 #: Summary entries that exist only for some episodes (NaN natively): absent keys in infos.
 OPTIONAL = ("engagement_time", "shuffle", "lurch", "clamp_load_rms_error")

@@ -8,6 +8,8 @@ import numpy.typing as npt
 
 __version__: str
 BASELINES: list[str]
+#: The names of the failure codes of the step summary (code ``k`` is ``FAILURE_NAMES[k]``).
+FAILURE_NAMES: list[str]
 
 SignalRow = tuple[str, str, float, float, float]
 
@@ -48,6 +50,7 @@ class VecEnv:
     @property
     def control_period(self) -> float: ...
     def signals(self) -> list[SignalRow]: ...
+    def action_signals(self) -> list[SignalRow]: ...
     def reset(
         self, seed: int | None = None, mask: npt.NDArray[np.bool_] | None = None
     ) -> npt.NDArray[np.float32]: ...

@@ -52,7 +52,7 @@ class Spec:
 
     @classmethod
     def of(cls, batch: Batch) -> Spec:
-        observations, actions = batch.signals(), _action_signals(batch)
+        observations, actions = batch.signals(), batch.action_signals()
         return cls(
             config=json.loads(batch.config_json),
             observation_names=tuple(r[0] for r in observations),
@@ -65,9 +65,3 @@ class Spec:
     def action_dim(self) -> int:
         return len(self.action_names)
 
-
-def _action_signals(batch: Batch) -> list[SignalRow]:
-    # TRANSITION (issue #10): until the native VecEnv has action_signals(), its one entry.
-    if hasattr(batch, "action_signals"):
-        return batch.action_signals()
-    return [("action", "", 1.0, -1.0, 1.0)]

@@ -49,7 +49,6 @@ class BatchVectorEnv(VectorEnv):
         self._action_dim = spec.action_dim
         self._seeding = Seeding(self.num_envs)
         self._needs_reset = True
-        self._pending = np.zeros(self.num_envs, dtype=np.bool_)  # TRANSITION, see step()
 
     def reset(
         self,
@@ -64,7 +63,6 @@ class BatchVectorEnv(VectorEnv):
             super().reset(seed=seed)  # Gymnasium's own generator, as any vector env seeds it
         obs = self._batch.reset_each(seeds, mask)
         self._needs_reset = False
-        self._pending[slice(None) if mask is None else mask] = False
         self._restarted(mask, reset=True)
         return obs, {}
 
@@ -77,12 +75,6 @@ class BatchVectorEnv(VectorEnv):
         a = _options.actions_array(actions, self.num_envs, self._action_dim, single=False)
         obs, rewards, terminated, truncated, info = self._batch.step(a)
         done = terminated | truncated
-        if "reset_in_step" not in info:
-            # TRANSITION (issue #10): until the native step reports it, the envs that ended in
-            # the last step of a next-step vector.
-            next_step = self._mode == AutoresetMode.NEXT_STEP
-            info["reset_in_step"] = self._pending
-            self._pending = done.copy() if next_step else np.zeros_like(done)
         same_step = self._mode == AutoresetMode.SAME_STEP
         infos = _infos.vector_infos(info, done, same_step)
         self._restarted(done if same_step else info["reset_in_step"], reset=False)
