@@ -188,6 +188,18 @@ def run_pair(remote_env, local_env, steps: int, salt: int = 0, seed: int = 3) ->
 
 
 # -- tests -------------------------------------------------------------------------------
+def test_the_public_names_of_the_former_module_remain():
+    from clutch_env.remote import RemoteVecEnv, RemoteVectorEnv  # noqa: F401
+
+    for name in ("PROTOCOL_VERSION", "ERROR_CODES", "OPEN", "RESET", "STEP", "SPEC", "SNAPSHOT",
+                 "RESTORE", "CLOSE", "INFO", "ERROR", "RemoteError", "ServerError",
+                 "InvalidRemoteArgumentError", "RemoteTimeoutError", "ServerLostError",
+                 "NoServerError", "shard_sizes", *remote.__all__):
+        assert hasattr(remote, name), name
+    assert remote.shard_sizes(7, 3) == [3, 2, 2]
+    assert issubclass(remote.InvalidRemoteArgumentError, (clutch_env.ClutchEnvError, ValueError))
+
+
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 @pytest.mark.parametrize("action_mode", ["direct", "residual"])
 def test_remote_equals_local_vector_env(servers, mode, action_mode):

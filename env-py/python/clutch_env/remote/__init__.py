@@ -38,7 +38,8 @@ from gymnasium.vector import AutoresetMode
 
 from .. import _options
 from ..vector import BatchVectorEnv, parse_autoreset_mode
-from ._errors import (
+# Every public name of the former single-module ``clutch_env.remote`` stays importable here.
+from ._errors import (  # noqa: F401
     ERROR_CODES,
     InvalidRemoteArgumentError,
     NoServerError,
@@ -48,7 +49,9 @@ from ._errors import (
     ServerLostError,
 )
 from ._shards import RemoteBatch, shard_sizes
-from ._wire import CLOSE, ERROR, INFO, OPEN, PROTOCOL_VERSION, RESET, RESTORE, SNAPSHOT, SPEC, STEP
+from ._wire import (  # noqa: F401
+    CLOSE, ERROR, INFO, OPEN, PROTOCOL_VERSION, RESET, RESTORE, SNAPSHOT, SPEC, STEP,
+)
 
 __all__ = [
     "PROTOCOL_VERSION",
