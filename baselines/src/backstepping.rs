@@ -1,21 +1,21 @@
 //! The paper's backstepping controller (MODEL.md eqs. 19-29).
 //!
 //! Reference: an approach in bearing position (open → kiss point), then the clamp-load ramp
-//! `n_cd(t)` ([`crate::trajectory`]). During the ramp, `n_cd → x_c2d` [19] → bearing force
-//! `f_bd` holding it (plate at rest) → `x_c1d` by inverting the mean Belleville curve [20] on
+//! `n_cd(t)` ([`crate::trajectory`]). During the ramp, `n_cd → x_c2d` \[19\] → bearing force
+//! `f_bd` holding it (plate at rest) → `x_c1d` by inverting the mean Belleville curve \[20\] on
 //! the branch nearest to the measured position; derivatives by the chain rule through the
 //! analytic `ṅ_cd, n̈_cd`. Then three loops:
 //!
-//! - position [21]: `e_x = x_c1 − x_c1d`, `v_c1d = ẋ_c1d − k_x·e_x`;
-//! - velocity [24], derived with the *velocity* error (the printed eq. 24 uses the position
-//!   error, which does not give the claimed error dynamics [25]):
+//! - position \[21\]: `e_x = x_c1 − x_c1d`, `v_c1d = ẋ_c1d − k_x·e_x`;
+//! - velocity \[24\], derived with the *velocity* error (the printed eq. 24 uses the position
+//!   error, which does not give the claimed error dynamics \[25\]):
 //!   `p_2cd = (m_c1·(v̇_c1d − k_v·e_v − λ·e_x) + b_c1·v_c1 + f̂_b)/A_c`, with
 //!   `λ = k_x·k_v` weighting `e_x` in `V = ½λe_x² + ½e_v²`, so `V̇ = −λk_x e_x² − k_v e_v²`;
 //!   `f̂_b` is the mean curve (eq. 18) plus the half band in the direction of `v_c1d`, which
 //!   compensates the hysteresis (a departure from the paper's control model: without it the
 //!   band, ±2 bar of chamber pressure, holds the bearing against the small inertial forces
 //!   the loop commands);
-//! - pressure [27]: `q_2cd = V/β·(ṗ_2cd − k_p·e_p − (m_c1·k_v²/A_c)·e_v) + A_c·v_c1d`, where
+//! - pressure \[27\]: `q_2cd = V/β·(ṗ_2cd − k_p·e_p − (m_c1·k_v²/A_c)·e_v) + A_c·v_c1d`, where
 //!   `ṗ_2cd` is the analytic feed-forward part `(m_c1·x⃛_c1d + b_c1·ẍ_c1d + f_b'·ẋ_c1d)/A_c`.
 //!   The paper cancels the piston flow with the measured `A_c·v_c1`; we feed the *desired*
 //!   `A_c·v_c1d` forward instead. With the measured velocity every litre the piston needs
@@ -24,8 +24,8 @@
 //!   the valve flow moves the piston at the speed the position loop asks for (the classical
 //!   flow control of a hydraulic cylinder), and the pressure term only trims;
 //!
-//! then the pipeline inverse → `(q_1d, p_1d)`, the orifice inverse → `x_vd` [29] and the
-//! static spool with flow force → `i_cd` [17], saturated to the current range. Once the ramp
+//! then the pipeline inverse → `(q_1d, p_1d)`, the orifice inverse → `x_vd` \[29\] and the
+//! static spool with flow force → `i_cd` \[17\], saturated to the current range. Once the ramp
 //! is complete the valve dumps (minimum current), which holds the full clamp load.
 //!
 //! Signals: the bearing position and chamber pressure are measured; the bearing velocity is
@@ -43,23 +43,23 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BacksteppingConfig {
-    /// Duration of the approach from the initial bearing position to the kiss point [s].
+    /// Duration of the approach from the initial bearing position to the kiss point \[s\].
     pub approach_time: f64,
-    /// Duration of the clamp-load ramp from 0 to the full load [s].
+    /// Duration of the clamp-load ramp from 0 to the full load \[s\].
     pub ramp_time: f64,
     /// Shape of the approach and of the clamp-load ramp.
     pub shape: Shape,
-    /// `k_x` [1/s], position loop gain.
+    /// `k_x` \[1/s\], position loop gain.
     pub k_x: f64,
-    /// `k_v` [1/s], velocity loop gain.
+    /// `k_v` \[1/s\], velocity loop gain.
     pub k_v: f64,
-    /// `k_p` [1/s], pressure loop gain.
+    /// `k_p` \[1/s\], pressure loop gain.
     pub k_p: f64,
-    /// Bandwidth of the velocity observer [rad/s].
+    /// Bandwidth of the velocity observer \[rad/s\].
     pub observer_bandwidth: f64,
-    /// Valve flow below which the dead-zone inverse is linear [m³/s].
+    /// Valve flow below which the dead-zone inverse is linear \[m³/s\].
     pub dead_zone_blend: f64,
-    /// Desired bearing speed at which the hysteresis compensation is complete [m/s].
+    /// Desired bearing speed at which the hysteresis compensation is complete \[m/s\].
     pub hysteresis_speed: f64,
 }
 
@@ -84,7 +84,7 @@ impl Default for BacksteppingConfig {
 pub struct Reference {
     /// `x_c1d, ẋ_c1d, ẍ_c1d, x⃛_c1d`.
     pub position: [f64; 4],
-    /// `n_cd` [N] during the ramp.
+    /// `n_cd` \[N\] during the ramp.
     pub clamp_load: Option<f64>,
 }
 
@@ -110,7 +110,7 @@ pub struct Backstepping {
 }
 
 impl Backstepping {
-    /// A controller for nominal `params` run every `period` [s].
+    /// A controller for nominal `params` run every `period` \[s\].
     pub fn new(params: &Params, period: f64, cfg: BacksteppingConfig) -> Self {
         let model = ControlModel::new(params);
         let full = model.plate().clamp_load(model.plate().equilibrium(0.0));
@@ -141,13 +141,13 @@ impl Backstepping {
         &self.model
     }
 
-    /// Bearing position of the kiss point on the mean curve [m].
+    /// Bearing position of the kiss point on the mean curve \[m\].
     pub fn kiss_position(&self) -> f64 {
         let (f, _) = self.model.bearing_force_for_load(0.0);
         self.model.invert_belleville(f, 0.0).unwrap_or(0.0)
     }
 
-    /// References at time `t` with the bearing at `x` [m] (for the branch choice).
+    /// References at time `t` with the bearing at `x` \[m\] (for the branch choice).
     pub fn reference(&self, t: f64, x: f64) -> Reference {
         if t < self.approach.end() {
             return Reference {

@@ -144,11 +144,11 @@ pub struct ControlModel {
     actuator: Actuator,
     valve: Valve,
     plate: Plate,
-    /// Mean Belleville curve `f_b(x_c1)` [N].
+    /// Mean Belleville curve `f_b(x_c1)` \[N\].
     pub belleville: Spline,
-    /// `C_l` [m³/Pa], line compliance.
+    /// `C_l` \[m³/Pa\], line compliance.
     pub line_compliance: f64,
-    /// `R` [Pa s/m³], laminar line resistance.
+    /// `R` \[Pa s/m³\], laminar line resistance.
     pub line_resistance: f64,
 }
 
@@ -185,7 +185,7 @@ impl ControlModel {
         &self.valve
     }
 
-    /// Half the width of the Belleville hysteresis band `(f_be − f_bc)/2` at `x` [N].
+    /// Half the width of the Belleville hysteresis band `(f_be − f_bc)/2` at `x` \[N\].
     pub fn half_band(&self, x: f64) -> f64 {
         let (e, c) = self.actuator.belleville(x);
         0.5 * (e - c)
@@ -196,8 +196,8 @@ impl ControlModel {
         &self.plate
     }
 
-    /// Bearing position where the mean curve gives `force` [N], on the branch nearest to
-    /// `hint` [m] (MODEL.md: the mean curve is not invertible everywhere). `None` if no branch
+    /// Bearing position where the mean curve gives `force` \[N\], on the branch nearest to
+    /// `hint` \[m\] (MODEL.md: the mean curve is not invertible everywhere). `None` if no branch
     /// reaches `force`.
     pub fn invert_belleville(&self, force: f64, hint: f64) -> Option<f64> {
         self.belleville
@@ -206,7 +206,7 @@ impl ControlModel {
             .min_by(|a, b| (a - hint).abs().total_cmp(&(b - hint).abs()))
     }
 
-    /// Bearing force [N] that holds clamp load `n` [N] at rest, and its derivative `d f/d n`.
+    /// Bearing force \[N\] that holds clamp load `n` \[N\] at rest, and its derivative `d f/d n`.
     pub fn bearing_force_for_load(&self, n: f64) -> (f64, f64) {
         let p = &self.params.plate;
         let x_c2 = p.kiss_travel - n / p.lining_stiffness;
@@ -218,16 +218,16 @@ impl ControlModel {
         )
     }
 
-    /// Pipeline inverse: `(q_1, p_1)` that deliver `q_2` [m³/s] into the chamber at `p_2`
-    /// [Pa] rising at `dp_2` [Pa/s].
+    /// Pipeline inverse: `(q_1, p_1)` that deliver `q_2` \[m³/s\] into the chamber at `p_2`
+    /// \[Pa\] rising at `dp_2` \[Pa/s\].
     pub fn invert_line(&self, q_2: f64, p_2: f64, dp_2: f64) -> (f64, f64) {
         let q_1 = q_2 + self.line_compliance * dp_2;
         (q_1, p_2 + self.line_resistance * q_1)
     }
 
-    /// Orifice inverse: the spool position [m] that passes `q_1` [m³/s] at inlet pressure
-    /// `p_1` [Pa]; the port opens fully when the pressure drop cannot carry the flow.
-    /// Flows below `blend` [m³/s] cross the dead zone linearly between its edges (a hard
+    /// Orifice inverse: the spool position \[m\] that passes `q_1` \[m³/s\] at inlet pressure
+    /// `p_1` \[Pa\]; the port opens fully when the pressure drop cannot carry the flow.
+    /// Flows below `blend` \[m³/s\] cross the dead zone linearly between its edges (a hard
     /// dead-zone inverse would jump across it at every sign change of `q_1`).
     pub fn invert_orifice(&self, q_1: f64, p_1: f64, blend: f64) -> f64 {
         let v = self.valve.params();
@@ -254,8 +254,8 @@ impl ControlModel {
         (edge + sign * area / v.area_gradient).clamp(-v.stroke, v.stroke)
     }
 
-    /// Static spool (eq. 17) with the flow force: the current [A] that holds the spool at
-    /// `x_v` [m] with inlet pressure `p_1` [Pa].
+    /// Static spool (eq. 17) with the flow force: the current \[A\] that holds the spool at
+    /// `x_v` \[m\] with inlet pressure `p_1` \[Pa\].
     pub fn current_for_spool(&self, x_v: f64, p_1: f64) -> f64 {
         let v = self.valve.params();
         (v.spring_rate * x_v + v.preload + self.valve.flow_force(x_v, p_1))

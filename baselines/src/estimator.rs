@@ -14,7 +14,7 @@ pub struct VelocityObserver {
 }
 
 impl VelocityObserver {
-    /// An observer of bandwidth `bandwidth` [rad/s] sampled every `period` [s].
+    /// An observer of bandwidth `bandwidth` \[rad/s\] sampled every `period` \[s\].
     pub fn new(bandwidth: f64, period: f64) -> Self {
         Self {
             bandwidth,
@@ -41,7 +41,7 @@ impl VelocityObserver {
         self.v = v;
     }
 
-    /// Feeds a measurement [m]; returns the velocity estimate [m/s].
+    /// Feeds a measurement \[m\]; returns the velocity estimate \[m/s\].
     pub fn update(&mut self, x: f64) -> f64 {
         let w = self.bandwidth;
         // Substeps keep the Euler update stable for any ω_f·T.

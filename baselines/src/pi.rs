@@ -4,7 +4,7 @@
 //! travel from the kiss point to the closed stop over `ramp_time` (the clamp load rises with
 //! it through the plate's static map, but is not tracked). Output: the dead-zone centre
 //! current plus the PI action, with the dead zone compensated by a jump to its edge (blended
-//! linearly over `blend` [A] of action) and the integrator frozen while the output saturates.
+//! linearly over `blend` \[A\] of action) and the integrator frozen while the output saturates.
 
 use crate::control_model::ControlModel;
 use crate::trajectory::{Shape, Transition};
@@ -15,15 +15,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PiConfig {
-    /// Approach duration [s].
+    /// Approach duration \[s\].
     pub approach_time: f64,
-    /// Duration of the travel from the kiss point to the closed stop [s].
+    /// Duration of the travel from the kiss point to the closed stop \[s\].
     pub ramp_time: f64,
-    /// Proportional gain [A/m].
+    /// Proportional gain \[A/m\].
     pub k_p: f64,
-    /// Integral gain [A/(m s)].
+    /// Integral gain \[A/(m s)\].
     pub k_i: f64,
-    /// Action over which the dead-zone compensation blends in [A].
+    /// Action over which the dead-zone compensation blends in \[A\].
     pub blend: f64,
 }
 
@@ -61,7 +61,7 @@ pub struct Pi {
 }
 
 impl Pi {
-    /// A PI loop for nominal `params` run every `period` [s].
+    /// A PI loop for nominal `params` run every `period` \[s\].
     pub fn new(params: &Params, period: f64, cfg: PiConfig) -> Self {
         let model = ControlModel::new(params);
         let (f, _) = model.bearing_force_for_load(0.0);

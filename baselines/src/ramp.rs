@@ -8,9 +8,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RampConfig {
-    /// Ramp duration [s].
+    /// Ramp duration \[s\].
     pub duration: f64,
-    /// Start current [A]; `None` = the dump edge of the dead zone (static spool model).
+    /// Start current \[A\]; `None` = the dump edge of the dead zone (static spool model).
     pub start_current: Option<f64>,
 }
 

@@ -33,7 +33,7 @@ impl Shape {
     }
 }
 
-/// `(s, ṡ, s̈, s⃛)` of the smoothstep `shape` at `τ` (clamped to [0, 1]), per unit `τ`.
+/// `(s, ṡ, s̈, s⃛)` of the smoothstep `shape` at `τ` (clamped to \[0, 1\]), per unit `τ`.
 pub fn smoothstep(shape: Shape, tau: f64) -> [f64; 4] {
     if tau <= 0.0 {
         return [0.0; 4];
@@ -58,9 +58,9 @@ pub fn smoothstep(shape: Shape, tau: f64) -> [f64; 4] {
 /// A smooth transition from `from` to `to` over `[start, start + duration]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Transition {
-    /// Start time [s].
+    /// Start time \[s\].
     pub start: f64,
-    /// Duration [s] (> 0).
+    /// Duration \[s\] (> 0).
     pub duration: f64,
     /// Initial value.
     pub from: f64,
@@ -84,7 +84,7 @@ impl Transition {
         ]
     }
 
-    /// End time [s].
+    /// End time \[s\].
     pub fn end(&self) -> f64 {
         self.start + self.duration
     }

@@ -21,11 +21,11 @@ use crate::table::TablePair;
 /// [`Actuator::bearing`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BearingState {
-    /// `x_c1` [m], positive opening.
+    /// `x_c1` \[m\], positive opening.
     pub x: f64,
-    /// `v_c1` [m/s].
+    /// `v_c1` \[m/s\].
     pub v: f64,
-    /// `f_b` [N], Belleville force on the bearing (within `[f_bc, f_be]`).
+    /// `f_b` \[N\], Belleville force on the bearing (within `[f_bc, f_be]`).
     pub f_b: f64,
     /// `(f_be, f_bc)` at `x`: the look-up that the next step starts from.
     band: (f64, f64),
@@ -35,11 +35,11 @@ pub struct BearingState {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Actuator {
     p: ActuatorParams,
-    /// `β` [Pa].
+    /// `β` \[Pa\].
     bulk_modulus: f64,
     /// Engage and disengage curves on one grid.
     belleville: TablePair,
-    /// `1/m_c1` [1/kg].
+    /// `1/m_c1` \[1/kg\].
     inv_mass: f64,
 }
 
@@ -59,26 +59,26 @@ impl Actuator {
         &self.p
     }
 
-    /// `(f_be, f_bc)` [N] at bearing position `x` [m].
+    /// `(f_be, f_bc)` \[N\] at bearing position `x` \[m\].
     #[inline]
     pub fn belleville(&self, x: f64) -> (f64, f64) {
         self.belleville.eval(x)
     }
 
-    /// Mean Belleville curve `(f_be + f_bc)/2` [N] (control model, MODEL.md eq. 18).
+    /// Mean Belleville curve `(f_be + f_bc)/2` \[N\] (control model, MODEL.md eq. 18).
     pub fn mean_belleville(&self, x: f64) -> f64 {
         let (e, c) = self.belleville(x);
         0.5 * (e + c)
     }
 
-    /// Chamber volume `V_0 + A_c·x_c1` [m³].
+    /// Chamber volume `V_0 + A_c·x_c1` \[m³\].
     #[inline]
     pub fn volume(&self, x: f64) -> f64 {
         self.p.dead_volume + self.p.piston_area * x
     }
 
-    /// Explicit step of the chamber pressure over `h` [s] with the line flow `q_2` [m³/s]
-    /// and the piston displacement `dx` [m] of the step, at bearing position `x` [m];
+    /// Explicit step of the chamber pressure over `h` \[s\] with the line flow `q_2` \[m³/s\]
+    /// and the piston displacement `dx` \[m\] of the step, at bearing position `x` \[m\];
     /// clamped at `p_0` (no cavitation). The displacement (not a velocity) lets the plant
     /// charge the chamber exactly the volume the piston swept, stops included.
     #[inline]
@@ -87,7 +87,7 @@ impl Actuator {
         (p_2 + dp).max(p_0)
     }
 
-    /// The bearing at `x` [m] with velocity `v` [m/s] and Belleville force `f_b` [N].
+    /// The bearing at `x` \[m\] with velocity `v` \[m/s\] and Belleville force `f_b` \[N\].
     #[inline]
     pub fn bearing(&self, x: f64, v: f64, f_b: f64) -> BearingState {
         BearingState {
@@ -98,7 +98,7 @@ impl Actuator {
         }
     }
 
-    /// One sub-step of the bearing under chamber pressure `p_2` [Pa] (Moreau time-stepping of
+    /// One sub-step of the bearing under chamber pressure `p_2` \[Pa\] (Moreau time-stepping of
     /// the hysteresis band, implicit damping, inelastic stops at 0 and `x_c1,max`): velocity,
     /// then position. `f_b` is the force at the new position.
     #[inline]
@@ -133,7 +133,7 @@ impl Actuator {
         BearingState { x, v, f_b, band }
     }
 
-    /// Moreau velocity update over `h` [s] with the band `(f_be, f_bc)`: `(f_h, v)`. If a
+    /// Moreau velocity update over `h` \[s\] with the band `(f_be, f_bc)`: `(f_h, v)`. If a
     /// hysteresis force inside the band can stop the bearing, it stops exactly; else the band
     /// edge acts against the motion.
     #[inline(always)]
@@ -156,7 +156,7 @@ impl Actuator {
         (f_h, v)
     }
 
-    /// Position over `h` [s] at velocity `v`, inelastic stops at 0 and `x_c1,max`.
+    /// Position over `h` \[s\] at velocity `v`, inelastic stops at 0 and `x_c1,max`.
     #[inline(always)]
     fn drift(&self, x: f64, v: f64, h: f64) -> (f64, f64) {
         let x = x + h * v;
@@ -169,7 +169,7 @@ impl Actuator {
         }
     }
 
-    /// `A_c` [m²].
+    /// `A_c` \[m²\].
     pub fn piston_area(&self) -> f64 {
         self.p.piston_area
     }

@@ -39,7 +39,7 @@ impl std::fmt::Debug for Batch {
 /// Complete, serialisable state of a batch: parameters, control period and plant states.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BatchSnapshot {
-    /// Control period [s].
+    /// Control period \[s\].
     pub control_period: f64,
     /// Parameters of each env.
     pub params: Vec<Params>,
@@ -118,7 +118,7 @@ impl Batch {
         self.models.is_empty()
     }
 
-    /// Control period [s].
+    /// Control period \[s\].
     pub fn control_period(&self) -> f64 {
         self.control_period
     }
@@ -171,7 +171,7 @@ impl Batch {
         Ok(())
     }
 
-    /// Steps every env one control period with its coil current `currents[i]` [A]. The
+    /// Steps every env one control period with its coil current `currents[i]` \[A\]. The
     /// currents are checked first (length, finiteness); on error nothing changes.
     pub fn step(&mut self, currents: &[f64]) -> Result<()> {
         if currents.len() != self.len() {
@@ -198,8 +198,10 @@ impl Batch {
     }
 
     /// Runs `f(i, model, state, extra[i])` for every env and stores the states back, in
-    /// parallel over chunks (`f` may replace the model, e.g. to reset with new parameters). This is the hook through which controllers and environment logic
-    /// run inside the batch step at native speed.
+    /// parallel over chunks (`f` may replace the model, e.g. to reset with new parameters).
+    ///
+    /// This is the hook through which controllers and environment logic run inside the batch
+    /// step at native speed.
     pub fn for_each_mut<T: Send>(
         &mut self,
         extra: &mut [T],

@@ -23,9 +23,9 @@ pub struct ControlInput<'a> {
 pub trait Controller: Send {
     /// Prepares for a new episode that starts from `sensors`.
     fn reset(&mut self, sensors: &Sensors);
-    /// Coil current command [A] for the coming period (the environment clips it to the range).
+    /// Coil current command \[A\] for the coming period (the environment clips it to the range).
     fn current(&mut self, input: &ControlInput<'_>) -> f64;
-    /// The clamp-load reference `n_cd` [N] of the last command, if the controller tracks one.
+    /// The clamp-load reference `n_cd` \[N\] of the last command, if the controller tracks one.
     fn desired_clamp_load(&self) -> Option<f64> {
         None
     }
@@ -47,6 +47,6 @@ pub trait Controller: Send {
 
 /// Builds one controller per environment.
 pub trait ControllerFactory: Send + Sync {
-    /// A controller for a plant with nominal parameters `nominal`, run every `control_period` [s].
+    /// A controller for a plant with nominal parameters `nominal`, run every `control_period` \[s\].
     fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>>;
 }

@@ -20,7 +20,7 @@ use crate::friction::Friction;
 use crate::params::{Params, GRAVITY};
 use serde::{Deserialize, Serialize};
 
-/// Speeds [rad/s] and twists [rad] of the driveline.
+/// Speeds \[rad/s\] and twists \[rad\] of the driveline.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DrivelineState {
     /// `ω_e`, engine / flywheel.
@@ -37,7 +37,7 @@ pub struct DrivelineState {
     pub theta_gw: f64,
 }
 
-/// Energy flows integrated over the simulation [J] (for the energy balance and the metrics).
+/// Energy flows integrated over the simulation \[J\] (for the energy balance and the metrics).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EnergyLedger {
     /// `∫ T_e·ω_e dt`, engine work.
@@ -68,7 +68,7 @@ pub struct Driveline {
     b_cg: f64,
     k_gw: f64,
     b_gw: f64,
-    /// `r_g` [-].
+    /// `r_g` \[-\].
     ratio: f64,
     tyre_radius: f64,
     rolling_force: f64,
@@ -104,12 +104,12 @@ impl Driveline {
         }
     }
 
-    /// `r_g` [-], gear ratio times final drive.
+    /// `r_g` \[-\], gear ratio times final drive.
     pub fn ratio(&self) -> f64 {
         self.ratio
     }
 
-    /// Road load torque `T_r` [N m] at wheel speed `ω_w`.
+    /// Road load torque `T_r` \[N m\] at wheel speed `ω_w`.
     #[inline]
     pub fn road_torque(&self, omega_w: f64) -> f64 {
         let v = self.tyre_radius * omega_w;
@@ -117,7 +117,7 @@ impl Driveline {
         self.tyre_radius * (rolling + self.grade_force + self.drag_coefficient * v * v.abs())
     }
 
-    /// Main-shaft and drive-shaft torques `(T_cg, T_gw)` [N m].
+    /// Main-shaft and drive-shaft torques `(T_cg, T_gw)` \[N m\].
     #[inline]
     pub fn shaft_torques(&self, s: &DrivelineState) -> (f64, f64) {
         let t_cg = self.k_cg * s.theta_cg + self.b_cg * (s.omega_c2 - s.omega_g);
@@ -125,7 +125,7 @@ impl Driveline {
         (t_cg, t_gw)
     }
 
-    /// Kinetic energy of all inertias plus elastic energy of both shafts [J].
+    /// Kinetic energy of all inertias plus elastic energy of both shafts \[J\].
     pub fn mechanical_energy(&self, s: &DrivelineState) -> f64 {
         0.5 * (self.j_e * s.omega_e * s.omega_e
             + self.j_c2 * s.omega_c2 * s.omega_c2
@@ -154,8 +154,8 @@ impl Driveline {
         }
     }
 
-    /// One sub-step of `h` [s] with engine torque `T_e` [N m] and clamp load `n_c` [N]:
-    /// speeds (clutch torque implicit), then twists with the new speeds; returns `T_c` [N m].
+    /// One sub-step of `h` \[s\] with engine torque `T_e` \[N m\] and clamp load `n_c` \[N\]:
+    /// speeds (clutch torque implicit), then twists with the new speeds; returns `T_c` \[N m\].
     #[inline]
     pub fn step(
         &self,
@@ -174,8 +174,8 @@ impl Driveline {
     }
 
     /// The adjoint of [`Driveline::step`]: twists with the old speeds, then speeds under the
-    /// torques of the new twists (clutch torque implicit). `step` over `h/2` followed by
-    /// torques of the new twists (clutch torque implicit; returned). `step` over `h/2` followed by
+    /// torques of the new twists (clutch torque implicit; returned). `step` over `h/2`
+    /// followed by `step_adjoint` over `h/2` is one Störmer-Verlet step (second order).
     #[inline]
     pub fn step_adjoint(
         &self,
@@ -194,7 +194,7 @@ impl Driveline {
     }
 
     /// Speeds over `h` under the torques of the current state; returns the clutch and road
-    /// torques `(T_c, T_r)` [N m] it applied.
+    /// torques `(T_c, T_r)` \[N m\] it applied.
     #[inline(always)]
     fn kick(
         &self,

@@ -33,7 +33,7 @@ impl Friction {
         &self.p
     }
 
-    /// Largest torque magnitude [N m] in slip at `|ω_rel|`, clamp load `n_c` [N].
+    /// Largest torque magnitude \[N m\] in slip at `|ω_rel|`, clamp load `n_c` \[N\].
     #[inline]
     pub fn slip_capacity(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
         let coulomb = self.p.radius * self.p.mu(omega_rel) * n_c;
@@ -44,7 +44,7 @@ impl Friction {
         }
     }
 
-    /// Explicit law `T_c(ω_rel)` [N m].
+    /// Explicit law `T_c(ω_rel)` \[N m\].
     pub fn torque(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
         let w0 = self.p.stick_speed;
         if omega_rel.abs() >= w0 {
@@ -55,7 +55,7 @@ impl Friction {
         }
     }
 
-    /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` for the clutch torque [N m], where `ω*` is the slip
+    /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` for the clutch torque \[N m\], where `ω*` is the slip
     /// speed the step would reach without friction and `g = h·(1/J_e + 1/J_c2)`.
     #[inline]
     pub fn solve(&self, omega_free: f64, g: f64, n_c: f64, engine_torque: f64) -> f64 {

@@ -6,7 +6,7 @@
 //! struct-of-arrays batch of N plants stepped in parallel, reproducible bit for bit
 //! ([`batch`]), with seeded domain randomisation ([`randomization`]).
 //!
-//! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`] → [`actuator`]
+//! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`](mod@line) → [`actuator`]
 //! (chamber, bearing, Belleville hysteresis) → [`plate`] (clamp load) → [`friction`] →
 //! [`driveline`].
 #![warn(missing_docs)]

@@ -29,12 +29,12 @@ use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
 use nalgebra::{DMatrix, Matrix2, Matrix5};
 use serde::{Deserialize, Serialize};
 
-/// Modal states of the line [Pa and m³/s]; entries past the mode count stay 0.
+/// Modal states of the line \[Pa and m³/s\]; entries past the mode count stay 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LineState {
-    /// Modal pressures `p_i` [Pa].
+    /// Modal pressures `p_i` \[Pa\].
     pub p: [f64; MAX_LINE_MODES],
-    /// Modal flows `q_i` [m³/s].
+    /// Modal flows `q_i` \[m³/s\].
     pub q: [f64; MAX_LINE_MODES],
 }
 
@@ -43,27 +43,27 @@ pub struct LineState {
 pub struct LineModel {
     /// Number of modes `j`.
     pub modes: usize,
-    /// `c` [m/s], speed of sound.
+    /// `c` \[m/s\], speed of sound.
     pub sound_speed: f64,
-    /// `σ = 8ν/r_0²` [1/s].
+    /// `σ = 8ν/r_0²` \[1/s\].
     pub sigma: f64,
-    /// `a` [Pa s/m³ per s], inlet gain.
+    /// `a` \[Pa s/m³ per s\], inlet gain.
     pub a: f64,
-    /// `d` [m³/(Pa s²)], outlet gain.
+    /// `d` \[m³/(Pa s²)\], outlet gain.
     pub d: f64,
-    /// `b_i` [1/s²].
+    /// `b_i` \[1/s²\].
     pub b: [f64; MAX_LINE_MODES],
-    /// `ω_i` [rad/s].
+    /// `ω_i` \[rad/s\].
     pub omega: [f64; MAX_LINE_MODES],
-    /// `Z_0 = ρc/(π r_0²)` [Pa s/m³], characteristic impedance.
+    /// `Z_0 = ρc/(π r_0²)` \[Pa s/m³\], characteristic impedance.
     pub z0: f64,
-    /// `R = 8ρνl/(π r_0⁴)` [Pa s/m³], laminar resistance.
+    /// `R = 8ρνl/(π r_0⁴)` \[Pa s/m³\], laminar resistance.
     pub resistance: f64,
     /// Static feedthrough `[[D_11, D_12], [D_21, D_22]]` of the truncated tail.
     pub feedthrough: [[f64; 2]; 2],
-    /// Line length [m].
+    /// Line length \[m\].
     pub length: f64,
-    /// `ρ` [kg/m³].
+    /// `ρ` \[kg/m³\].
     pub density: f64,
 }
 
@@ -147,7 +147,7 @@ impl LineModel {
         [[zc * tanh, sech], [sech, -tanh / zc]]
     }
 
-    /// Modal states at rest with both ends at pressure `p` [Pa] (`q_1 = 0`, `p_2 = p`).
+    /// Modal states at rest with both ends at pressure `p` \[Pa\] (`q_1 = 0`, `p_2 = p`).
     pub fn equilibrium(&self, p: f64) -> LineState {
         // ṗ_i = 0 ⇒ q_i = 0; q̇_i = 0 ⇒ p_i = (a·d/b_i)·p = p·b_i/ω_i² (as ω_i² = b_i²/(a·d)),
         // so p_1 = p·(Σ b_i/ω_i² + D_12) = p.
@@ -158,7 +158,7 @@ impl LineModel {
         s
     }
 
-    /// Discretises for sub-step `h` [s]: exact for `p_2` held and `q_1` linear over the step.
+    /// Discretises for sub-step `h` \[s\]: exact for `p_2` held and `q_1` linear over the step.
     pub fn discretise(&self, h: f64) -> LineStep {
         let mut step = LineStep {
             modes: self.modes,
@@ -221,9 +221,9 @@ pub struct LineStep {
 pub struct LinePrediction {
     /// Modal states with `q_1` falling from its start value to 0 over the step.
     pub free: LineState,
-    /// End-of-step `p_1` [Pa] with the end-of-step `q_1 = 0`.
+    /// End-of-step `p_1` \[Pa\] with the end-of-step `q_1 = 0`.
     pub inlet_pressure_free: f64,
-    /// `∂p_1/∂q_1` [Pa s/m³].
+    /// `∂p_1/∂q_1` \[Pa s/m³\].
     pub inlet_gain: f64,
 }
 

@@ -3,24 +3,24 @@
 //!
 //! - **lock-up**: `|ω_rel| < ω_lock` held for `t_hold`; engagement time = the first sample
 //!   time of the first held lock (episode time, so a multiple of the control period).
-//! - **dissipated energy**: `∫|T_c·ω_rel|dt` [J] (from the plant's sub-step ledger).
+//! - **dissipated energy**: `∫|T_c·ω_rel|dt` \[J\] (from the plant's sub-step ledger).
 //! - **acceleration and jerk**: `a = r_w·ω̇_w` with `ω̇_w` from the plant's right-hand side,
 //!   low-passed by a first-order filter of time constant [`JERK_FILTER_TIME`] (the driveline's
 //!   400 Hz main-shaft mode is not felt by passengers), `j = ȧ` by backward difference of the
-//!   filtered acceleration; peak `|j|` and RMS `j` over the episode [m/s³].
+//!   filtered acceleration; peak `|j|` and RMS `j` over the episode \[m/s³\].
 //! - **shuffle**: peak-to-peak of wheel speed about its least-squares linear trend over the
 //!   settle window after lock-up, in % of the wheel speed at lock-up.
 //! - **lurch**: mean acceleration over [`LURCH_WINDOW`] after lock-up minus the mean over the
-//!   same window before it [m/s²].
-//! - **minimum engine speed** [rad/s].
-//! - **clamp-load tracking**: RMS of `n_c − n_cd` over the periods with a reference [N].
+//!   same window before it \[m/s²\].
+//! - **minimum engine speed** \[rad/s\].
+//! - **clamp-load tracking**: RMS of `n_c − n_cd` over the periods with a reference \[N\].
 
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// Time constant of the acceleration filter used for jerk [s].
+/// Time constant of the acceleration filter used for jerk \[s\].
 pub const JERK_FILTER_TIME: f64 = 0.01;
-/// Averaging window on each side of lock-up for the lurch [s].
+/// Averaging window on each side of lock-up for the lurch \[s\].
 pub const LURCH_WINDOW: f64 = 0.02;
 
 /// Lock-up detection settings.
@@ -29,9 +29,9 @@ pub const LURCH_WINDOW: f64 = 0.02;
 pub struct LockCriteria {
     /// `ω_lock` [rad/s]: slip below this counts as locked. Default 1 (the stick band).
     pub slip_threshold: f64,
-    /// `t_hold` [s]: how long the lock must hold. Default 0.05.
+    /// `t_hold` \[s\]: how long the lock must hold. Default 0.05.
     pub hold_time: f64,
-    /// Settle window after lock-up before the episode ends [s]. Default 0.6 (≈ 3 periods of
+    /// Settle window after lock-up before the episode ends \[s\]. Default 0.6 (≈ 3 periods of
     /// the ≈ 5 Hz first driveline mode).
     pub settle_time: f64,
 }
@@ -49,21 +49,21 @@ impl Default for LockCriteria {
 /// One control-period sample of the signals the metrics need.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
-    /// Episode time at the end of the period [s].
+    /// Episode time at the end of the period \[s\].
     pub t: f64,
-    /// `ω_e − ω_c2` [rad/s].
+    /// `ω_e − ω_c2` \[rad/s\].
     pub slip: f64,
-    /// `ω_e` [rad/s].
+    /// `ω_e` \[rad/s\].
     pub omega_e: f64,
-    /// `ω_w` [rad/s].
+    /// `ω_w` \[rad/s\].
     pub omega_w: f64,
-    /// Vehicle acceleration `r_w·ω̇_w` [m/s²].
+    /// Vehicle acceleration `r_w·ω̇_w` \[m/s²\].
     pub accel: f64,
-    /// Dissipated clutch energy since the episode start [J].
+    /// Dissipated clutch energy since the episode start \[J\].
     pub friction_energy: f64,
-    /// `n_c` [N].
+    /// `n_c` \[N\].
     pub clamp_load: f64,
-    /// `n_cd` [N], if a controller provides a reference.
+    /// `n_cd` \[N\], if a controller provides a reference.
     pub clamp_load_ref: Option<f64>,
 }
 
@@ -72,23 +72,23 @@ pub struct Sample {
 pub struct EngagementMetrics {
     /// Whether a held lock-up was reached.
     pub locked: bool,
-    /// Time of the first held lock-up [s], if any.
+    /// Time of the first held lock-up \[s\], if any.
     pub engagement_time: Option<f64>,
-    /// `∫|T_c·ω_rel|dt` [J].
+    /// `∫|T_c·ω_rel|dt` \[J\].
     pub dissipated_energy: f64,
-    /// Peak `|j|` [m/s³].
+    /// Peak `|j|` \[m/s³\].
     pub peak_jerk: f64,
-    /// RMS `j` [m/s³].
+    /// RMS `j` \[m/s³\].
     pub rms_jerk: f64,
-    /// Shuffle [% of the wheel speed at lock-up], if the settle window was seen.
+    /// Shuffle \[% of the wheel speed at lock-up\], if the settle window was seen.
     pub shuffle: Option<f64>,
-    /// Acceleration jump at lock-up [m/s²], if locked.
+    /// Acceleration jump at lock-up \[m/s²\], if locked.
     pub lurch: Option<f64>,
-    /// Lowest engine speed [rad/s].
+    /// Lowest engine speed \[rad/s\].
     pub min_engine_speed: f64,
-    /// RMS `n_c − n_cd` [N], if a reference was tracked.
+    /// RMS `n_c − n_cd` \[N\], if a reference was tracked.
     pub clamp_load_rms_error: Option<f64>,
-    /// Episode duration [s].
+    /// Episode duration \[s\].
     pub duration: f64,
 }
 
@@ -117,7 +117,7 @@ pub struct MetricsAccumulator {
 }
 
 impl MetricsAccumulator {
-    /// A fresh accumulator for samples every `period` [s].
+    /// A fresh accumulator for samples every `period` \[s\].
     pub fn new(criteria: LockCriteria, period: f64) -> Self {
         Self {
             criteria,
@@ -160,7 +160,7 @@ impl MetricsAccumulator {
         })
     }
 
-    /// Adds one sample; returns the vehicle jerk of this period [m/s³].
+    /// Adds one sample; returns the vehicle jerk of this period \[m/s³\].
     pub fn push(&mut self, s: &Sample) -> f64 {
         self.t = s.t;
         self.friction_energy = s.friction_energy;

@@ -11,7 +11,7 @@ use crate::table::Table;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Standard gravity [m/s²] (L).
+/// Standard gravity \[m/s²\] (L).
 pub const GRAVITY: f64 = 9.80665;
 
 /// Largest number of modes of the fluid line.
@@ -47,16 +47,16 @@ pub struct Params {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolenoidParams {
-    /// `K_fc` [N/A], force constant. Default 13 (R: 0 A puts the spool on its dump stop,
+    /// `K_fc` \[N/A\], force constant. Default 13 (R: 0 A puts the spool on its dump stop,
     /// 0.75 A near centre, 1.5 A on its fill stop).
     pub force_constant: f64,
-    /// `τ_c` [s], time constant of the coil force. Default 5e-3 (R).
+    /// `τ_c` \[s\], time constant of the coil force. Default 5e-3 (R).
     pub time_constant: f64,
-    /// `r` [Ω], coil resistance (reported, used for the drive voltage). Default 7 (S).
+    /// `r` \[Ω\], coil resistance (reported, used for the drive voltage). Default 7 (S).
     pub resistance: f64,
-    /// Lower end of the current range [A]. Default 0 (R).
+    /// Lower end of the current range \[A\]. Default 0 (R).
     pub current_min: f64,
-    /// Upper end of the current range [A]. Default 1.5 (R).
+    /// Upper end of the current range \[A\]. Default 1.5 (R).
     pub current_max: f64,
 }
 
@@ -76,35 +76,35 @@ impl Default for SolenoidParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ValveParams {
-    /// `m_v` [kg], spool mass. Default 8e-3 (R: ≈250 Hz with `k_v`).
+    /// `m_v` \[kg\], spool mass. Default 8e-3 (R: ≈250 Hz with `k_v`).
     pub spool_mass: f64,
-    /// `k_v` [N/m], spool spring rate. Default 2e4 (R).
+    /// `k_v` \[N/m\], spool spring rate. Default 2e4 (R).
     pub spring_rate: f64,
-    /// `F_0` [N], spring preload towards the dump side. Default 10 (R).
+    /// `F_0` \[N\], spring preload towards the dump side. Default 10 (R).
     pub preload: f64,
-    /// `b_v` [N s/m], spool damping. Default 10 (R: ζ ≈ 0.4).
+    /// `b_v` \[N s/m\], spool damping. Default 10 (R: ζ ≈ 0.4).
     pub damping: f64,
-    /// `x_v,max` [m], end stops at `±x_v,max`. Default 0.5e-3 (R).
+    /// `x_v,max` \[m\], end stops at `±x_v,max`. Default 0.5e-3 (R).
     pub stroke: f64,
-    /// `x_fill` [m], overlap on the fill side (the fill port opens for `x_v > x_fill`).
+    /// `x_fill` \[m\], overlap on the fill side (the fill port opens for `x_v > x_fill`).
     /// Default 0.1e-3 (R).
     pub fill_overlap: f64,
-    /// `x_dump` [m], overlap edge on the dump side (negative; the dump port opens for
+    /// `x_dump` \[m\], overlap edge on the dump side (negative; the dump port opens for
     /// `x_v < x_dump`). Default −0.1e-3 (R).
     pub dump_overlap: f64,
-    /// `w` [m], area gradient of both ports: `A = w·opening`. Default 4e-3 (R).
+    /// `w` \[m\], area gradient of both ports: `A = w·opening`. Default 4e-3 (R).
     pub area_gradient: f64,
-    /// `A_max` [m²], full port area (cap of `A`). Default 2e-6 (R).
+    /// `A_max` \[m²\], full port area (cap of `A`). Default 2e-6 (R).
     pub port_area_max: f64,
-    /// `C_d` [-], discharge coefficient. Default 0.65 (S).
+    /// `C_d` \[-\], discharge coefficient. Default 0.65 (S).
     pub discharge_coefficient: f64,
-    /// `C_dv` [-], flow-force coefficient `2·C_d·cos 69°`. Default 0.466 (L: Merritt's jet angle).
+    /// `C_dv` \[-\], flow-force coefficient `2·C_d·cos 69°`. Default 0.466 (L: Merritt's jet angle).
     pub flow_force_coefficient: f64,
-    /// `p_s` [Pa], supply pressure (gauge). Default 45e5 (S: AMT units run 40-55 bar).
+    /// `p_s` \[Pa\], supply pressure (gauge). Default 45e5 (S: AMT units run 40-55 bar).
     pub supply_pressure: f64,
-    /// `p_0` [Pa], tank pressure (gauge). Default 0 (S).
+    /// `p_0` \[Pa\], tank pressure (gauge). Default 0 (S).
     pub tank_pressure: f64,
-    /// `Δp_tr` [Pa], regularisation of `sqrt|Δp|`: below it the orifice law is laminar,
+    /// `Δp_tr` \[Pa\], regularisation of `sqrt|Δp|`: below it the orifice law is laminar,
     /// `q = C_d·A·sqrt(2/ρ)·Δp/sqrt(Δp_tr)`, which meets the turbulent law at `Δp_tr` with a
     /// finite slope. Default 1e4 (R: 0.1 bar, below every pressure drop of interest).
     pub laminar_pressure: f64,
@@ -136,14 +136,14 @@ impl Default for ValveParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FluidParams {
-    /// `ρ` [kg/m³], density. Default 860 (R: ATF/hydraulic oil at 40 °C).
+    /// `ρ` \[kg/m³\], density. Default 860 (R: ATF/hydraulic oil at 40 °C).
     pub density: f64,
-    /// `ν` [m²/s], kinematic viscosity. Default 1.0e-5 (R: 10 cSt).
+    /// `ν` \[m²/s\], kinematic viscosity. Default 1.0e-5 (R: 10 cSt).
     pub kinematic_viscosity: f64,
-    /// `β_e` [Pa], effective bulk modulus in the line (hose compliance lowers it).
+    /// `β_e` \[Pa\], effective bulk modulus in the line (hose compliance lowers it).
     /// Default 0.8e9 (R).
     pub line_bulk_modulus: f64,
-    /// `β` [Pa], bulk modulus in the chamber. Default 1.0e9 (R).
+    /// `β` \[Pa\], bulk modulus in the chamber. Default 1.0e9 (R).
     pub chamber_bulk_modulus: f64,
 }
 
@@ -162,11 +162,11 @@ impl Default for FluidParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LineParams {
-    /// `l` [m], line length. Default 1.0 (R).
+    /// `l` \[m\], line length. Default 1.0 (R).
     pub length: f64,
-    /// `r_0` [m], inner radius. Default 2e-3 (R).
+    /// `r_0` \[m\], inner radius. Default 2e-3 (R).
     pub inner_radius: f64,
-    /// `j` [-], number of modes, 1..=8. Default 6 (MODEL.md).
+    /// `j` \[-\], number of modes, 1..=8. Default 6 (MODEL.md).
     pub modes: usize,
 }
 
@@ -184,33 +184,33 @@ impl Default for LineParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ActuatorParams {
-    /// `A_c` [m²], piston area. Default 7e-4 (R: 30 mm bore).
+    /// `A_c` \[m²\], piston area. Default 7e-4 (R: 30 mm bore).
     pub piston_area: f64,
-    /// `V_0` [m³], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
+    /// `V_0` \[m³\], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
     pub dead_volume: f64,
-    /// `m_c1` [kg], moving mass of piston and bearing. Default 0.5 (R).
+    /// `m_c1` \[kg\], moving mass of piston and bearing. Default 0.5 (R).
     pub bearing_mass: f64,
-    /// `b_c1` [N s/m], bearing damping. Default 100 (R).
+    /// `b_c1` \[N s/m\], bearing damping. Default 100 (R).
     pub bearing_damping: f64,
-    /// `x_c1,max` [m], bearing travel; end stops at 0 and here. Default 9e-3 (R).
+    /// `x_c1,max` \[m\], bearing travel; end stops at 0 and here. Default 9e-3 (R).
     pub bearing_travel: f64,
-    /// `f_be(x_c1)` [N over m], Belleville force while the bearing moves in `+x` (opening).
+    /// `f_be(x_c1)` \[N over m\], Belleville force while the bearing moves in `+x` (opening).
     /// Default: the Almen-László disc-spring shape `x·((h−x)(h−x/2)+t²)` with h = 7.1 mm,
     /// t = 4.3 mm, scaled to a 2.2 kN peak near 5 mm (1.9 kN at 9 mm), sampled every 0.5 mm (R).
     pub belleville_engage: Table,
-    /// `f_bc(x_c1)` [N over m], Belleville force while the bearing moves in `−x` (closing).
+    /// `f_bc(x_c1)` \[N over m\], Belleville force while the bearing moves in `−x` (closing).
     /// Default 85 % of `f_be` (R).
     pub belleville_disengage: Table,
-    /// `c_r` [-], lever ratio from bearing force to plate force. Default 4 (R).
+    /// `c_r` \[-\], lever ratio from bearing force to plate force. Default 4 (R).
     pub lever_ratio: f64,
 }
 
-/// Breakpoints [m] of the default Belleville tables.
+/// Breakpoints \[m\] of the default Belleville tables.
 fn belleville_grid() -> Vec<f64> {
     (0..19).map(|i| i as f64 * 0.5e-3).collect()
 }
 
-/// Default engage curve [N] at [`belleville_grid`] (see [`ActuatorParams::belleville_engage`]).
+/// Default engage curve \[N\] at [`belleville_grid`] (see [`ActuatorParams::belleville_engage`]).
 const BELLEVILLE_ENGAGE_N: [f64; 19] = [
     0.0, 497.8, 918.3, 1267.2, 1550.5, 1774.1, 1943.6, 2065.2, 2144.5, 2187.5, 2200.0, 2187.9,
     2157.0, 2113.2, 2062.4, 2010.5, 1963.2, 1926.5, 1906.1,
@@ -236,19 +236,19 @@ impl Default for ActuatorParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlateParams {
-    /// `m_c2` [kg], pressure plate mass. Default 3 (R).
+    /// `m_c2` \[kg\], pressure plate mass. Default 3 (R).
     pub mass: f64,
-    /// `b_c2` [N s/m], plate damping. Default 1000 (R).
+    /// `b_c2` \[N s/m\], plate damping. Default 1000 (R).
     pub damping: f64,
-    /// `x_c2,max` [m], lift stop. Default 2e-3 (R).
+    /// `x_c2,max` \[m\], lift stop. Default 2e-3 (R).
     pub lift_stop: f64,
-    /// `f_cu(x_c2)` [N over m], cushion spring pushing the plate closed.
+    /// `f_cu(x_c2)` \[N over m\], cushion spring pushing the plate closed.
     /// Default `4.5e3 N + 0.5e6 N/m · x_c2` on 0..2 mm (R).
     pub cushion: Table,
-    /// `k_1` [N/m], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
+    /// `k_1` \[N/m\], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
     /// `x_c2 < x_kiss`. Default 2e7 (R).
     pub lining_stiffness: f64,
-    /// `x_kiss = k_2/k_1` [m], travel over which the clamp load builds up. Default 0.7e-3 (MODEL.md).
+    /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (MODEL.md).
     pub kiss_travel: f64,
 }
 
@@ -266,7 +266,7 @@ impl Default for PlateParams {
 }
 
 impl PlateParams {
-    /// `k_2 = k_1·x_kiss` [N], the clamp load at `x_c2 = 0`.
+    /// `k_2 = k_1·x_kiss` \[N\], the clamp load at `x_c2 = 0`.
     pub fn k2(&self) -> f64 {
         self.lining_stiffness * self.kiss_travel
     }
@@ -276,21 +276,21 @@ impl PlateParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FrictionParams {
-    /// `R` [m], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
+    /// `R` \[m\], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
     pub radius: f64,
-    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` [m/s]
+    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` \[m/s\]
     /// (capped at `max_sliding_speed`);
-    /// units [-], [s/m], [s²/m²], [s³/m³]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
+    /// units \[-\], \[s/m\], \[s²/m²\], \[s³/m³\]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
     /// monotonically from 0.28 at rest to 0.37 at 32 m/s (R; a rising μ(v) avoids judder).
     pub coefficients: [f64; 4],
-    /// `ω_0` [rad/s], half-width of the stick band. Default 1 (R).
+    /// `ω_0` \[rad/s\], half-width of the stick band. Default 1 (R).
     pub stick_speed: f64,
     /// Use the paper's `T_c = sgn(ω_rel)·min(T_e, R·μ·n_c)` cap instead of plain Coulomb
     /// friction. Default false (the cap stops the clutch from ever braking the engine).
     pub paper_torque_cap: bool,
     /// Multiplier on `μ`, for domain randomisation of the lining. Default 1.
     pub scale: f64,
-    /// Sliding speed [m/s] up to which the polynomial holds; beyond it `μ` keeps its value
+    /// Sliding speed \[m/s\] up to which the polynomial holds; beyond it `μ` keeps its value
     /// there (the default polynomial is fitted over 0-40 m/s and would grow without bound).
     /// Default 40 (R).
     pub max_sliding_speed: f64,
@@ -310,7 +310,7 @@ impl Default for FrictionParams {
 }
 
 impl FrictionParams {
-    /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` [rad/s].
+    /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` \[rad/s\].
     #[inline]
     pub fn mu(&self, omega_rel: f64) -> f64 {
         let v = (self.radius * omega_rel.abs()).min(self.max_sliding_speed);
@@ -323,39 +323,39 @@ impl FrictionParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DrivelineParams {
-    /// `J_e` [kg m²], engine and flywheel. Default 0.2 (S).
+    /// `J_e` \[kg m²\], engine and flywheel. Default 0.2 (S).
     pub engine_inertia: f64,
-    /// `J_c2` [kg m²], clutch disc. Default 0.01 (S).
+    /// `J_c2` \[kg m²\], clutch disc. Default 0.01 (S).
     pub disc_inertia: f64,
-    /// `J_g` [kg m²], gearbox, at its input shaft. Default 0.02 (R).
+    /// `J_g` \[kg m²\], gearbox, at its input shaft. Default 0.02 (R).
     pub gearbox_inertia: f64,
-    /// `b_g` [N m s/rad], gearbox viscous loss at its input shaft. Default 0.01 (R).
+    /// `b_g` \[N m s/rad\], gearbox viscous loss at its input shaft. Default 0.01 (R).
     pub gearbox_damping: f64,
-    /// `k_cg` [N m/rad], main shaft (torsional damper) stiffness. Default 2000 (S).
+    /// `k_cg` \[N m/rad\], main shaft (torsional damper) stiffness. Default 2000 (S).
     pub main_shaft_stiffness: f64,
-    /// `b_cg` [N m s/rad], main shaft damping. Default 35 (S).
+    /// `b_cg` \[N m s/rad\], main shaft damping. Default 35 (S).
     pub main_shaft_damping: f64,
-    /// `k_gw` [N m/rad], drive shaft stiffness (at the wheel). Default 15e3 (R).
+    /// `k_gw` \[N m/rad\], drive shaft stiffness (at the wheel). Default 15e3 (R).
     pub drive_shaft_stiffness: f64,
-    /// `b_gw` [N m s/rad], drive shaft damping. Default 50 (R).
+    /// `b_gw` \[N m s/rad\], drive shaft damping. Default 50 (R).
     pub drive_shaft_damping: f64,
-    /// Gear ratios [-], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
+    /// Gear ratios \[-\], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
     pub gear_ratios: Vec<f64>,
-    /// Final drive ratio [-]. Default 4.0 (R).
+    /// Final drive ratio \[-\]. Default 4.0 (R).
     pub final_drive: f64,
-    /// Wheels, axles and brakes [kg m²], added to the vehicle's `m·r_w²`. Default 4 (R).
+    /// Wheels, axles and brakes \[kg m²\], added to the vehicle's `m·r_w²`. Default 4 (R).
     pub wheel_inertia: f64,
-    /// `r_w` [m], tyre rolling radius. Default 0.30 (R).
+    /// `r_w` \[m\], tyre rolling radius. Default 0.30 (R).
     pub tyre_radius: f64,
-    /// `m` [kg], vehicle mass. Default 1300 (R).
+    /// `m` \[kg\], vehicle mass. Default 1300 (R).
     pub vehicle_mass: f64,
-    /// `f_r` [-], rolling resistance coefficient. Default 0.012 (R).
+    /// `f_r` \[-\], rolling resistance coefficient. Default 0.012 (R).
     pub rolling_coefficient: f64,
-    /// `C_d·A` [m²], aerodynamic drag area. Default 0.65 (R).
+    /// `C_d·A` \[m²\], aerodynamic drag area. Default 0.65 (R).
     pub drag_area: f64,
-    /// Air density [kg/m³]. Default 1.2 (L).
+    /// Air density \[kg/m³\]. Default 1.2 (L).
     pub air_density: f64,
-    /// Road grade [rad], positive uphill. Default 0.
+    /// Road grade \[rad\], positive uphill. Default 0.
     pub grade: f64,
 }
 
@@ -410,11 +410,11 @@ pub enum InitialActuator {
 pub struct ScenarioParams {
     /// Engaged gear, 1-based index into `driveline.gear_ratios`. Default 2 (after a 1→2 upshift).
     pub gear: usize,
-    /// `T_e` [N m], engine torque held during the engagement. Default 100 (R: 50-150).
+    /// `T_e` \[N m\], engine torque held during the engagement. Default 100 (R: 50-150).
     pub engine_torque: f64,
-    /// `ω_e(0)` [rad/s], engine speed at the start. Default 450 (R: 4300 rpm).
+    /// `ω_e(0)` \[rad/s\], engine speed at the start. Default 450 (R: 4300 rpm).
     pub engine_speed: f64,
-    /// `ω_rel(0) = ω_e − ω_c2` [rad/s]; positive after an upshift. Default 165 (R: 150-180).
+    /// `ω_rel(0) = ω_e − ω_c2` \[rad/s\]; positive after an upshift. Default 165 (R: 150-180).
     pub slip_speed: f64,
     /// Initial actuator state. Default `open`.
     pub initial_actuator: InitialActuator,
@@ -436,7 +436,7 @@ impl Default for ScenarioParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NumericsParams {
-    /// Largest sub-step [s]; a control period is split into `ceil(period/substep)` equal steps.
+    /// Largest sub-step \[s\]; a control period is split into `ceil(period/substep)` equal steps.
     /// Default 2.5e-5: the largest round divisor of 1 ms at which halving the step changes
     /// every Fig. 6 signal by < 0.1 % of its range (measured 0.067 %, see `plant.rs`).
     pub max_substep: f64,

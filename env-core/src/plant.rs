@@ -119,61 +119,61 @@ pub const LINE_MODE_UNITS: [(&str, &str, &str, f64); 2] = [
 ];
 
 plant_state! {
-    /// `t` [s], simulated time.
+    /// `t` \[s\], simulated time.
     t => "t", "s", Some(("s", 1.0)),
-    /// `i_c` [A], coil current applied over the last period (clipped to the range).
+    /// `i_c` \[A\], coil current applied over the last period (clipped to the range).
     i_c => "i_c", "A", Some(("A", 1.0)),
-    /// `f_m` [N], magnet force.
+    /// `f_m` \[N\], magnet force.
     f_m => "f_m", "N", Some(("10 N", 10.0)),
-    /// `x_v` [m], spool position (positive towards fill).
+    /// `x_v` \[m\], spool position (positive towards fill).
     x_v => "x_v", "m", Some(("mm", 1e-3)),
-    /// `v_v` [m/s], spool velocity.
+    /// `v_v` \[m/s\], spool velocity.
     v_v => "v_v", "m/s", Some(("m/s", 1.0)),
-    /// `q_1` [m³/s], valve flow into the line.
+    /// `q_1` \[m³/s\], valve flow into the line.
     q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)),
-    /// `p_1` [Pa], line inlet pressure.
+    /// `p_1` \[Pa\], line inlet pressure.
     p_1 => "p_1", "Pa", Some(("bar", 1e5)),
-    /// `q_2` [m³/s], line flow into the chamber.
+    /// `q_2` \[m³/s\], line flow into the chamber.
     q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)),
-    /// `p_2` [Pa], chamber pressure.
+    /// `p_2` \[Pa\], chamber pressure.
     p_2 => "p_2", "Pa", Some(("bar", 1e5)),
-    /// `x_c1` [m], bearing position (positive opening).
+    /// `x_c1` \[m\], bearing position (positive opening).
     x_c1 => "x_c1", "m", Some(("mm", 1e-3)),
-    /// `v_c1` [m/s], bearing velocity.
+    /// `v_c1` \[m/s\], bearing velocity.
     v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)),
-    /// `f_b` [N], Belleville force at the bearing.
+    /// `f_b` \[N\], Belleville force at the bearing.
     f_b => "f_b", "N", Some(("kN", 1e3)),
-    /// `x_c2` [m], pressure-plate lift (0 = fully clamped).
+    /// `x_c2` \[m\], pressure-plate lift (0 = fully clamped).
     x_c2 => "x_c2", "m", Some(("mm", 1e-3)),
-    /// `v_c2` [m/s], plate velocity.
+    /// `v_c2` \[m/s\], plate velocity.
     v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)),
-    /// `n_c` [N], clamp load.
+    /// `n_c` \[N\], clamp load.
     n_c => "n_c", "N", Some(("kN", 1e3)),
-    /// `μ` [-], friction coefficient.
+    /// `μ` \[-\], friction coefficient.
     mu => "mu", "-", Some(("-", 1.0)),
-    /// `T_c` [N m], clutch torque.
+    /// `T_c` \[N m\], clutch torque.
     t_c => "T_c", "N m", Some(("100 N m", 100.0)),
-    /// `ω_e` [rad/s], engine speed.
+    /// `ω_e` \[rad/s\], engine speed.
     omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)),
-    /// `ω_c2` [rad/s], disc speed.
+    /// `ω_c2` \[rad/s\], disc speed.
     omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)),
-    /// `ω_g` [rad/s], gearbox input speed.
+    /// `ω_g` \[rad/s\], gearbox input speed.
     omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)),
-    /// `ω_w` [rad/s], wheel speed.
+    /// `ω_w` \[rad/s\], wheel speed.
     omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)),
-    /// `θ_cg` [rad], main-shaft twist.
+    /// `θ_cg` \[rad\], main-shaft twist.
     theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)),
-    /// `θ_gw` [rad], drive-shaft twist.
+    /// `θ_gw` \[rad\], drive-shaft twist.
     theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)),
-    /// `ω̇_w` [rad/s²], wheel acceleration over the last sub-step.
+    /// `ω̇_w` \[rad/s²\], wheel acceleration over the last sub-step.
     wheel_accel => "wheel_accel", "rad/s²", None,
-    /// `∫T_e·ω_e dt` [J].
+    /// `∫T_e·ω_e dt` \[J\].
     engine_work => "engine_work", "J", None,
-    /// `∫T_c·ω_rel dt` [J].
+    /// `∫T_c·ω_rel dt` \[J\].
     friction_loss => "friction_loss", "J", None,
-    /// Viscous losses of shafts and gearbox [J].
+    /// Viscous losses of shafts and gearbox \[J\].
     damping_loss => "damping_loss", "J", None,
-    /// Work against the road load [J].
+    /// Work against the road load \[J\].
     road_work => "road_work", "J", None,
 }
 
@@ -231,7 +231,7 @@ pub struct PlantModel {
 }
 
 impl PlantModel {
-    /// Validates `params` and discretises for `control_period` [s].
+    /// Validates `params` and discretises for `control_period` \[s\].
     pub fn new(params: Params, control_period: f64) -> Result<Self> {
         if !(control_period.is_finite() && control_period > 0.0 && control_period <= 1.0) {
             return Err(Error::input(
@@ -271,11 +271,11 @@ impl PlantModel {
     pub fn params(&self) -> &Params {
         &self.params
     }
-    /// Control period [s].
+    /// Control period \[s\].
     pub fn control_period(&self) -> f64 {
         self.control_period
     }
-    /// Sub-step `h` [s].
+    /// Sub-step `h` \[s\].
     pub fn substep(&self) -> f64 {
         self.substep
     }
@@ -304,7 +304,7 @@ impl PlantModel {
         &self.driveline
     }
 
-    /// Clips a current command to the coil's range [A].
+    /// Clips a current command to the coil's range \[A\].
     pub fn clip_current(&self, i_c: f64) -> f64 {
         let s = &self.params.solenoid;
         i_c.clamp(s.current_min, s.current_max)
@@ -393,7 +393,7 @@ impl PlantModel {
         }
     }
 
-    /// Advances `s` by one control period with the coil current `i_c` [A] held (clipped to
+    /// Advances `s` by one control period with the coil current `i_c` \[A\] held (clipped to
     /// the range). `i_c` must be finite; the batch checks this before stepping.
     pub fn step(&self, s: &mut PlantState, i_c: f64) {
         let i_c = self.clip_current(i_c);
@@ -472,7 +472,7 @@ struct Work {
     plate: PlateState,
     dl: DrivelineState,
     ledger: EnergyLedger,
-    /// `ω_w` at the start of the last sub-step [rad/s].
+    /// `ω_w` at the start of the last sub-step \[rad/s\].
     omega_w_start: f64,
 }
 

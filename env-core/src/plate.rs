@@ -13,9 +13,9 @@ use crate::table::Table;
 /// Plate position and velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlateState {
-    /// `x_c2` [m], 0 = fully clamped, positive lifting.
+    /// `x_c2` \[m\], 0 = fully clamped, positive lifting.
     pub x: f64,
-    /// `v_c2` [m/s].
+    /// `v_c2` \[m/s\].
     pub v: f64,
 }
 
@@ -24,7 +24,7 @@ pub struct PlateState {
 pub struct Plate {
     p: PlateParams,
     lever_ratio: f64,
-    /// `1/m_c2` [1/kg].
+    /// `1/m_c2` \[1/kg\].
     inv_mass: f64,
 }
 
@@ -43,7 +43,7 @@ impl Plate {
         &self.p
     }
 
-    /// Clamp load `n_c(x_c2)` [N].
+    /// Clamp load `n_c(x_c2)` \[N\].
     #[inline]
     pub fn clamp_load(&self, x: f64) -> f64 {
         if x < self.p.kiss_travel {
@@ -53,7 +53,7 @@ impl Plate {
         }
     }
 
-    /// Cushion spring `f_cu(x_c2)` [N].
+    /// Cushion spring `f_cu(x_c2)` \[N\].
     #[inline]
     pub fn cushion(&self, x: f64) -> f64 {
         self.cushion_table().eval(x)
@@ -63,13 +63,13 @@ impl Plate {
         &self.p.cushion
     }
 
-    /// Net static force on the plate [N] for bearing force `f_b` (positive lifts).
+    /// Net static force on the plate \[N\] for bearing force `f_b` (positive lifts).
     #[inline]
     pub fn net_force(&self, x: f64, f_b: f64) -> f64 {
         self.lever_ratio * f_b - self.cushion(x) + self.clamp_load(x)
     }
 
-    /// Static plate position for bearing force `f_b` [N] (bisection; the net force falls
+    /// Static plate position for bearing force `f_b` \[N\] (bisection; the net force falls
     /// monotonically in `x_c2` by consistency check 3), clamped at the lift stop.
     pub fn equilibrium(&self, f_b: f64) -> f64 {
         let stop = self.p.lift_stop;
@@ -88,8 +88,8 @@ impl Plate {
         0.5 * (lo + hi)
     }
 
-    /// Semi-implicit Euler step (the first half of Störmer-Verlet) over `h` [s] under bearing
-    /// force `f_b` [N].
+    /// Semi-implicit Euler step (the first half of Störmer-Verlet) over `h` \[s\] under bearing
+    /// force `f_b` \[N\].
     #[inline]
     pub fn step(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
         let p = &self.p;

@@ -104,7 +104,7 @@ impl CurrentProfile {
         Self::new(points)
     }
 
-    /// Current at time `t` [A].
+    /// Current at time `t` \[A\].
     pub fn eval(&self, t: f64) -> f64 {
         let p = &self.points;
         if t <= p[0].0 {
@@ -118,13 +118,13 @@ impl CurrentProfile {
         i0 + (i1 - i0) * (t - t0) / (t1 - t0)
     }
 
-    /// Time of the last sample [s].
+    /// Time of the last sample \[s\].
     pub fn duration(&self) -> f64 {
         self.points[self.points.len() - 1].0
     }
 }
 
-/// Runs one plant open loop under `profile` for `duration` [s]; the current of each period is
+/// Runs one plant open loop under `profile` for `duration` \[s\]; the current of each period is
 /// the profile at the period's midpoint. Returns the initial state and one state per period.
 pub fn simulate_open_loop(
     params: Params,

@@ -6,12 +6,12 @@
 //!
 //! | field | range | what it changes |
 //! |---|---|---|
-//! | `oil_temperature` [°C] | 20 … 90 | `ν = ν_ref·exp(−0.025·(T − 40))` (VG-class oil: ν falls ≈ 4.5× from 40 to 100 °C) and both bulk moduli `β = β_ref·(1 − 0.004·(T − 40))`; the base parameters are taken at 40 °C |
-//! | `friction_scale` [-] | 0.85 … 1.15 | multiplier on `μ` (lining wear, temperature) |
-//! | `clamp_spring_scale` [-] | 0.92 … 1.08 | multiplier on the cushion spring `f_cu` |
-//! | `engine_torque` [N m] | 50 … 150 | `T_e` |
-//! | `slip_speed` [rad/s] | 150 … 180 | initial slip after the shift |
-//! | `vehicle_mass` [kg] | 1100 … 1700 | `m` (and so `J_w`) |
+//! | `oil_temperature` \[°C\] | 20 … 90 | `ν = ν_ref·exp(−0.025·(T − 40))` (VG-class oil: ν falls ≈ 4.5× from 40 to 100 °C) and both bulk moduli `β = β_ref·(1 − 0.004·(T − 40))`; the base parameters are taken at 40 °C |
+//! | `friction_scale` \[-\] | 0.85 … 1.15 | multiplier on `μ` (lining wear, temperature) |
+//! | `clamp_spring_scale` \[-\] | 0.92 … 1.08 | multiplier on the cushion spring `f_cu` |
+//! | `engine_torque` \[N m\] | 50 … 150 | `T_e` |
+//! | `slip_speed` \[rad/s\] | 150 … 180 | initial slip after the shift |
+//! | `vehicle_mass` \[kg\] | 1100 … 1700 | `m` (and so `J_w`) |
 //! | `gears` | 2, 3, 4 | engaged gear, uniform over the list (the gear after an upshift) |
 //! | `downshift_probability` | 0.25 | chance that the shift was a downshift: the slip is negative (disc faster than the engine) |
 //!
@@ -24,7 +24,7 @@ use crate::rng::EnvRng;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Reference temperature of the base parameters [°C].
+/// Reference temperature of the base parameters \[°C\].
 pub const REFERENCE_TEMPERATURE: f64 = 40.0;
 
 /// Ranges to randomise over; `None` keeps the base value.
@@ -33,19 +33,19 @@ pub const REFERENCE_TEMPERATURE: f64 = 40.0;
 pub struct Randomization {
     /// Oil temperature [°C]: viscosity and bulk moduli.
     pub oil_temperature: Option<[f64; 2]>,
-    /// Multiplier on the friction coefficient [-].
+    /// Multiplier on the friction coefficient \[-\].
     pub friction_scale: Option<[f64; 2]>,
-    /// Multiplier on the cushion (clamp) spring [-].
+    /// Multiplier on the cushion (clamp) spring \[-\].
     pub clamp_spring_scale: Option<[f64; 2]>,
-    /// Engine torque [N m].
+    /// Engine torque \[N m\].
     pub engine_torque: Option<[f64; 2]>,
-    /// Initial slip speed [rad/s].
+    /// Initial slip speed \[rad/s\].
     pub slip_speed: Option<[f64; 2]>,
-    /// Vehicle mass [kg].
+    /// Vehicle mass \[kg\].
     pub vehicle_mass: Option<[f64; 2]>,
     /// Gears to draw the engaged gear from (1-based), uniformly.
     pub gears: Option<Vec<usize>>,
-    /// Probability that the shift was a downshift (negative slip), in [0, 1].
+    /// Probability that the shift was a downshift (negative slip), in \[0, 1\].
     pub downshift_probability: Option<f64>,
 }
 

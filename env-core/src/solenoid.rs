@@ -7,14 +7,14 @@ use crate::params::SolenoidParams;
 /// The solenoid discretised for one sub-step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solenoid {
-    /// `K_fc` [N/A].
+    /// `K_fc` \[N/A\].
     pub force_constant: f64,
     /// `exp(−h/τ_c)` for the sub-step `h`.
     decay: f64,
 }
 
 impl Solenoid {
-    /// Discretises for sub-step `h` [s].
+    /// Discretises for sub-step `h` \[s\].
     pub fn new(p: &SolenoidParams, h: f64) -> Self {
         Self {
             force_constant: p.force_constant,
@@ -22,7 +22,7 @@ impl Solenoid {
         }
     }
 
-    /// Exact step of `f_m` [N] under a constant current `i_c` [A].
+    /// Exact step of `f_m` \[N\] under a constant current `i_c` \[A\].
     #[inline]
     pub fn step(&self, f_m: f64, i_c: f64) -> f64 {
         let target = self.force_constant * i_c;

@@ -43,10 +43,10 @@ pub struct Signal {
 /// Bound for the entries of the full state that have no tighter physical limit.
 const WIDE: f64 = 1e4;
 
-/// Bounds of the coil current's entry [A] (both sets).
+/// Bounds of the coil current's entry \[A\] (both sets).
 const CURRENT_BOUNDS: (f64, f64) = (-1.0, 5.0);
 
-/// The entries of an observation set; `time_limit` [s] bounds the time entry, `modes` is the
+/// The entries of an observation set; `time_limit` \[s\] bounds the time entry, `modes` is the
 /// number of line modes (full set only).
 pub fn observation_signals(set: ObservationSet, time_limit: f64, modes: usize) -> Vec<Signal> {
     let t_high = 2.0 * time_limit + 1.0;
@@ -155,7 +155,7 @@ pub fn decode_observation(
 /// The action: one entry in `[-1, 1]` per env.
 ///
 /// Direct mode maps it affinely onto the coil-current range; residual mode adds
-/// `residual_scale × action` [A] to the baseline's current. Either is clipped to the range.
+/// `residual_scale × action` \[A\] to the baseline's current. Either is clipped to the range.
 pub const ACTION_LOW: f32 = -1.0;
 /// Upper bound of the action.
 pub const ACTION_HIGH: f32 = 1.0;

@@ -16,9 +16,9 @@ use crate::params::{FluidParams, ValveParams};
 /// Spool position and velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpoolState {
-    /// `x_v` [m], positive towards the fill side.
+    /// `x_v` \[m\], positive towards the fill side.
     pub x: f64,
-    /// `ẋ_v` [m/s].
+    /// `ẋ_v` \[m/s\].
     pub v: f64,
 }
 
@@ -30,9 +30,9 @@ pub struct Valve {
     flow_gain: f64,
     /// `1/sqrt(Δp_tr)`.
     inv_sqrt_laminar: f64,
-    /// `sqrt(Δp_tr)` [sqrt(Pa)].
+    /// `sqrt(Δp_tr)` \[sqrt(Pa)\].
     sqrt_laminar: f64,
-    /// `1/m_v` [1/kg].
+    /// `1/m_v` \[1/kg\].
     inv_spool_mass: f64,
 }
 
@@ -83,7 +83,7 @@ impl Valve {
         &self.p
     }
 
-    /// Open areas `(A_f, A_d)` [m²] of the fill and dump ports at spool position `x_v`.
+    /// Open areas `(A_f, A_d)` \[m²\] of the fill and dump ports at spool position `x_v`.
     #[inline]
     pub fn areas(&self, x_v: f64) -> (f64, f64) {
         let p = &self.p;
@@ -92,7 +92,7 @@ impl Valve {
         (fill, dump)
     }
 
-    /// Flow force `f_flow` [N] on the spool; it acts to close the open port.
+    /// Flow force `f_flow` \[N\] on the spool; it acts to close the open port.
     #[inline]
     pub fn flow_force(&self, x_v: f64, p_1: f64) -> f64 {
         let (fill, dump) = self.areas(x_v);
@@ -100,7 +100,7 @@ impl Valve {
         c * fill * (self.p.supply_pressure - p_1) - c * dump * (p_1 - self.p.tank_pressure)
     }
 
-    /// Orifice flow `q_1` [m³/s] into the line at inlet pressure `p_1` (explicit form of eq. 7).
+    /// Orifice flow `q_1` \[m³/s\] into the line at inlet pressure `p_1` (explicit form of eq. 7).
     pub fn inlet_flow(&self, x_v: f64, p_1: f64) -> f64 {
         let (fill, dump) = self.areas(x_v);
         let tr = self.p.laminar_pressure;
@@ -125,8 +125,8 @@ impl Valve {
         solve_orifice(self.flow_gain * port, source - p_free, z, tr, sqrt_tr)
     }
 
-    /// Semi-implicit Euler step (the first half of Störmer-Verlet) of the spool over `h` [s]
-    /// under magnet force `f_m` [N] and inlet pressure `p_1` [Pa], with inelastic end stops
+    /// Semi-implicit Euler step (the first half of Störmer-Verlet) of the spool over `h` \[s\]
+    /// under magnet force `f_m` \[N\] and inlet pressure `p_1` \[Pa\], with inelastic end stops
     /// at `±x_v,max`.
     #[inline]
     pub fn step_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {
@@ -144,7 +144,7 @@ impl Valve {
         SpoolState { x, v }
     }
 
-    /// Position over `h` [s] with the velocity held, inelastic end stops. This followed by
+    /// Position over `h` \[s\] with the velocity held, inelastic end stops. This followed by
     /// [`Valve::kick_spool`] is the adjoint of [`Valve::step_spool`]: `step_spool` over `h/2`
     /// then the two over `h/2` is the Störmer-Verlet step of the spool.
     #[inline]
@@ -161,7 +161,7 @@ impl Valve {
         SpoolState { x, v }
     }
 
-    /// Velocity over `h` [s] under the force at the current position, damping explicit; a
+    /// Velocity over `h` \[s\] under the force at the current position, damping explicit; a
     /// stop holds the spool (no velocity into it).
     #[inline]
     pub fn kick_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {

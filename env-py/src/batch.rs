@@ -224,7 +224,7 @@ impl PyVecEnv {
         Ok(self.config(py)?.action_mode == ActionMode::Residual)
     }
 
-    /// Control period [s].
+    /// Control period \[s\].
     #[getter]
     fn control_period(&mut self, py: Python<'_>) -> PyResult<f64> {
         Ok(self.config(py)?.control_period)
@@ -277,10 +277,10 @@ impl PyVecEnv {
     /// Steps every env with its action in `[-1, 1]` (a float32 array of `num_envs` entries;
     /// values outside are clipped, NaN is rejected and nothing changes).
     ///
-    /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` [m/s³], in
+    /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` \[m/s³\], in
     /// `reset_in_step` (the envs autoreset at the start of this step instead of stepping, in
-    /// `next_step` mode), in residual mode `base_current` [A] and `clamp_load_ref` (the
-    /// baseline's `n_cd` [N], NaN where it has none), and, when an episode ended, `final_obs` and
+    /// `next_step` mode), in residual mode `base_current` \[A\] and `clamp_load_ref` (the
+    /// baseline's `n_cd` \[N\], NaN where it has none), and, when an episode ended, `final_obs` and
     /// `summary` (arrays over all envs, valid in
     /// the rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
     /// 3 non_finite). Rewards are float64, or float32 with `float32_rewards` (what SB3
@@ -338,7 +338,7 @@ impl PyVecEnv {
         Ok(matrix(py, &data, names.len(), n))
     }
 
-    /// Clamp-load reference of each env's baseline controller [N] (NaN without one).
+    /// Clamp-load reference of each env's baseline controller \[N\] (NaN without one).
     fn clamp_load_refs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let env = self.env(py)?;
         Ok(PyArray1::from_iter(py, env.clamp_load_refs().map(opt)))

@@ -1,6 +1,7 @@
 //! `clutch-sim`: command line of the clutch simulator.
 //!
 //! Errors print one line on stderr and exit with code 2.
+#![allow(rustdoc::broken_intra_doc_links)] // the doc comments are clap's --help text, not rustdoc
 
 use clap::{Parser, Subcommand, ValueEnum};
 use env_core::params::{Format, InitialActuator};

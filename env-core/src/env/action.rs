@@ -24,8 +24,8 @@ impl ActionMap {
         }
     }
 
-    /// The coil current [A] commanded by `action` (already clipped to `[-1, 1]`); `base` is
-    /// the residual baseline's current [A] (ignored in direct mode). Direct:
+    /// The coil current \[A\] commanded by `action` (already clipped to `[-1, 1]`); `base` is
+    /// the residual baseline's current \[A\] (ignored in direct mode). Direct:
     /// `i_min + (a + 1)/2·(i_max − i_min)`; residual: `base + residual_scale·a`. The plant
     /// clips the current to its range.
     #[inline]
@@ -38,7 +38,7 @@ impl ActionMap {
         }
     }
 
-    /// The action that commands `current` [A] (the inverse of [`ActionMap::current`]),
+    /// The action that commands `current` \[A\] (the inverse of [`ActionMap::current`]),
     /// clipped to `[-1, 1]`.
     pub fn action(&self, current: f64, base: f64) -> f64 {
         let a = match self.mode {

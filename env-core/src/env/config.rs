@@ -48,9 +48,9 @@ pub struct EnvConfig {
     pub params: Params,
     /// Per-episode randomisation around `params` (none by default).
     pub randomization: Randomization,
-    /// Control period [s]. Default 1e-3.
+    /// Control period \[s\]. Default 1e-3.
     pub control_period: f64,
-    /// Episode time limit [s]. Default 1.5.
+    /// Episode time limit \[s\]. Default 1.5.
     pub time_limit: f64,
     /// Observation set. Default `sensors`.
     pub observation: ObservationSet,
@@ -58,7 +58,7 @@ pub struct EnvConfig {
     pub sensors: SensorModel,
     /// Action mode. Default `direct`.
     pub action_mode: ActionMode,
-    /// Residual scale [A per unit action]. Default 0.375 (a quarter of the current range).
+    /// Residual scale \[A per unit action\]. Default 0.375 (a quarter of the current range).
     pub residual_scale: f64,
     /// Baseline controller of the residual mode. Default `backstepping`.
     pub residual_controller: String,

@@ -377,18 +377,18 @@ impl VecEnv {
         self.columns.base_current.iter().copied()
     }
 
-    /// The baseline's clamp-load reference `n_cd` [N] of the last step (residual mode with a
+    /// The baseline's clamp-load reference `n_cd` \[N\] of the last step (residual mode with a
     /// baseline that has one; NaN otherwise).
     pub fn base_clamp_loads(&self) -> impl Iterator<Item = f64> + '_ {
         self.columns.clamp_load_ref.iter().copied()
     }
 
-    /// Vehicle jerk of the last step [m/s³].
+    /// Vehicle jerk of the last step \[m/s³\].
     pub fn jerks(&self) -> impl Iterator<Item = f64> + '_ {
         self.columns.jerk.iter().copied()
     }
 
-    /// Clamp-load reference of each env's controller [N], if it has one.
+    /// Clamp-load reference of each env's controller \[N\], if it has one.
     pub fn clamp_load_refs(&self) -> impl Iterator<Item = Option<f64>> + '_ {
         self.slots
             .iter()

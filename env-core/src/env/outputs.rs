@@ -28,11 +28,11 @@ pub(crate) struct StepRow {
     pub terminated: bool,
     pub truncated: bool,
     pub summary: Option<EpisodeSummary>,
-    /// Vehicle jerk [m/s³].
+    /// Vehicle jerk \[m/s³\].
     pub jerk: f64,
-    /// The residual baseline's current [A].
+    /// The residual baseline's current \[A\].
     pub base_current: Option<f64>,
-    /// The residual baseline's clamp-load reference `n_cd` [N].
+    /// The residual baseline's clamp-load reference `n_cd` \[N\].
     pub base_clamp_load: Option<f64>,
     /// The env was autoreset at the start of this step instead of stepping.
     pub reset_in_step: bool,
@@ -66,11 +66,11 @@ pub struct StepOutputs<'a> {
     pub final_observations: &'a [f32],
     /// Rewards.
     pub rewards: &'a [f64],
-    /// Vehicle jerk [m/s³].
+    /// Vehicle jerk \[m/s³\].
     pub jerk: &'a [f64],
-    /// Residual mode: the baseline's current [A].
+    /// Residual mode: the baseline's current \[A\].
     pub base_current: Option<&'a [f64]>,
-    /// Residual mode: the baseline's clamp-load reference `n_cd` [N] (NaN where it has none).
+    /// Residual mode: the baseline's clamp-load reference `n_cd` \[N\] (NaN where it has none).
     pub clamp_load_ref: Option<&'a [f64]>,
     /// Terminated flags.
     pub terminated: &'a [bool],

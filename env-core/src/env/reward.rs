@@ -14,9 +14,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardWeights {
-    /// Per second of slipping [1/s]. Default 2.
+    /// Per second of slipping \[1/s\]. Default 2.
     pub time: f64,
-    /// Per kJ dissipated [1/kJ]. Default 0.1.
+    /// Per kJ dissipated \[1/kJ\]. Default 0.1.
     pub energy: f64,
     /// Per second of (10 m/s³)² jerk. Default 0.11 (= 1 per second of (30 m/s³)²).
     pub jerk: f64,
@@ -41,9 +41,9 @@ impl Default for RewardWeights {
     }
 }
 
-/// Jerk normalisation of the reward [m/s³].
+/// Jerk normalisation of the reward \[m/s³\].
 const JERK_SCALE: f64 = 10.0;
-/// Energy normalisation of the reward [J].
+/// Energy normalisation of the reward \[J\].
 const ENERGY_SCALE: f64 = 1e3;
 
 impl RewardWeights {
@@ -61,8 +61,8 @@ impl RewardWeights {
         }
     }
 
-    /// Adds the cost of one control period `dt` [s] to `cost`: `jerk` [m/s³] of the period,
-    /// `energy` [J] dissipated in it, `slipping` whether lock-up had not been reached before
+    /// Adds the cost of one control period `dt` \[s\] to `cost`: `jerk` \[m/s³\] of the period,
+    /// `energy` \[J\] dissipated in it, `slipping` whether lock-up had not been reached before
     /// it. (Accumulated in place, term by term: the order of the sums is part of the
     /// bit-for-bit reproducibility of rewards.)
     pub(crate) fn add_period_cost(
@@ -117,9 +117,9 @@ pub(crate) struct StepEnd {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FailureLimits {
-    /// Engine idle speed [rad/s]; below it the engine stalls. Default 80 (≈ 760 rpm).
+    /// Engine idle speed \[rad/s\]; below it the engine stalls. Default 80 (≈ 760 rpm).
     pub idle_speed: f64,
-    /// Largest admissible chamber pressure [Pa]. Default 56e5 (1.25 × supply).
+    /// Largest admissible chamber pressure \[Pa\]. Default 56e5 (1.25 × supply).
     pub max_pressure: f64,
 }
 

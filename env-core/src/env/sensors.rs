@@ -1,6 +1,6 @@
 //! What a production AMT measures: the [`Sensors`] reading (the `sensors` observation and
 //! what the baselines see), its imperfections ([`SensorModel`]: noise, quantisation, delay)
-//! and its observation entries, declared once in [`sensors!`].
+//! and its observation entries, declared once in the `sensors!` table.
 
 use crate::error::Validator;
 use crate::plant::PlantState;
@@ -71,17 +71,17 @@ macro_rules! sensors {
 }
 
 sensors! {
-    /// Time since the episode started [s].
+    /// Time since the episode started \[s\].
     t => "t", "s", 1.0, [0.0, 1.0], Time;
-    /// Bearing position `x_c1` [m].
+    /// Bearing position `x_c1` \[m\].
     x_c1 => "x_c1", "mm", 1e-3, [-1.0, 20.0], Position;
-    /// Chamber (line-end) pressure `p_2` [Pa].
+    /// Chamber (line-end) pressure `p_2` \[Pa\].
     p_2 => "p_2", "bar", 1e5, [-10.0, 100.0], Pressure;
-    /// Engine speed `ω_e` [rad/s].
+    /// Engine speed `ω_e` \[rad/s\].
     omega_e => "omega_e", "100 rad/s", 100.0, [-20.0, 20.0], Speed;
-    /// Gearbox input-shaft speed `ω_g` [rad/s].
+    /// Gearbox input-shaft speed `ω_g` \[rad/s\].
     omega_g => "omega_g", "100 rad/s", 100.0, [-20.0, 20.0], Speed;
-    /// Coil current `i_c` [A] applied over the last period.
+    /// Coil current `i_c` \[A\] applied over the last period.
     i_c => "i_c", "A", 1.0, [-1.0, 5.0], Current;
 }
 
@@ -107,25 +107,25 @@ pub fn observation_signals(time_high: f64) -> Vec<Signal> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensorModel {
-    /// Standard deviation of white Gaussian noise on `x_c1` [m].
+    /// Standard deviation of white Gaussian noise on `x_c1` \[m\].
     pub position_noise: f64,
-    /// Standard deviation on `p_2` [Pa].
+    /// Standard deviation on `p_2` \[Pa\].
     pub pressure_noise: f64,
-    /// Standard deviation on `ω_e` and `ω_g` [rad/s].
+    /// Standard deviation on `ω_e` and `ω_g` \[rad/s\].
     pub speed_noise: f64,
-    /// Standard deviation on `i_c` [A].
+    /// Standard deviation on `i_c` \[A\].
     pub current_noise: f64,
-    /// Quantisation step of `x_c1` [m] (0 = none).
+    /// Quantisation step of `x_c1` \[m\] (0 = none).
     pub position_step: f64,
-    /// Quantisation step of `p_2` [Pa].
+    /// Quantisation step of `p_2` \[Pa\].
     pub pressure_step: f64,
-    /// Quantisation step of the speeds [rad/s].
+    /// Quantisation step of the speeds \[rad/s\].
     pub speed_step: f64,
-    /// Delay of the measurements [control periods].
+    /// Delay of the measurements \[control periods\].
     pub delay: usize,
 }
 
-/// Largest sensor delay [control periods].
+/// Largest sensor delay \[control periods\].
 pub const MAX_DELAY: usize = 1000;
 
 impl SensorModel {
