@@ -61,21 +61,15 @@ impl RewardWeights {
         }
     }
 
-    /// Adds the cost of one control period `dt` \[s\] to `cost`: `jerk` \[m/s³\] of the period,
-    /// `energy` \[J\] dissipated in it, `slipping` whether lock-up had not been reached before
-    /// it. (Accumulated in place, term by term: the order of the sums is part of the
-    /// bit-for-bit reproducibility of rewards.)
-    pub(crate) fn add_period_cost(
-        &self,
-        cost: &mut f64,
-        dt: f64,
-        jerk: f64,
-        energy: f64,
-        slipping: bool,
-    ) {
-        *cost += self.jerk * (jerk / JERK_SCALE).powi(2) * dt + self.energy * energy / ENERGY_SCALE;
-        if slipping {
-            *cost += self.time * dt;
+    /// Adds the cost of one control period to `cost` (accumulated in place, term by term:
+    /// the order of the sums is part of the bit-for-bit reproducibility of rewards). A new
+    /// term reads what it needs from [`Period`] and is added here.
+    pub(crate) fn add_period_cost(&self, cost: &mut f64, p: &Period<'_>) {
+        let energy = p.state.friction_loss - p.friction_loss_before;
+        *cost +=
+            self.jerk * (p.jerk / JERK_SCALE).powi(2) * p.dt + self.energy * energy / ENERGY_SCALE;
+        if p.slipping {
+            *cost += self.time * p.dt;
         }
     }
 
@@ -100,6 +94,21 @@ impl RewardWeights {
             reward
         }
     }
+}
+
+/// What the reward sees of one control period.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Period<'a> {
+    /// Control period [s].
+    pub dt: f64,
+    /// The plant at the end of the period.
+    pub state: &'a PlantState,
+    /// Friction energy at the start of the period [J].
+    pub friction_loss_before: f64,
+    /// Vehicle jerk of the period [m/s³].
+    pub jerk: f64,
+    /// Lock-up had not been reached before the period.
+    pub slipping: bool,
 }
 
 /// How an environment step ended, for its terminal reward terms.
@@ -185,12 +194,23 @@ mod tests {
     fn period_cost_adds_its_terms() {
         let w = RewardWeights::default();
         // 1 ms of slipping at 10 m/s³ dissipating 10 J.
+        let state = PlantState {
+            friction_loss: 15.0,
+            ..Default::default()
+        };
+        let period = |jerk, slipping| Period {
+            dt: 1e-3,
+            state: &state,
+            friction_loss_before: 5.0,
+            jerk,
+            slipping,
+        };
         let mut c = 0.0;
-        w.add_period_cost(&mut c, 1e-3, 10.0, 10.0, true);
+        w.add_period_cost(&mut c, &period(10.0, true));
         assert!((c - (0.11e-3 + 0.1 * 0.01 + 2e-3)).abs() < 1e-15);
-        let mut idle = 0.0;
-        w.add_period_cost(&mut idle, 1e-3, 0.0, 0.0, false);
-        assert_eq!(idle, 0.0);
+        let mut locked = 0.0;
+        w.add_period_cost(&mut locked, &period(0.0, false));
+        assert!((locked - 0.1 * 0.01).abs() < 1e-15);
     }
 
     #[test]

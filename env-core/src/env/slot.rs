@@ -5,7 +5,7 @@
 use super::action::ActionMap;
 use super::config::{AutoReset, EnvConfig};
 use super::outputs::{EpisodeSummary, StepRow};
-use super::reward::StepEnd;
+use super::reward::{Period, StepEnd};
 use super::sensors::{self, Sensors};
 use crate::controller::{ControlInput, Controller};
 use crate::metrics::{MetricsAccumulator, Sample};
@@ -157,10 +157,13 @@ impl Slot {
             st.last.jerk = jerk;
             c.reward.add_period_cost(
                 &mut cost,
-                dt,
-                jerk,
-                state.friction_loss - energy_before,
-                !locked_before,
+                &Period {
+                    dt,
+                    state,
+                    friction_loss_before: energy_before,
+                    jerk,
+                    slipping: !locked_before,
+                },
             );
             failure = c.limits.failure(state, finite);
             success = failure.is_none() && st.metrics.settled();
