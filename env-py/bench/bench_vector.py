@@ -61,8 +61,8 @@ def native_rate(n: int, steps: int, action: float, autoreset: str) -> float:
 
 def front_rate(env, step, n: int, steps: int, action: float) -> tuple[float, float]:
     """Rate of ``steps`` calls of ``step`` and the Python share of their time."""
-    timed = _Timed(env._native)
-    env._native = timed
+    timed = _Timed(env._batch)
+    env._batch = timed
     actions = np.full((n, 1), action, dtype=np.float32)
     start = time.perf_counter()
     for _ in range(steps):
