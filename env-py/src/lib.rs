@@ -53,23 +53,12 @@ fn simulate<'py>(
     control_period: f64,
     duration: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use env_core::params::InitialActuator;
     use env_core::profile::{simulate_open_loop, CurrentProfile};
     use env_core::{Error, PlantState};
     let mut params = config::parse_params(params_json, params_path.as_deref()).py_result(py)?;
     if let Some(name) = initial {
-        params.scenario.initial_actuator = match name {
-            "closed" => InitialActuator::Closed,
-            "open" => InitialActuator::Open,
-            "kiss_point" => InitialActuator::KissPoint,
-            other => {
-                return Err(BindError::from(Error::input(
-                    "initial",
-                    format!("`{other}`: must be `closed`, `open` or `kiss_point`"),
-                ))
-                .into_py_err(py))
-            }
-        };
+        params.scenario.initial_actuator =
+            env_core::names::parse_name("initial", name).py_result(py)?;
     }
     let profile = match (profile, profile_name, profile_csv) {
         (Some(points), None, None) => CurrentProfile::new(points),
@@ -83,6 +72,25 @@ fn simulate<'py>(
     }
     .py_result(py)?;
     let duration = duration.unwrap_or(profile.duration());
+    // Bounded before anything is allocated: the result holds one state per period.
+    const MAX_PERIODS: f64 = 1e6;
+    if !(control_period.is_finite() && control_period > 0.0) {
+        return Err(BindError::from(Error::input(
+            "control_period",
+            format!("{control_period} s: must be a finite number > 0"),
+        ))
+        .into_py_err(py));
+    }
+    if !(duration.is_finite() && duration >= 0.0) || duration / control_period > MAX_PERIODS {
+        return Err(BindError::from(Error::input(
+            "duration",
+            format!(
+                "{duration} s at a control period of {control_period} s: must be >= 0 and at \
+                 most {MAX_PERIODS:e} periods (the result holds one state per period)"
+            ),
+        ))
+        .into_py_err(py));
+    }
     let modes = params.line.modes;
     let states = detached(py, || {
         simulate_open_loop(params, &profile, control_period, duration)
