@@ -1,6 +1,6 @@
 # The two commands of the README: `make demo` (main job) and `make test` (every test).
-# Both install what they need: the Python venv in .venv (pip's cache lives outside the clone)
-# and the release build of the workspace.
+# Both install what they need: the Python venv in .venv (pip's cache lives outside the clone),
+# the release build of the workspace and the `clutch_env` package in the venv.
 
 PY      ?= python3
 VENV    := .venv
@@ -8,7 +8,7 @@ VPY     := $(VENV)/bin/python
 CARGO   ?= cargo
 OUT     := out
 
-.PHONY: demo test rust-test py-test build venv lint bench
+.PHONY: demo test rust-test py-test build venv install lint bench docs
 
 build:
 	$(CARGO) build --release --workspace --bins
@@ -21,13 +21,19 @@ $(VENV)/.stamp: tests/requirements.txt
 
 venv: $(VENV)/.stamp
 
-demo: build venv
+# The package is built from source by pip (maturin backend) on every run: never a stale build.
+install: venv
+	$(VPY) -m pip install --quiet ./env-py
+
+demo: build install
 	mkdir -p $(OUT)
 	./target/release/clutch-sim engage --controller backstepping --out $(OUT)/engagement.csv
 	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/engagement.csv $(OUT)/engagement.png
 	./target/release/clutch-sim open-loop --profile fig6 --out $(OUT)/open_loop.csv
 	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/open_loop.csv $(OUT)/open_loop.png
 	@echo "wrote $(OUT)/engagement.{csv,png} and $(OUT)/open_loop.{csv,png}"
+	@echo "--- the Gymnasium front ---"
+	$(VPY) -m clutch_env demo
 
 lint:
 	$(CARGO) fmt --all -- --check
@@ -37,12 +43,16 @@ lint:
 rust-test:
 	$(CARGO) test --release --workspace --all-targets
 
-# The package is built from source by pip (maturin backend) on every run: never a stale build.
-py-test: venv
-	$(VPY) -m pip install --quiet ./env-py
+py-test: install
 	$(VPY) -m pytest -q tests/python
 
-test: lint rust-test py-test
+# The package first, so that a failing check or Rust test never leaves .venv without it;
+# then the checks and tests in this order (one at a time, also under `make -j`).
+test:
+	$(MAKE) install
+	$(MAKE) lint
+	$(MAKE) rust-test
+	$(MAKE) py-test
 
 bench:
 	$(CARGO) bench -p env-core --bench step

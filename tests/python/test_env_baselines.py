@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.vec_env import VecMonitor
 
 import clutch_env
 from clutch_env.baselines import Backstepping, Pi, Ramp
@@ -12,7 +11,7 @@ from clutch_env.sb3 import ClutchVecEnv
 
 @pytest.mark.parametrize("policy", [Backstepping, Ramp, Pi])
 def test_evaluate_policy(policy):
-    env = VecMonitor(ClutchVecEnv(2, seed=0))
+    env = ClutchVecEnv(2, seed=0)  # its episode records are Monitor's: no VecMonitor
     mean, std = evaluate_policy(policy(env), env, n_eval_episodes=4, deterministic=True)
     assert np.isfinite(mean) and np.isfinite(std)
 

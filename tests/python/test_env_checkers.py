@@ -18,7 +18,7 @@ CASES = {
 
 @pytest.mark.parametrize("options", CASES.values(), ids=CASES.keys())
 def test_gymnasium_check_env_passes_without_warnings(options):
-    env = gym.make("ClutchEngagement-v0", **options)
+    env = gym.make("ClutchEngagementPaper-v0", **options)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         # Through the registered spec, so the render modes are checked too.
@@ -36,12 +36,12 @@ def test_sb3_check_env_passes_without_warnings(options):
 
 
 def test_registration():
-    spec = gym.spec("ClutchEngagement-v0")
+    spec = gym.spec("ClutchEngagementPaper-v0")
     assert spec.entry_point == "clutch_env.env:ClutchEnv"
     assert spec.vector_entry_point == "clutch_env.vector:ClutchVectorEnv"
     # The env truncates at its own time limit: no second cut by a TimeLimit wrapper.
     assert spec.max_episode_steps is None
-    vec = gym.make_vec("ClutchEngagement-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    vec = gym.make_vec("ClutchEngagementPaper-v0", num_envs=3, vectorization_mode="vector_entry_point")
     assert isinstance(vec.unwrapped, clutch_env.ClutchVectorEnv)
     assert vec.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     vec.close()

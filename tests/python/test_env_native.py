@@ -68,7 +68,7 @@ def test_native_batch_is_bit_identical_across_thread_counts():
 def test_sync_vectorization_mode_works_too():
     import gymnasium as gym
 
-    env = gym.make_vec("ClutchEngagement-v0", num_envs=2, vectorization_mode="sync")
+    env = gym.make_vec("ClutchEngagementPaper-v0", num_envs=2, vectorization_mode="sync")
     obs, _ = env.reset(seed=0)
     assert obs.shape == (2, 6)
     env.step(np.zeros((2, 1), np.float32))

@@ -15,7 +15,7 @@ FRONTS = {
     "env": lambda **kw: clutch_env.ClutchEnv(**kw),
     "vector": lambda **kw: clutch_env.ClutchVectorEnv(2, **kw),
     "sb3": lambda **kw: ClutchVecEnv(2, **kw),
-    "make": lambda **kw: gym.make("ClutchEngagement-v0", **kw),
+    "make": lambda **kw: gym.make("ClutchEngagementPaper-v0", **kw),
 }
 
 # (options, exception, text the message must contain: the option's name)

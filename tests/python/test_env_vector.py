@@ -108,7 +108,7 @@ def test_disabled_mode_refuses_to_step_a_finished_env(short_options):
 
 def test_spaces_and_metadata():
     env = gym.make_vec(
-        "ClutchEngagement-v0",
+        "ClutchEngagementPaper-v0",
         num_envs=5,
         vectorization_mode="vector_entry_point",
         autoreset_mode=AutoresetMode.SAME_STEP,

@@ -1,7 +1,8 @@
 """clutch_env: a fast, faithful RL environment for dry-clutch engagement.
 
-- ``gymnasium.make("ClutchEngagement-v0", **options)``: one env, :class:`ClutchEnv`;
-- ``gymnasium.make_vec("ClutchEngagement-v0", num_envs=N, vectorization_mode="vector_entry_point")``:
+- ``gymnasium.make("ClutchEngagement-v1", **options)``: one env, :class:`ClutchEnv`, with the
+  registered training defaults (:data:`TASKS`);
+- ``gymnasium.make_vec("ClutchEngagement-v1", num_envs=N, vectorization_mode="vector_entry_point")``:
   :class:`ClutchVectorEnv`, N envs stepped in one Rust call;
 - :class:`clutch_env.sb3.ClutchVecEnv`: the same batch as a stable-baselines3 ``VecEnv``;
 - :mod:`clutch_env.remote`: the same vector fronts over envs hosted by ``clutch-zenoh-server``;
@@ -42,6 +43,9 @@ __all__ = [
     "ClutchEnvError",
     "ClutchIOError",
     "ClutchVectorEnv",
+    "ENV_ID",
+    "PAPER_ENV_ID",
+    "TASKS",
     "InternalError",
     "InvalidInputError",
     "InvalidParamsError",
@@ -53,7 +57,32 @@ __all__ = [
     "simulate",
 ]
 
-ENV_ID = "ClutchEngagement-v0"
+#: The default task: what a first ``PPO("MlpPolicy", make_vec_env(ENV_ID))`` learns on.
+ENV_ID = "ClutchEngagement-v1"
+#: The paper-faithful task: the core's defaults (1 ms steps, direct current command, the
+#: nominal plant only).
+PAPER_ENV_ID = "ClutchEngagementPaper-v0"
+
+#: The registered tasks: Gymnasium id -> the options it sets over ``default_options()``.
+#:
+#: - ``ClutchEngagement-v1`` (default): an agent step of 5 ms (``action_repeat=5``, 300 steps
+#:   in the 1.5 s limit), the residual action (action 0 is the backstepping controller's
+#:   current, an action of 1 adds ``residual_scale`` = 0.375 A, so the Gaussian exploration of
+#:   a fresh policy, std 1, engages), plants drawn from the nominal ranges. Observations are
+#:   O(1) already (each entry is its SI value over its scale: mm, bar, 100 rad/s, A) and
+#:   returns lie in about [-13, 2] (-0.7 for the backstepping controller), so neither needs a
+#:   normaliser.
+#: - ``ClutchEngagementDirect-v1``: the same with the direct current command (harder: only
+#:   actions below about -0.4 let the clutch close).
+#: - ``ClutchEngagementPaper-v0``: the paper-faithful settings (the core's defaults).
+#: - ``ClutchEngagement-v0``: the former default id, the same task as ``ClutchEngagementPaper-v0``
+#:   (kept so that old code runs; Gymnasium notes that v1 exists).
+TASKS: dict[str, dict[str, Any]] = {
+    ENV_ID: {"action_mode": "residual", "action_repeat": 5, "randomization": "nominal"},
+    "ClutchEngagementDirect-v1": {"action_mode": "direct", "action_repeat": 5, "randomization": "nominal"},
+    PAPER_ENV_ID: {},
+    "ClutchEngagement-v0": {},
+}
 
 
 def default_options() -> dict[str, Any]:
@@ -68,10 +97,32 @@ def nominal_randomization() -> dict[str, Any]:
     return json.loads(_native.nominal_randomization_json())
 
 
-# The env counts its own time limit: no `max_episode_steps` (episodes would be cut twice).
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="clutch_env.env:ClutchEnv",
-        vector_entry_point="clutch_env.vector:ClutchVectorEnv",
-    )
+def _register() -> None:
+    # The env counts its own time limit: no `max_episode_steps` (episodes would be cut twice).
+    for env_id, kwargs in TASKS.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point="clutch_env.env:ClutchEnv",
+                vector_entry_point="clutch_env.vector:ClutchVectorEnv",
+                kwargs=json.loads(json.dumps(kwargs)),
+            )
+
+
+def _preload_in_forkserver() -> None:
+    """Makes the ids known in forkserver workers (SB3's ``SubprocVecEnv`` default, and
+    ``AsyncVectorEnv(context="forkserver")``): the server process imports this package
+    before it forks them, as it imports ``__main__``. Spawned workers import ``__main__``
+    only: a script that imports ``clutch_env`` registers the ids there too."""
+    try:
+        from multiprocessing import forkserver
+    except ImportError:  # platforms without fork
+        return
+    server = getattr(forkserver, "_forkserver", None)
+    modules = list(getattr(server, "_preload_modules", None) or ["__main__"])
+    if __name__ not in modules:
+        forkserver.set_forkserver_preload([*modules, __name__])
+
+
+_register()
+_preload_in_forkserver()

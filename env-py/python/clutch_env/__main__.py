@@ -1,24 +1,28 @@
-"""``python -m clutch_env {train,evaluate}``."""
+"""``python -m clutch_env {demo,train,evaluate}``."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
+
+#: The sub-commands: name -> (module, help).
+COMMANDS = {
+    "demo": ("demo", "one engagement through gymnasium.make with the backstepping policy"),
+    "train": ("train", "train a stable-baselines3 agent (needs the [train] extra)"),
+    "evaluate": ("evaluate", "compare policies on the held-out set"),
+}
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import evaluate, train
-
     parser = argparse.ArgumentParser(prog="python -m clutch_env")
     sub = parser.add_subparsers(dest="command", required=True)
-    train.add_arguments(sub.add_parser("train", help="train a stable-baselines3 agent"))
-    evaluate.add_arguments(sub.add_parser("evaluate", help="compare policies on the held-out set"))
+    for name, (module, text) in COMMANDS.items():
+        mod = importlib.import_module(f"clutch_env.{module}")
+        mod.add_arguments(sub.add_parser(name, help=text, formatter_class=argparse.ArgumentDefaultsHelpFormatter))
     args = parser.parse_args(argv)
-    if args.command == "train":
-        run = train.train(args)
-        print(f"trained {run['algo']} ({run['mode']}) for {run['total_timesteps']} steps in {run['wall_time_s']} s -> {args.out}")
-    else:
-        evaluate.main(args)
+    mod = importlib.import_module(f"clutch_env.{COMMANDS[args.command][0]}")
+    mod.main(args)
     return 0
 
 

@@ -57,6 +57,9 @@ OPTION_DOCS = {
     "the same step in SB3's, none in ``ClutchEnv``",
     "threads": "worker threads of a step (0 = one per core)",
     "action_repeat": "control periods per step, the action held over them",
+    "task": "the scenario: ``\"engagement\"`` (the paper's last phase of a gearshift), "
+    "``\"upshift\"``, ``\"downshift\"`` or ``\"launch\"``; naming it alone gives that "
+    "task's preset (parameters, time limit, stall limit)",
     "fixed_plants": "complete plants (``params`` dicts): env ``i`` always runs plant "
     "``i % len`` instead of a random draw (evaluation on a fixed set)",
 }
@@ -112,7 +115,8 @@ def options(defaults: Mapping[str, Any] = DEFAULTS) -> str:
     lines = []
     for name, value in defaults.items():
         shown = "see ``default_options()``" if name in _LARGE else f"default ``{_value(value)}``"
-        lines.append(f"- ``{name}`` ({shown}): {OPTION_DOCS[name]}")
+        text = OPTION_DOCS.get(name, "see ``env_core::EnvConfig`` (not described here yet)")
+        lines.append(f"- ``{name}`` ({shown}): {text}")
     return "\n".join(lines)
 
 

@@ -49,6 +49,7 @@ def step_row(info: dict[str, Any], i: int) -> dict[str, Any]:
 def summary_row(summary: dict[str, np.ndarray], i: int) -> dict[str, Any]:
     """The end-of-episode info of env ``i``: outcome, return, length and metrics."""
     out: dict[str, Any] = {key: bool(summary[key][i]) for key in _BOOL}
+    out["is_success"] = out["success"]  # the name stable-baselines3 and Gymnasium tools read
     out["failure"] = FAILURES[int(summary["failure"][i])]
     out["episode_length"] = int(summary["episode_length"][i])
     for key in _FLOAT:
@@ -122,6 +123,7 @@ def _add_step(infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray) -> 
 def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np.ndarray) -> None:
     for key in _BOOL:
         _put(infos, key, summary[key], mask, bool)
+    _put(infos, "is_success", summary["success"], mask, bool)
     failure = np.array(FAILURES, dtype=object)[summary["failure"]]
     _put(infos, "failure", failure, mask, str)
     _put(infos, "episode_length", summary["episode_length"], mask, int)

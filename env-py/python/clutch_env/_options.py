@@ -23,8 +23,19 @@ from . import _native
 #: Every option with its default (the fields of ``env_core::EnvConfig``).
 DEFAULTS: dict[str, Any] = json.loads(_native.default_config_json())
 
-#: Options that are not part of the native configuration.
-_FRONT_OPTIONS = ("render_mode", "autoreset_mode", "seed", "env_index")
+#: Where the arguments that some fronts take (and others do not) belong, for the error of a
+#: front that does not take them.
+_ELSEWHERE = {
+    "autoreset_mode": "it is an argument of the vector envs: ClutchVectorEnv(autoreset_mode=...) "
+    "and gym.make_vec(..., vectorization_mode=\"vector_entry_point\", autoreset_mode=...) take "
+    "it as a keyword, vectorization_mode=\"sync\"/\"async\" as "
+    "vector_kwargs={\"autoreset_mode\": ...}",
+    "seed": "seed episodes with reset(seed=...) (in every vectorisation mode); ClutchVecEnv "
+    "(SB3) also takes seed=",
+    "num_envs": "it is an argument of the vector envs (ClutchVectorEnv, ClutchVecEnv, gym.make_vec)",
+    "env_index": "it is an argument of ClutchEnv (a vector env numbers its envs itself)",
+    "render_mode": "this front does not render",
+}
 
 
 def jsonable(value: Any, path: str) -> Any:
@@ -58,21 +69,21 @@ def jsonable(value: Any, path: str) -> Any:
     )
 
 
-def build(options: Mapping[str, Any], *, where: str) -> tuple[dict[str, Any], str | None]:
+def build(
+    options: Mapping[str, Any], *, where: str, arguments: tuple[str, ...] = ()
+) -> tuple[dict[str, Any], str | None]:
     """The native configuration (JSON data) and the parameter file path of keyword options.
 
     ``params`` may be a dict (any subset of the parameter fields) or a path to a ``.toml`` /
     ``.json`` file; ``randomization`` may be a dict of ranges or ``"nominal"`` (the documented
-    ranges of ``env_core::Randomization::nominal``).
+    ranges of ``env_core::Randomization::nominal``). ``arguments``: the front's own keyword
+    arguments, listed beside the options in the error about an unknown name.
     """
     config: dict[str, Any] = {}
     params_path = None
     for name, value in options.items():
         if name not in DEFAULTS:
-            known = ", ".join(sorted({*DEFAULTS, *_FRONT_OPTIONS} - {"autoreset"}))
-            raise _native.InvalidTypeError(
-                f"{where}() got an unknown option `{name}` (options: {known})"
-            )
+            raise unknown_option(name, where, arguments)
         if name == "params" and isinstance(value, (str, os.PathLike)):
             params_path = os.fspath(value)
             continue
@@ -92,6 +103,29 @@ def build(options: Mapping[str, Any], *, where: str) -> tuple[dict[str, Any], st
     return config, params_path
 
 
+def unknown_option(name: str, where: str, arguments: tuple[str, ...] = ()) -> Exception:
+    """The ``InvalidTypeError`` of an unknown keyword ``name`` of front ``where``: where the
+    name belongs if another front takes it, and the names ``where`` takes (never ``name``)."""
+    valid = sorted(({*DEFAULTS, *arguments} - {"autoreset"}) - {name})
+    hint = f": {_ELSEWHERE[name]}" if name in _ELSEWHERE else ""
+    e = _native.InvalidTypeError(
+        f"{where}() got an unknown option `{name}`{hint} (its options: {', '.join(valid)})"
+    )
+    e.field = name
+    return e
+
+
+def front_arguments(init: Any) -> tuple[str, ...]:
+    """The named keyword arguments of a front's ``__init__`` (those beside its options)."""
+    import inspect
+
+    return tuple(
+        p.name
+        for p in list(inspect.signature(init).parameters.values())[1:]
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    )
+
+
 def native_config(
     options: Mapping[str, Any],
     *,
@@ -99,13 +133,14 @@ def native_config(
     autoreset: str,
     why: str,
     defaults: Mapping[str, Any] | None = None,
+    arguments: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], str | None]:
     """The configuration of a front: its keyword ``options`` over the front's ``defaults``,
     with the ``autoreset`` rule the front implements (``why`` says how to choose it: the
     error when ``options`` try to set it)."""
     if "autoreset" in options:
         raise invalid_input("autoreset", why)
-    config, params_path = build({**(defaults or {}), **options}, where=where)
+    config, params_path = build({**(defaults or {}), **options}, where=where, arguments=arguments)
     config["autoreset"] = autoreset
     return config, params_path
 

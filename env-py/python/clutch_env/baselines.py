@@ -6,7 +6,10 @@ parameters and reset at each episode start. They need an env with ``action_mode=
 (the residual mode has its baseline built in: its zero action *is* the baseline). With
 ``observation="sensors"`` (default) a controller sees what the env measures, noise and delay
 included, and estimates the bearing velocity; with ``"full"`` it also uses the true state, as
-the residual mode's baseline does. Observations must be the env's own (no normalisation).
+the residual mode's baseline does. Observations must be the env's own: a policy built on an
+env wrapped in an observation normaliser (SB3's ``VecNormalize``, Gymnasium's
+``NormalizeObservation``) or any other wrapper that changes observations raises
+``InvalidInputError`` (a controller fed normalised signals returns nonsense, silently).
 """
 
 from __future__ import annotations
@@ -19,8 +22,42 @@ import numpy as np
 from . import _native, _options
 
 
+def _changes_observations(wrapper: Any) -> bool:
+    """Whether ``wrapper`` (one layer, Gymnasium or SB3) hands on other observations than
+    those of the env it wraps."""
+    import gymnasium as gym
+
+    if isinstance(wrapper, (gym.ObservationWrapper, gym.vector.VectorObservationWrapper)):
+        return True
+    try:
+        from stable_baselines3.common.vec_env import VecNormalize
+    except ImportError:  # pragma: no cover - SB3 is optional
+        return False
+    if isinstance(wrapper, VecNormalize):
+        return bool(wrapper.norm_obs)
+    return False
+
+
+def check_observations(env: Any) -> None:
+    """Raises ``InvalidInputError`` if a wrapper of ``env`` normalises or otherwise changes
+    the observations (walks Gymnasium ``.env`` and SB3 ``.venv`` chains)."""
+    layer, seen = env, 0
+    while layer is not None and seen < 100:
+        if _changes_observations(layer):
+            raise _options.invalid_input(
+                "env",
+                f"{type(layer).__name__} changes the observations the baseline controllers read "
+                "(they need the env's own signals in SI-derived units): build the policy on the "
+                "unnormalised env and evaluate it there (for a VecNormalize, its .venv, or "
+                "VecNormalize(..., norm_obs=False))",
+            )
+        attrs = getattr(layer, "__dict__", {})
+        layer, seen = attrs.get("venv") or attrs.get("env"), seen + 1
+
+
 def _config_json(env: Any) -> str:
     """The resolved configuration of a clutch_env env, through wrappers."""
+    check_observations(env)
     for candidate in (env, getattr(env, "unwrapped", None)):
         batch = getattr(candidate, "_batch", None)  # native or remote (``_spec.Batch``)
         if batch is not None and hasattr(batch, "config_json"):

@@ -9,12 +9,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from . import _docs, _infos, _native, _options
+from ._pickle import NativeFront
 from ._seeding import Seeding
 from ._spec import Spec
 from .render import RENDER_FPS, RENDER_MODES, BatchRender
 
 
-class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
+class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
     __doc__ = f"""Closing a dry clutch after a gearshift, with an electrohydraulic actuator.
 
     ## Description
@@ -58,7 +59,8 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
       ``limits.max_pressure``, or a non-finite state.
     - Truncation: at ``time_limit`` (the env counts it: register no ``max_episode_steps``).
 
-    The final step's ``info`` holds ``success``, ``failure`` (one of {_docs.failures()}),
+    The final step's ``info`` holds ``success`` (and ``is_success``, the same flag under the
+    name stable-baselines3 reads for ``rollout/success_rate`` and ``EvalCallback``), ``failure`` (one of {_docs.failures()}),
     ``episode_return``, ``episode_length`` and the engagement metrics (``locked``, ``engagement_time``, ``dissipated_energy`` [J],
     ``peak_jerk``, ``rms_jerk`` [m/s³], ``shuffle`` [%], ``lurch`` [m/s²],
     ``min_engine_speed`` [rad/s], ``clamp_load_rms_error`` [N], ``duration`` [s]; those that do
@@ -67,7 +69,10 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
     ``n_cd`` [N], when it has one).
 
     ## Arguments
-    ``gymnasium.make("ClutchEngagement-v0", render_mode=None, env_index=0, **options)``.
+    ``gymnasium.make("ClutchEngagement-v1", render_mode=None, env_index=0, **options)``; the
+    registered ids set some options (``clutch_env.TASKS``): ``ClutchEngagement-v1`` trains
+    with stock stable-baselines3 settings (5 ms agent steps, residual action, randomised
+    plants), ``ClutchEngagementPaper-v0`` is the paper-faithful task (the defaults below).
     ``env_index`` selects the random stream: env ``k`` of a ``ClutchVectorEnv`` reset with
     seed ``s`` equals a ``ClutchEnv(env_index=k)`` reset with seed ``s``. The options are the
     fields of ``env_core::EnvConfig``, listed by ``clutch_env.default_options()``; nested ones
@@ -78,7 +83,12 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
 {_docs.section(_docs.options())}
 
     ## Version History
-    - v0: initial version.
+    - ``ClutchEngagement-v1``: the default task: ``action_repeat=5``,
+      ``action_mode="residual"``, ``randomization="nominal"``; ``is_success`` in the final
+      info. ``ClutchEngagementDirect-v1``: the same in direct mode.
+    - ``ClutchEngagementPaper-v0``: the core's defaults (1 ms steps, direct mode, nominal plant),
+      as ``ClutchEngagement-v0`` was.
+    - ``ClutchEngagement-v0``: initial version (still registered: the paper-faithful task).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
@@ -94,6 +104,7 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
             autoreset=_options.AUTORESET_OPTIONS[AutoresetMode.DISABLED],
             why="a single env does not reset itself (use ClutchVectorEnv)",
             defaults={"threads": 1},
+            arguments=_options.front_arguments(type(self).__init__),
         )
         spec = Spec.of(self._batch)
         #: The resolved options (every field, defaults included).
@@ -153,7 +164,7 @@ class ClutchEnv(gym.Env[np.ndarray, np.ndarray]):
                 "render() called without a render_mode: pass render_mode='rgb_array' or 'human'"
             )
             return None
-        return self._render.draw(0, title="ClutchEngagement-v0")
+        return self._render.draw(0, title=self.spec.id if self.spec is not None else "ClutchEngagement")
 
     def close(self) -> None:
         """Closes the render window, if any."""

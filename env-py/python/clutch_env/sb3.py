@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from . import _infos, _options
+from ._pickle import NativeFront
 from ._seeding import Seeding, check_seed
 from ._spec import Batch, Spec
 from .render import RENDER_FPS, RENDER_MODES, BatchRender
@@ -50,7 +51,8 @@ class BatchVecEnv(VecEnv):
     def _front(cls) -> dict[str, Any]:
         """The front arguments of ``_options.native_config``."""
         return {"where": cls.__name__, "autoreset": SB3_AUTORESET,
-                "why": f"{cls.__name__} resets in the same step (SB3)"}
+                "why": f"{cls.__name__} resets in the same step (SB3)",
+                "arguments": _options.front_arguments(cls.__init__)}
 
     def _start(self, batch: Batch, seed: Any, metadata: dict[str, Any]) -> None:
         """Called by ``__init__`` once ``render_mode`` is set."""
@@ -170,11 +172,15 @@ class BatchVecEnv(VecEnv):
         return [(obs[i], {}) for i in idx]
 
     def env_is_wrapped(self, wrapper_class: type[Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        """No env is wrapped: the batch is one object."""
-        return [False for _ in self._get_indices(indices)]
+        """Whether the envs are wrapped in ``wrapper_class``: only ``Monitor`` (and its bases),
+        whose ``episode`` records and ``is_success`` the batch writes itself, so that
+        ``evaluate_policy`` and ``EvalCallback`` read them without a warning."""
+        from stable_baselines3.common.monitor import Monitor
+
+        return [wrapper_class is Monitor for _ in self._get_indices(indices)]
 
 
-class ClutchVecEnv(BatchVecEnv):
+class ClutchVecEnv(NativeFront, BatchVecEnv):
     """``num_envs`` engagement environments (see ``clutch_env.ClutchEnv``) for SB3 algorithms.
 
     ``ClutchVecEnv(num_envs, seed=None, render_mode=None, **options)`` with the options of
@@ -182,8 +188,10 @@ class ClutchVecEnv(BatchVecEnv):
     observation is the new episode's first; ``infos[i]`` of an ended env holds
     ``terminal_observation``, ``TimeLimit.truncated`` (truncated and not terminated),
     ``episode`` = ``{"r": return, "l": length, "t": seconds since construction}`` (as
-    ``Monitor``/``VecMonitor`` write it) and the episode summary of ``ClutchEnv``; other infos
-    are empty. ``seed(s)`` gives env ``i`` the seed ``s + i`` at the next reset (SB3's rule),
+    ``Monitor``/``VecMonitor`` write it), ``is_success`` and the episode summary of ``ClutchEnv``;
+    other infos are empty. ``env_is_wrapped(Monitor)`` is true (the records are Monitor's),
+    so SB3's ``evaluate_policy`` uses them without warning. Copies (``pickle``,
+    ``copy.deepcopy``) are rebuilt from the resolved options. ``seed(s)`` gives env ``i`` the seed ``s + i`` at the next reset (SB3's rule),
     applied to the stream ``(s + i, i)``, so ``ClutchVecEnv`` equals a ``DummyVecEnv`` over
     ``ClutchEnv(env_index=i)``.
 

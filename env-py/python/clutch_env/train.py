@@ -20,14 +20,14 @@ import time
 from importlib import resources
 from typing import Any
 
-import yaml
-
 ALGOS = ("ppo", "sac")
 MODES = ("residual", "direct")
 
 
 def load_hyperparams(algo: str, mode: str, path: str | None = None) -> dict[str, Any]:
     """The hyperparameters of ``algo`` in ``mode`` from ``path`` or the shipped file."""
+    import yaml
+
     if path is None:
         text = resources.files("clutch_env").joinpath(f"hyperparams/{algo}.yml").read_text()
         where = f"clutch_env/hyperparams/{algo}.yml"
@@ -57,7 +57,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     hp = load_hyperparams(args.algo, args.mode, args.hyperparams)
     env_options = dict(hp.pop("env_options", {}))
@@ -72,7 +72,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(args.out, exist_ok=True)
-    venv = VecMonitor(make_vec_env(n_envs, args.seed, env_options, args.remote))
+    # The batch writes Monitor's episode records itself (no VecMonitor).
+    venv = make_vec_env(n_envs, args.seed, env_options, args.remote)
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
     algo_cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[args.algo]
@@ -109,6 +110,11 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         json.dump(run, f, indent=2)
     venv.close()
     return run
+
+
+def main(args: argparse.Namespace) -> None:
+    run = train(args)
+    print(f"trained {run['algo']} ({run['mode']}) for {run['total_timesteps']} steps in {run['wall_time_s']} s -> {args.out}")
 
 
 def WallClockLimit(seconds: float):

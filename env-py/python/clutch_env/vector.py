@@ -12,6 +12,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _infos, _options
 from ._options import AUTORESET_OPTIONS, parse_autoreset_mode
+from ._pickle import NativeFront
 from ._seeding import SEED_LISTS, Seeding, reset_mask
 from ._spec import Batch, Spec
 from .render import RENDER_FPS, RENDER_MODES, BatchRender
@@ -30,7 +31,8 @@ class BatchVectorEnv(VectorEnv):
     def _front(cls, mode: AutoresetMode) -> dict[str, Any]:
         """The front arguments of ``_options.native_config`` for autoreset ``mode``."""
         return {"where": cls.__name__, "autoreset": AUTORESET_OPTIONS[mode],
-                "why": "use autoreset_mode=AutoresetMode...."}
+                "why": "use autoreset_mode=AutoresetMode....",
+                "arguments": _options.front_arguments(cls.__init__)}
 
     def _start(self, batch: Batch, mode: AutoresetMode) -> None:
         spec = Spec.of(batch)
@@ -85,10 +87,10 @@ class BatchVectorEnv(VectorEnv):
         envs whose new episode started in it)."""
 
 
-class ClutchVectorEnv(BatchVectorEnv):
+class ClutchVectorEnv(NativeFront, BatchVectorEnv):
     """``num_envs`` engagement environments (see ``ClutchEnv``) stepped in one Rust call.
 
-    ``gymnasium.make_vec("ClutchEngagement-v0", num_envs=N,
+    ``gymnasium.make_vec("ClutchEngagement-v1", num_envs=N,
     vectorization_mode="vector_entry_point", **options)``; the options are ``ClutchEnv``'s,
     plus ``autoreset_mode`` (``AutoresetMode.NEXT_STEP`` by default, ``SAME_STEP``,
     ``DISABLED``), declared in ``metadata["autoreset_mode"]``. The step releases the GIL while
@@ -105,6 +107,9 @@ class ClutchVectorEnv(BatchVectorEnv):
     of different seeds never coincide, unlike ``s + i``); ``reset(seed=[s_0, ..., s_N-1])``
     restarts env ``i`` from ``(s_i, i)``. Env ``i`` thus equals ``ClutchEnv(env_index=i)``
     reset with the same seed.
+
+    Copies (``pickle``, ``copy.deepcopy``) are rebuilt from the resolved options (see
+    ``clutch_env._pickle``).
     """
 
     metadata = {
