@@ -1,4 +1,4 @@
-"""``python -m clutch_env {demo,train,evaluate}``."""
+"""``python -m clutch_env {demo,train,evaluate,fit}``."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ COMMANDS = {
     "demo": ("demo", "one engagement through gymnasium.make with the backstepping policy"),
     "train": ("train", "train a stable-baselines3 agent (needs the [train] extra)"),
     "evaluate": ("evaluate", "compare policies on the held-out set"),
+    "fit": ("fit", "fit the plant's parameters to a measured trace (CMA-ES; needs the [fit] extra)"),
 }
 
 
