@@ -1,5 +1,6 @@
 """Training and evaluation commands (issue: training and benchmark), on a tiny budget."""
 
+import argparse
 import csv
 import json
 import os
@@ -7,6 +8,7 @@ import os
 import numpy as np
 import pytest
 
+import clutch_env
 from clutch_env import __main__ as cli
 from clutch_env import evaluate, train
 
@@ -66,3 +68,57 @@ def test_composite_cost_by_hand():
     assert evaluate.composite_cost(ep) == pytest.approx(4.0)
     assert np.isnan(evaluate.composite_cost({**ep, "success": False}))
     assert os.path.basename(evaluate.__file__) == "evaluate.py"
+
+
+def test_help_shows_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: ppo)" in text and "(default: residual)" in text and "(default: 250000)" in text
+    assert "runs/<algo>_<mode>" in text and "--resume" in text
+
+
+def test_default_run_directory_per_algorithm_and_mode():
+    args = argparse.Namespace(out=None, algo="sac", mode="direct")
+    assert train.run_dir(args) == os.path.join("runs", "sac_direct")
+    args.out = "elsewhere"
+    assert train.run_dir(args) == "elsewhere"
+
+
+def test_run_json_versions_resume_and_tensorboard_metrics(tmp_path):
+    out = tmp_path / "run"
+    base = ["train", "--algo", "ppo", "--mode", "residual", "--n-envs", "4", "--out", str(out),
+            "--no-progress-bar", "--checkpoint-every", "512",
+            "--env-options", json.dumps({"time_limit": 0.8, "lock": {"hold_time": 0.01, "settle_time": 0.02}})]
+    cli.main(base + ["--total-steps", "1024"])
+    run = json.loads((out / "run.json").read_text())
+    assert run["versions"]["clutch_env"] == clutch_env.__version__
+    assert run["versions"]["stable-baselines3"] and run["versions"]["torch"]
+    assert run["git_commit"] is None or len(run["git_commit"].split("+")[0]) == 40
+    assert run["resumed_from"] is None
+    cli.main(base + ["--total-steps", "2048", "--resume"])
+    resumed = json.loads((out / "run.json").read_text())
+    assert resumed["resumed_from"]["timesteps"] == run["total_timesteps"]
+    assert resumed["total_timesteps"] >= 2048
+    # TensorBoard: SB3's success rate and every engagement metric of the ended episodes.
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for root, _, files in os.walk(out / "tb"):
+        for f in files:
+            if f.startswith("events"):
+                acc = EventAccumulator(os.path.join(root, f))
+                acc.Reload()
+                tags |= set(acc.Tags()["scalars"])
+    assert "rollout/success_rate" in tags and "engagement/success_rate" in tags
+    for key in ("engagement_time", "dissipated_energy", "rms_jerk", "min_engine_speed"):
+        assert f"engagement/{key}" in tags, key
+
+
+def test_train_extra_brings_what_the_cli_imports():
+    tomllib = pytest.importorskip("tomllib")
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with open(os.path.join(root, "env-py", "pyproject.toml"), "rb") as f:
+        extra = tomllib.load(f)["project"]["optional-dependencies"]["train"]
+    names = {e.split(">")[0].split("=")[0].split("[")[0].strip().lower() for e in extra}
+    assert {"stable-baselines3", "pyyaml", "tensorboard", "tqdm", "rich"} <= names

@@ -1,0 +1,91 @@
+"""Stock stable-baselines3 PPO on the registered tasks: what a first attempt learns.
+
+``PPO("MlpPolicy", make_vec_env(task, n_envs))`` with every hyperparameter at SB3's default
+(no normaliser, no tuned exploration), trained for a fixed step budget, then evaluated
+deterministically on ``--eval-episodes`` episodes with held-out seeds: success rate, mean
+return and the composite engagement cost ``J`` of ``python -m clutch_env evaluate``
+(``t_eng/0.5 s + E/10 kJ + j_rms/30 m/s³ + shuffle/2 %``, successful episodes), beside the
+zero action on the same episodes (for the residual tasks: the backstepping controller).
+A benchmark, not a test (BENCHMARKS.md records its output):
+
+    python env-py/bench/stock_sb3.py                          # the default task, 300k steps
+    python env-py/bench/stock_sb3.py --all --steps 300000     # every registered task
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+import stable_baselines3 as sb3
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+
+import clutch_env
+from clutch_env.evaluate import composite_cost
+
+
+def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
+    """``act(obs) -> action`` over ``episodes`` episodes of ``env_id`` (seeds from ``seed``)."""
+    env = gym.make(env_id)
+    succ, costs, returns = [], [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            if terminated or truncated:
+                break
+        succ.append(info["is_success"])
+        returns.append(info["episode_return"])
+        if info["is_success"]:
+            costs.append(composite_cost({
+                "success": True,
+                "engagement_time": info["engagement_time"],
+                "dissipated_energy_kj": info["dissipated_energy"] / 1e3,
+                "rms_jerk": info["rms_jerk"],
+                "shuffle": info.get("shuffle", math.nan),
+            }))
+    env.close()
+    return {"success_rate": float(np.mean(succ)), "mean_return": float(np.mean(returns)),
+            "mean_cost": float(np.nanmean(costs)) if costs else math.nan}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--env-id", default=clutch_env.ENV_ID, help="registered task")
+    p.add_argument("--all", action="store_true", help="every training task of clutch_env.TASKS")
+    p.add_argument("--steps", type=int, default=300_000, help="training budget (env steps)")
+    p.add_argument("--n-envs", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--eval-episodes", type=int, default=100)
+    p.add_argument("--torch-threads", type=int, default=1)
+    args = p.parse_args()
+    torch.set_num_threads(args.torch_threads)
+    ids = [i for i in clutch_env.TASKS if i.endswith("-v1")] if args.all else [args.env_id]
+    print(f"clutch_env {clutch_env.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}, "
+          f"Python {platform.python_version()}, {platform.machine()}; PPO('MlpPolicy') with SB3 defaults, "
+          f"n_envs {args.n_envs}, seed {args.seed}, {args.steps} steps; evaluation: "
+          f"{args.eval_episodes} deterministic episodes, seeds 10000+")
+    for env_id in ids:
+        venv = make_vec_env(env_id, n_envs=args.n_envs, seed=args.seed)
+        model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0)
+        start = time.time()
+        model.learn(total_timesteps=args.steps)
+        wall = time.time() - start
+        learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000)
+        zero = evaluate(lambda o: np.zeros(1, np.float32), env_id, args.eval_episodes, 10_000)
+        print(f"{env_id}: trained {model.num_timesteps} steps in {wall:.0f} s")
+        for name, r in (("stock PPO", learnt), ("zero action", zero)):
+            print(f"  {name:11s}: success {100 * r['success_rate']:.1f} %, mean return {r['mean_return']:.3f}, "
+                  f"mean cost J {r['mean_cost']:.3f}")
+        venv.close()
+
+
+if __name__ == "__main__":
+    main()
