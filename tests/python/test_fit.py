@@ -132,3 +132,15 @@ def test_command_line_exit_codes(tmp_path):
         cfit.fit(trace, free=["solenoid.force_constant"])
     with pytest.raises(ValueError, match="not a parameter"):
         cfit.fit(trace, free=["solenoid.force_constant", "valve.nonsense"])
+
+
+def test_the_tutorial_runs():
+    """docs/fit_your_clutch.md: its Python example runs as written."""
+    import pathlib
+    import re
+
+    page = pathlib.Path(__file__).resolve().parents[2] / "docs" / "fit_your_clutch.md"
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), re.S)
+    assert blocks
+    for code in blocks:
+        exec(compile(code, str(page), "exec"), {})
