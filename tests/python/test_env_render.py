@@ -54,3 +54,40 @@ def test_render_without_mode_warns():
         warnings.simplefilter("always")
         assert env.render() is None
     assert caught
+
+
+def test_frames_are_fast_and_render_fps_is_simulated_time():
+    """A frame of a long episode costs at most 20 ms (only the lines are redrawn), and a
+    video of one frame per step plays at the simulation's speed."""
+    import time
+
+    env = clutch_env.ClutchEnv(render_mode="rgb_array", action_mode="residual")
+    assert env.metadata["render_fps"] == 1000  # 1 ms steps
+    env.reset(seed=0)
+    frames, costs = [], []
+    for _ in range(600):
+        env.step([0.0])
+        t0 = time.perf_counter()
+        frames.append(env.render())
+        costs.append(time.perf_counter() - t0)
+    assert frames[-1].shape == frames[0].shape and not np.array_equal(frames[-1], frames[100])
+    # Median: robust to a loaded machine; the first frames draw the background.
+    assert np.median(costs[10:]) < 0.020, np.median(costs[10:])
+    env.close()
+    assert clutch_env.ClutchEnv(action_repeat=5).metadata["render_fps"] == 200
+    assert clutch_env.ClutchVectorEnv(2, action_repeat=4).metadata["render_fps"] == 250
+    assert ClutchVecEnv(2, action_repeat=10).metadata["render_fps"] == 100
+
+
+def test_record_video_of_an_engagement(tmp_path):
+    import gymnasium as gym
+    import pytest
+
+    pytest.importorskip("moviepy")
+    env = gym.wrappers.RecordVideo(gym.make(clutch_env.ENV_ID, render_mode="rgb_array"),
+                                   str(tmp_path), episode_trigger=lambda k: k == 0)
+    env.reset(seed=0)
+    for _ in range(50):
+        env.step(np.zeros(1, np.float32))
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))

@@ -12,7 +12,7 @@ from . import _docs, _infos, _native, _options
 from ._pickle import NativeFront
 from ._seeding import Seeding
 from ._spec import Spec
-from .render import RENDER_FPS, RENDER_MODES, BatchRender
+from .render import HUMAN_FPS, RENDER_FPS, RENDER_MODES, BatchRender, render_fps
 
 
 class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
@@ -117,7 +117,9 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
         self._seeding = Seeding(1)
         self._needs_reset = True
         self._render = BatchRender(self.render_mode, self._batch) if self.render_mode else None
-        self._render_every = max(1, round(1.0 / (RENDER_FPS * self.config["control_period"])))
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(
+            self.config["control_period"], self.config["action_repeat"])}
+        self._render_every = max(1, round(self.metadata["render_fps"] / HUMAN_FPS))
         self._steps = 0
 
     def reset(

@@ -2,7 +2,9 @@
 bearing and plate travel, engine and disc speeds (and the coil current), over the episode so far.
 
 ``rgb_array`` draws off-screen (matplotlib's Agg canvas, no global backend change) and returns
-an ``(H, W, 3)`` uint8 image; ``human`` keeps a pyplot window and redraws it.
+an ``(H, W, 3)`` uint8 image; ``human`` keeps a pyplot window and redraws it. Only the lines are
+redrawn per frame (blitting over a kept background), and ``metadata["render_fps"]`` is one
+frame per env step of simulated time, so a ``RecordVideo`` plays at the simulation's speed.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ SIGNALS = ("t", "i_c", "x_c1", "x_c2", "n_c", "omega_e", "omega_c2")
 #: Render modes of every front end.
 RENDER_MODES = ["human", "rgb_array"]
 
-#: Frames per second of simulated time in human mode (and ``metadata["render_fps"]``).
-RENDER_FPS = 20
+#: ``metadata["render_fps"]`` of the class (the paper task's 1 ms step); each instance
+#: declares its own, :func:`render_fps` of its control period and action repeat.
+RENDER_FPS = 1000
 
 
 class EpisodeRecorder:
@@ -54,39 +57,43 @@ class EpisodeRecorder:
         return {name: data[k] for k, name in enumerate((*SIGNALS, "n_cd"))}
 
 
-def _draw(fig: Any, traj: dict[str, np.ndarray], title: str) -> None:
-    fig.clear()
-    ax = fig.subplots(4, 1, sharex=True)
-    t = traj["t"]
-    ax[0].plot(t, traj["n_c"] / 1e3, label="$n_c$")
-    if np.isfinite(traj["n_cd"]).any():
-        ax[0].plot(t, traj["n_cd"] / 1e3, "--", label="$n_{cd}$ desired")
-    ax[0].set_ylabel("clamp load [kN]")
-    ax[1].plot(t, traj["x_c1"] * 1e3, label="$x_{c1}$ bearing")
-    ax[1].plot(t, traj["x_c2"] * 1e3, label="$x_{c2}$ plate")
-    ax[1].set_ylabel("travel [mm]")
-    ax[2].plot(t, traj["omega_e"], label=r"$\omega_e$ engine")
-    ax[2].plot(t, traj["omega_c2"], label=r"$\omega_{c2}$ disc")
-    ax[2].set_ylabel("speed [rad/s]")
-    ax[3].plot(t, traj["i_c"], label="$i_c$")
-    ax[3].set_ylabel("current [A]")
-    ax[3].set_xlabel("t [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        if a.get_lines():
-            a.legend(loc="best", fontsize=7)
-    if title:
-        ax[0].set_title(title, fontsize=9)
-    fig.tight_layout()
+#: The panels: (y label, [(signal, SI-to-shown scale, style, label)]).
+PANELS = (
+    ("clamp load [kN]", [("n_c", 1e-3, "-", "$n_c$"), ("n_cd", 1e-3, "--", "$n_{cd}$ desired")]),
+    ("travel [mm]", [("x_c1", 1e3, "-", "$x_{c1}$ bearing"), ("x_c2", 1e3, "-", "$x_{c2}$ plate")]),
+    ("speed [rad/s]", [("omega_e", 1.0, "-", r"$\omega_e$ engine"), ("omega_c2", 1.0, "-", r"$\omega_{c2}$ disc")]),
+    ("current [A]", [("i_c", 1.0, "-", "$i_c$")]),
+)
+
+#: Frames per second of simulated time in human mode when a step is shorter (a window
+#: cannot show 1000 frames a second); ``rgb_array`` renders every step it is asked for.
+HUMAN_FPS = 30
+
+
+def render_fps(control_period: float, action_repeat: int) -> int:
+    """``metadata["render_fps"]``: one frame per env step in simulated time, so that a video
+    of one frame per step (``RecordVideo``) plays at the speed of the simulation."""
+    return max(1, round(1.0 / (control_period * max(1, action_repeat))))
 
 
 class Renderer:
-    """Draws trajectories in one of :data:`RENDER_MODES`."""
+    """Draws trajectories in one of :data:`RENDER_MODES`, fast enough for video.
 
-    def __init__(self, render_mode: str, size: tuple[float, float] = (6.4, 7.2), dpi: int = 80):
+    The figure (axes, labels, grid, legends, title) is drawn once and kept as a background;
+    a frame restores it and draws only the lines (Agg blitting), about 5 ms on a laptop
+    core. The background is redrawn only when an axis range must grow or the title changes.
+    ``x_max``: the end of the time axis (the episode's time limit).
+    """
+
+    def __init__(self, render_mode: str, size: tuple[float, float] = (6.4, 7.2), dpi: int = 80,
+                 x_max: float = 1.5):
         self.render_mode = render_mode
-        self._size, self._dpi = size, dpi
+        self._size, self._dpi, self._x_max = size, dpi, x_max
         self._fig: Any = None
+        self._axes: list[Any] = []
+        self._lines: list[list[Any]] = []
+        self._background: Any = None
+        self._title: str | None = None
 
     def _figure(self) -> Any:
         if self._fig is None:
@@ -100,20 +107,63 @@ class Renderer:
 
                 self._fig = Figure(figsize=self._size, dpi=self._dpi)
                 FigureCanvasAgg(self._fig)
+            self._axes = list(self._fig.subplots(len(PANELS), 1, sharex=True))
+            for ax, (ylabel, signals) in zip(self._axes, PANELS):
+                ax.set_ylabel(ylabel)
+                ax.grid(True, alpha=0.3)
+                ax.set_xlim(0.0, self._x_max)
+                ax.set_ylim(0.0, 1.0)
+                self._lines.append([ax.plot([], [], style, label=label, animated=True)[0]
+                                    for _, _, style, label in signals])
+                ax.legend(loc="upper right", fontsize=7)
+            self._axes[-1].set_xlabel("t [s]")
+            self._fig.tight_layout()
         return self._fig
+
+    def _fit(self, traj: dict[str, np.ndarray]) -> bool:
+        """Sets the lines' data; grows an axis range that the data leave (True: the
+        background must be redrawn)."""
+        grew = False
+        for ax, lines, (_, signals) in zip(self._axes, self._lines, PANELS):
+            lo, hi = ax.get_ylim()
+            for line, (name, scale, _, _) in zip(lines, signals):
+                y = traj[name] * scale
+                line.set_data(traj["t"], y)
+                finite = y[np.isfinite(y)]
+                if finite.size and (finite.min() < lo or finite.max() > hi):
+                    lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
+                    grew = True
+            if grew:
+                pad = 0.1 * (hi - lo or 1.0)
+                ax.set_ylim(lo - pad if lo < 0 else lo, hi + pad)
+        if traj["t"].size and traj["t"][-1] > self._x_max:
+            self._x_max = float(traj["t"][-1]) * 1.25
+            self._axes[0].set_xlim(0.0, self._x_max)
+            grew = True
+        return grew
 
     def render(self, traj: dict[str, np.ndarray], title: str = "") -> np.ndarray | None:
         """The image (``rgb_array``) or ``None`` after updating the window (``human``)."""
         fig = self._figure()
-        _draw(fig, traj, title)
+        canvas = fig.canvas
+        if self._fit(traj) or title != self._title or self._background is None:
+            self._title = title
+            self._axes[0].set_title(title, fontsize=9)
+            canvas.draw()  # everything but the (animated) lines
+            self._background = canvas.copy_from_bbox(fig.bbox)
+        else:
+            canvas.restore_region(self._background)
+        for ax, lines in zip(self._axes, self._lines):
+            for line in lines:
+                ax.draw_artist(line)
         if self.render_mode == "rgb_array":
-            fig.canvas.draw()
-            return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+            return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
         import matplotlib.pyplot as plt
 
-        fig.canvas.draw_idle()
+        canvas.blit(fig.bbox)
         # Non-interactive backends (headless runs) have no window to show.
         if plt.get_backend().lower() not in ("agg", "pdf", "ps", "svg", "pgf", "cairo", "template"):
+            canvas.flush_events()
             plt.pause(0.001)
         return None
 
@@ -125,6 +175,7 @@ class Renderer:
 
                 plt.close(self._fig)
             self._fig = None
+            self._axes, self._lines, self._background, self._title = [], [], None, None
 
 
 class BatchRender:
@@ -135,7 +186,9 @@ class BatchRender:
         self.render_mode = render_mode
         self._native = native
         self._recorder = EpisodeRecorder(native.num_envs)
-        self._renderer = Renderer(render_mode)
+        import json
+
+        self._renderer = Renderer(render_mode, x_max=json.loads(native.config_json)["time_limit"])
 
     def record(self, restarted: np.ndarray | None = None, *, restart_all: bool = False) -> None:
         """Adds the current sample of every env; ``restarted`` marks the envs whose episode

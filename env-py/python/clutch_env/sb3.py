@@ -6,6 +6,7 @@ Needs ``stable-baselines3`` (``pip install clutch_env[sb3]``).
 
 from __future__ import annotations
 
+import json
 import time
 from typing import Any, Sequence
 
@@ -23,7 +24,7 @@ from . import _infos, _options
 from ._pickle import NativeFront
 from ._seeding import Seeding, check_seed
 from ._spec import Batch, Spec
-from .render import RENDER_FPS, RENDER_MODES, BatchRender
+from .render import RENDER_MODES, BatchRender, render_fps
 
 __all__ = ["BatchVecEnv", "ClutchVecEnv", "SB3_AUTORESET"]
 
@@ -216,7 +217,9 @@ class ClutchVecEnv(NativeFront, BatchVecEnv):
         self.render_mode = _options.check_render_mode(render_mode, RENDER_MODES)
         native = _options.open_native(num_envs, options, **self._front())
         self._render = BatchRender(self.render_mode, native) if self.render_mode else None
-        self._start(native, seed, {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS})
+        config = json.loads(native.config_json)
+        fps = render_fps(config["control_period"], config["action_repeat"])
+        self._start(native, seed, {"render_modes": RENDER_MODES, "render_fps": fps})
 
     def _restarted(self, mask: np.ndarray | None) -> None:
         if self._render is not None:

@@ -15,7 +15,7 @@ from ._options import AUTORESET_OPTIONS, parse_autoreset_mode
 from ._pickle import NativeFront
 from ._seeding import SEED_LISTS, Seeding, reset_mask
 from ._spec import Batch, Spec
-from .render import RENDER_FPS, RENDER_MODES, BatchRender
+from .render import RENDER_FPS, RENDER_MODES, BatchRender, render_fps
 
 __all__ = ["AUTORESET_OPTIONS", "BatchVectorEnv", "ClutchVectorEnv", "parse_autoreset_mode"]
 
@@ -133,6 +133,7 @@ class ClutchVectorEnv(NativeFront, BatchVectorEnv):
         mode = parse_autoreset_mode(autoreset_mode)
         native = _options.open_native(num_envs, options, **self._front(mode))
         self._start(native, mode)
+        self.metadata["render_fps"] = render_fps(self.config["control_period"], self.config["action_repeat"])
         self._render = BatchRender(self.render_mode, native) if self.render_mode else None
 
     def _restarted(self, mask: np.ndarray | None, *, reset: bool) -> None:
