@@ -12,16 +12,16 @@ def test_mean_ci_is_students_t():
     ci = stats.mean_ci([1.0, 2.0, 3.0])
     # mean 2, s = 1, t(2) = 4.303: half-width 4.303 / sqrt(3).
     assert ci.estimate == 2.0
-    assert ci.high - ci.estimate == pytest.approx(4.303 / np.sqrt(3))
+    assert ci.high - ci.estimate == pytest.approx(4.303 / np.sqrt(3), rel=1e-4)
     assert ci.n == 3
     assert stats.mean_ci([1.0, 1.1, 0.9]).excludes_zero()
     assert not stats.mean_ci([-1.0, 1.0, 0.5]).excludes_zero()
 
 
 def test_t_quantiles():
-    assert stats.t_quantile(1) == 12.706
-    assert stats.t_quantile(30) == 2.042
-    assert stats.t_quantile(1000) == pytest.approx(1.96, abs=1e-3)
+    assert stats.t_quantile(1) == pytest.approx(12.706, abs=1e-3)
+    assert stats.t_quantile(30) == pytest.approx(2.042, abs=1e-3)
+    assert stats.t_quantile(1000) == pytest.approx(1.962, abs=1e-3)
 
 
 def test_bootstrap_is_reproducible_and_covers_the_mean():

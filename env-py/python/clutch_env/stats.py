@@ -2,13 +2,14 @@
 
 - :func:`mean_ci`: mean with a Student-t 95 % confidence interval, for a handful of training
   seeds (each seed one independent run);
-- :func:`bootstrap_ci`: percentile bootstrap interval of a statistic over plants;
+- :func:`bootstrap_ci`: bootstrap (BCa) interval of a statistic over plants;
 - :func:`paired_difference`: the mean difference of two policies evaluated on the *same*
   plants, with a paired bootstrap interval (resampling plants, both policies together), so
   that plant-to-plant spread, which both share, does not hide a real difference.
 
-Every resampling draws from ``numpy.random.default_rng(seed)``: the same inputs and seed give
-the same interval, bit for bit.
+The quantiles and the bootstrap are SciPy's (``scipy.stats.t``, ``scipy.stats.bootstrap``,
+BCa intervals); every resampling draws from ``numpy.random.default_rng(seed)``, so the same
+inputs and seed give the same interval, bit for bit.
 """
 
 from __future__ import annotations
@@ -20,14 +21,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import _options
-
-#: Two-sided 97.5 % quantiles of Student's t for 1..30 degrees of freedom (then the normal).
-_T975 = (
-    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
-    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
-    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-)
-
 
 @dataclass(frozen=True)
 class Interval:
@@ -58,9 +51,11 @@ def _values(values: Sequence[float], name: str, minimum: int) -> np.ndarray:
 
 def t_quantile(dof: int) -> float:
     """The two-sided 95 % quantile of Student's t with ``dof`` degrees of freedom."""
+    from scipy.stats import t
+
     if dof < 1:
         raise _options.invalid_input("dof", f"{dof} must be at least 1")
-    return _T975[dof - 1] if dof <= len(_T975) else 1.959964
+    return float(t.ppf(0.975, dof))
 
 
 def mean_ci(values: Sequence[float]) -> Interval:
@@ -78,13 +73,21 @@ def bootstrap_ci(
     resamples: int = 10_000,
     seed: int = 0,
 ) -> Interval:
-    """Percentile bootstrap 95 % interval of ``statistic`` over ``values`` (e.g. plants)."""
+    """Bootstrap (BCa) 95 % interval of ``statistic`` over ``values`` (e.g. plants)."""
+    from scipy.stats import bootstrap
+
     x = _values(values, "values", 2)
     resamples = _options.check_count(resamples, "resamples", 100, 1_000_000)
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(resamples, x.size))
-    stats = np.array([statistic(x[row]) for row in idx]) if statistic is not np.mean else x[idx].mean(axis=1)
-    low, high = np.quantile(stats, [0.025, 0.975])
+    if np.ptp(x) == 0.0:
+        # Every resample is the same: the interval is the point.
+        v = float(statistic(x))
+        return Interval(v, v, v, x.size)
+    vectorised = np.mean if statistic is np.mean else (
+        lambda sample, axis=-1: np.apply_along_axis(statistic, axis, sample)
+    )
+    res = bootstrap((x,), vectorised, n_resamples=resamples, confidence_level=0.95,
+                    method="BCa", random_state=np.random.default_rng(seed))
+    low, high = res.confidence_interval
     return Interval(float(statistic(x)), float(low), float(high), x.size)
 
 
