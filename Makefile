@@ -56,3 +56,9 @@ test:
 
 bench:
 	$(CARGO) bench -p env-core --bench step
+
+# The documentation site (MkDocs Material) in site/: the README as its home page (docs/index.md includes it), the model
+# reference and tutorials of docs/, the Python API (mkdocstrings); --strict: no warnings.
+docs: install
+	$(VPY) -m pip install --quiet mkdocs-material "mkdocstrings[python]" jupytext
+	$(VPY) -m mkdocs build --strict --quiet

@@ -1,0 +1,41 @@
+site_name: clutch-env
+site_description: A fast, faithful RL environment for dry-clutch engagement
+repo_url: https://github.com/clutch-env/clutch-env
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features: [navigation.sections, content.code.copy]
+nav:
+  - Home: index.md
+  - Python API: api.md
+  - Model reference: MODEL.md
+  - Fit your clutch: fit_your_clutch.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            show_source: false
+            docstring_style: sphinx
+            members_order: source
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+  - pymdownx.arithmatex:
+      generic: true
+not_in_nav: |
+  check_model_doc.py
+validation:
+  links:
+    not_found: info
+    absolute_links: ignore
+    unrecognized_links: ignore
