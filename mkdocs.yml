@@ -7,11 +7,7 @@ strict: true
 theme:
   name: material
   features: [navigation.sections, content.code.copy]
-nav:
-  - Home: index.md
-  - Python API: api.md
-  - Model reference: MODEL.md
-  - Fit your clutch: fit_your_clutch.md
+# No nav: every page of docs/ is listed (docs/MODEL.md when present), index.md first.
 plugins:
   - search
   - mkdocstrings:
