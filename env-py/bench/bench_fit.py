@@ -10,6 +10,7 @@ fit and the error of each fitted value.
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 
@@ -27,6 +28,9 @@ TRUE = {
 
 
 def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--generations", type=int, default=200, help="CMA-ES generations at most")
+    args = p.parse_args()
     base = json.loads(clutch_env._native.default_config_json())["params"]
     truth = {n: cfit.start_value(base, n) * f for n, f in TRUE.items()}
     run = clutch_env.simulate("fig6", params=cfit.with_values(base, truth), initial="closed")
@@ -38,7 +42,7 @@ def main() -> None:
     }
     trace = cfit.Trace(t=run["t"], i_c=run["i_c"], signals=signals)
     start = time.perf_counter()
-    result = cfit.fit(trace, free=list(TRUE))
+    result = cfit.fit(trace, free=list(TRUE), generations=args.generations)
     wall = time.perf_counter() - start
     print(f"trace {trace.duration:.2f} s ({n} rows), {len(TRUE)} free parameters")
     print(f"wall {wall:.1f} s, {result.evaluations} plant evaluations, {result.env_steps:,} env-steps, "

@@ -42,6 +42,7 @@ BUDGET = (
     (r" &$", ""),
     (r"(bench_vector\.py)", r"\1 --sizes 1 --repeats 1 --scale 0.01"),
     (r"(-m clutch_env fit .*)$", r"\1 --generations 2"),
+    (r"(bench_fit\.py)", r"\1 --generations 2"),
 )
 
 
