@@ -338,6 +338,27 @@ impl PyVecEnv {
         Ok(matrix(py, &data, names.len(), n))
     }
 
+    /// The complete state (plants, generators, episode state, controllers, last outputs) as
+    /// JSON, to continue later with `restore_json` on an env of the same options and size.
+    fn snapshot_json(&mut self, py: Python<'_>) -> PyResult<String> {
+        self.run(py, |env| Ok(env.snapshot().to_json()))
+    }
+
+    /// Puts the env back to a `snapshot_json` state (checked first: on error nothing
+    /// changes); returns the observations of every env.
+    fn restore_json<'py>(
+        &mut self,
+        py: Python<'py>,
+        snapshot: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let text = snapshot.to_owned();
+        self.run(py, move |env| {
+            let snap = env_core::EnvSnapshot::from_json(&text)?;
+            env.restore(&snap)
+        })?;
+        self.observations(py)
+    }
+
     /// Clamp-load reference of each env's baseline controller \[N\] (NaN without one).
     fn clamp_load_refs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let env = self.env(py)?;
