@@ -8,13 +8,15 @@
 //!
 //! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`](mod@line) → [`actuator`]
 //! (chamber, bearing, Belleville hysteresis) → [`plate`] (clamp load) → [`friction`] →
-//! [`driveline`].
+//! [`driveline`]; the engine ([`engine`]) and the TCU's torque management ([`tcu`]) feed the
+//! flywheel (MODEL.md §6, opt-in: the default engine holds its torque as the paper's bench).
 #![warn(missing_docs)]
 
 pub mod actuator;
 pub mod batch;
 pub mod controller;
 pub mod driveline;
+pub mod engine;
 pub mod env;
 pub mod error;
 pub mod friction;
@@ -30,6 +32,7 @@ pub mod rng;
 pub mod solenoid;
 pub mod spec;
 pub mod table;
+pub mod tcu;
 pub mod valve;
 
 pub use batch::{Batch, BatchSnapshot};

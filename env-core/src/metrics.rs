@@ -14,6 +14,8 @@
 //!   same window before it \[m/s²\].
 //! - **minimum engine speed** \[rad/s\].
 //! - **clamp-load tracking**: RMS of `n_c − n_cd` over the periods with a reference \[N\].
+//! - **time above the limiter**: control periods ending with `ω_e` above the rev limiter's
+//!   cut speed, times the period \[s\].
 
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -65,6 +67,8 @@ pub struct Sample {
     pub clamp_load: f64,
     /// `n_cd` \[N\], if a controller provides a reference.
     pub clamp_load_ref: Option<f64>,
+    /// The engine is above its rev limiter's cut speed (`engine.limiter_cut_speed`).
+    pub above_limiter: bool,
 }
 
 /// Metrics of one episode.
@@ -90,6 +94,11 @@ pub struct EngagementMetrics {
     pub clamp_load_rms_error: Option<f64>,
     /// Episode duration \[s\].
     pub duration: f64,
+    /// Time the engine spent above its rev limiter's cut speed \[s\] (whole control periods
+    /// that end above it; for every engine model: a held torque that races the engine shows
+    /// here). Absent in older summaries: 0.
+    #[serde(default)]
+    pub time_above_limiter: f64,
 }
 
 /// Accumulates [`EngagementMetrics`] sample by sample (serialisable for environment snapshots).
@@ -114,6 +123,8 @@ pub struct MetricsAccumulator {
     track_count: usize,
     friction_energy: f64,
     t: f64,
+    #[serde(default)]
+    above_limiter_time: f64,
 }
 
 impl MetricsAccumulator {
@@ -139,6 +150,7 @@ impl MetricsAccumulator {
             track_count: 0,
             friction_energy: 0.0,
             t: 0.0,
+            above_limiter_time: 0.0,
         }
     }
 
@@ -165,6 +177,9 @@ impl MetricsAccumulator {
         self.t = s.t;
         self.friction_energy = s.friction_energy;
         self.min_engine_speed = self.min_engine_speed.min(s.omega_e);
+        if s.above_limiter {
+            self.above_limiter_time += self.period;
+        }
         let prev = self.accel_filtered.unwrap_or(s.accel);
         let a = prev + self.filter_gain * (s.accel - prev);
         self.accel_filtered = Some(a);
@@ -244,6 +259,7 @@ impl MetricsAccumulator {
             clamp_load_rms_error: (self.track_count > 0)
                 .then(|| (self.track_sq_sum / self.track_count as f64).sqrt()),
             duration: self.t,
+            time_above_limiter: self.above_limiter_time,
         }
     }
 }

@@ -37,6 +37,10 @@ pub struct Params {
     pub friction: FrictionParams,
     /// Driveline and vehicle (eqs. 30-31).
     pub driveline: DrivelineParams,
+    /// Engine (MODEL.md §6): held torque (default, the paper's bench) or the engine map.
+    pub engine: EngineParams,
+    /// Torque management of the TCU around the engagement (MODEL.md §6; map engine only).
+    pub tcu: TorqueManagementParams,
     /// Initial condition and engine torque of the engagement.
     pub scenario: ScenarioParams,
     /// Integration settings.
@@ -390,6 +394,144 @@ impl DrivelineParams {
     }
 }
 
+/// Which engine model drives the flywheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineModel {
+    /// `T_e = scenario.engine_torque`, held during the whole episode (the paper's bench; the
+    /// default). The other engine parameters are not used.
+    #[default]
+    Held,
+    /// The engine of MODEL.md §6 ([`crate::engine`]): full-load curve, motoring drag, first-order
+    /// torque response, rev limiter with fuel cut and idle governor, driven by the torque
+    /// request of the TCU ([`TorqueManagementParams`]) or of the agent (`coordinated` action).
+    Map,
+}
+
+/// The engine (MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EngineParams {
+    /// Engine model. Default `held` (today's scenario, bit for bit).
+    pub model: EngineModel,
+    /// `T_max(ω_e)` \[N m over rad/s\], full-load (net) torque curve, linear between points and
+    /// constant beyond them. Default 120 N m at 85 rad/s, 180 N m over 250-450 rad/s,
+    /// 140 N m at 650 rad/s (R).
+    pub full_load: Table,
+    /// `T_f = a + b·ω_e` motoring drag: `a` \[N m\]. Default 10 (R).
+    pub drag_constant: f64,
+    /// `T_f = a + b·ω_e` motoring drag: `b` \[N m s/rad\]. Default 0.02 (R).
+    pub drag_slope: f64,
+    /// Time constant of the torque response when the command rises \[s\] (manifold filling).
+    /// Default 0.15 (L).
+    pub rise_time_constant: f64,
+    /// Time constant of the torque response when the command falls \[s\] (spark retard).
+    /// Default 0.02 (L).
+    pub fall_time_constant: f64,
+    /// Rev limiter: fuel cut above this speed \[rad/s\]. Default 680 (L: 6500 rpm). Also the
+    /// threshold of the `time_above_limiter` metric, for every engine model.
+    pub limiter_cut_speed: f64,
+    /// Rev limiter: fuel restored below this speed \[rad/s\]. Default 660 (L).
+    pub limiter_restore_speed: f64,
+    /// Idle governor set-point \[rad/s\]. Default 84 (L: 800 rpm).
+    pub idle_speed: f64,
+    /// Idle governor proportional gain \[N m s/rad\]. Default 1.2 (R: with the integral gain,
+    /// ≈ 4 rad/s closed-loop bandwidth on `J_e` = 0.2 kg m² through the 0.15 s torque lag).
+    pub idle_gain: f64,
+    /// Idle governor integral gain \[N m/rad\]. Default 4 (R).
+    pub idle_integral_gain: f64,
+    /// Largest torque the idle governor adds \[N m\]. Default 60 (L).
+    pub idle_torque_max: f64,
+    /// Speed below which the engine stalls \[rad/s\]; the tasks with the map engine use it as
+    /// the stall failure limit. Default 50 (L).
+    pub stall_speed: f64,
+}
+
+impl Default for EngineParams {
+    fn default() -> Self {
+        Self {
+            model: EngineModel::Held,
+            full_load: Table::new(
+                vec![85.0, 250.0, 450.0, 650.0],
+                vec![120.0, 180.0, 180.0, 140.0],
+            ),
+            drag_constant: 10.0,
+            drag_slope: 0.02,
+            rise_time_constant: 0.15,
+            fall_time_constant: 0.02,
+            limiter_cut_speed: 680.0,
+            limiter_restore_speed: 660.0,
+            idle_speed: 84.0,
+            idle_gain: 1.2,
+            idle_integral_gain: 4.0,
+            idle_torque_max: 60.0,
+            stall_speed: 50.0,
+        }
+    }
+}
+
+/// The TCU's torque management around the engagement (MODEL.md §6), evaluated once per control
+/// period; used by the map engine only. The driver's demand is a pedal position `d` in
+/// \[0, 1\] between closed throttle and full load: `T_d = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`.
+///
+/// With `intervention`, the request is `cut_torque` while the clutch is open before lock-up
+/// (`n_c = 0`), `sync_torque` while it slips under load, and after the TCU has seen lock-up
+/// (`|ω_rel| < lock_slip` held `lock_hold`) it ramps linearly from the request at lock-up to
+/// the driver's demand over `restore_time`. Without it, the request is the driver's demand.
+/// Requests below `−T_f` ask for no fuel: the engine delivers its drag.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TorqueManagementParams {
+    /// Torque intervention on (cut, synchronising request, restoration). Default true.
+    pub intervention: bool,
+    /// Request while the clutch is open before lock-up \[N m\]. Default −30 (R: a fuel cut,
+    /// below the drag at every speed).
+    pub cut_torque: f64,
+    /// Request while the clutch slips under load before lock-up \[N m\]. Default −30 (R: an
+    /// upshift pulls the engine down, so the request stays low).
+    pub sync_torque: f64,
+    /// Slip below which the TCU counts the clutch as locked \[rad/s\]. Default 1 (R).
+    pub lock_slip: f64,
+    /// How long the slip must stay below `lock_slip` \[s\]. Default 0.05 (R).
+    pub lock_hold: f64,
+    /// Duration of the restoration ramp to the driver's demand after lock-up \[s\].
+    /// Default 0.25 (R: 0.2-0.3 s).
+    pub restore_time: f64,
+}
+
+impl Default for TorqueManagementParams {
+    fn default() -> Self {
+        Self {
+            intervention: true,
+            cut_torque: -30.0,
+            sync_torque: -30.0,
+            lock_slip: 1.0,
+            lock_hold: 0.05,
+            restore_time: 0.25,
+        }
+    }
+}
+
+/// The named scenarios (MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
+/// directly); the others derive the initial speeds from the vehicle (see
+/// [`ScenarioParams::vehicle_speed`]) and are meant for the map engine; their complete
+/// presets are [`Params::for_task`] and [`crate::EnvConfig::for_task`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Task {
+    /// The paper's last phase of a gearshift: `engine_speed` and `slip_speed` given. Default.
+    #[default]
+    Engagement,
+    /// Upshift `gear − 1 → gear`: `ω_e = v·i_{gear−1}·i_f/r_w`, `ω_c2 = v·i_gear·i_f/r_w`.
+    Upshift,
+    /// Downshift `gear + 1 → gear`: `ω_e = v·i_{gear+1}·i_f/r_w`, `ω_c2 = v·i_gear·i_f/r_w`
+    /// (the disc is faster); power-on with a driver demand, coasting without.
+    Downshift,
+    /// Launch from standstill: vehicle at rest in `gear` (1 or 2), engine at the idle
+    /// governor's set-point, driver demand rising over `demand_rise_time`.
+    Launch,
+}
+
 /// Where the actuator starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -418,6 +560,17 @@ pub struct ScenarioParams {
     pub slip_speed: f64,
     /// Initial actuator state. Default `open`.
     pub initial_actuator: InitialActuator,
+    /// The scenario. Default `engagement` (the paper's; the fields below are not used).
+    pub task: Task,
+    /// `v` \[m/s\], vehicle speed at the start of a shift (`upshift`, `downshift`).
+    /// Default 15 (R: 54 km/h).
+    pub vehicle_speed: f64,
+    /// Driver demand `d` \[-\], pedal position in \[0, 1\] (see [`TorqueManagementParams`]);
+    /// map engine only. Default 0.6 (R: 30-100 %).
+    pub demand: f64,
+    /// Time over which the demand rises linearly from 0 to `demand` \[s\]; 0 = held from the
+    /// start. Default 0 (R; the launch uses 0.2).
+    pub demand_rise_time: f64,
 }
 
 impl Default for ScenarioParams {
@@ -428,6 +581,10 @@ impl Default for ScenarioParams {
             engine_speed: 450.0,
             slip_speed: 165.0,
             initial_actuator: InitialActuator::Open,
+            task: Task::Engagement,
+            vehicle_speed: 15.0,
+            demand: 0.6,
+            demand_rise_time: 0.0,
         }
     }
 }
@@ -518,6 +675,62 @@ impl Params {
     /// The gear ratio times the final drive: `r_g` of MODEL.md.
     pub fn overall_ratio(&self) -> f64 {
         self.driveline.gear_ratios[self.scenario.gear - 1] * self.driveline.final_drive
+    }
+
+    /// `(ω_e, ω_c2)` \[rad/s\] at the start of the episode, from the scenario's task (see
+    /// [`Task`]).
+    pub fn initial_speeds(&self) -> (f64, f64) {
+        let sc = &self.scenario;
+        let d = &self.driveline;
+        let shaft = |gear: usize| {
+            sc.vehicle_speed * d.gear_ratios[gear - 1] * d.final_drive / d.tyre_radius
+        };
+        match sc.task {
+            Task::Engagement => (sc.engine_speed, sc.engine_speed - sc.slip_speed),
+            Task::Upshift => (shaft(sc.gear - 1), shaft(sc.gear)),
+            Task::Downshift => (shaft(sc.gear + 1), shaft(sc.gear)),
+            Task::Launch => (self.engine.idle_speed, 0.0),
+        }
+    }
+
+    /// The preset parameters of a task (MODEL.md §6): the map engine with the TCU, and
+    ///
+    /// | task | gear | start | demand | actuator |
+    /// |---|---|---|---|---|
+    /// | `engagement` | the default parameters (held torque) | | | |
+    /// | `upshift` | 2 → 3 | 15 m/s (ω_e 400, ω_c2 255 rad/s) | 60 %, torque cut and synchronising request −30 N m, restored over 0.25 s | open |
+    /// | `downshift` | 4 → 3 | 15 m/s (ω_e 206, ω_c2 280 rad/s) | 60 % (power-on), no intervention | open |
+    /// | `launch` | 1 | at rest, engine at idle | 0 → 50 % in 0.2 s, no intervention | kiss point |
+    pub fn for_task(task: Task) -> Self {
+        let mut p = Params::default();
+        if task == Task::Engagement {
+            return p;
+        }
+        p.engine.model = EngineModel::Map;
+        p.scenario.task = task;
+        match task {
+            Task::Engagement => {}
+            Task::Upshift => {
+                p.scenario.gear = 3;
+                p.scenario.vehicle_speed = 15.0;
+                p.scenario.demand = 0.6;
+            }
+            Task::Downshift => {
+                p.scenario.gear = 3;
+                p.scenario.vehicle_speed = 15.0;
+                p.scenario.demand = 0.6;
+                p.tcu.intervention = false;
+            }
+            Task::Launch => {
+                p.scenario.gear = 1;
+                p.scenario.vehicle_speed = 0.0;
+                p.scenario.demand = 0.5;
+                p.scenario.demand_rise_time = 0.2;
+                p.scenario.initial_actuator = InitialActuator::KissPoint;
+                p.tcu.intervention = false;
+            }
+        }
+        p
     }
 
     /// Checks every field; reports all bad ones at once.
@@ -689,13 +902,81 @@ impl Params {
             }
             v.finite("engine_torque", s.engine_torque);
             v.positive("engine_speed", s.engine_speed);
-            if v.finite("slip_speed", s.slip_speed) && s.engine_speed - s.slip_speed <= 0.0 {
+            v.within("demand", s.demand, 0.0, 1.0);
+            v.within("demand_rise_time", s.demand_rise_time, 0.0, 10.0);
+            v.within("vehicle_speed", s.vehicle_speed, 0.0, 100.0);
+            let gears = self.driveline.gear_ratios.len();
+            match s.task {
+                Task::Upshift if s.gear < 2 => {
+                    v.fail("gear", s.gear, "an upshift ends in gear 2 or higher");
+                }
+                Task::Downshift if s.gear >= gears => {
+                    v.fail(
+                        "gear",
+                        s.gear,
+                        format!("a downshift ends below the top gear {gears}"),
+                    );
+                }
+                Task::Upshift | Task::Downshift if s.vehicle_speed <= 0.0 => {
+                    v.fail(
+                        "vehicle_speed",
+                        s.vehicle_speed,
+                        "a shift needs a moving vehicle (> 0)",
+                    );
+                }
+                _ => {}
+            }
+            if s.task == Task::Engagement
+                && v.finite("slip_speed", s.slip_speed)
+                && s.engine_speed - s.slip_speed <= 0.0
+            {
                 v.fail(
                     "slip_speed",
                     s.slip_speed,
                     "disc speed engine_speed - slip_speed must be > 0",
                 );
             }
+        });
+        v.scope("engine", |v| {
+            let e = &self.engine;
+            e.full_load.validate(v, "full_load");
+            if e.full_load.y.iter().any(|&y| y < 0.0) {
+                v.fail(
+                    "full_load",
+                    format!("{:?}", e.full_load.y),
+                    "torques must be ≥ 0",
+                );
+            }
+            v.non_negative("drag_constant", e.drag_constant);
+            v.non_negative("drag_slope", e.drag_slope);
+            v.positive("rise_time_constant", e.rise_time_constant);
+            v.positive("fall_time_constant", e.fall_time_constant);
+            v.positive("limiter_restore_speed", e.limiter_restore_speed);
+            if v.finite("limiter_cut_speed", e.limiter_cut_speed)
+                && e.limiter_cut_speed <= e.limiter_restore_speed
+            {
+                v.fail(
+                    "limiter_cut_speed",
+                    e.limiter_cut_speed,
+                    "must exceed limiter_restore_speed (hysteresis)",
+                );
+            }
+            v.positive("idle_speed", e.idle_speed);
+            v.non_negative("idle_gain", e.idle_gain);
+            v.non_negative("idle_integral_gain", e.idle_integral_gain);
+            v.non_negative("idle_torque_max", e.idle_torque_max);
+            v.non_negative("stall_speed", e.stall_speed);
+            if e.stall_speed >= e.idle_speed {
+                v.fail("stall_speed", e.stall_speed, "must be below idle_speed");
+            }
+        });
+        v.scope("tcu", |v| {
+            let t = &self.tcu;
+            v.finite("cut_torque", t.cut_torque);
+            v.finite("sync_torque", t.sync_torque);
+            v.positive("lock_slip", t.lock_slip);
+            v.non_negative("lock_hold", t.lock_hold);
+            v.non_negative("restore_time", t.restore_time);
         });
         v.scope("numerics", |v| {
             v.within("max_substep", self.numerics.max_substep, 1e-7, 1e-3);

@@ -41,23 +41,26 @@
 
 use crate::actuator::{Actuator, BearingState};
 use crate::driveline::{Driveline, DrivelineState, EnergyLedger};
+use crate::engine::{Engine, EngineState};
 use crate::error::{Error, Result};
 use crate::friction::Friction;
 use crate::line::{LineModel, LineState, LineStep};
-use crate::params::{InitialActuator, Params, MAX_LINE_MODES};
+use crate::params::{EngineModel, InitialActuator, Params, Task, MAX_LINE_MODES};
 use crate::plate::{Plate, PlateState};
 use crate::solenoid::Solenoid;
+use crate::tcu::{Tcu, TcuInput, TcuState};
 use crate::valve::{SpoolState, Valve};
 use serde::{Deserialize, Serialize};
 
 macro_rules! plant_state {
-    ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, )*) => {
+    ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident, )*) => {
         /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
         ///
         /// Scalars are listed in [`PlantState::NAMES`] (MODEL.md symbols) and described, with
         /// units and observation scales, in [`PlantState::VARIABLES`]; the line's modal states
         /// follow as `line_p{i}` and `line_q{i}`.
         #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        #[serde(default)]
         pub struct PlantState {
             $( #[doc = $doc] pub $field: f64, )*
             /// Modal states of the fluid line.
@@ -71,7 +74,7 @@ macro_rules! plant_state {
             /// The one table from which the full observation set and `clutch-sim`'s CSV
             /// columns derive.
             pub const VARIABLES: &'static [StateVariable] = &[
-                $( StateVariable { name: $sym, unit: $unit, observed: $obs }, )*
+                $( StateVariable { name: $sym, unit: $unit, observed: $obs, part: Part::$part }, )*
             ];
             /// Number of stored values: scalars then `2 × MAX_LINE_MODES` line states.
             pub const LEN: usize = Self::NAMES.len() + 2 * MAX_LINE_MODES;
@@ -109,6 +112,28 @@ pub struct StateVariable {
     /// Unit and scale (SI value per unit) of its entry in the full observation and in the
     /// trajectory CSV; `None` for the bookkeeping outputs (energy ledger, wheel acceleration).
     pub observed: Option<(&'static str, f64)>,
+    /// The part of the model it belongs to: the optional parts' variables are observed (and
+    /// written to the CSV) only when the part is enabled.
+    pub part: Part,
+}
+
+/// Parts of the model whose state variables are observed only when enabled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// Always present.
+    Core,
+    /// The map engine and the TCU (`engine.model = "map"`).
+    Engine,
+}
+
+impl Part {
+    /// Whether the part is enabled in `params`.
+    pub fn enabled(self, params: &Params) -> bool {
+        match self {
+            Part::Core => true,
+            Part::Engine => params.engine.model == EngineModel::Map,
+        }
+    }
 }
 
 /// Units and scales of the line's modal states `line_p{i}`, `line_q{i}` (SI unit,
@@ -120,61 +145,77 @@ pub const LINE_MODE_UNITS: [(&str, &str, &str, f64); 2] = [
 
 plant_state! {
     /// `t` \[s\], simulated time.
-    t => "t", "s", Some(("s", 1.0)),
+    t => "t", "s", Some(("s", 1.0)), Core,
     /// `i_c` \[A\], coil current applied over the last period (clipped to the range).
-    i_c => "i_c", "A", Some(("A", 1.0)),
+    i_c => "i_c", "A", Some(("A", 1.0)), Core,
     /// `f_m` \[N\], magnet force.
-    f_m => "f_m", "N", Some(("10 N", 10.0)),
+    f_m => "f_m", "N", Some(("10 N", 10.0)), Core,
     /// `x_v` \[m\], spool position (positive towards fill).
-    x_v => "x_v", "m", Some(("mm", 1e-3)),
+    x_v => "x_v", "m", Some(("mm", 1e-3)), Core,
     /// `v_v` \[m/s\], spool velocity.
-    v_v => "v_v", "m/s", Some(("m/s", 1.0)),
+    v_v => "v_v", "m/s", Some(("m/s", 1.0)), Core,
     /// `q_1` \[m³/s\], valve flow into the line.
-    q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)),
+    q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
     /// `p_1` \[Pa\], line inlet pressure.
-    p_1 => "p_1", "Pa", Some(("bar", 1e5)),
+    p_1 => "p_1", "Pa", Some(("bar", 1e5)), Core,
     /// `q_2` \[m³/s\], line flow into the chamber.
-    q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)),
+    q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
     /// `p_2` \[Pa\], chamber pressure.
-    p_2 => "p_2", "Pa", Some(("bar", 1e5)),
+    p_2 => "p_2", "Pa", Some(("bar", 1e5)), Core,
     /// `x_c1` \[m\], bearing position (positive opening).
-    x_c1 => "x_c1", "m", Some(("mm", 1e-3)),
+    x_c1 => "x_c1", "m", Some(("mm", 1e-3)), Core,
     /// `v_c1` \[m/s\], bearing velocity.
-    v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)),
+    v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)), Core,
     /// `f_b` \[N\], Belleville force at the bearing.
-    f_b => "f_b", "N", Some(("kN", 1e3)),
+    f_b => "f_b", "N", Some(("kN", 1e3)), Core,
     /// `x_c2` \[m\], pressure-plate lift (0 = fully clamped).
-    x_c2 => "x_c2", "m", Some(("mm", 1e-3)),
+    x_c2 => "x_c2", "m", Some(("mm", 1e-3)), Core,
     /// `v_c2` \[m/s\], plate velocity.
-    v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)),
+    v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)), Core,
     /// `n_c` \[N\], clamp load.
-    n_c => "n_c", "N", Some(("kN", 1e3)),
+    n_c => "n_c", "N", Some(("kN", 1e3)), Core,
     /// `μ` \[-\], friction coefficient.
-    mu => "mu", "-", Some(("-", 1.0)),
+    mu => "mu", "-", Some(("-", 1.0)), Core,
     /// `T_c` \[N m\], clutch torque.
-    t_c => "T_c", "N m", Some(("100 N m", 100.0)),
+    t_c => "T_c", "N m", Some(("100 N m", 100.0)), Core,
     /// `ω_e` \[rad/s\], engine speed.
-    omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)),
+    omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)), Core,
     /// `ω_c2` \[rad/s\], disc speed.
-    omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)),
+    omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)), Core,
     /// `ω_g` \[rad/s\], gearbox input speed.
-    omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)),
+    omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)), Core,
     /// `ω_w` \[rad/s\], wheel speed.
-    omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)),
+    omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)), Core,
     /// `θ_cg` \[rad\], main-shaft twist.
-    theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)),
+    theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)), Core,
     /// `θ_gw` \[rad\], drive-shaft twist.
-    theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)),
+    theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)), Core,
     /// `ω̇_w` \[rad/s²\], wheel acceleration over the last sub-step.
-    wheel_accel => "wheel_accel", "rad/s²", None,
+    wheel_accel => "wheel_accel", "rad/s²", None, Core,
     /// `∫T_e·ω_e dt` \[J\].
-    engine_work => "engine_work", "J", None,
+    engine_work => "engine_work", "J", None, Core,
     /// `∫T_c·ω_rel dt` \[J\].
-    friction_loss => "friction_loss", "J", None,
+    friction_loss => "friction_loss", "J", None, Core,
     /// Viscous losses of shafts and gearbox \[J\].
-    damping_loss => "damping_loss", "J", None,
+    damping_loss => "damping_loss", "J", None, Core,
     /// Work against the road load \[J\].
-    road_work => "road_work", "J", None,
+    road_work => "road_work", "J", None, Core,
+    /// `T_e` \[N m\], delivered engine torque (held: `scenario.engine_torque`).
+    t_e => "T_e", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_req` \[N m\], engine torque request of the last period (TCU or agent).
+    t_req => "T_req", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_air` \[N m\], air-path torque of the engine (the lagged command).
+    t_air => "T_air", "N m", Some(("100 N m", 100.0)), Engine,
+    /// Fuel cut by the rev limiter (1) or not (0).
+    fuel_cut => "fuel_cut", "-", Some(("-", 1.0)), Engine,
+    /// Integral part of the idle governor \[N m\].
+    governor => "governor", "N m", Some(("100 N m", 100.0)), Engine,
+    /// How long the TCU has seen the slip below its lock threshold \[s\].
+    tcu_lock_time => "tcu_lock_time", "s", Some(("s", 1.0)), Engine,
+    /// Time since the TCU confirmed lock-up \[s\] (−1 before).
+    tcu_since_lock => "tcu_since_lock", "s", Some(("s", 1.0)), Engine,
+    /// Start of the TCU's restoration ramp \[N m\].
+    tcu_ramp_from => "tcu_ramp_from", "N m", Some(("100 N m", 100.0)), Engine,
 }
 
 impl PlantState {
@@ -225,6 +266,8 @@ pub struct PlantModel {
     plate: Plate,
     friction: Friction,
     driveline: Driveline,
+    engine: Engine,
+    tcu: Tcu,
     control_period: f64,
     substep: f64,
     substeps: usize,
@@ -260,6 +303,8 @@ impl PlantModel {
             plate: Plate::new(&params.plate, params.actuator.lever_ratio),
             friction: Friction::new(&params.friction),
             driveline: Driveline::new(&params),
+            engine: Engine::new(&params, 0.5 * h),
+            tcu: Tcu::new(&params),
             control_period,
             substep: h,
             substeps,
@@ -302,6 +347,14 @@ impl PlantModel {
     /// The driveline.
     pub fn driveline(&self) -> &Driveline {
         &self.driveline
+    }
+    /// The engine.
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+    /// The TCU's torque management.
+    pub fn tcu(&self) -> &Tcu {
+        &self.tcu
     }
 
     /// Clips a current command to the coil's range \[A\].
@@ -357,10 +410,10 @@ impl PlantModel {
             .static_position(f_m)
             .clamp(-p.valve.stroke, p.valve.stroke);
         let x_c2 = self.plate.equilibrium(f_b);
-        let dl = self
-            .driveline
-            .coasting(sc.engine_speed, sc.engine_speed - sc.slip_speed);
-        PlantState {
+        let (omega_e, omega_c2) = p.initial_speeds();
+        let dl = self.driveline.coasting(omega_e, omega_c2);
+        let n_c = self.plate.clamp_load(x_c2);
+        let mut s = PlantState {
             t: 0.0,
             i_c,
             f_m,
@@ -375,8 +428,11 @@ impl PlantModel {
             f_b,
             x_c2,
             v_c2: 0.0,
-            n_c: self.plate.clamp_load(x_c2),
-            mu: self.friction.params().mu(sc.slip_speed),
+            n_c,
+            mu: self.friction.params().mu(match sc.task {
+                Task::Engagement => sc.slip_speed,
+                _ => omega_e - omega_c2,
+            }),
             t_c: 0.0,
             omega_e: dl.omega_e,
             omega_c2: dl.omega_c2,
@@ -390,17 +446,93 @@ impl PlantModel {
             damping_loss: 0.0,
             road_work: 0.0,
             line: self.line_model.equilibrium(p_2),
+            ..Default::default()
+        };
+        self.initial_engine(&mut s);
+        s
+    }
+
+    /// The engine and TCU part of the initial state: held torque, or the map engine settled
+    /// on the TCU's first request (with the governor's integral holding the idle speed when
+    /// the engine starts there).
+    fn initial_engine(&self, s: &mut PlantState) {
+        if !self.engine.is_map() {
+            let t = self.engine.held_torque();
+            (s.t_e, s.t_req, s.t_air) = (t, t, t);
+            return;
+        }
+        let mut tcu = TcuState::default();
+        let request = self
+            .tcu
+            .request(&mut tcu, &self.tcu_input(s), &self.engine, 0.0);
+        let idle = self.params.engine.idle_speed;
+        let mut e = EngineState {
+            governor: if (s.omega_e - idle).abs() < 1.0 {
+                (-request).clamp(0.0, self.params.engine.idle_torque_max)
+            } else {
+                0.0
+            },
+            ..Default::default()
+        };
+        self.engine.control(&mut e, request, s.omega_e, 0.0);
+        e.air = e.command;
+        let delivered = if e.fuel_cut { -e.drag } else { e.air };
+        s.t_e = delivered;
+        s.t_req = request;
+        s.t_air = e.air;
+        s.fuel_cut = 0.0;
+        s.governor = e.governor;
+        s.tcu_lock_time = 0.0;
+        s.tcu_since_lock = TcuState::default().since_lock;
+        s.tcu_ramp_from = 0.0;
+    }
+
+    fn tcu_input(&self, s: &PlantState) -> TcuInput {
+        TcuInput {
+            t: s.t,
+            slip: s.omega_e - s.omega_c2,
+            clamp_load: s.n_c,
+            omega_e: s.omega_e,
         }
     }
 
     /// Advances `s` by one control period with the coil current `i_c` \[A\] held (clipped to
     /// the range). `i_c` must be finite; the batch checks this before stepping.
     pub fn step(&self, s: &mut PlantState, i_c: f64) {
+        self.step_with(s, i_c, None);
+    }
+
+    /// [`PlantModel::step`] with an engine torque request \[N m\] that replaces the TCU's
+    /// (the `coordinated` action); ignored by the held engine. `engine_request` must be finite.
+    pub fn step_with(&self, s: &mut PlantState, i_c: f64, engine_request: Option<f64>) {
         let i_c = self.clip_current(i_c);
         let h = self.substep;
         let mut w = Work::from_state(s, self);
-        for _ in 0..self.substeps {
-            self.advance(&mut w, i_c, h);
+        if self.engine.is_map() {
+            // The ECU and the TCU run once per period, on the state at its start.
+            let mut tcu = TcuState {
+                lock_time: s.tcu_lock_time,
+                since_lock: s.tcu_since_lock,
+                ramp_from: s.tcu_ramp_from,
+            };
+            let tcu_request = self.tcu.request(
+                &mut tcu,
+                &self.tcu_input(s),
+                &self.engine,
+                self.control_period,
+            );
+            let request = engine_request.unwrap_or(tcu_request);
+            self.engine
+                .control(&mut w.engine, request, s.omega_e, self.control_period);
+            w.tcu = tcu;
+            w.t_req = request;
+            for _ in 0..self.substeps {
+                self.advance::<true>(&mut w, i_c, h);
+            }
+        } else {
+            for _ in 0..self.substeps {
+                self.advance::<false>(&mut w, i_c, h);
+            }
         }
         w.flush_tiny();
         *s = w.into_state(s.t + self.control_period, i_c, self);
@@ -408,10 +540,17 @@ impl PlantModel {
 
     /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
     /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`.
+    /// `MAP`: the map engine's torque response runs over each half step, and its delivered
+    /// torque at the sub-step's midpoint drives both driveline halves; otherwise the torque is
+    /// held.
     #[inline(always)]
-    fn advance(&self, w: &mut Work, i_c: f64, h: f64) {
+    fn advance<const MAP: bool>(&self, w: &mut Work, i_c: f64, h: f64) {
         let p_0 = self.params.valve.tank_pressure;
-        let t_e = self.params.scenario.engine_torque;
+        let t_e = if MAP {
+            self.engine.step(&mut w.engine)
+        } else {
+            self.params.scenario.engine_torque
+        };
         let h2 = 0.5 * h;
         w.omega_w_start = w.dl.omega_w;
         // Signal order.
@@ -444,6 +583,9 @@ impl PlantModel {
         self.line_and_orifice(w);
         w.spool = self.valve.kick_spool(w.spool, w.f_m, w.p_1, h2);
         w.f_m = self.solenoid.step(w.f_m, i_c);
+        if MAP {
+            self.engine.step(&mut w.engine);
+        }
     }
 
     /// The line over `h/2` with the valve's inlet flow solved implicitly against it (linear
@@ -474,6 +616,9 @@ struct Work {
     ledger: EnergyLedger,
     /// `ω_w` at the start of the last sub-step \[rad/s\].
     omega_w_start: f64,
+    engine: EngineState,
+    tcu: TcuState,
+    t_req: f64,
 }
 
 impl Work {
@@ -494,6 +639,20 @@ impl Work {
             dl: s.driveline(),
             ledger: s.ledger(),
             omega_w_start: s.omega_w,
+            engine: EngineState {
+                delivered: s.t_e,
+                air: s.t_air,
+                command: s.t_air,
+                fuel_cut: s.fuel_cut > 0.5,
+                governor: s.governor,
+                drag: model.engine.drag(s.omega_e),
+            },
+            tcu: TcuState {
+                lock_time: s.tcu_lock_time,
+                since_lock: s.tcu_since_lock,
+                ramp_from: s.tcu_ramp_from,
+            },
+            t_req: s.t_req,
         }
     }
 
@@ -532,9 +691,13 @@ impl Work {
         // The clutch torque of the end state: the law is continuous, and its implicit solution
         // in the stick band is the band law at the end-of-step slip.
         let slip = dl.omega_e - dl.omega_c2;
-        let t_c = model
-            .friction
-            .torque(slip, n_c, model.params.scenario.engine_torque);
+        let (t_e, t_req, t_air) = if model.engine.is_map() {
+            (self.engine.delivered, self.t_req, self.engine.air)
+        } else {
+            let t = model.engine.held_torque();
+            (t, t, t)
+        };
+        let t_c = model.friction.torque(slip, n_c, t_e);
         PlantState {
             t,
             i_c,
@@ -565,6 +728,14 @@ impl Work {
             damping_loss: self.ledger.damping_loss,
             road_work: self.ledger.road_work,
             line: self.line,
+            t_e,
+            t_req,
+            t_air,
+            fuel_cut: if self.engine.fuel_cut { 1.0 } else { 0.0 },
+            governor: self.engine.governor,
+            tcu_lock_time: self.tcu.lock_time,
+            tcu_since_lock: self.tcu.since_lock,
+            tcu_ramp_from: self.tcu.ramp_from,
         }
     }
 }

@@ -15,11 +15,25 @@
 //! | `gears` | 2, 3, 4 | engaged gear, uniform over the list (the gear after an upshift) |
 //! | `downshift_probability` | 0.25 | chance that the shift was a downshift: the slip is negative (disc faster than the engine) |
 //!
-//! The draws happen in the order of the table, one uniform number per present range, so a
-//! given seed and index always give the same plant.
+//!
+//! The tasks ([`Randomization::for_task`]) add, after the fields above:
+//!
+//! | field | range (upshift / downshift / launch) | what it changes |
+//! |---|---|---|
+//! | `shift_engine_speed` \[rad/s\] | 300 … 600 / 150 … 330 / – | engine speed before the shift, from which the vehicle speed follows: `v = ω·r_w/(i_from·i_f)` |
+//! | `demand` \[-\] | 0.3 … 1 / 0.3 … 1 / 0.2 … 0.8 | driver's pedal position |
+//! | `grade` \[-\] | – / – / 0 … 0.12 | road grade, rise over run (a hill start); `α = atan(grade)` |
+//! | `coasting_probability` | – / 0.3 / – | chance that the driver is off the pedal (demand 0: a coasting downshift) |
+//!
+//! and each task draws its gears from its own list (upshift into 2-4, downshift into 2-3,
+//! launch in 1-2), with the nominal oil, friction, clamp-spring and mass ranges.
+//!
+//! The draws happen in the order of the tables, one uniform number per present range, so a
+//! given seed and index always give the same plant (and the ranges of the second table, absent
+//! by default, draw nothing).
 
 use crate::error::{Result, Validator};
-use crate::params::Params;
+use crate::params::{Params, Task};
 use crate::rng::EnvRng;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -45,8 +59,17 @@ pub struct Randomization {
     pub vehicle_mass: Option<[f64; 2]>,
     /// Gears to draw the engaged gear from (1-based), uniformly.
     pub gears: Option<Vec<usize>>,
-    /// Probability that the shift was a downshift (negative slip), in \[0, 1\].
+    /// Probability that the shift was a downshift (negative slip), in \[0, 1\] (the
+    /// `engagement` task only).
     pub downshift_probability: Option<f64>,
+    /// Engine speed before the shift \[rad/s\] (`upshift`, `downshift`): sets the vehicle speed.
+    pub shift_engine_speed: Option<[f64; 2]>,
+    /// Driver's pedal position \[-\].
+    pub demand: Option<[f64; 2]>,
+    /// Road grade, rise over run \[-\].
+    pub grade: Option<[f64; 2]>,
+    /// Probability that the driver is off the pedal (demand 0), in \[0, 1\].
+    pub coasting_probability: Option<f64>,
 }
 
 impl Randomization {
@@ -61,10 +84,44 @@ impl Randomization {
             vehicle_mass: Some([1100.0, 1700.0]),
             gears: Some(vec![2, 3, 4]),
             downshift_probability: Some(0.25),
+            ..Self::default()
         }
     }
 
-    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 6] {
+    /// The documented ranges of a task (module docs); `engagement` gives [`Randomization::nominal`].
+    pub fn for_task(task: Task) -> Self {
+        let common = Self {
+            oil_temperature: Some([20.0, 90.0]),
+            friction_scale: Some([0.85, 1.15]),
+            clamp_spring_scale: Some([0.92, 1.08]),
+            vehicle_mass: Some([1100.0, 1700.0]),
+            ..Self::default()
+        };
+        match task {
+            Task::Engagement => Self::nominal(),
+            Task::Upshift => Self {
+                gears: Some(vec![2, 3, 4]),
+                shift_engine_speed: Some([300.0, 600.0]),
+                demand: Some([0.3, 1.0]),
+                ..common
+            },
+            Task::Downshift => Self {
+                gears: Some(vec![2, 3]),
+                shift_engine_speed: Some([150.0, 330.0]),
+                demand: Some([0.3, 1.0]),
+                coasting_probability: Some(0.3),
+                ..common
+            },
+            Task::Launch => Self {
+                gears: Some(vec![1, 2]),
+                demand: Some([0.2, 0.8]),
+                grade: Some([0.0, 0.12]),
+                ..common
+            },
+        }
+    }
+
+    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 9] {
         [
             ("oil_temperature", self.oil_temperature),
             ("friction_scale", self.friction_scale),
@@ -72,6 +129,9 @@ impl Randomization {
             ("engine_torque", self.engine_torque),
             ("slip_speed", self.slip_speed),
             ("vehicle_mass", self.vehicle_mass),
+            ("shift_engine_speed", self.shift_engine_speed),
+            ("demand", self.demand),
+            ("grade", self.grade),
         ]
     }
 
@@ -94,10 +154,10 @@ impl Randomization {
                 .map(|(b, &k)| ranges[k].1.expect("present")[((corner >> b) & 1) as usize])
                 .collect();
             for &gear in &gears {
-                for down in [false, true] {
+                for (down, coast) in [(false, false), (true, false), (false, true)] {
                     let mut it = pick.iter().copied();
                     let mut fixed = |r: Option<[f64; 2]>| r.and_then(|_| it.next());
-                    let p = self.apply(base, &mut fixed, gear, down);
+                    let p = self.apply(base, &mut fixed, gear, down, coast);
                     p.validate()?;
                 }
             }
@@ -149,6 +209,27 @@ impl Randomization {
             if let Some(p) = self.downshift_probability {
                 v.within("downshift_probability", p, 0.0, 1.0);
             }
+            if let Some(p) = self.coasting_probability {
+                v.within("coasting_probability", p, 0.0, 1.0);
+            }
+            if let Some([lo, hi]) = self.shift_engine_speed {
+                if lo <= 0.0 {
+                    v.fail("shift_engine_speed", lo, "lower bound must be > 0");
+                }
+                if hi > 1000.0 {
+                    v.fail("shift_engine_speed", hi, "upper bound must be ≤ 1000 rad/s");
+                }
+            }
+            if let Some([lo, hi]) = self.demand {
+                if lo < 0.0 || hi > 1.0 {
+                    v.fail("demand", format!("[{lo}, {hi}]"), "must lie in [0, 1]");
+                }
+            }
+            if let Some([lo, hi]) = self.grade {
+                if lo < -0.5 || hi > 0.5 {
+                    v.fail("grade", format!("[{lo}, {hi}]"), "must lie in [-0.5, 0.5]");
+                }
+            }
         });
         v.finish()
     }
@@ -165,7 +246,7 @@ impl Randomization {
     /// [`Randomization::validate_against`] on the same `base` (every draw is then valid).
     pub fn draw(&self, base: &Params, rng: &mut EnvRng) -> Params {
         let mut uniform = |r: Option<[f64; 2]>| r.map(|[lo, hi]| lo + (hi - lo) * rng.gen::<f64>());
-        let mut values = Vec::with_capacity(6);
+        let mut values = Vec::with_capacity(9);
         for (_, r) in self.ranges() {
             values.push(uniform(r));
         }
@@ -176,9 +257,12 @@ impl Randomization {
         let down = self
             .downshift_probability
             .is_some_and(|p| rng.gen::<f64>() < p);
+        let coast = self
+            .coasting_probability
+            .is_some_and(|p| rng.gen::<f64>() < p);
         let mut it = values.into_iter();
         let mut next = |_: Option<[f64; 2]>| it.next().flatten();
-        self.apply(base, &mut next, gear, down)
+        self.apply(base, &mut next, gear, down, coast)
     }
 
     /// Applies drawn values (in table order, `None` for absent ranges) to `base`.
@@ -188,6 +272,7 @@ impl Randomization {
         value: &mut dyn FnMut(Option<[f64; 2]>) -> Option<f64>,
         gear: usize,
         downshift: bool,
+        coasting: bool,
     ) -> Params {
         let mut p = base.clone();
         if let Some(temp) = value(self.oil_temperature) {
@@ -216,6 +301,30 @@ impl Randomization {
         if downshift {
             p.scenario.slip_speed = -p.scenario.slip_speed.abs();
         }
+        if let Some(w) = value(self.shift_engine_speed) {
+            // The gear before the shift: one below (upshift) or above (downshift) the new one.
+            let from = match p.scenario.task {
+                Task::Upshift => gear.checked_sub(1),
+                Task::Downshift => Some(gear + 1),
+                Task::Engagement | Task::Launch => None,
+            };
+            let d = &p.driveline;
+            if let Some(r) = from
+                .filter(|&g| g >= 1)
+                .and_then(|g| d.gear_ratios.get(g - 1))
+            {
+                p.scenario.vehicle_speed = w * d.tyre_radius / (r * d.final_drive);
+            }
+        }
+        if let Some(x) = value(self.demand) {
+            p.scenario.demand = x;
+        }
+        if let Some(g) = value(self.grade) {
+            p.driveline.grade = g.atan();
+        }
+        if coasting {
+            p.scenario.demand = 0.0;
+        }
         p
     }
 }
@@ -242,6 +351,15 @@ mod tests {
         Randomization::nominal()
             .validate_against(&Params::default())
             .unwrap();
+    }
+
+    #[test]
+    fn task_ranges_are_valid_everywhere() {
+        for task in [Task::Upshift, Task::Downshift, Task::Launch] {
+            Randomization::for_task(task)
+                .validate_against(&Params::for_task(task))
+                .unwrap();
+        }
     }
 
     #[test]

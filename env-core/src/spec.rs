@@ -9,8 +9,8 @@
 
 use crate::env::sensors::{self, Sensors};
 use crate::env::{ActionMode, EnvConfig};
-use crate::params::MAX_LINE_MODES;
-use crate::plant::{PlantState, LINE_MODE_UNITS};
+use crate::params::{Params, MAX_LINE_MODES};
+use crate::plant::{Part, PlantState, LINE_MODE_UNITS};
 use serde::{Deserialize, Serialize};
 
 /// Which observation an environment returns.
@@ -47,30 +47,59 @@ const WIDE: f64 = 1e4;
 const CURRENT_BOUNDS: (f64, f64) = (-1.0, 5.0);
 
 /// The entries of an observation set; `time_limit` \[s\] bounds the time entry, `modes` is the
-/// number of line modes (full set only).
+/// number of line modes (full set only). The full set holds the core state variables only
+/// (see [`observation_signals_for`]).
 pub fn observation_signals(set: ObservationSet, time_limit: f64, modes: usize) -> Vec<Signal> {
+    observation_signals_of(set, time_limit, modes, &[Part::Core])
+}
+
+/// The entries of an observation set for a plant with parameters `params`: the full set
+/// holds, after the core variables and the line modes, the variables of every optional part
+/// that `params` enables (the map engine's `T_e`, `T_req`, `T_air`, `fuel_cut`, `governor`
+/// and the TCU's `tcu_lock_time`, `tcu_since_lock`, `tcu_ramp_from`).
+pub fn observation_signals_for(
+    set: ObservationSet,
+    time_limit: f64,
+    params: &Params,
+) -> Vec<Signal> {
+    let parts: Vec<Part> = [Part::Core, Part::Engine]
+        .into_iter()
+        .filter(|p| p.enabled(params))
+        .collect();
+    observation_signals_of(set, time_limit, params.line.modes, &parts)
+}
+
+fn observation_signals_of(
+    set: ObservationSet,
+    time_limit: f64,
+    modes: usize,
+    parts: &[Part],
+) -> Vec<Signal> {
     let t_high = 2.0 * time_limit + 1.0;
+    let scalars = |part: Part| {
+        PlantState::VARIABLES
+            .iter()
+            .filter(move |var| var.part == part)
+            .filter_map(move |var| {
+                let (unit, scale) = var.observed?;
+                let (low, high) = match var.name {
+                    "t" => (0.0, t_high),
+                    "i_c" => CURRENT_BOUNDS,
+                    _ => (-WIDE, WIDE),
+                };
+                Some(Signal {
+                    name: var.name.into(),
+                    unit: unit.into(),
+                    scale,
+                    low,
+                    high,
+                })
+            })
+    };
     match set {
         ObservationSet::Sensors => sensors::observation_signals(t_high),
         ObservationSet::Full => {
-            let mut v: Vec<Signal> = PlantState::VARIABLES
-                .iter()
-                .filter_map(|var| {
-                    let (unit, scale) = var.observed?;
-                    let (low, high) = match var.name {
-                        "t" => (0.0, t_high),
-                        "i_c" => CURRENT_BOUNDS,
-                        _ => (-WIDE, WIDE),
-                    };
-                    Some(Signal {
-                        name: var.name.into(),
-                        unit: unit.into(),
-                        scale,
-                        low,
-                        high,
-                    })
-                })
-                .collect();
+            let mut v: Vec<Signal> = scalars(Part::Core).collect();
             for (prefix, _, unit, scale) in LINE_MODE_UNITS {
                 v.extend((1..=modes).map(|i| Signal {
                     name: format!("{prefix}{i}"),
@@ -79,6 +108,9 @@ pub fn observation_signals(set: ObservationSet, time_limit: f64, modes: usize) -
                     low: -WIDE,
                     high: WIDE,
                 }));
+            }
+            for &part in parts.iter().filter(|&&p| p != Part::Core) {
+                v.extend(scalars(part));
             }
             v
         }

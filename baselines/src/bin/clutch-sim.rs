@@ -142,12 +142,12 @@ enum InitialArg {
     KissPoint,
 }
 
-/// Columns of the open-loop CSV, MODEL.md symbols.
-/// The CSV columns: every observed plant variable, in storage order (SI units).
-fn columns() -> impl Iterator<Item = &'static str> {
+/// The CSV columns: every observed plant variable of the parts `params` enables (the map
+/// engine's after the core ones), in storage order (SI units).
+fn columns(params: &Params) -> impl Iterator<Item = &'static str> + '_ {
     PlantState::VARIABLES
         .iter()
-        .filter(|v| v.observed.is_some())
+        .filter(|v| v.observed.is_some() && v.part.enabled(params))
         .map(|v| v.name)
 }
 
@@ -209,8 +209,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                     .map_err(|e| Error::input(profile.clone(), e.to_string()))?
             };
             let duration = duration.unwrap_or(profile.duration());
-            let states = simulate_open_loop(p, &profile, period, duration)?;
-            write_csv(&out, &states)
+            let states = simulate_open_loop(p.clone(), &profile, period, duration)?;
+            write_csv(&out, &p, &states)
         }
         Command::Engage {
             controller,
@@ -243,13 +243,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             cfg.residual_controller = controller.name().into();
             cfg.autoreset = AutoReset::Disabled;
             cfg.threads = 1;
+            let params = cfg.params.clone();
             let (summary, states, refs) = engage(cfg, seed)?;
             println!(
                 "{}",
                 serde_json::to_string_pretty(&summary).expect("summary serialises")
             );
             if let Some(out) = out {
-                write_csv_with(&out, &states, Some(&refs))?;
+                write_csv_with(&out, &params, &states, Some(&refs))?;
             }
             Ok(())
         }
@@ -339,16 +340,17 @@ fn engage(config: EnvConfig, seed: u64) -> Result<Engagement, Error> {
     }
 }
 
-fn write_csv(out: &str, states: &[PlantState]) -> Result<(), Error> {
-    write_csv_with(out, states, None)
+fn write_csv(out: &str, params: &Params, states: &[PlantState]) -> Result<(), Error> {
+    write_csv_with(out, params, states, None)
 }
 
 fn write_csv_with(
     out: &str,
+    params: &Params,
     states: &[PlantState],
     refs: Option<&[Option<f64>]>,
 ) -> Result<(), Error> {
-    let names: Vec<&str> = columns().collect();
+    let names: Vec<&str> = columns(params).collect();
     let index: Vec<usize> = names
         .iter()
         .map(|c| PlantState::index_of(c).expect("CSV column is a state variable"))

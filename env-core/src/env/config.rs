@@ -5,7 +5,7 @@ use super::reward::{FailureLimits, RewardWeights};
 use super::sensors::SensorModel;
 use crate::error::{Error, Result, Validator};
 use crate::metrics::LockCriteria;
-use crate::params::Params;
+use crate::params::{Params, Task};
 use crate::randomization::Randomization;
 use crate::spec::{self, ObservationSet, Signal};
 use serde::{Deserialize, Serialize};
@@ -44,6 +44,11 @@ pub const MAX_FIXED_PLANTS: usize = 100_000;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
+    /// The scenario this configuration runs (must equal `params.scenario.task`). Default
+    /// `engagement`, the paper's. [`EnvConfig::for_task`] gives each task's preset, and
+    /// [`EnvConfig::from_json`] starts from the preset of the `task` it names, so that
+    /// `{"task": "launch"}` alone is the complete launch task.
+    pub task: Task,
     /// Nominal plant and scenario (the baseline controllers are built on these).
     pub params: Params,
     /// Per-episode randomisation around `params` (none by default).
@@ -83,6 +88,7 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         Self {
+            task: Task::Engagement,
             params: Params::default(),
             randomization: Randomization::default(),
             control_period: 1e-3,
@@ -104,10 +110,49 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
+    /// The preset of `task` (MODEL.md §6): [`Params::for_task`], the task's randomisation
+    /// ranges ([`Randomization::for_task`]), episode length and stall limit:
+    ///
+    /// | task | time limit | stall below | randomisation |
+    /// |---|---|---|---|
+    /// | `engagement` | 1.5 s | 80 rad/s | none (the defaults) |
+    /// | `upshift` | 1.5 s | 50 rad/s (`engine.stall_speed`) | none |
+    /// | `downshift` | 1.5 s | 50 rad/s | none |
+    /// | `launch` | 2.5 s | 50 rad/s | none |
+    ///
+    /// Every preset has no randomisation, like the default; `Randomization::for_task` gives
+    /// the documented ranges of each task.
+    pub fn for_task(task: Task) -> Self {
+        let params = Params::for_task(task);
+        let mut c = Self {
+            task,
+            ..Self::default()
+        };
+        if task != Task::Engagement {
+            c.limits.idle_speed = params.engine.stall_speed;
+        }
+        if task == Task::Launch {
+            c.time_limit = 2.5;
+        }
+        c.params = params;
+        c
+    }
+
     /// Checks every option (parameters and randomisation included). Parameter errors are
     /// named by their path from the config (`params.valve.spool_mass`, `fixed_plants[3]....`).
     pub fn validate(&self) -> Result<()> {
         self.params.validate().map_err(|e| e.within("params"))?;
+        if self.params.scenario.task != self.task {
+            return Err(Error::input(
+                "task",
+                format!(
+                    "{}: params.scenario.task is {} (build the config with EnvConfig::for_task, \
+                     or name the task in the JSON)",
+                    crate::names::serde_name(&self.task),
+                    crate::names::serde_name(&self.params.scenario.task)
+                ),
+            ));
+        }
         self.randomization.validate_against(&self.params)?;
         if self.fixed_plants.len() > MAX_FIXED_PLANTS {
             return Err(Error::input(
@@ -153,22 +198,57 @@ impl EnvConfig {
         v.finish()
     }
 
-    /// Parses a JSON config (missing fields keep their defaults) without validating it: the
-    /// environment validates once, when it is built.
+    /// Parses a JSON config without validating it (the environment validates once, when it is
+    /// built): missing fields keep the values of the preset of the `task` it names (the
+    /// defaults without one), see [`with_task_preset`].
     pub fn from_json(text: &str) -> Result<Self> {
-        serde_json::from_str(text).map_err(|e| Error::Parse {
+        let parse = |e: serde_json::Error| Error::Parse {
             what: "environment config".into(),
             message: e.to_string(),
-        })
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(parse)?;
+        serde_json::from_value(with_task_preset(value)?).map_err(parse)
     }
 
     /// The observation entries of this configuration.
     pub fn observation_signals(&self) -> Vec<Signal> {
-        spec::observation_signals(self.observation, self.time_limit, self.params.line.modes)
+        spec::observation_signals_for(self.observation, self.time_limit, &self.params)
     }
 
     /// The action entries of this configuration.
     pub fn action_signals(&self) -> Vec<Signal> {
         spec::action_signals(self)
+    }
+}
+
+/// The JSON options `options` laid over the preset of the task they name
+/// ([`EnvConfig::for_task`]; an object without `task` is returned unchanged, and its missing
+/// fields then take [`EnvConfig::default`]'s values): objects are merged field by field, any
+/// other value replaces the preset's. The fronts parse their options through this, so that
+/// every one of them gets the same task presets.
+pub fn with_task_preset(options: serde_json::Value) -> Result<serde_json::Value> {
+    let Some(task) = options.get("task") else {
+        return Ok(options);
+    };
+    let task: Task = serde_json::from_value(task.clone())
+        .map_err(|e| Error::input("task", format!("{task}: {e}")))?;
+    let mut base = serde_json::to_value(EnvConfig::for_task(task)).expect("config serialises");
+    merge(&mut base, options);
+    Ok(base)
+}
+
+fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
     }
 }

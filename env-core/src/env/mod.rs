@@ -44,7 +44,9 @@ mod slot;
 mod snapshot;
 
 pub use action::ActionMap;
-pub use config::{ActionMode, AutoReset, EnvConfig, MAX_FIXED_PLANTS, MAX_THREADS};
+pub use config::{
+    with_task_preset, ActionMode, AutoReset, EnvConfig, MAX_FIXED_PLANTS, MAX_THREADS,
+};
 pub use outputs::{EpisodeSummary, StepOutputs};
 pub use reward::{Failure, FailureLimits, RewardWeights};
 pub use sensors::{SensorModel, Sensors};

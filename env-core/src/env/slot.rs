@@ -148,6 +148,7 @@ impl Slot {
                     .controller
                     .as_ref()
                     .and_then(|k| k.desired_clamp_load()),
+                above_limiter: state.omega_e > model.params().engine.limiter_cut_speed,
             };
             let jerk = if finite {
                 st.metrics.push(&sample)

@@ -1,0 +1,135 @@
+//! The engine (MODEL.md §6): `J_e·ω̇_e = T_e − T_c` with `T_e` the delivered (net) torque.
+//!
+//! - full-load curve `T_max(ω_e)` (table) and motoring drag `T_f = a + b·ω_e`;
+//! - the engine control unit, run once per control period ([`Engine::control`]): the command
+//!   `T_cmd = clamp(T_req + T_gov, −T_f, T_max)` from the torque request `T_req` (the TCU's,
+//!   [`crate::tcu`], or the agent's) and the idle governor `T_gov`, a PI loop on
+//!   `ω_idle − ω_e` with output and integral limited to `[0, T_gov,max]` (anti-windup); the rev
+//!   limiter cuts the fuel above `ω_cut` and restores it below `ω_restore` (hysteresis);
+//! - the torque response ([`Engine::step`], every half sub-step): the air-path torque `T_air`
+//!   follows `T_cmd` as a first-order lag, exact for the held command, with time constant
+//!   `τ_up` when the command is above it and `τ_down` when below; the delivered torque is
+//!   `T_air`, or `−T_f` while the fuel is cut (a fuel cut acts within one combustion).
+//!
+//! With [`EngineModel::Held`] the delivered torque is `scenario.engine_torque` throughout.
+
+use crate::params::{EngineModel, Params};
+use crate::table::Table;
+
+/// The engine's evolving values (stored in [`crate::PlantState`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineState {
+    /// `T_e` \[N m\], delivered torque.
+    pub delivered: f64,
+    /// `T_air` \[N m\], air-path torque (the lagged command).
+    pub air: f64,
+    /// `T_cmd` \[N m\], the command of the present period.
+    pub command: f64,
+    /// Fuel cut by the rev limiter.
+    pub fuel_cut: bool,
+    /// Integral part of the idle governor \[N m\].
+    pub governor: f64,
+    /// `T_f` \[N m\], the drag of the present period.
+    pub drag: f64,
+}
+
+/// The engine with its derived constants.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Engine {
+    model: EngineModel,
+    held_torque: f64,
+    full_load: Table,
+    drag_constant: f64,
+    drag_slope: f64,
+    /// `1 − exp(−(h/2)/τ)` for rising and falling commands.
+    alpha_up: f64,
+    alpha_down: f64,
+    cut_speed: f64,
+    restore_speed: f64,
+    idle_speed: f64,
+    idle_gain: f64,
+    idle_integral_gain: f64,
+    idle_torque_max: f64,
+}
+
+impl Engine {
+    /// The engine of `p`, stepped every half sub-step `h2` \[s\].
+    pub fn new(p: &Params, h2: f64) -> Self {
+        let e = &p.engine;
+        Self {
+            model: e.model,
+            held_torque: p.scenario.engine_torque,
+            full_load: e.full_load.clone(),
+            drag_constant: e.drag_constant,
+            drag_slope: e.drag_slope,
+            alpha_up: -(-h2 / e.rise_time_constant).exp_m1(),
+            alpha_down: -(-h2 / e.fall_time_constant).exp_m1(),
+            cut_speed: e.limiter_cut_speed,
+            restore_speed: e.limiter_restore_speed,
+            idle_speed: e.idle_speed,
+            idle_gain: e.idle_gain,
+            idle_integral_gain: e.idle_integral_gain,
+            idle_torque_max: e.idle_torque_max,
+        }
+    }
+
+    /// Whether the engine is the map model (otherwise the torque is held).
+    #[inline]
+    pub fn is_map(&self) -> bool {
+        self.model == EngineModel::Map
+    }
+
+    /// The held torque \[N m\] (`scenario.engine_torque`).
+    #[inline]
+    pub fn held_torque(&self) -> f64 {
+        self.held_torque
+    }
+
+    /// `T_max(ω_e)` \[N m\].
+    #[inline]
+    pub fn max_torque(&self, omega_e: f64) -> f64 {
+        self.full_load.eval(omega_e)
+    }
+
+    /// `T_f(ω_e)` \[N m\], motoring drag (≥ 0).
+    #[inline]
+    pub fn drag(&self, omega_e: f64) -> f64 {
+        (self.drag_constant + self.drag_slope * omega_e.abs()).max(0.0)
+    }
+
+    /// The driver's demand torque \[N m\] at pedal position `d` in \[0, 1\]:
+    /// `d·T_max − (1 − d)·T_f`.
+    #[inline]
+    pub fn demand_torque(&self, d: f64, omega_e: f64) -> f64 {
+        d * self.max_torque(omega_e) - (1.0 - d) * self.drag(omega_e)
+    }
+
+    /// The engine control unit over one control period of `dt` \[s\]: idle governor, rev
+    /// limiter and the command for torque request `request` \[N m\] at engine speed `ω_e`.
+    pub fn control(&self, s: &mut EngineState, request: f64, omega_e: f64, dt: f64) {
+        let e = self.idle_speed - omega_e;
+        s.governor =
+            (s.governor + self.idle_integral_gain * e * dt).clamp(0.0, self.idle_torque_max);
+        let gov = (self.idle_gain * e + s.governor).clamp(0.0, self.idle_torque_max);
+        if omega_e > self.cut_speed {
+            s.fuel_cut = true;
+        } else if omega_e < self.restore_speed {
+            s.fuel_cut = false;
+        }
+        s.drag = self.drag(omega_e);
+        s.command = (request + gov).clamp(-s.drag, self.max_torque(omega_e).max(-s.drag));
+    }
+
+    /// The torque response over a half sub-step; returns the delivered torque \[N m\].
+    #[inline]
+    pub fn step(&self, s: &mut EngineState) -> f64 {
+        let alpha = if s.command > s.air {
+            self.alpha_up
+        } else {
+            self.alpha_down
+        };
+        s.air += alpha * (s.command - s.air);
+        s.delivered = if s.fuel_cut { -s.drag } else { s.air };
+        s.delivered
+    }
+}

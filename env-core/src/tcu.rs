@@ -1,0 +1,103 @@
+//! The transmission control unit's torque management around the engagement (MODEL.md §6),
+//! run once per control period: it turns the driver's demand into the engine's torque
+//! request ([`TorqueManagementParams`] documents the phases and the ramp).
+
+use crate::engine::Engine;
+use crate::params::{Params, TorqueManagementParams};
+
+/// The TCU's evolving values (stored in [`crate::PlantState`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TcuState {
+    /// How long the slip has been below the lock threshold \[s\] (until lock-up is confirmed).
+    pub lock_time: f64,
+    /// Time since the TCU confirmed lock-up \[s\]; negative before.
+    pub since_lock: f64,
+    /// The request when lock-up was confirmed \[N m\] (start of the restoration ramp).
+    pub ramp_from: f64,
+}
+
+impl Default for TcuState {
+    fn default() -> Self {
+        Self {
+            lock_time: 0.0,
+            since_lock: -1.0,
+            ramp_from: 0.0,
+        }
+    }
+}
+
+/// The torque management with the scenario's demand.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tcu {
+    p: TorqueManagementParams,
+    demand: f64,
+    rise_time: f64,
+}
+
+/// What the TCU reads each period.
+#[derive(Debug, Clone, Copy)]
+pub struct TcuInput {
+    /// Time at the start of the period \[s\].
+    pub t: f64,
+    /// `ω_rel` \[rad/s\].
+    pub slip: f64,
+    /// `n_c` \[N\].
+    pub clamp_load: f64,
+    /// `ω_e` \[rad/s\].
+    pub omega_e: f64,
+}
+
+impl Tcu {
+    /// The TCU of `p`.
+    pub fn new(p: &Params) -> Self {
+        Self {
+            p: p.tcu.clone(),
+            demand: p.scenario.demand,
+            rise_time: p.scenario.demand_rise_time,
+        }
+    }
+
+    /// The pedal position at time `t` \[s\].
+    #[inline]
+    pub fn pedal(&self, t: f64) -> f64 {
+        if self.rise_time > 0.0 {
+            self.demand * (t / self.rise_time).clamp(0.0, 1.0)
+        } else {
+            self.demand
+        }
+    }
+
+    /// The torque request \[N m\] for the period starting at `x.t`, lasting `dt` \[s\]; updates
+    /// the lock-up detection and the restoration ramp.
+    pub fn request(&self, s: &mut TcuState, x: &TcuInput, engine: &Engine, dt: f64) -> f64 {
+        let demand = engine.demand_torque(self.pedal(x.t), x.omega_e);
+        if !self.p.intervention {
+            return demand;
+        }
+        if s.since_lock >= 0.0 {
+            s.since_lock += dt;
+            let k = if self.p.restore_time > 0.0 {
+                (s.since_lock / self.p.restore_time).min(1.0)
+            } else {
+                1.0
+            };
+            return s.ramp_from + k * (demand - s.ramp_from);
+        }
+        let before = if x.clamp_load > 0.0 {
+            self.p.sync_torque
+        } else {
+            self.p.cut_torque
+        };
+        if x.slip.abs() < self.p.lock_slip {
+            s.lock_time += dt;
+            if s.lock_time >= self.p.lock_hold - 1e-12 {
+                s.since_lock = 0.0;
+                // Ramp from what the engine is asked for now (no faster than the cut allows).
+                s.ramp_from = before.max(-engine.drag(x.omega_e));
+            }
+        } else {
+            s.lock_time = 0.0;
+        }
+        before
+    }
+}
