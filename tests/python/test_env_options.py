@@ -97,6 +97,7 @@ def test_invalid_params_error_lists_fields():
 
 def test_every_option_is_reachable(tmp_path):
     options = {
+        "task": "engagement",
         "params": {"scenario": {"engine_torque": 120.0, "initial_actuator": "kiss_point"}},
         "randomization": "nominal",
         "control_period": 2e-3,
@@ -121,7 +122,7 @@ def test_every_option_is_reachable(tmp_path):
     assert c["params"]["scenario"]["engine_torque"] == 120.0
     assert c["params"]["scenario"]["initial_actuator"] == "kiss_point"
     assert c["randomization"] == clutch_env.nominal_randomization()
-    for key in ("control_period", "time_limit", "observation", "action_mode", "residual_scale",
+    for key in ("task", "control_period", "time_limit", "observation", "action_mode", "residual_scale",
                 "residual_controller", "threads", "action_repeat"):
         assert c[key] == options[key], key
     for key in ("sensors", "reward", "lock", "limits"):
