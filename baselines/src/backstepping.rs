@@ -36,6 +36,7 @@
 use crate::control_model::ControlModel;
 use crate::estimator::VelocityObserver;
 use crate::trajectory::{Shape, Transition};
+use env_core::params::Task;
 use env_core::{ControlInput, Controller, ControllerFactory, Error, Params, Result, Sensors};
 use serde::{Deserialize, Serialize};
 
@@ -75,6 +76,22 @@ impl Default for BacksteppingConfig {
             observer_bandwidth: 250.0,
             dead_zone_blend: 1e-8,
             hysteresis_speed: 1e-3,
+        }
+    }
+}
+
+impl BacksteppingConfig {
+    /// The settings for a task: the defaults, except for the `launch`, where the clutch
+    /// waits for the engine to rev up (approach 0.35 s) and takes up the drive more slowly
+    /// (ramp 0.7 s), so that the clamp load does not outgrow the engine torque at idle.
+    pub fn for_task(task: Task) -> Self {
+        match task {
+            Task::Launch => Self {
+                approach_time: 0.35,
+                ramp_time: 0.7,
+                ..Self::default()
+            },
+            Task::Engagement | Task::Upshift | Task::Downshift => Self::default(),
         }
     }
 }
@@ -265,5 +282,17 @@ pub struct BacksteppingFactory(pub BacksteppingConfig);
 impl ControllerFactory for BacksteppingFactory {
     fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>> {
         Ok(Box::new(Backstepping::new(nominal, control_period, self.0)))
+    }
+}
+
+/// Builds [`Backstepping`] controllers with the settings of the nominal plant's task
+/// ([`BacksteppingConfig::for_task`]); the baseline named `backstepping`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TaskBacksteppingFactory;
+
+impl ControllerFactory for TaskBacksteppingFactory {
+    fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>> {
+        let cfg = BacksteppingConfig::for_task(nominal.scenario.task);
+        Ok(Box::new(Backstepping::new(nominal, control_period, cfg)))
     }
 }

@@ -23,7 +23,7 @@ pub const BASELINES: &[&str] = &["backstepping", "ramp", "pi"];
 /// The factory of a baseline by name, with default settings.
 pub fn factory(name: &str) -> Result<Box<dyn ControllerFactory>> {
     match name {
-        "backstepping" => Ok(Box::new(backstepping::BacksteppingFactory::default())),
+        "backstepping" => Ok(Box::new(backstepping::TaskBacksteppingFactory)),
         "ramp" => Ok(Box::new(ramp::RampFactory::default())),
         "pi" => Ok(Box::new(pi::PiFactory::default())),
         other => Err(Error::input(

@@ -698,9 +698,9 @@ impl Params {
     /// | task | gear | start | demand | actuator |
     /// |---|---|---|---|---|
     /// | `engagement` | the default parameters (held torque) | | | |
-    /// | `upshift` | 2 → 3 | 15 m/s (ω_e 400, ω_c2 255 rad/s) | 60 %, torque cut and synchronising request −30 N m, restored over 0.25 s | open |
+    /// | `upshift` | 2 → 3 | 15 m/s (ω_e 440, ω_c2 280 rad/s) | 60 %, torque cut and synchronising request −30 N m, restored over 0.25 s | open |
     /// | `downshift` | 4 → 3 | 15 m/s (ω_e 206, ω_c2 280 rad/s) | 60 % (power-on), no intervention | open |
-    /// | `launch` | 1 | at rest, engine at idle | 0 → 50 % in 0.2 s, no intervention | kiss point |
+    /// | `launch` | 1 | at rest, engine at idle (84 rad/s) | 0 → 70 % in 0.2 s, no intervention | open |
     pub fn for_task(task: Task) -> Self {
         let mut p = Params::default();
         if task == Task::Engagement {
@@ -724,9 +724,8 @@ impl Params {
             Task::Launch => {
                 p.scenario.gear = 1;
                 p.scenario.vehicle_speed = 0.0;
-                p.scenario.demand = 0.5;
+                p.scenario.demand = 0.7;
                 p.scenario.demand_rise_time = 0.2;
-                p.scenario.initial_actuator = InitialActuator::KissPoint;
                 p.tcu.intervention = false;
             }
         }

@@ -4,7 +4,7 @@
 #![allow(rustdoc::broken_intra_doc_links)] // the doc comments are clap's --help text, not rustdoc
 
 use clap::{Parser, Subcommand, ValueEnum};
-use env_core::params::{Format, InitialActuator};
+use env_core::params::{Format, InitialActuator, Task};
 use env_core::profile::{simulate_open_loop, CurrentProfile};
 use env_core::{
     ActionMode, AutoReset, EnvConfig, EpisodeSummary, Error, Params, PlantState, Randomization,
@@ -71,7 +71,11 @@ enum Command {
         /// Seed of the env's generator (randomisation, sensor noise).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Draw the plant from the nominal randomisation ranges.
+        /// Task (scenario preset, MODEL.md §6): engagement (the paper's; default, or the config file's `task`), upshift,
+        /// downshift, launch.
+        #[arg(long, value_enum)]
+        task: Option<TaskArg>,
+        /// Draw the plant from the task's randomisation ranges.
         #[arg(long)]
         randomize: bool,
         /// Initial actuator state.
@@ -84,6 +88,10 @@ enum Command {
     /// Run every baseline on the nominal plant and on N randomised plants (nominal ranges)
     /// and print Markdown tables of success rates and metrics (mean / median / p95).
     Compare {
+        /// Task (scenario preset, MODEL.md §6): engagement (the paper's, default), upshift,
+        /// downshift, launch.
+        #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
+        task: TaskArg,
         /// Number of randomised plants.
         #[arg(long, default_value_t = 200)]
         n: usize,
@@ -100,6 +108,10 @@ enum Command {
     /// Print a held-out scenario set as JSON: the nominal plant, then N plants drawn from the
     /// nominal randomisation ranges with `--seed` (each entry holds the complete parameters).
     Scenarios {
+        /// Task (scenario preset, MODEL.md §6): engagement (the paper's, default), upshift,
+        /// downshift, launch.
+        #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
+        task: TaskArg,
         /// Number of randomised plants.
         #[arg(long, default_value_t = 100)]
         n: usize,
@@ -125,6 +137,25 @@ impl ControllerArg {
             ControllerArg::Backstepping => "backstepping",
             ControllerArg::Ramp => "ramp",
             ControllerArg::Pi => "pi",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum TaskArg {
+    Engagement,
+    Upshift,
+    Downshift,
+    Launch,
+}
+
+impl TaskArg {
+    fn task(self) -> Task {
+        match self {
+            TaskArg::Engagement => Task::Engagement,
+            TaskArg::Upshift => Task::Upshift,
+            TaskArg::Downshift => Task::Downshift,
+            TaskArg::Launch => Task::Launch,
         }
     }
 }
@@ -216,28 +247,35 @@ fn run(cli: Cli) -> Result<(), Error> {
             controller,
             params,
             config,
+            task,
             seed,
             randomize,
             initial,
             out,
         } => {
+            let task_name = task.map(|t| env_core::names::serde_name(&t.task()));
             let mut cfg = match &config {
                 Some(path) => {
                     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
                         path: path.display().to_string(),
                         source,
                     })?;
-                    EnvConfig::from_json(&text)
-                        .map_err(|e| Error::input(path.display().to_string(), e.to_string()))?
+                    let bad = |e: Error| Error::input(path.display().to_string(), e.to_string());
+                    let mut value: serde_json::Value = serde_json::from_str(&text)
+                        .map_err(|e| Error::input(path.display().to_string(), e.to_string()))?;
+                    if let (Some(name), Some(obj)) = (&task_name, value.as_object_mut()) {
+                        obj.insert("task".into(), name.clone().into());
+                    }
+                    EnvConfig::from_json(&value.to_string()).map_err(bad)?
                 }
-                None => EnvConfig::default(),
+                None => EnvConfig::for_task(task.map_or(Task::Engagement, TaskArg::task)),
             };
             if params.is_some() {
                 cfg.params = load_params(params.as_ref())?;
             }
             cfg.params.scenario.initial_actuator = initial.actuator();
             if randomize {
-                cfg.randomization = Randomization::nominal();
+                cfg.randomization = Randomization::for_task(cfg.task);
             }
             cfg.action_mode = ActionMode::Residual;
             cfg.residual_controller = controller.name().into();
@@ -254,10 +292,15 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
-        Command::Scenarios { n, seed, initial } => {
-            let mut base = Params::default();
+        Command::Scenarios {
+            task,
+            n,
+            seed,
+            initial,
+        } => {
+            let mut base = Params::for_task(task.task());
             base.scenario.initial_actuator = initial.actuator();
-            let ranges = Randomization::nominal();
+            let ranges = Randomization::for_task(task.task());
             ranges.validate_against(&base)?;
             let mut set =
                 vec![serde_json::json!({"name": "nominal", "randomized": false, "params": base})];
@@ -276,17 +319,18 @@ fn run(cli: Cli) -> Result<(), Error> {
             Ok(())
         }
         Command::Compare {
+            task,
             n,
             seed,
             initial,
             json,
         } => {
             use baselines::evaluation::{markdown_table, run_baseline, Report};
-            let mut nominal = EnvConfig::default();
+            let mut nominal = EnvConfig::for_task(task.task());
             nominal.params.scenario.initial_actuator = initial.actuator();
             nominal.threads = 0;
             let mut randomized = nominal.clone();
-            randomized.randomization = Randomization::nominal();
+            randomized.randomization = Randomization::for_task(task.task());
             let mut all = Vec::new();
             for (title, cfg, count) in [
                 ("nominal plant", &nominal, 1),
