@@ -8,15 +8,17 @@ use env_core::error::Error;
 use env_core::{EnvConfig, Params};
 use std::path::Path;
 
-/// Parses `json` (any subset of the [`EnvConfig`] fields); `params_path` (a `.toml` or
-/// `.json` file, validated as it is read) replaces its `params`.
+/// Parses `json` (any subset of the [`EnvConfig`] fields, laid over the preset of the `task`
+/// it names, as every front does: [`env_core::env::with_task_preset`]); `params_path` (a
+/// `.toml` or `.json` file, validated as it is read) replaces its `params`.
 pub fn parse(json: &str, params_path: Option<&Path>) -> BindResult<EnvConfig> {
-    let de = &mut serde_json::Deserializer::from_str(json);
-    let mut config: EnvConfig = serde_path_to_error::deserialize(&mut *de).map_err(from_serde)?;
-    de.end().map_err(|e| BindError::OptionValue {
-        path: ".".into(),
-        message: e.to_string(),
-    })?;
+    let value: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| BindError::OptionValue {
+            path: ".".into(),
+            message: e.to_string(),
+        })?;
+    let value = env_core::env::with_task_preset(value)?;
+    let mut config: EnvConfig = serde_path_to_error::deserialize(value).map_err(from_serde)?;
     if let Some(path) = params_path {
         config.params = Params::from_file(path).map_err(params_error)?;
     }
@@ -69,6 +71,15 @@ pub fn parse_params(json: Option<&str>, path: Option<&Path>) -> BindResult<Param
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_task_brings_its_preset() {
+        let c = parse(r#"{"task": "launch", "time_limit": 3.0}"#, None).unwrap();
+        let preset = EnvConfig::for_task(env_core::params::Task::Launch);
+        assert_eq!(c.params, preset.params);
+        assert_eq!(c.time_limit, 3.0);
+        assert_eq!(c.limits, preset.limits);
+    }
 
     #[test]
     fn partial_options_keep_defaults() {
