@@ -159,6 +159,14 @@ fn nominal_randomization_json() -> String {
     serde_json::to_string(&env_core::Randomization::nominal()).expect("serialises")
 }
 
+/// The documented randomisation ranges of a task (`engagement`, `upshift`, `downshift`,
+/// `launch`), as JSON (`env_core::Randomization::for_task`).
+#[pyfunction]
+fn task_randomization_json(py: Python<'_>, task: &str) -> PyResult<String> {
+    let task = env_core::names::parse_name("task", task).py_result(py)?;
+    Ok(serde_json::to_string(&env_core::Randomization::for_task(task)).expect("serialises"))
+}
+
 /// The observation entries of an observation set (`sensors` or `full`):
 /// `(name, unit, scale, low, high)`.
 #[pyfunction]
@@ -187,7 +195,7 @@ mod _native {
     #[pymodule_export]
     use super::{
         bench_native, default_config_json, nominal_randomization_json, observation_signals,
-        simulate,
+        simulate, task_randomization_json,
     };
     use pyo3::prelude::*;
 

@@ -203,13 +203,19 @@ def test_registered_tasks_and_their_options():
     for env_id, options in clutch_env.TASKS.items():
         env = gym.make(env_id)
         for name, value in options.items():
-            expected = clutch_env.nominal_randomization() if value == "nominal" else value
+            expected = {"nominal": clutch_env.nominal_randomization(),
+                        "task": clutch_env.task_randomization(options.get("task", "engagement"))}.get(value, value) \
+                if isinstance(value, str) else value
             assert env.unwrapped.config[name] == expected, (env_id, name)
         env.close()
     paper = gym.make(clutch_env.PAPER_ENV_ID).unwrapped.config
     defaults = clutch_env.default_options()
     assert paper["control_period"] == defaults["control_period"] == 1e-3
     assert paper["action_repeat"] == 1 and paper["action_mode"] == "direct"
+    # The vehicle tasks carry their presets: a launch starts at rest, at idle.
+    launch = gym.make("ClutchLaunch-v0").unwrapped.config
+    assert launch["task"] == "launch" and launch["time_limit"] == 2.5
+    assert launch["randomization"] != clutch_env.nominal_randomization()
     # The former default id still runs, as the paper-faithful task.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

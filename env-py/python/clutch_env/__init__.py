@@ -55,6 +55,7 @@ __all__ = [
     "default_options",
     "nominal_randomization",
     "simulate",
+    "task_randomization",
 ]
 
 #: The default task: what a first ``PPO("MlpPolicy", make_vec_env(ENV_ID))`` learns on.
@@ -77,11 +78,19 @@ PAPER_ENV_ID = "ClutchEngagementPaper-v0"
 #: - ``ClutchEngagementPaper-v0``: the paper-faithful settings (the core's defaults).
 #: - ``ClutchEngagement-v0``: the former default id, the same task as ``ClutchEngagementPaper-v0``
 #:   (kept so that old code runs; Gymnasium notes that v1 exists).
+#: - ``ClutchUpshift-v0``, ``ClutchDownshift-v0``, ``ClutchLaunch-v0``: the vehicle tasks of
+#:   ``env_core`` (``task`` option: speeds from the vehicle speed and the gear ratios, the map
+#:   engine with the TCU's torque management; a launch from standstill at idle), residual
+#:   action, 5 ms agent step, each task's documented randomisation ranges.
 TASKS: dict[str, dict[str, Any]] = {
     ENV_ID: {"action_mode": "residual", "action_repeat": 5, "randomization": "nominal"},
     "ClutchEngagementDirect-v1": {"action_mode": "direct", "action_repeat": 5, "randomization": "nominal"},
     PAPER_ENV_ID: {},
     "ClutchEngagement-v0": {},
+    # The vehicle tasks (map engine, TCU torque management; issue #11), with their own ranges.
+    "ClutchUpshift-v0": {"task": "upshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
+    "ClutchDownshift-v0": {"task": "downshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
+    "ClutchLaunch-v0": {"task": "launch", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
 }
 
 
@@ -95,6 +104,13 @@ def nominal_randomization() -> dict[str, Any]:
     from . import _native
 
     return json.loads(_native.nominal_randomization_json())
+
+
+def task_randomization(task: str) -> dict[str, Any]:
+    """The documented randomisation ranges of a task (``randomization="task"``)."""
+    from . import _native
+
+    return json.loads(_native.task_randomization_json(task))
 
 
 def _register() -> None:

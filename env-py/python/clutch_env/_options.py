@@ -75,8 +75,9 @@ def build(
     """The native configuration (JSON data) and the parameter file path of keyword options.
 
     ``params`` may be a dict (any subset of the parameter fields) or a path to a ``.toml`` /
-    ``.json`` file; ``randomization`` may be a dict of ranges or ``"nominal"`` (the documented
-    ranges of ``env_core::Randomization::nominal``). ``arguments``: the front's own keyword
+    ``.json`` file; ``randomization`` may be a dict of ranges, ``"nominal"`` (the documented
+    ranges of ``env_core::Randomization::nominal``) or ``"task"`` (the documented ranges of the
+    ``task`` option's task, ``env_core::Randomization::for_task``). ``arguments``: the front's own keyword
     arguments, listed beside the options in the error about an unknown name.
     """
     config: dict[str, Any] = {}
@@ -88,11 +89,15 @@ def build(
             params_path = os.fspath(value)
             continue
         if name == "randomization" and isinstance(value, str):
-            if value != "nominal":
+            if value == "nominal":
+                value = json.loads(_native.nominal_randomization_json())
+            elif value == "task":
+                # The documented ranges of the task these options name.
+                value = json.loads(_native.task_randomization_json(str(options.get("task", "engagement"))))
+            else:
                 raise _native.ParseError(
-                    f"option `randomization`: `{value}` is not a preset (use \"nominal\" or a dict)"
+                    f"option `randomization`: `{value}` is not a preset (use \"nominal\", \"task\" or a dict)"
                 )
-            value = json.loads(_native.nominal_randomization_json())
         if name == "params" and value is not None and not isinstance(value, Mapping):
             raise _native.InvalidTypeError(
                 f"option `params`: expected a dict or a file path, got {type(value).__name__}"
