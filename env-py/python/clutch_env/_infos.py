@@ -29,6 +29,7 @@ _FLOAT = (
     "peak_jerk",
     "rms_jerk",
     "min_engine_speed",
+    "time_above_limiter",
     "duration",
 )
 #: Per-step entries (``base_current`` and ``clamp_load_ref`` in residual mode only).

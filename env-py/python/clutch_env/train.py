@@ -192,7 +192,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
 #: Final-info entries logged to TensorBoard by :func:`EngagementMetrics` (``engagement/<key>``).
 LOGGED_METRICS = (
     "engagement_time", "dissipated_energy", "peak_jerk", "rms_jerk", "shuffle", "lurch",
-    "min_engine_speed", "clamp_load_rms_error", "duration",
+    "min_engine_speed", "time_above_limiter", "clamp_load_rms_error", "duration",
 )
 
 
