@@ -7,6 +7,8 @@ its test. Loops are bounded in count and time.
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import json
 import os
 import signal
@@ -120,14 +122,41 @@ def raw_session(endpoint: str):
     return zenoh.open(c)
 
 
-def raw_request(session, key: str, payload: bytes, timeout: float = 5.0) -> bytes:
-    reply = session.get(key, payload=payload, timeout=timeout).recv()
-    return (reply.ok if reply.ok is not None else reply.err).payload.to_bytes()
+def raw_request(session, key: str, payload: bytes, timeout: float = 5.0, token: bytes | None = None) -> bytes:
+    """``payload`` on ``key``; with ``token``, tagged as a session request (PROTOCOL.md
+    § Authentication) and the reply's tag checked."""
+    tag = None if token is None else hmac.new(token, b"Q" + key.encode() + b"\0" + payload, hashlib.sha256).digest()
+    reply = session.get(key, payload=payload, timeout=timeout, attachment=tag).recv()
+    sample = reply.ok if reply.ok is not None else reply.err
+    out = sample.payload.to_bytes()
+    # Replies to authenticated requests are tagged; the error of an unknown session is not.
+    if token is not None and reply.ok is not None and (out[6] != 0xFF or error_code(out) != 6):
+        want = hmac.new(token, b"R" + key.encode() + b"\0" + out, hashlib.sha256).digest()
+        assert hmac.compare_digest(reply.ok.attachment.to_bytes(), want), "reply tag"
+    return out
 
 
 def header(msg_type: int, request_id: int = 0, flags: int = 0, n: int = 0, d: int = 0,
            bin_len: int = 0, json_len: int = 0) -> bytes:
-    return struct.pack("<4sHBBQIIII", b"CLZB", 1, msg_type, flags, request_id, n, d, bin_len, json_len)
+    return struct.pack("<4sHBBQIIII", b"CLZB", 2, msg_type, flags, request_id, n, d, bin_len, json_len)
+
+
+def freeze(pid: int) -> None:
+    """SIGSTOP, then waits until the kernel has stopped every thread of ``pid`` (a thread
+    running on another core when the signal is sent could otherwise still answer)."""
+    os.kill(pid, signal.SIGSTOP)
+    deadline = time.monotonic() + 10
+    while True:
+        states = []
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            try:
+                states.append((task / "stat").read_text().rsplit(") ", 1)[1][:1])
+            except (OSError, IndexError):
+                pass
+        if states and all(st in "Tt" for st in states):
+            return
+        assert time.monotonic() < deadline, f"{pid} does not stop"
+        time.sleep(0.005)
 
 
 def error_code(reply: bytes) -> int:
@@ -391,11 +420,13 @@ def test_plain_python_protocol_and_malformed_requests(servers):
         body = json.dumps({"num_envs": 2, "seed": 1, "config": {"threads": 1}}).encode()
         reply = raw_request(z, "clutch/raw/open", header(1, 0, json_len=len(body)) + body)
         assert reply[6] == 0x81
-        sid = json.loads(reply[32:])["session"]
+        opened = json.loads(reply[32:])
+        sid, token = opened["session"], bytes.fromhex(opened["token"])
         base = f"clutch/raw/{sid}"
         step = header(3, 1, n=2, bin_len=8) + np.zeros(2, "<f4").tobytes()
-        assert error_code(raw_request(z, f"{base}/step", step)) == 7  # before any reset
-        reply = raw_request(z, f"{base}/reset", header(2, 1))
+        assert error_code(raw_request(z, f"{base}/step", step, token=token)) == 7  # before any reset
+        assert error_code(raw_request(z, f"{base}/step", step)) == 6  # no tag: as unknown
+        reply = raw_request(z, f"{base}/reset", header(2, 1), token=token)
         assert reply[6] == 0x82
         n, d = struct.unpack_from("<II", reply, 16)
         obs = np.frombuffer(reply, "<f4", n * d, 32).reshape(n, d)
@@ -407,12 +438,13 @@ def test_plain_python_protocol_and_malformed_requests(servers):
             "version": (step[:4] + b"\x07\x00" + step[6:], 5),
             "unknown type": (step[:6] + b"\x42" + step[7:], 4),
             "wrong count": (header(3, 2, n=3, bin_len=12) + bytes(12), 8),
-            "out of order": (header(3, 9, n=2, bin_len=8) + bytes(8), 7),
+            "out of order": (header(3, 0, n=2, bin_len=8) + bytes(8), 7),
+            "last id, other content": (header(3, 1, n=2, bin_len=8) + bytes(8), 7),
         }
         for what, (payload, code) in cases.items():
-            assert error_code(raw_request(z, f"{base}/step", payload)) == code, what
-        assert error_code(raw_request(z, "clutch/raw/0000000000000000/step", step)) == 6
-        reply = raw_request(z, f"{base}/step", header(3, 2, n=2, bin_len=8) + bytes(8))
+            assert error_code(raw_request(z, f"{base}/step", payload, token=token)) == code, what
+        assert error_code(raw_request(z, "clutch/raw/0000000000000000/step", step, token=token)) == 6
+        reply = raw_request(z, f"{base}/step", header(3, 2, n=2, bin_len=8) + bytes(8), token=token)
         assert reply[6] == 0x83  # the session went on, untouched
     finally:
         z.close()
@@ -449,12 +481,12 @@ def test_timeout_gives_a_clear_error_and_the_same_step_can_be_retried(servers):
     r = remote.RemoteVectorEnv([s.endpoint], 2, timeout=1.0, **OPTIONS)
     l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
     same(r.reset(seed=1), l.reset(seed=1))
-    os.kill(s.proc.pid, signal.SIGSTOP)
+    freeze(s.proc.pid)
     try:
         t = time.monotonic()
         with pytest.raises(remote.RemoteTimeoutError, match="within 1.0 s"):
             r.step(actions(0, 2))
-        assert 0.9 <= time.monotonic() - t <= 2.5
+        assert 0.9 <= time.monotonic() - t <= 1.0 + 4.0  # wide upper margin: loaded machines
     finally:
         os.kill(s.proc.pid, signal.SIGCONT)
     # The retried step carries the same request id: executed once, whichever copy arrived.

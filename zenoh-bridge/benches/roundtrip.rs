@@ -142,7 +142,7 @@ fn main() {
             env.step(&actions).unwrap();
             let s = us(t.elapsed());
             let t = Instant::now();
-            let got = c.request(&key, request.clone()).unwrap();
+            let got = c.request(&key, request.clone()).unwrap().0;
             let b = us(t.elapsed());
             assert_eq!(got.len(), reply_len);
             let t = Instant::now();

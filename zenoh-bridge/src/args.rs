@@ -40,7 +40,8 @@ pub struct Args {
     /// Most envs per session.
     #[arg(long, value_name = "N", default_value_t = 4096)]
     pub max_envs: usize,
-    /// Largest request accepted, in bytes; larger ones get an `oversized` error.
+    /// Largest request accepted, in bytes; larger ones get an `oversized` error (Zenoh's
+    /// transport drops messages over it plus 64 KiB before buffering them).
     #[arg(long, value_name = "BYTES", default_value_t = 64 << 20)]
     pub max_request_bytes: usize,
     /// Sessions without a request for this many seconds are closed; 0 = never.
@@ -49,10 +50,10 @@ pub struct Args {
     /// Requests queued per session before `busy` errors.
     #[arg(long, value_name = "N", default_value_t = 64)]
     pub queue_depth: usize,
-    /// Sessions of at most N envs are stepped on Zenoh's receiving thread (lowest latency);
-    /// larger ones on a worker thread of their own.
+    /// Most sessions open at once per client (by the client id of its open requests;
+    /// clients that give none share one count).
     #[arg(long, value_name = "N", default_value_t = 16)]
-    pub inline_max_envs: usize,
+    pub max_sessions_per_client: usize,
     /// Log filter (tracing `EnvFilter` syntax, e.g. `info`, `zenoh_bridge=debug`);
     /// `RUST_LOG` takes precedence when set.
     #[arg(long, value_name = "FILTER", default_value = "info")]
@@ -98,7 +99,7 @@ impl Args {
                 session_timeout: (self.session_timeout > 0.0)
                     .then(|| Duration::from_secs_f64(self.session_timeout)),
                 queue_depth: self.queue_depth,
-                inline_max_envs: self.inline_max_envs,
+                max_sessions_per_client: self.max_sessions_per_client,
             },
         })
     }

@@ -13,17 +13,26 @@
 //! ```
 //!
 //! Each request waits for its reply up to the client's timeout; a server whose liveliness
-//! token disappears is reported as lost ([`ClientError::ServerLost`]) on the next request (or
-//! the pending one). A request that failed with an error reply consumed nothing: it may be
-//! sent again. After a timeout, sending the same operation again carries the same request id,
-//! and the server answers with the original reply if it had executed it.
+//! token disappears (confirmed by a liveliness query: a token withdrawn by someone else does
+//! not count) is reported as lost ([`ClientError::ServerLost`]) on the next request (or the
+//! pending one). Every request carries a fresh request id, except a byte-identical retry of a
+//! request that timed out: sending the same operation with the same content again reuses its
+//! id, and the server answers with the original reply if it had executed it; anything else
+//! is a new request with a new id.
+//!
+//! Trust (PROTOCOL.md § Authentication): replies to session requests must carry the
+//! session token's tag (or, for untagged error replies, come from the Zenoh id that answered
+//! the open); the open and info replies are accepted only from a trusted replier: a node this
+//! client's Zenoh session is directly linked to (the server peer of the default deployment),
+//! or, when the client is linked to routers only, any replier (see SECURITY.md).
 
-use crate::protocol::{self, MsgType, OpenRequest, ProtoError, StepReply};
+use crate::protocol::{self, MsgType, OpenRequest, ProtoError, SessionKey, StepReply};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use zenoh::query::ConsolidationMode;
+use zenoh::query::{ConsolidationMode, Reply};
 use zenoh::sample::SampleKind;
+use zenoh::session::ZenohId;
 use zenoh::Wait;
 
 /// Errors of the client.
@@ -166,7 +175,45 @@ impl Client {
         }
         names.sort();
         names.dedup();
-        Ok(names)
+        // Keep the names a trusted replier answers for: a liveliness token planted by
+        // someone else names no server.
+        let probes: Vec<(String, Result<Pending>)> = names
+            .into_iter()
+            .map(|name| {
+                let key = format!("{}/{name}/info", self.prefix);
+                let p = self.send(&key, protocol::encode_empty(MsgType::Info, 0), None);
+                (name, p)
+            })
+            .collect();
+        Ok(probes
+            .into_iter()
+            .filter_map(|(name, p)| {
+                let (bytes, _) = p.ok()?.wait_for(|r| self.trusted(r)).ok()?;
+                protocol::decode_reply(&bytes, MsgType::InfoOk, 0).ok()?;
+                Some(name)
+            })
+            .collect())
+    }
+
+    /// Zenoh ids of the nodes this client's session is linked to directly, and its own.
+    fn direct(&self) -> (Vec<ZenohId>, bool) {
+        let info = self.session.info();
+        let peers: Vec<ZenohId> = info.peers_zid().wait().collect();
+        let behind_router = peers.is_empty();
+        let mut ids = peers;
+        ids.extend(info.routers_zid().wait());
+        ids.push(self.session.zid());
+        (ids, behind_router)
+    }
+
+    /// Whether `reply` comes from a replier this client trusts for server requests: a node
+    /// its session is directly linked to, or any node when it is linked to routers only.
+    fn trusted(&self, reply: &Reply) -> bool {
+        let (ids, behind_router) = self.direct();
+        match reply.replier_id() {
+            Some(r) => ids.contains(&r.zid()) || behind_router,
+            None => behind_router,
+        }
     }
 
     /// The first server to appear within `within` (polling every 50 ms).
@@ -185,18 +232,26 @@ impl Client {
         }
     }
 
-    /// Sends `payload` on `key` without waiting: [`Pending::wait`] gets the reply, so that
+    /// Sends `payload` on `key` without waiting: [`Pending::wait_for`] gets the reply, so that
     /// requests to several servers run in parallel.
-    pub fn send(&self, key: &str, payload: Vec<u8>) -> Result<Pending> {
+    /// `attachment`: the request's tag (session requests).
+    pub fn send(
+        &self,
+        key: &str,
+        payload: Vec<u8>,
+        attachment: Option<Vec<u8>>,
+    ) -> Result<Pending> {
         let start = Instant::now();
-        let replies = self
+        let mut get = self
             .session
             .get(key)
             .payload(payload)
             .consolidation(ConsolidationMode::None)
-            .timeout(self.timeout)
-            .wait()
-            .map_err(zerr)?;
+            .timeout(self.timeout);
+        if let Some(a) = attachment {
+            get = get.attachment(a);
+        }
+        let replies = get.wait().map_err(zerr)?;
         Ok(Pending {
             replies,
             start,
@@ -205,14 +260,15 @@ impl Client {
         })
     }
 
-    /// Sends `payload` on `key`; the payload of the first reply (or Zenoh error reply).
-    pub fn request(&self, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
-        self.send(key, payload)?.wait()
+    /// Sends `payload` on `key` (a server request); the payload of the first reply (or Zenoh
+    /// error reply) from a trusted replier, and the replier's Zenoh id.
+    pub fn request(&self, key: &str, payload: Vec<u8>) -> Result<(Vec<u8>, Option<ZenohId>)> {
+        self.send(key, payload, None)?.wait_for(|r| self.trusted(r))
     }
 
     /// Server information (PROTOCOL.md § Info).
     pub fn info(&self, server: &str) -> Result<serde_json::Value> {
-        let bytes = self.request(
+        let (bytes, _) = self.request(
             &format!("{}/{server}/info", self.prefix),
             protocol::encode_empty(MsgType::Info, 0),
         )?;
@@ -250,6 +306,8 @@ impl Client {
                 .declare_subscriber(format!("{}/{server}/alive", self.prefix))
                 .history(true)
                 .callback(move |s| {
+                    // A removal of some token on this key; `RemoteEnv::server_lost` confirms
+                    // that none remains.
                     if s.kind() == SampleKind::Delete {
                         lost.store(true, Ordering::SeqCst);
                     }
@@ -262,8 +320,9 @@ impl Client {
             seed,
             stream_offset,
             config,
+            client: Some(self.session.zid().to_string()),
         };
-        let bytes = self.request(
+        let (bytes, replier) = self.request(
             &format!("{}/{server}/open", self.prefix),
             protocol::encode_open(0, &open),
         )?;
@@ -274,7 +333,19 @@ impl Client {
             .as_str()
             .ok_or_else(|| ClientError::Protocol("open reply without session".into()))?
             .to_string();
+        let key = reply["token"]
+            .as_str()
+            .and_then(SessionKey::from_hex)
+            .ok_or_else(|| ClientError::Protocol("open reply without a valid token".into()))?;
         let spec = reply["spec"].clone();
+        // The client's liveliness for this session: when this process dies, the server
+        // closes the session.
+        let presence = self
+            .session
+            .liveliness()
+            .declare_token(format!("{}/{server}/{session}/client", self.prefix))
+            .wait()
+            .map_err(zerr)?;
         let obs_dim = spec["obs_dim"]
             .as_u64()
             .ok_or_else(|| ClientError::Protocol("spec without obs_dim".into()))?
@@ -283,13 +354,18 @@ impl Client {
             client: self.clone(),
             server: server.into(),
             session,
+            auth: key,
+            server_zid: replier,
             spec,
             num_envs,
             obs_dim,
             next_id: 1,
+            unanswered: None,
             stream_offset,
             lost,
+            lost_confirmed: AtomicBool::new(false),
             _watch: watch,
+            _presence: Some(presence),
             closed: false,
         })
     }
@@ -304,45 +380,77 @@ pub struct Pending {
 }
 
 impl Pending {
-    /// The payload of the first reply (or Zenoh error reply), within the timeout.
-    pub fn wait(self) -> Result<Vec<u8>> {
+    /// The payload of the first reply (or Zenoh error reply) within the timeout that
+    /// `accept` accepts, and its replier's Zenoh id; other replies are ignored.
+    pub fn wait_for(self, accept: impl Fn(&Reply) -> bool) -> Result<(Vec<u8>, Option<ZenohId>)> {
         let timeout_error = || ClientError::Timeout {
             key: self.key.clone(),
             timeout: self.timeout,
         };
-        match self
-            .replies
-            .recv_deadline(self.start + self.timeout + Duration::from_millis(100))
-        {
-            Ok(Some(reply)) => match reply.result() {
-                Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
-                Err(e) => {
-                    let bytes = e.payload().to_bytes();
-                    if bytes.starts_with(&protocol::MAGIC) {
-                        // The server's error reply to a wildcard key.
-                        Ok(bytes.into_owned())
-                    } else if &*bytes == b"Timeout" {
-                        // Zenoh's own reply when the query times out.
-                        Err(timeout_error())
-                    } else {
-                        Err(ClientError::Zenoh(format!(
-                            "error reply on `{}`: {}",
-                            self.key,
-                            String::from_utf8_lossy(&bytes)
-                        )))
+        let deadline = self.start + self.timeout + Duration::from_millis(100);
+        let mut ignored = false;
+        loop {
+            match self.replies.recv_deadline(deadline) {
+                Ok(Some(reply)) => {
+                    if !accept(&reply) {
+                        ignored = true;
+                        continue;
                     }
+                    let replier = reply.replier_id().map(|r| r.zid());
+                    return match reply.result() {
+                        Ok(sample) => Ok((sample.payload().to_bytes().into_owned(), replier)),
+                        Err(e) => {
+                            let bytes = e.payload().to_bytes();
+                            if bytes.starts_with(&protocol::MAGIC) {
+                                // The server's error reply to a wildcard key.
+                                Ok((bytes.into_owned(), replier))
+                            } else if &*bytes == b"Timeout" {
+                                // Zenoh's own reply when the query times out.
+                                Err(timeout_error())
+                            } else {
+                                Err(ClientError::Zenoh(format!(
+                                    "error reply on `{}`: {}",
+                                    self.key,
+                                    String::from_utf8_lossy(&bytes)
+                                )))
+                            }
+                        }
+                    };
                 }
-            },
-            Ok(None) => Err(timeout_error()),
-            // The query ended without reply: at its timeout, or at once when nothing serves
-            // the key.
-            Err(_) if self.start.elapsed() + Duration::from_millis(20) >= self.timeout => {
-                Err(timeout_error())
+                Ok(None) => return Err(timeout_error()),
+                // The query ended without an accepted reply: at its timeout, or at once when
+                // nothing serves the key.
+                Err(_)
+                    if ignored
+                        || self.start.elapsed() + Duration::from_millis(20) >= self.timeout =>
+                {
+                    return Err(timeout_error())
+                }
+                Err(_) => {
+                    return Err(ClientError::NoServer {
+                        key: self.key.clone(),
+                    })
+                }
             }
-            Err(_) => Err(ClientError::NoServer {
-                key: self.key.clone(),
-            }),
         }
+    }
+}
+
+/// A session request sent, its reply not yet received ([`RemoteEnv::finish_step`]).
+pub struct InFlight {
+    op: MsgType,
+    id: u64,
+    key: String,
+    bytes: Vec<u8>,
+    pending: Pending,
+}
+
+impl std::fmt::Debug for InFlight {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("InFlight")
+            .field("key", &self.key)
+            .field("id", &self.id)
+            .finish()
     }
 }
 
@@ -351,13 +459,25 @@ pub struct RemoteEnv {
     client: Client,
     server: String,
     session: String,
+    /// The session token's key: requests are tagged with it, replies checked.
+    auth: SessionKey,
+    /// The Zenoh id that answered the open.
+    server_zid: Option<ZenohId>,
     spec: serde_json::Value,
     num_envs: usize,
     obs_dim: usize,
+    /// The id of the next new request.
     next_id: u64,
+    /// The last request that got no reply (timed out): its type, id and bytes. Only a
+    /// byte-identical request (but for the id) reuses its id.
+    unanswered: Option<(MsgType, u64, Vec<u8>)>,
     stream_offset: u64,
+    /// Some token of the server's key was removed.
     lost: Arc<AtomicBool>,
+    /// ... and a liveliness query confirmed that none remains.
+    lost_confirmed: AtomicBool,
     _watch: zenoh::pubsub::Subscriber<()>,
+    _presence: Option<zenoh::liveliness::LivelinessToken>,
     closed: bool,
 }
 
@@ -397,9 +517,29 @@ impl RemoteEnv {
         &self.spec
     }
 
-    /// Whether the server's liveliness token has disappeared.
+    /// Whether the server's liveliness token has disappeared: some token on its key was
+    /// removed and a liveliness query finds none left (a token planted and withdrawn by
+    /// another node does not make a live server lost).
     pub fn server_lost(&self) -> bool {
-        self.lost.load(Ordering::SeqCst)
+        if self.lost_confirmed.load(Ordering::SeqCst) {
+            return true;
+        }
+        if !self.lost.swap(false, Ordering::SeqCst) {
+            return false;
+        }
+        let alive = self
+            .client
+            .session
+            .liveliness()
+            .get(format!("{}/{}/alive", self.client.prefix, self.server))
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .map(|r| r.iter().any(|reply| reply.result().is_ok()))
+            .unwrap_or(false);
+        if !alive {
+            self.lost_confirmed.store(true, Ordering::SeqCst);
+        }
+        !alive
     }
 
     /// The request id the next new request will carry.
@@ -424,22 +564,79 @@ impl RemoteEnv {
         }
     }
 
-    /// Sends a request of type `op` (built for id [`RemoteEnv::next_request_id`]).
-    fn begin(&self, op: MsgType, payload: Vec<u8>) -> Result<(MsgType, Pending)> {
+    /// The id and bytes of a request of type `op` that `encode` builds for an id: the id of
+    /// the request that timed out if this one is byte-identical to it (a retry), else a
+    /// fresh one.
+    fn prepare(&mut self, op: MsgType, encode: impl Fn(u64) -> Vec<u8>) -> (u64, Vec<u8>) {
+        if let Some((uop, uid, ubytes)) = &self.unanswered {
+            if *uop == op {
+                let bytes = encode(*uid);
+                if bytes == *ubytes {
+                    return (*uid, bytes);
+                }
+            }
+        }
+        let id = self.next_id;
+        self.next_id += 1;
+        (id, encode(id))
+    }
+
+    /// Sends a request of type `op`, tagged with the session token.
+    fn begin(&mut self, op: MsgType, encode: impl Fn(u64) -> Vec<u8>) -> Result<InFlight> {
         if self.closed {
             return Err(ClientError::Protocol("the session is closed".into()));
         }
         if self.server_lost() {
             return Err(self.lost_error());
         }
-        Ok((op, self.client.send(&self.key(op), payload)?))
+        let (id, bytes) = self.prepare(op, encode);
+        let key = self.key(op);
+        let tag = self.auth.request_tag(&key, &bytes);
+        let pending = self.client.send(&key, bytes.clone(), Some(tag))?;
+        Ok(InFlight {
+            op,
+            id,
+            key,
+            bytes,
+            pending,
+        })
+    }
+
+    /// Whether `reply` is one this session accepts: tagged with the session's token, or an
+    /// untagged error reply from the Zenoh id that answered the open (e.g. `unknown_session`
+    /// once the server dropped the session).
+    fn accepts(&self, key: &str, reply: &Reply) -> bool {
+        let from_server =
+            self.server_zid.is_some() && reply.replier_id().map(|r| r.zid()) == self.server_zid;
+        match reply.result() {
+            Ok(sample) => {
+                let payload = sample.payload().to_bytes();
+                let tagged = sample
+                    .attachment()
+                    .is_some_and(|a| self.auth.verify_reply(key, &payload, &a.to_bytes()));
+                tagged || (from_server && payload.len() > 6 && payload[6] == MsgType::Error as u8)
+            }
+            Err(e) => from_server || &*e.payload().to_bytes() == b"Timeout",
+        }
     }
 
     /// Waits for the reply of [`RemoteEnv::begin`]; its bytes, checked for type and id.
-    fn finish(&mut self, (op, pending): (MsgType, Pending)) -> Result<Vec<u8>> {
-        let bytes = match pending.wait() {
-            Ok(b) => b,
+    fn finish(&mut self, f: InFlight) -> Result<Vec<u8>> {
+        let InFlight {
+            op,
+            id,
+            key,
+            bytes,
+            pending,
+        } = f;
+        let result = pending.wait_for(|r| self.accepts(&key, r));
+        let bytes = match result {
+            Ok((b, _)) => {
+                self.unanswered = None;
+                b
+            }
             Err(e @ (ClientError::Timeout { .. } | ClientError::NoServer { .. })) => {
+                self.unanswered = Some((op, id, bytes));
                 // A dead server ends the query before its token's removal may have arrived.
                 let deadline = Instant::now() + Duration::from_millis(500);
                 while !self.server_lost() && Instant::now() < deadline {
@@ -453,13 +650,21 @@ impl RemoteEnv {
             }
             Err(e) => return Err(e),
         };
-        protocol::decode_reply(&bytes, op.reply(), self.next_id).map_err(ClientError::Remote)?;
-        self.next_id += 1;
+        protocol::decode_reply(&bytes, op.reply(), id).map_err(ClientError::Remote)?;
         Ok(bytes)
     }
 
-    fn call(&mut self, op: MsgType, payload: Vec<u8>) -> Result<Vec<u8>> {
-        let pending = self.begin(op, payload)?;
+    /// Sends `bytes` as they are on `key`, tagged with the session's token, and returns the
+    /// accepted reply's bytes unchecked (for tests of the server's checks: the session's
+    /// request ids are not touched).
+    pub fn send_raw(&self, key: &str, bytes: Vec<u8>) -> Result<Vec<u8>> {
+        let tag = self.auth.request_tag(key, &bytes);
+        let pending = self.client.send(key, bytes, Some(tag))?;
+        Ok(pending.wait_for(|r| self.accepts(key, r))?.0)
+    }
+
+    fn call(&mut self, op: MsgType, encode: impl Fn(u64) -> Vec<u8>) -> Result<Vec<u8>> {
+        let pending = self.begin(op, encode)?;
         self.finish(pending)
     }
 
@@ -485,10 +690,9 @@ impl RemoteEnv {
         seeds: &protocol::ResetSeeds,
         mask: Option<&[bool]>,
     ) -> Result<Vec<f32>> {
-        let bytes = self.call(
-            MsgType::Reset,
-            protocol::encode_reset_seeds(self.next_id, seeds, mask),
-        )?;
+        let bytes = self.call(MsgType::Reset, |id| {
+            protocol::encode_reset_seeds(id, seeds, mask)
+        })?;
         let (_, _, obs) =
             protocol::decode_obs(&Self::frame(&bytes)).map_err(ClientError::Remote)?;
         Ok(obs)
@@ -501,42 +705,39 @@ impl RemoteEnv {
     }
 
     /// Sends a step without waiting for its reply ([`RemoteEnv::finish_step`]).
-    pub fn begin_step(&self, actions: &[f32]) -> Result<(MsgType, Pending)> {
-        self.begin(MsgType::Step, protocol::encode_step(self.next_id, actions))
+    pub fn begin_step(&mut self, actions: &[f32]) -> Result<InFlight> {
+        self.begin(MsgType::Step, |id| protocol::encode_step(id, actions))
     }
 
     /// The reply of [`RemoteEnv::begin_step`].
-    pub fn finish_step(&mut self, pending: (MsgType, Pending)) -> Result<StepReply> {
+    pub fn finish_step(&mut self, pending: InFlight) -> Result<StepReply> {
         let bytes = self.finish(pending)?;
         StepReply::decode(&Self::frame(&bytes)).map_err(ClientError::Remote)
     }
 
     /// Fetches the spec again.
     pub fn fetch_spec(&mut self) -> Result<serde_json::Value> {
-        let bytes = self.call(
-            MsgType::Spec,
-            protocol::encode_empty(MsgType::Spec, self.next_id),
-        )?;
+        let bytes = self.call(MsgType::Spec, |id| {
+            protocol::encode_empty(MsgType::Spec, id)
+        })?;
         serde_json::from_slice(Self::frame(&bytes).json)
             .map_err(|e| ClientError::Protocol(e.to_string()))
     }
 
     /// The complete state of the session (JSON text).
     pub fn snapshot(&mut self) -> Result<String> {
-        let bytes = self.call(
-            MsgType::Snapshot,
-            protocol::encode_empty(MsgType::Snapshot, self.next_id),
-        )?;
+        let bytes = self.call(MsgType::Snapshot, |id| {
+            protocol::encode_empty(MsgType::Snapshot, id)
+        })?;
         String::from_utf8(Self::frame(&bytes).json.to_vec())
             .map_err(|e| ClientError::Protocol(e.to_string()))
     }
 
     /// Puts the session back to `snapshot`; the observations there.
     pub fn restore(&mut self, snapshot: &str) -> Result<Vec<f32>> {
-        let bytes = self.call(
-            MsgType::Restore,
-            protocol::encode_restore(self.next_id, snapshot),
-        )?;
+        let bytes = self.call(MsgType::Restore, |id| {
+            protocol::encode_restore(id, snapshot)
+        })?;
         let (_, _, obs) =
             protocol::decode_obs(&Self::frame(&bytes)).map_err(ClientError::Remote)?;
         Ok(obs)
@@ -551,11 +752,11 @@ impl RemoteEnv {
         if self.closed {
             return Ok(());
         }
-        let r = self.call(
-            MsgType::Close,
-            protocol::encode_empty(MsgType::Close, self.next_id),
-        );
+        let r = self.call(MsgType::Close, |id| {
+            protocol::encode_empty(MsgType::Close, id)
+        });
         self.closed = true;
+        self._presence = None;
         match r {
             Ok(_) => Ok(()),
             Err(e) if e.code() == Some(protocol::ErrorCode::UnknownSession) => Ok(()),
@@ -567,7 +768,7 @@ impl RemoteEnv {
 impl Drop for RemoteEnv {
     /// Closes the session (best effort, without waiting longer than one second).
     fn drop(&mut self) {
-        if !self.closed && !self.server_lost() {
+        if !self.closed && !self.lost_confirmed.load(Ordering::SeqCst) {
             self.client.timeout = self.client.timeout.min(Duration::from_secs(1));
             let _ = self.close_inner();
         }
@@ -672,7 +873,7 @@ impl ShardedEnv {
         let parts = self.split(actions);
         let pending: Vec<_> = self
             .shards
-            .iter()
+            .iter_mut()
             .zip(parts)
             .map(|(s, a)| s.begin_step(a))
             .collect::<Result<_>>()?;

@@ -1,10 +1,10 @@
-//! The wire protocol (version 1), specified in `PROTOCOL.md`: a 32-byte little-endian header,
+//! The wire protocol (version 2), specified in `PROTOCOL.md`: a 32-byte little-endian header,
 //! a binary section of raw little-endian arrays, then a UTF-8 JSON section.
 //!
 //! ```text
 //! offset size  field
 //!      0    4  magic "CLZB"
-//!      4    2  version (u16) = 1
+//!      4    2  version (u16) = 2
 //!      6    1  message type (u8)
 //!      7    1  flags (u8, per type)
 //!      8    8  request id (u64)
@@ -23,11 +23,13 @@
 //! Everything here is pure (no I/O) and total: decoders return a [`ProtoError`] with an
 //! [`ErrorCode`] for every input, never panic.
 
+mod auth;
 mod codes;
 mod framing;
 mod replies;
 mod requests;
 
+pub use auth::{SessionKey, TAG_LEN, TOKEN_LEN};
 pub use codes::{ErrorCode, MsgType, ProtoError};
 pub use framing::{
     decode_frame, encode, encode_empty, peek_request_id, Frame, Header, HEADER_LEN, MAGIC, VERSION,
@@ -39,7 +41,7 @@ pub use replies::{
 };
 pub use requests::{
     decode_request, encode_open, encode_reset, encode_reset_seeds, encode_restore, encode_step,
-    OpenRequest, Request, ResetSeeds, RESET_HAS_MASK,
+    OpenRequest, Request, ResetSeeds, MAX_CONFIG_LIST, MAX_OPEN_JSON, RESET_HAS_MASK,
 };
 
 #[cfg(test)]
@@ -70,6 +72,7 @@ mod tests {
             seed: 1,
             stream_offset: 0,
             config: serde_json::json!({}),
+            client: None,
         };
         let seeds = [
             encode_open(1, &open),

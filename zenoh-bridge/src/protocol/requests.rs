@@ -25,6 +25,34 @@ pub struct OpenRequest {
     /// Environment options (`EnvConfig` fields; missing ones keep their defaults).
     #[serde(default = "empty_object")]
     pub config: serde_json::Value,
+    /// The client's Zenoh id, when it gives one: the server counts the client's sessions
+    /// against `--max-sessions-per-client` under it (clients without one share a count).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub client: Option<String>,
+}
+
+/// Largest JSON section of an open request \[bytes\]: larger ones are `oversized` before
+/// they are parsed.
+pub const MAX_OPEN_JSON: usize = 1 << 20;
+/// Most entries of any list in an open request's `config` (e.g. `randomization.gears`,
+/// `fixed_plants`): longer ones are `invalid_argument` before the environment sees them.
+pub const MAX_CONFIG_LIST: usize = 4096;
+/// Longest `client` id of an open request.
+const MAX_CLIENT_ID: usize = 64;
+
+/// The first list in `v` longer than [`MAX_CONFIG_LIST`]: its path and length.
+fn long_list(v: &serde_json::Value, path: &str) -> Option<(String, usize)> {
+    match v {
+        serde_json::Value::Array(a) if a.len() > MAX_CONFIG_LIST => Some((path.into(), a.len())),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| long_list(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .find_map(|(k, x)| long_list(x, &format!("{path}.{k}"))),
+        _ => None,
+    }
 }
 
 fn empty_object() -> serde_json::Value {
@@ -144,10 +172,34 @@ fn decode_open(f: &Frame<'_>) -> Result<Request, ProtoError> {
             "an open request has only a JSON body (no flags, counts, binary)",
         ));
     }
+    if f.json.len() > MAX_OPEN_JSON {
+        return Err(ProtoError::new(
+            ErrorCode::Oversized,
+            format!(
+                "open request JSON of {} bytes exceeds {MAX_OPEN_JSON}",
+                f.json.len()
+            ),
+        ));
+    }
     let open: OpenRequest = serde_json::from_str(f.json_str()?)
         .map_err(|e| malformed(format!("open request JSON: {e}")))?;
     if !open.config.is_object() {
         return Err(malformed("open request: `config` must be an object"));
+    }
+    if let Some((path, len)) = long_list(&open.config, "config") {
+        return Err(ProtoError::new(
+            ErrorCode::InvalidArgument,
+            format!("`{path}` has {len} entries, more than the {MAX_CONFIG_LIST} allowed"),
+        ));
+    }
+    if open
+        .client
+        .as_ref()
+        .is_some_and(|c| c.len() > MAX_CLIENT_ID || !c.chars().all(|ch| ch.is_ascii_alphanumeric()))
+    {
+        return Err(malformed(format!(
+            "open request: `client` must be at most {MAX_CLIENT_ID} letters or digits"
+        )));
     }
     Ok(Request::Open(open))
 }
@@ -287,6 +339,7 @@ mod tests {
             seed: 7,
             stream_offset: 3,
             config: serde_json::json!({"time_limit": 1.0}),
+            client: Some("abc123".into()),
         };
         let cases = [
             (encode_open(1, &open), Request::Open(open.clone())),

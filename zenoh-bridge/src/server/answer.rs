@@ -1,19 +1,27 @@
 //! Answering a Zenoh query: its request decoded for the operation of its key, the reply or
-//! error reply sent back.
+//! error reply sent back, tagged with the session's key when the request was authenticated
+//! (PROTOCOL.md § Authentication).
 
-use crate::protocol::{self, ErrorCode, Header, MsgType, ProtoError, Request};
+use crate::protocol::{self, ErrorCode, Header, MsgType, ProtoError, Request, SessionKey};
 use tracing::{debug, warn};
 use zenoh::query::Query;
 use zenoh::Wait;
 
-/// Decodes the request of `query`, received on the key of `op`: its type must be `op`.
+/// The payload of `query` (empty when it has none).
+pub(super) fn payload(query: &Query) -> Vec<u8> {
+    query
+        .payload()
+        .map(|p| p.to_bytes().into_owned())
+        .unwrap_or_default()
+}
+
+/// Decodes `bytes`, received on the key of `op`: its type must be `op`.
 pub(super) fn decode(
     op: MsgType,
-    query: &Query,
+    bytes: &[u8],
     max_len: usize,
 ) -> Result<(Header, Request), ProtoError> {
-    let payload = query.payload().map(|p| p.to_bytes());
-    let (h, req) = protocol::decode_request(payload.as_deref().unwrap_or(&[]), max_len)?;
+    let (h, req) = protocol::decode_request(bytes, max_len)?;
     if h.msg_type != op {
         return Err(ProtoError::new(
             ErrorCode::Malformed,
@@ -32,35 +40,38 @@ pub(super) fn invalid(e: env_core::Error) -> ProtoError {
     ProtoError::new(ErrorCode::InvalidArgument, e.to_string())
 }
 
-/// Sends `bytes` as the reply to `query`.
-pub(super) fn send(query: &Query, bytes: Vec<u8>) {
-    let key = query.key_expr().clone();
-    if let Err(e) = query.reply(key, bytes).wait() {
+/// Sends `bytes` as the reply to `query`, tagged with `key` if given.
+pub(super) fn send(query: &Query, bytes: Vec<u8>, key: Option<&SessionKey>) {
+    let k = query.key_expr().clone();
+    let tag = key.map(|s| s.reply_tag(k.as_str(), &bytes));
+    let mut reply = query.reply(k, bytes);
+    if let Some(tag) = tag {
+        reply = reply.attachment(tag);
+    }
+    if let Err(e) = reply.wait() {
         warn!(key = %query.key_expr(), "cannot send reply: {e}");
     }
 }
 
-/// Answers `query` with an error, echoing its request id when readable.
-pub(super) fn send_error(query: &Query, e: &ProtoError) {
+/// Answers `query` (whose payload is `request`) with an error, echoing its request id when
+/// readable; tagged with `key` if given.
+pub(super) fn send_error(query: &Query, request: &[u8], e: &ProtoError, key: Option<&SessionKey>) {
     debug!(key = %query.key_expr(), "error reply: {e}");
-    let id = query
-        .payload()
-        .map_or(0, |p| protocol::peek_request_id(&p.to_bytes()));
-    let bytes = protocol::encode_error(id, e);
+    let bytes = protocol::encode_error(protocol::peek_request_id(request), e);
     if query.key_expr().as_str().contains(['*', '$']) {
         // A reply cannot carry a wildcard key: send it as a Zenoh error reply.
         if let Err(e) = query.reply_err(bytes).wait() {
             warn!("cannot send error reply: {e}");
         }
     } else {
-        send(query, bytes);
+        send(query, bytes, key);
     }
 }
 
-/// Answers `query` with the outcome of `answer`.
-pub(super) fn reply(query: &Query, answer: Result<Vec<u8>, ProtoError>) {
+/// Answers `query` with the outcome of `answer` (untagged: a server request).
+pub(super) fn reply(query: &Query, request: &[u8], answer: Result<Vec<u8>, ProtoError>) {
     match answer {
-        Ok(bytes) => send(query, bytes),
-        Err(e) => send_error(query, &e),
+        Ok(bytes) => send(query, bytes, None),
+        Err(e) => send_error(query, request, &e, None),
     }
 }

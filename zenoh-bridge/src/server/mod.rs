@@ -2,14 +2,16 @@
 //!
 //! Keys (PROTOCOL.md § Keys), under `<prefix>/<server>`:
 //! - `…/open`, `…/info`: server requests, served in order by one control thread;
-//! - `…/<session>/{reset,step,spec,snapshot,restore,close}`: session requests, queued to the
-//!   session's own worker thread, so that each session's requests run in arrival order while
-//!   sessions run in parallel;
-//! - liveliness token `…/alive` while the server runs.
+//! - `…/<session>/{reset,step,spec,snapshot,restore,close}`: session requests, checked for
+//!   the session's tag (PROTOCOL.md § Authentication) and queued to the session's own worker
+//!   thread, so that each session's requests run in arrival order while sessions run in
+//!   parallel, and no step ever runs on Zenoh's threads;
+//! - liveliness token `…/alive` while the server runs; clients' tokens `…/<session>/client`
+//!   watched, so that the sessions of a client gone are closed.
 //!
-//! The queryable's callback only routes by key (it never blocks): every decoding and every
-//! check happens in the thread that owns the state it guards, and any failure is answered
-//! with an error reply without touching that state.
+//! The queryable's callback only routes by key and checks tags (it never blocks): every
+//! decoding and every other check happens in the thread that owns the state it guards, and
+//! any failure is answered with an error reply without touching that state.
 //!
 //! Modules: `routing` (the Zenoh declarations, routing by key and operation, the session
 //! table, limits, reaping), `session` (one session's worker: its `VecEnv` and the answers
@@ -37,10 +39,9 @@ pub struct Limits {
     pub session_timeout: Option<Duration>,
     /// Requests queued per session before `busy` errors.
     pub queue_depth: usize,
-    /// Sessions of at most this many envs are stepped on Zenoh's receiving thread (no
-    /// thread hop: the lowest latency); larger ones on a worker thread of their own, so that
-    /// a long step does not hold Zenoh's thread.
-    pub inline_max_envs: usize,
+    /// Open sessions of one client at most (by the `client` id of its open requests;
+    /// clients that give none share one count).
+    pub max_sessions_per_client: usize,
 }
 
 impl Default for Limits {
@@ -51,7 +52,7 @@ impl Default for Limits {
             max_request_bytes: 64 << 20,
             session_timeout: Some(Duration::from_secs(600)),
             queue_depth: 64,
-            inline_max_envs: 16,
+            max_sessions_per_client: 16,
         }
     }
 }

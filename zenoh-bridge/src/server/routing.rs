@@ -5,7 +5,7 @@
 use super::answer::{self, send_error};
 use super::session::{self, Job, SessionWorker};
 use super::{check_prefix, lock, valid_chunk, Limits, ServerError, ServerOptions};
-use crate::protocol::{self, ErrorCode, MsgType, ProtoError, Request};
+use crate::protocol::{self, ErrorCode, MsgType, ProtoError, Request, SessionKey};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
@@ -14,7 +14,11 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use tracing::info;
 use zenoh::query::{Query, Queryable};
+use zenoh::sample::SampleKind;
 use zenoh::Wait;
+
+/// Bytes above `max_request_bytes` Zenoh's transport still reassembles \[bytes\].
+pub const TRANSPORT_SLACK: usize = 64 << 10;
 
 fn zerr(e: impl std::fmt::Display) -> ServerError {
     ServerError::Zenoh(e.to_string())
@@ -26,6 +30,7 @@ pub struct Server {
     session: zenoh::Session,
     queryable: Option<Queryable<()>>,
     token: Option<zenoh::liveliness::LivelinessToken>,
+    client_watch: Option<zenoh::pubsub::Subscriber<()>>,
     threads: Vec<JoinHandle<()>>,
 }
 
@@ -49,44 +54,42 @@ pub(super) struct Shared {
     /// Steps served and the time spent in `VecEnv::step` for them [ns] (for `info`).
     pub(super) steps: AtomicU64,
     pub(super) step_nanos: AtomicU64,
+    /// Keyed hash of the requests (retransmission check), keys random per server.
+    pub(super) hasher: std::collections::hash_map::RandomState,
 }
 
 impl Shared {
     fn now_ms(&self) -> u64 {
         self.started.elapsed().as_millis() as u64
     }
+
+    /// Removes session `sid` from the table.
+    pub(super) fn remove_session(&self, sid: &str) {
+        lock(&self.sessions).remove(sid);
+    }
 }
 
 /// An entry of the session table.
 pub(super) struct SessionHandle {
-    route: Route,
+    /// The session's worker thread.
+    tx: SyncSender<Job>,
+    /// The key of the session's token: its requests must carry its tag.
+    key: SessionKey,
     last_active: Arc<AtomicU64>,
-}
-
-/// Where a session's requests run.
-#[derive(Clone)]
-enum Route {
-    /// On the receiving thread, under the session's lock.
-    Inline(Arc<Mutex<SessionWorker>>),
-    /// Queued to the session's worker thread.
-    Queue(SyncSender<Job>),
+    /// The client's id from the open request (`None`: anonymous), for the per-client quota.
+    client: Option<String>,
 }
 
 impl SessionHandle {
     fn stop(self, why: &'static str) {
-        match self.route {
-            Route::Inline(w) => lock(&w).close(),
-            Route::Queue(tx) => {
-                let _ = tx.try_send(Job::Stop(why));
-            }
-        }
+        let _ = self.tx.try_send(Job::Stop(why));
     }
 }
 
 impl Server {
     /// Opens a Zenoh session with `config` and starts serving. The embedded default
     /// configuration is [`default_zenoh_config`](super::default_zenoh_config).
-    pub fn start(config: zenoh::Config, options: ServerOptions) -> Result<Self, ServerError> {
+    pub fn start(mut config: zenoh::Config, options: ServerOptions) -> Result<Self, ServerError> {
         check_prefix(&options.prefix).map_err(|e| ServerError::Option("prefix", e))?;
         if let Some(name) = &options.name {
             if !valid_chunk(name) {
@@ -97,10 +100,15 @@ impl Server {
             }
         }
         let l = &options.limits;
-        if l.max_sessions == 0 || l.max_envs == 0 || l.queue_depth == 0 {
+        if l.max_sessions == 0
+            || l.max_envs == 0
+            || l.queue_depth == 0
+            || l.max_sessions_per_client == 0
+        {
             return Err(ServerError::Option(
                 "limits",
-                "max sessions, max envs and queue depth must be at least 1".into(),
+                "max sessions, max envs, max sessions per client and queue depth must be at least 1"
+                    .into(),
             ));
         }
         if l.max_request_bytes < protocol::HEADER_LEN {
@@ -109,6 +117,16 @@ impl Server {
                 format!("must be at least {}", protocol::HEADER_LEN),
             ));
         }
+        // Zenoh's own limit: a larger message is dropped by the transport before it is
+        // reassembled, instead of being buffered whole (the slack holds a query's key and
+        // Zenoh's framing, so that requests slightly over the limit get an `oversized` reply).
+        let transport_max = l.max_request_bytes.saturating_add(TRANSPORT_SLACK);
+        config
+            .insert_json5(
+                "transport/link/rx/max_message_size",
+                &transport_max.to_string(),
+            )
+            .map_err(zerr)?;
         let session = zenoh::open(config).wait().map_err(zerr)?;
         let id = options
             .name
@@ -124,7 +142,31 @@ impl Server {
             stop: AtomicBool::new(false),
             steps: AtomicU64::new(0),
             step_nanos: AtomicU64::new(0),
+            hasher: Default::default(),
         });
+        // Client liveliness: a session whose client token disappears is closed (the reaper
+        // confirms first that no such token remains).
+        let (gone_tx, gone_rx) = mpsc::channel::<String>();
+        let client_watch = {
+            let base = base.clone();
+            session
+                .liveliness()
+                .declare_subscriber(format!("{base}/*/client"))
+                .callback(move |s| {
+                    if s.kind() == SampleKind::Delete {
+                        if let Some(sid) = s
+                            .key_expr()
+                            .as_str()
+                            .strip_prefix(&format!("{base}/"))
+                            .and_then(|r| r.strip_suffix("/client"))
+                        {
+                            let _ = gone_tx.send(sid.to_string());
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zerr)?
+        };
         let (ctl_tx, ctl_rx) = mpsc::sync_channel::<(MsgType, Query)>(64);
         let mut threads = Vec::new();
         {
@@ -138,10 +180,11 @@ impl Server {
         }
         {
             let shared = shared.clone();
+            let z = session.clone();
             threads.push(
                 std::thread::Builder::new()
                     .name("clutch-reaper".into())
-                    .spawn(move || reaper_loop(shared))
+                    .spawn(move || reaper_loop(shared, z, gone_rx))
                     .map_err(zerr)?,
             );
         }
@@ -162,6 +205,7 @@ impl Server {
             session,
             queryable: Some(queryable),
             token: Some(token),
+            client_watch: Some(client_watch),
             threads,
         })
     }
@@ -201,6 +245,9 @@ impl Server {
         if let Some(q) = self.queryable.take() {
             let _ = q.undeclare().wait();
         }
+        if let Some(w) = self.client_watch.take() {
+            let _ = w.undeclare().wait();
+        }
         let sessions: Vec<SessionHandle> = lock(&self.shared.sessions)
             .drain()
             .map(|(_, h)| h)
@@ -225,13 +272,34 @@ impl Drop for Server {
 /// The queryable's callback: routes by key, never blocks.
 fn route(shared: &Arc<Shared>, ctl: &SyncSender<(MsgType, Query)>, query: Query) {
     let key = query.key_expr().as_str().to_owned();
+    // The header's first 16 bytes, for the request id an error reply echoes.
+    let head: Vec<u8> = query
+        .payload()
+        .map(|p| p.to_bytes().iter().take(16).copied().collect())
+        .unwrap_or_default();
+    let len = query.payload().map_or(0, |p| p.len());
+    let max = shared.limits.max_request_bytes;
+    if len > max {
+        // Refused before any copy or check of the payload.
+        return send_error(
+            &query,
+            &head,
+            &ProtoError::new(
+                ErrorCode::Oversized,
+                format!("message of {len} bytes exceeds the limit of {max}"),
+            ),
+            None,
+        );
+    }
     if key.contains(['*', '$']) {
         return send_error(
             &query,
+            &head,
             &ProtoError::new(
                 ErrorCode::UnknownSession,
                 format!("`{key}`: wildcard keys are not served; address one session"),
             ),
+            None,
         );
     }
     let rest = key
@@ -246,70 +314,84 @@ fn route(shared: &Arc<Shared>, ctl: &SyncSender<(MsgType, Query)>, query: Query)
                 Ok(()) => {}
                 Err(TrySendError::Full((_, q))) => send_error(
                     &q,
+                    &head,
                     &ProtoError::new(ErrorCode::Busy, "the server's open queue is full"),
+                    None,
                 ),
                 Err(TrySendError::Disconnected((_, q))) => send_error(
                     &q,
+                    &head,
                     &ProtoError::new(ErrorCode::Internal, "the server is stopping"),
+                    None,
                 ),
             },
             None => send_error(
                 &query,
+                &head,
                 &unknown(format!("unknown server operation `{op}` (open, info)")),
+                None,
             ),
         },
         [sid, op] => {
             let Some(t) = MsgType::from_op(op).filter(|t| !t.is_server_op()) else {
                 return send_error(
                     &query,
+                    &head,
                     &unknown(format!(
                         "unknown session operation `{op}` \
                          (reset, step, spec, snapshot, restore, close)"
                     )),
+                    None,
                 );
             };
-            let target = lock(&shared.sessions).get(*sid).map(|h| {
-                h.last_active.store(shared.now_ms(), Ordering::Relaxed);
-                h.route.clone()
-            });
+            let bytes = answer::payload(&query);
+            // Unknown session and wrong tag: the same error, so that a sender learns nothing.
             let unknown_session = || {
                 ProtoError::new(
                     ErrorCode::UnknownSession,
                     format!("no session `{sid}` on server `{}`", shared.id),
                 )
             };
-            match target {
-                None => send_error(&query, &unknown_session()),
-                Some(Route::Inline(worker)) => {
-                    if lock(&worker).serve(t, &query) {
-                        lock(&shared.sessions).remove(*sid);
-                    }
-                }
-                Some(Route::Queue(tx)) => match tx.try_send(Job::Request(t, query)) {
-                    Ok(()) => {}
-                    Err(TrySendError::Full(Job::Request(_, q))) => send_error(
-                        &q,
-                        &ProtoError::new(
-                            ErrorCode::Busy,
-                            format!(
-                                "session `{sid}` has {} requests queued",
-                                shared.limits.queue_depth
-                            ),
+            let target = lock(&shared.sessions)
+                .get(*sid)
+                .map(|h| (h.key.clone(), h.tx.clone(), h.last_active.clone()));
+            let tag = query.attachment().map(|a| a.to_bytes().into_owned());
+            let authentic = target.filter(|(k, _, _)| {
+                tag.as_deref()
+                    .is_some_and(|t| k.verify_request(&key, &bytes, t))
+            });
+            let Some((skey, tx, last_active)) = authentic else {
+                return send_error(&query, &bytes, &unknown_session(), None);
+            };
+            last_active.store(shared.now_ms(), Ordering::Relaxed);
+            match tx.try_send(Job::Request(t, query, bytes)) {
+                Ok(()) => {}
+                Err(TrySendError::Full(Job::Request(_, q, b))) => send_error(
+                    &q,
+                    &b,
+                    &ProtoError::new(
+                        ErrorCode::Busy,
+                        format!(
+                            "session `{sid}` has {} requests queued",
+                            shared.limits.queue_depth
                         ),
                     ),
-                    Err(TrySendError::Disconnected(Job::Request(_, q))) => {
-                        send_error(&q, &unknown_session())
-                    }
-                    Err(_) => {}
-                },
+                    Some(&skey),
+                ),
+                Err(TrySendError::Disconnected(Job::Request(_, q, b))) => {
+                    send_error(&q, &b, &unknown_session(), Some(&skey))
+                }
+                Err(_) => {}
             }
         }
         _ => send_error(
             &query,
+            &head,
             &unknown(format!(
                 "`{key}`: keys are {base}/{{open,info}} and {base}/<session>/<operation>",
                 base = shared.base
             )),
+            None,
         ),
     }
 }
@@ -323,12 +405,13 @@ fn control_loop(shared: Arc<Shared>, rx: Receiver<(MsgType, Query)>) {
             Err(mpsc::RecvTimeoutError::Timeout) => continue,
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         };
-        answer::reply(&query, server_request(&shared, op, &query));
+        let bytes = answer::payload(&query);
+        answer::reply(&query, &bytes, server_request(&shared, op, &bytes));
     }
 }
 
-fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Vec<u8>, ProtoError> {
-    let (h, req) = answer::decode(op, query, shared.limits.max_request_bytes)?;
+fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec<u8>, ProtoError> {
+    let (h, req) = answer::decode(op, bytes, shared.limits.max_request_bytes)?;
     let l = &shared.limits;
     match req {
         Request::Info => {
@@ -341,6 +424,7 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Ve
                 "max_sessions": l.max_sessions,
                 "max_envs": l.max_envs,
                 "max_request_bytes": l.max_request_bytes,
+                "max_sessions_per_client": l.max_sessions_per_client,
                 "session_timeout": l.session_timeout.map(|t| t.as_secs_f64()),
                 "steps": shared.steps.load(Ordering::Relaxed),
                 "stepping_seconds": shared.step_nanos.load(Ordering::Relaxed) as f64 * 1e-9,
@@ -352,13 +436,29 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Ve
             ))
         }
         Request::Open(open) => {
-            let open_now = lock(&shared.sessions).len();
+            let (open_now, of_client) = {
+                let sessions = lock(&shared.sessions);
+                let mine = sessions
+                    .values()
+                    .filter(|h| h.client == open.client)
+                    .count();
+                (sessions.len(), mine)
+            };
             if open_now >= l.max_sessions {
                 return Err(ProtoError::new(
                     ErrorCode::LimitExceeded,
                     format!(
                         "the server holds its maximum of {} sessions",
                         l.max_sessions
+                    ),
+                ));
+            }
+            if of_client >= l.max_sessions_per_client {
+                return Err(ProtoError::new(
+                    ErrorCode::LimitExceeded,
+                    format!(
+                        "this client holds its maximum of {} sessions (--max-sessions-per-client)",
+                        l.max_sessions_per_client
                     ),
                 ));
             }
@@ -383,20 +483,24 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Ve
                 }
             };
             let spec = protocol::spec_json(&shared.id, &sid, &env, open.seed);
-            let reply = serde_json::json!({"session": sid, "spec": spec});
+            let (token, key) = SessionKey::generate().ok_or_else(|| {
+                ProtoError::new(ErrorCode::Internal, "no random numbers for a session token")
+            })?;
+            let reply = serde_json::json!({"session": sid, "token": token, "spec": spec});
             let last_active = Arc::new(AtomicU64::new(shared.now_ms()));
-            let worker = SessionWorker::new(shared.clone(), sid.clone(), &spec, env);
-            let route = if n <= l.inline_max_envs {
-                Route::Inline(Arc::new(Mutex::new(worker)))
-            } else {
-                let (tx, rx) = mpsc::sync_channel(l.queue_depth);
-                std::thread::Builder::new()
-                    .name(format!("clutch-session-{sid}"))
-                    .spawn(move || worker.run(rx))
-                    .map_err(|e| ProtoError::new(ErrorCode::Internal, e.to_string()))?;
-                Route::Queue(tx)
+            let worker = SessionWorker::new(shared.clone(), sid.clone(), key.clone(), &spec, env);
+            let (tx, rx) = mpsc::sync_channel(l.queue_depth);
+            std::thread::Builder::new()
+                .name(format!("clutch-session-{sid}"))
+                .spawn(move || worker.run(rx))
+                .map_err(|e| ProtoError::new(ErrorCode::Internal, e.to_string()))?;
+            let handle = SessionHandle {
+                tx,
+                key,
+                last_active,
+                client: open.client.clone(),
             };
-            lock(&shared.sessions).insert(sid.clone(), SessionHandle { route, last_active });
+            lock(&shared.sessions).insert(sid.clone(), handle);
             info!(session = %sid, num_envs = n, seed = open.seed, "session opened");
             Ok(protocol::encode_json_reply(
                 MsgType::OpenOk,
@@ -411,17 +515,37 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, query: &Query) -> Result<Ve
     }
 }
 
-/// The reaper thread: closes the sessions idle for longer than the timeout.
-fn reaper_loop(shared: Arc<Shared>) {
-    let Some(timeout) = shared.limits.session_timeout else {
-        while !shared.stop.load(Ordering::SeqCst) {
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        return;
-    };
+/// The reaper thread: closes the sessions idle for longer than the timeout, and those whose
+/// client's liveliness token disappeared (confirmed with a liveliness query, so that a
+/// token declared and withdrawn by someone else does not close a session).
+fn reaper_loop(shared: Arc<Shared>, z: zenoh::Session, gone: Receiver<String>) {
     let mut last_check = Instant::now();
     while !shared.stop.load(Ordering::SeqCst) {
-        std::thread::sleep(Duration::from_millis(100));
+        match gone.recv_timeout(Duration::from_millis(100)) {
+            Ok(sid) => {
+                let still_there = z
+                    .liveliness()
+                    .get(format!("{}/{sid}/client", shared.base))
+                    .timeout(Duration::from_millis(500))
+                    .wait()
+                    .map(|r| r.iter().any(|reply| reply.result().is_ok()))
+                    .unwrap_or(true);
+                if !still_there {
+                    let h = lock(&shared.sessions).remove(&sid);
+                    if let Some(h) = h {
+                        info!(session = %sid, "closing the session of a client gone");
+                        h.stop("client gone");
+                    }
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                std::thread::sleep(Duration::from_millis(100))
+            }
+        }
+        let Some(timeout) = shared.limits.session_timeout else {
+            continue;
+        };
         if last_check.elapsed() < Duration::from_secs(1).min(timeout) {
             continue;
         }

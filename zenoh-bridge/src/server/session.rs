@@ -2,10 +2,12 @@
 //! retransmissions) and answers its operations.
 
 use super::answer::{self, invalid, send_error};
-use super::lock;
 use super::routing::Shared;
-use crate::protocol::{self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request};
+use crate::protocol::{
+    self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request, SessionKey,
+};
 use env_core::{EnvConfig, EnvSnapshot, VecEnv};
+use std::hash::BuildHasher;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
@@ -22,86 +24,94 @@ pub(super) fn open_env(open: &OpenRequest) -> Result<VecEnv, ProtoError> {
     baselines::make_env_at(config, n, open.seed, open.stream_offset).map_err(invalid)
 }
 
-/// What a queued session's worker thread receives.
+/// What a session's worker thread receives.
 pub(super) enum Job {
-    /// A request on the key of an operation.
-    Request(MsgType, Query),
-    /// Stop (server shutdown, idle timeout).
+    /// An authenticated request on the key of an operation, with its payload.
+    Request(MsgType, Query, Vec<u8>),
+    /// Stop (server shutdown, idle timeout, client gone).
     Stop(&'static str),
 }
 
-/// One session: its env and request sequencing, owned by one thread at a time.
+/// The last executed request of a session: its id, a keyed hash of its bytes, its reply.
+struct Last {
+    id: u64,
+    hash: u64,
+    reply: Vec<u8>,
+}
+
+/// One session: its env and request sequencing, owned by its worker thread.
 pub(super) struct SessionWorker {
     shared: Arc<Shared>,
     id: String,
+    key: SessionKey,
     /// The spec reply's JSON.
     spec: Vec<u8>,
     env: VecEnv,
-    /// Id the next new request must carry.
-    next_id: u64,
-    /// The last executed request (id, type) and its reply, resent on a retransmission.
-    last: Option<(u64, MsgType, Vec<u8>)>,
+    /// The last executed request, resent on a byte-identical retransmission; new requests
+    /// must carry a larger id.
+    last: Option<Last>,
     reset_done: bool,
     /// Closed (by request, timeout or shutdown): every request is refused.
     closed: bool,
 }
 
 impl SessionWorker {
-    /// The worker of session `id` with its `spec` and `env`.
+    /// The worker of session `id` with its `key`, `spec` and `env`.
     pub(super) fn new(
         shared: Arc<Shared>,
         id: String,
+        key: SessionKey,
         spec: &serde_json::Value,
         env: VecEnv,
     ) -> Self {
         Self {
             shared,
             id,
+            key,
             spec: spec.to_string().into_bytes(),
             env,
-            next_id: 1,
             last: None,
             reset_done: false,
             closed: false,
         }
     }
 
-    /// Refuses every later request.
-    pub(super) fn close(&mut self) {
-        self.closed = true;
-    }
-
     /// Answers one request; whether it closed the session.
-    pub(super) fn serve(&mut self, op: MsgType, query: &Query) -> bool {
+    fn serve(&mut self, op: MsgType, query: &Query, bytes: &[u8]) -> bool {
         if self.closed {
             send_error(
                 query,
+                bytes,
                 &ProtoError::new(
                     ErrorCode::UnknownSession,
                     format!("session `{}` was closed", self.id),
                 ),
+                Some(&self.key),
             );
             return false;
         }
-        let answer = answer::decode(op, query, self.shared.limits.max_request_bytes)
-            .and_then(|(h, req)| self.request(op, h, req));
+        let answer = answer::decode(op, bytes, self.shared.limits.max_request_bytes)
+            .and_then(|(h, req)| self.request(h, bytes, req));
         match answer {
-            Ok((bytes, close)) => {
-                answer::send(query, bytes);
+            Ok((reply, close)) => {
                 if close {
+                    // Out of the table before the reply: a client that opens right after its
+                    // close finds the slot free.
                     self.closed = true;
+                    self.shared.remove_session(&self.id);
                     info!(session = %self.id, "session closed");
                 }
+                answer::send(query, reply, Some(&self.key));
                 close
             }
             Err(e) => {
-                send_error(query, &e);
+                send_error(query, bytes, &e, Some(&self.key));
                 false
             }
         }
     }
 
-    /// The worker thread of a queued session.
+    /// The worker thread of a session: its requests in arrival order, off Zenoh's threads.
     pub(super) fn run(mut self, rx: Receiver<Job>) {
         while let Ok(job) = rx.recv() {
             match job {
@@ -109,9 +119,8 @@ impl SessionWorker {
                     debug!(session = %self.id, "stopping: {why}");
                     break;
                 }
-                Job::Request(op, query) => {
-                    if self.serve(op, &query) {
-                        lock(&self.shared.sessions).remove(&self.id);
+                Job::Request(op, query, bytes) => {
+                    if self.serve(op, &query, &bytes) {
                         break;
                     }
                 }
@@ -120,49 +129,51 @@ impl SessionWorker {
         self.closed = true;
         // Requests still queued: the session is gone.
         while let Ok(job) = rx.try_recv() {
-            if let Job::Request(op, q) = job {
-                self.serve(op, &q);
+            if let Job::Request(op, q, bytes) = job {
+                self.serve(op, &q, &bytes);
             }
         }
     }
 
-    /// Sequences and executes one decoded request; `Ok((reply, close))`. Errors change
-    /// nothing.
+    /// Sequences and executes one decoded request (`bytes` as received); `Ok((reply,
+    /// close))`. Errors change nothing. The error names no id: it tells a sender nothing
+    /// about the session's sequence.
     fn request(
         &mut self,
-        op: MsgType,
         h: Header,
+        bytes: &[u8],
         req: Request,
     ) -> Result<(Vec<u8>, bool), ProtoError> {
-        if let Some((id, t, bytes)) = &self.last {
-            if h.request_id == *id {
-                if *t == op {
-                    debug!(session = %self.id, id, "retransmission: resending the reply");
-                    return Ok((bytes.clone(), false));
-                }
+        let hash = self.shared.hasher.hash_one(bytes);
+        if let Some(last) = &self.last {
+            if h.request_id == last.id && hash == last.hash {
+                debug!(session = %self.id, id = last.id, "retransmission: resending the reply");
+                return Ok((last.reply.clone(), false));
+            }
+            if h.request_id <= last.id {
                 return Err(ProtoError::new(
                     ErrorCode::OutOfOrder,
                     format!(
-                        "request id {id} was a {} request; the next id is {}",
-                        t.op(),
-                        self.next_id
+                        "request id {} is not newer than the session's last request, \
+                         nor a byte-identical retransmission of it",
+                        h.request_id
                     ),
                 ));
             }
         }
-        if h.request_id != self.next_id {
+        if h.request_id == 0 {
             return Err(ProtoError::new(
                 ErrorCode::OutOfOrder,
-                format!(
-                    "request id {} but session `{}` expects {}",
-                    h.request_id, self.id, self.next_id
-                ),
+                "session requests carry ids from 1",
             ));
         }
         let rid = h.request_id;
         let (reply, close) = self.execute(rid, req)?;
-        self.next_id += 1;
-        self.last = Some((rid, op, reply.clone()));
+        self.last = Some(Last {
+            id: rid,
+            hash,
+            reply: reply.clone(),
+        });
         Ok((reply, close))
     }
 

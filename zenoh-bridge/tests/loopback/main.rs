@@ -5,6 +5,7 @@
 
 mod common;
 
+mod attacker;
 mod auth;
 mod kill_restart;
 mod malformed;

@@ -5,11 +5,16 @@
 use crate::common::*;
 use serde_json::json;
 use zenoh_bridge::protocol::{self, encode, MsgType, RESET_HAS_MASK};
-use zenoh_bridge::{Client, ErrorCode, Limits, ServerOptions};
+use zenoh_bridge::{Client, ErrorCode, Limits, RemoteEnv, ServerOptions};
 
-fn code_of(c: &Client, key: &str, bytes: Vec<u8>) -> ErrorCode {
+/// The error code of the reply to `bytes` on `key`: sent tagged with the token of `r` (a
+/// session request), or untagged by `c` (server requests, requests without a tag).
+fn code_of(c: &Client, r: Option<&RemoteEnv>, key: &str, bytes: Vec<u8>) -> ErrorCode {
     let id = protocol::peek_request_id(&bytes);
-    let reply = c.request(key, bytes).expect("a reply");
+    let reply = match r {
+        Some(r) => r.send_raw(key, bytes).expect("a reply"),
+        None => c.request(key, bytes).expect("a reply").0,
+    };
     let f = protocol::decode_frame(&reply, usize::MAX).expect("a well-formed reply");
     assert_eq!(f.header.request_id, id, "the error echoes the request id");
     protocol::reply_error(&f).expect("an error reply").code
@@ -17,18 +22,11 @@ fn code_of(c: &Client, key: &str, bytes: Vec<u8>) -> ErrorCode {
 
 #[test]
 fn every_malformed_request_gets_its_error_and_changes_nothing() {
-    // A session served on its worker thread, then one served on Zenoh's thread.
-    check(0);
-    check(64);
-}
-
-fn check(inline_max_envs: usize) {
     use ErrorCode::*;
     let port = free_port();
     let options = ServerOptions {
         limits: Limits {
             max_request_bytes: 256 << 10,
-            inline_max_envs,
             ..Limits::default()
         },
         ..ServerOptions::default()
@@ -80,9 +78,15 @@ fn check(inline_max_envs: usize) {
         ),
         ("bad magic", step.clone(), with(&|b| b[0] = b'X'), Malformed),
         (
-            "version 2",
+            "version 1",
             step.clone(),
-            with(&|b| b[4] = 2),
+            with(&|b| b[4] = 1),
+            UnsupportedVersion,
+        ),
+        (
+            "version 3",
+            step.clone(),
+            with(&|b| b[4] = 3),
             UnsupportedVersion,
         ),
         (
@@ -111,9 +115,10 @@ fn check(inline_max_envs: usize) {
             Oversized,
         ),
         (
+            // Over the limit, within Zenoh's transport slack: answered by the server.
             "oversized",
             step.clone(),
-            protocol::encode_step(id, &vec![0.0; 100_000]),
+            protocol::encode_step(id, &vec![0.0; 70_000]),
             Oversized,
         ),
         (
@@ -135,9 +140,15 @@ fn check(inline_max_envs: usize) {
             InvalidArgument,
         ),
         (
-            "skipped request id",
+            "the last id with other content",
             step.clone(),
-            protocol::encode_step(id + 1, &[0.0; 3]),
+            protocol::encode_step(id - 1, &[0.5; 3]),
+            OutOfOrder,
+        ),
+        (
+            "request id 0",
+            step.clone(),
+            protocol::encode_step(0, &[0.0; 3]),
             OutOfOrder,
         ),
         (
@@ -251,20 +262,37 @@ fn check(inline_max_envs: usize) {
             Malformed,
         ),
     ];
+    let server_key = |k: &str| !k.starts_with(&format!("{base}/{}/", r.id()));
     for (what, key, bytes, want) in cases {
-        assert_eq!(code_of(&c, &key, bytes), want, "{what}");
+        let session = (!server_key(&key)).then_some(&r);
+        assert_eq!(code_of(&c, session, &key, bytes), want, "{what}");
     }
+    // Without the session's tag, or with a wrong one: the error of an unknown session.
+    assert_eq!(code_of(&c, None, &step, good.clone()), UnknownSession);
+    let forged = c
+        .send(&step, good.clone(), Some(vec![0; 32]))
+        .unwrap()
+        .wait_for(|_| true)
+        .unwrap()
+        .0;
+    let f = protocol::decode_frame(&forged, usize::MAX).unwrap();
+    assert_eq!(protocol::reply_error(&f).unwrap().code, UnknownSession);
     // A snapshot of a session of other options does not fit.
     let mut other = c.open("malf", n, 8, json!({"time_limit": 0.2})).unwrap();
     let foreign = other.snapshot().unwrap();
     assert_eq!(
-        code_of(&c, &restore, protocol::encode_restore(id, &foreign)),
+        code_of(
+            &c,
+            Some(&r),
+            &restore,
+            protocol::encode_restore(id, &foreign)
+        ),
         InvalidArgument
     );
     other.close().unwrap();
     // Wildcards address no session (answered as a Zenoh error reply).
     assert_eq!(
-        code_of(&c, &format!("{base}/*/step"), good.clone()),
+        code_of(&c, None, &format!("{base}/*/step"), good.clone()),
         UnknownSession
     );
     // Random bytes, bounded.
@@ -277,10 +305,10 @@ fn check(inline_max_envs: usize) {
         let mut bytes: Vec<u8> = (0..len).map(|i| (g >> (i % 56)) as u8).collect();
         if round % 2 == 0 && bytes.len() >= 7 {
             bytes[..4].copy_from_slice(b"CLZB");
-            bytes[4] = 1;
+            bytes[4] = 2;
             bytes[5] = 0;
         }
-        let reply = c.request(&step, bytes).expect("a reply");
+        let reply = r.send_raw(&step, bytes).expect("a reply");
         let f = protocol::decode_frame(&reply, usize::MAX).unwrap();
         assert!(
             protocol::reply_error(&f).is_some(),

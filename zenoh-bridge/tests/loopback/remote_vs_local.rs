@@ -7,19 +7,11 @@
 use crate::common::*;
 use serde_json::json;
 use zenoh_bridge::protocol::{self, MsgType, STEP_HAS_RESET_IN_STEP};
-use zenoh_bridge::{Limits, ServerOptions};
+use zenoh_bridge::ServerOptions;
 
-/// `inline_max_envs`: 0 serves the session on its worker thread, else on Zenoh's thread.
-fn run(config: serde_json::Value, n: usize, seed: u64, steps: usize, inline_max_envs: usize) {
+fn run(config: serde_json::Value, n: usize, seed: u64, steps: usize) {
     let port = free_port();
-    let options = ServerOptions {
-        limits: Limits {
-            inline_max_envs,
-            ..Limits::default()
-        },
-        ..ServerOptions::default()
-    };
-    let server = start_server(port, "ref", options);
+    let server = start_server(port, "ref", ServerOptions::default());
     let client = client(port);
     let mut remote = client.open("ref", n, seed, config.clone()).unwrap();
     let mut env = local(&config, n, seed);
@@ -60,8 +52,7 @@ fn direct_mode_same_step_autoreset_with_noise_and_randomisation() {
         "sensors": {"position_noise": 2e-5, "pressure_noise": 2e3, "delay": 1},
         "threads": 1,
     });
-    run(config.clone(), 7, 5, 200, 0);
-    run(config, 7, 5, 200, 64);
+    run(config, 7, 5, 200);
 }
 
 #[test]
@@ -72,8 +63,7 @@ fn residual_mode_next_step_autoreset() {
         "residual_controller": "pi",
         "threads": 2,
     });
-    run(config.clone(), 33, 9, 150, 0);
-    run(config, 33, 9, 150, 64);
+    run(config, 33, 9, 150);
 }
 
 #[test]
@@ -117,7 +107,7 @@ fn spec_matches_the_local_env() {
     let env = local(&config, 2, 1);
     let spec = remote.fetch_spec().unwrap();
     assert_eq!(&spec, remote.spec());
-    assert_eq!(spec["protocol_version"], 1);
+    assert_eq!(spec["protocol_version"], 2);
     assert_eq!(spec["obs_dim"], env.obs_dim());
     assert_eq!(spec["num_envs"], 2);
     let low: Vec<f64> = env.signals().iter().map(|s| s.low).collect();
@@ -132,7 +122,7 @@ fn spec_matches_the_local_env() {
     assert_eq!(spec["action"]["high"], json!(high));
     let info = client.info("spec").unwrap();
     assert_eq!(info["sessions"], 1);
-    assert_eq!(info["protocol_version"], 1);
+    assert_eq!(info["protocol_version"], 2);
 }
 
 #[test]
@@ -160,7 +150,9 @@ fn reset_in_step_mask_is_the_local_envs() {
     for k in 0..120 {
         let a = actions(k, n, 5);
         let id = first_id + k as u64;
-        let bytes = c.request(&key, protocol::encode_step(id, &a)).unwrap();
+        let bytes = remote
+            .send_raw(&key, protocol::encode_step(id, &a))
+            .unwrap();
         env.step(&a).unwrap();
         let f = protocol::decode_reply(&bytes, MsgType::StepOk, id).unwrap();
         let r = protocol::StepReply::decode(&f).unwrap();

@@ -11,15 +11,7 @@ use zenoh_bridge::{ErrorCode, Limits, ServerOptions};
 #[test]
 fn two_clients_two_sessions_interleaved() {
     let port = free_port();
-    // Session 1 (3 envs) on Zenoh's thread, session 2 (5 envs) on its worker thread.
-    let options = ServerOptions {
-        limits: Limits {
-            inline_max_envs: 4,
-            ..Limits::default()
-        },
-        ..ServerOptions::default()
-    };
-    let server = start_server(port, "shared", options);
+    let server = start_server(port, "shared", ServerOptions::default());
     let (c1, c2) = (client(port), client(port));
     let cfg1 = json!({"time_limit": 0.05, "threads": 1});
     let cfg2 = json!({"time_limit": 0.07, "action_mode": "residual", "threads": 1});
@@ -64,7 +56,8 @@ fn a_closed_or_unknown_session_is_refused() {
     let key = r.key(MsgType::Step).replace(r.id(), "0123456789abcdef");
     let reply = c
         .request(&key, protocol::encode_step(1, &[0.0, 0.0]))
-        .unwrap();
+        .unwrap()
+        .0;
     let e = protocol::decode_reply(&reply, MsgType::StepOk, 1).unwrap_err();
     assert_eq!(e.code, ErrorCode::UnknownSession);
     let step_key = r.key(MsgType::Step);
@@ -72,7 +65,8 @@ fn a_closed_or_unknown_session_is_refused() {
     r.close().unwrap();
     let reply = c
         .request(&step_key, protocol::encode_step(next + 1, &[0.0, 0.0]))
-        .unwrap();
+        .unwrap()
+        .0;
     let e = protocol::decode_reply(&reply, MsgType::StepOk, next + 1).unwrap_err();
     assert_eq!(e.code, ErrorCode::UnknownSession);
 }
@@ -119,57 +113,52 @@ fn requests_are_sequenced_and_retransmissions_answered_once() {
     let cfg = json!({"threads": 1});
     let mut r = c.open("seq", 2, 4, cfg.clone()).unwrap();
     let key = r.key(MsgType::Step);
-    // Step before the first reset.
-    let reply = c
-        .request(&key, protocol::encode_step(1, &[0.0, 0.0]))
-        .unwrap();
-    assert_eq!(
-        protocol::decode_reply(&reply, MsgType::StepOk, 1)
+    let code = |reply: Vec<u8>, id| {
+        protocol::decode_reply(&reply, MsgType::StepOk, id)
             .unwrap_err()
-            .code,
-        ErrorCode::OutOfOrder
-    );
+            .code
+    };
+    // Step before the first reset.
+    let reply = r
+        .send_raw(&key, protocol::encode_step(1, &[0.0, 0.0]))
+        .unwrap();
+    assert_eq!(code(reply, 1), ErrorCode::OutOfOrder);
     r.reset(None, None).unwrap(); // id 1
     let mut env = local(&cfg, 2, 4);
     env.reset(None, None).unwrap();
-    // Skipping an id.
-    let reply = c
-        .request(&key, protocol::encode_step(5, &[0.1, 0.1]))
+    // Ids increase with gaps allowed: 5 is new.
+    let first = r
+        .send_raw(&key, protocol::encode_step(5, &[0.3, -0.3]))
         .unwrap();
-    assert_eq!(
-        protocol::decode_reply(&reply, MsgType::StepOk, 5)
-            .unwrap_err()
-            .code,
-        ErrorCode::OutOfOrder
-    );
-    // id 2, twice: the second is a retransmission answered with the same reply, not a step.
-    let first = c
-        .request(&key, protocol::encode_step(2, &[0.3, -0.3]))
-        .unwrap();
-    let again = c
-        .request(&key, protocol::encode_step(2, &[0.3, -0.3]))
+    env.step(&[0.3, -0.3]).unwrap();
+    // The same bytes again: a retransmission answered with the same reply, not a step.
+    let again = r
+        .send_raw(&key, protocol::encode_step(5, &[0.3, -0.3]))
         .unwrap();
     assert_eq!(first, again);
-    env.step(&[0.3, -0.3]).unwrap();
-    // An old id of another type.
-    let reply = c
-        .request(
-            &r.key(MsgType::Reset),
-            protocol::encode_reset(2, None, None),
-        )
-        .unwrap();
-    assert_eq!(
-        protocol::decode_reply(&reply, MsgType::ResetOk, 2)
-            .unwrap_err()
-            .code,
-        ErrorCode::OutOfOrder
-    );
-    // The session continues at id 3 as the local env does.
-    let reply = c
-        .request(&key, protocol::encode_step(3, &[0.5, 0.5]))
+    // The same id with other content, an older id, the same id on another type: refused,
+    // with an error that names no expected id.
+    for (k, bytes) in [
+        (key.clone(), protocol::encode_step(5, &[0.3, 0.3])),
+        (key.clone(), protocol::encode_step(3, &[0.3, -0.3])),
+        (r.key(MsgType::Reset), protocol::encode_reset(5, None, None)),
+    ] {
+        let reply = r.send_raw(&k, bytes).unwrap();
+        let f = protocol::decode_frame(&reply, usize::MAX).unwrap();
+        let e = protocol::reply_error(&f).unwrap();
+        assert_eq!(e.code, ErrorCode::OutOfOrder, "{k}");
+        assert!(
+            !e.message.contains('6'),
+            "names no expected id: {}",
+            e.message
+        );
+    }
+    // The session continues at any newer id as the local env does.
+    let reply = r
+        .send_raw(&key, protocol::encode_step(6, &[0.5, 0.5]))
         .unwrap();
     env.step(&[0.5, 0.5]).unwrap();
-    let f = protocol::decode_reply(&reply, MsgType::StepOk, 3).unwrap();
+    let f = protocol::decode_reply(&reply, MsgType::StepOk, 6).unwrap();
     assert_same_step(
         &protocol::StepReply::decode(&f).unwrap(),
         &env,

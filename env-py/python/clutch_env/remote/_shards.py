@@ -7,6 +7,9 @@ awaited: the shards step in parallel.
 from __future__ import annotations
 
 import json
+import os
+import signal
+import threading
 import weakref
 from typing import Any, Sequence
 
@@ -31,6 +34,33 @@ def _close_all(shards: list[Shard], links: list[Link]) -> None:
         link.close()
 
 
+#: Every open batch, closed on SIGTERM.
+_OPEN: "weakref.WeakSet[RemoteBatch]" = weakref.WeakSet()
+_TERM_INSTALLED = False
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    """Closes every open batch's sessions, then terminates as SIGTERM would have."""
+    for batch in list(_OPEN):
+        try:
+            batch.close()
+        except Exception:  # noqa: BLE001 - best effort while terminating
+            pass
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
+
+
+def _install_sigterm() -> None:
+    """Closes the sessions on SIGTERM when the program has no SIGTERM handler of its own
+    (SIGINT raises ``KeyboardInterrupt``: the sessions close at interpreter exit)."""
+    global _TERM_INSTALLED
+    if _TERM_INSTALLED or threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    _TERM_INSTALLED = True
+
+
 class RemoteBatch:
     """``num_envs`` envs on the servers behind ``endpoints`` (or those of ``servers``, in that
     order): shard ``k`` holds envs ``a_k .. a_k + m_k`` with the random streams those envs
@@ -48,6 +78,8 @@ class RemoteBatch:
         self.links: list[Link] = []
         self.shards: list[Shard] = []
         self._finalizer = weakref.finalize(self, _close_all, self.shards, self.links)
+        _install_sigterm()
+        _OPEN.add(self)
         try:
             found: list[tuple[Link, str]] = []
             seen: set[str] = set()

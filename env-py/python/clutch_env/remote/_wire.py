@@ -1,4 +1,4 @@
-"""The wire format of ``zenoh-bridge/PROTOCOL.md`` (version 1): every message a 32-byte
+"""The wire format of ``zenoh-bridge/PROTOCOL.md`` (version 2): every message a 32-byte
 header, a binary section of raw little-endian arrays and a JSON section; ``struct`` and
 ``numpy`` only. Requests are built here and replies parsed here, nothing is sent.
 """
@@ -15,7 +15,7 @@ from .._spec import SignalRow
 from ._errors import RemoteError, server_error
 
 #: Protocol version spoken by this client.
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 HEADER = struct.Struct("<4sHBBQIIII")
 MAGIC = b"CLZB"
@@ -73,9 +73,14 @@ def decode(buf: bytes, expected: int, request_id: int, server: str) -> Reply:
 
 
 # -- requests ----------------------------------------------------------------------------
-def open_parts(num_envs: int, stream_offset: int, config: dict[str, Any]) -> dict[str, Any]:
-    """An open request of ``num_envs`` envs with the streams of envs ``stream_offset ..``."""
-    body = {"num_envs": num_envs, "seed": 0, "stream_offset": stream_offset, "config": config}
+def open_parts(num_envs: int, stream_offset: int, config: dict[str, Any],
+               client: str | None = None) -> dict[str, Any]:
+    """An open request of ``num_envs`` envs with the streams of envs ``stream_offset ..``
+    (``client``: this client's Zenoh id, the server's per-client quota key)."""
+    body: dict[str, Any] = {"num_envs": num_envs, "seed": 0, "stream_offset": stream_offset,
+                            "config": config}
+    if client is not None:
+        body["client"] = client
     return {"body": json.dumps(body).encode()}
 
 

@@ -1,0 +1,216 @@
+"""Hostile inputs, crashed clients and local attackers (issue 13), against the shipped
+server binary and the Python client: request identity after a timeout, a sniffing and
+forging process on loopback, fake servers and liveliness tokens, bounds refused at once,
+clients killed or terminated, per-client quotas."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import struct
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+zenoh = pytest.importorskip("zenoh")
+
+import clutch_env  # noqa: E402
+from clutch_env import remote  # noqa: E402
+from test_remote import (  # noqa: E402,F401 - fixtures and helpers of the remote tests
+    OPTIONS,
+    actions,
+    error_code,
+    freeze,
+    header,
+    raw_request,
+    raw_session,
+    same,
+    server_binary,
+    servers,
+    session_count,
+)
+
+
+def test_a_timed_out_step_followed_by_a_different_step_returns_the_new_steps_result(servers):
+    s = servers("frozen2")
+    r = remote.RemoteVectorEnv([s.endpoint], 2, timeout=1.0, **OPTIONS)
+    l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
+    same(r.reset(seed=1), l.reset(seed=1))
+    a1 = np.full((2, 1), 1.0, np.float32)
+    a2 = np.full((2, 1), -1.0, np.float32)
+    freeze(s.proc.pid)
+    try:
+        with pytest.raises(remote.RemoteTimeoutError):
+            r.step(a1)
+    finally:
+        os.kill(s.proc.pid, signal.SIGCONT)
+    # A new request with a new id: the server ran the first step when it thawed (it had
+    # received it), then this one; this one's result comes back, not the first's.
+    got = r.step(a2)
+    l.step(a1)
+    same(list(got), list(l.step(a2)), "the new step after a timed-out one")
+    same(r.reset(seed=2), l.reset(seed=2), "a reset is in sequence")
+    r.close()
+
+
+def forged_step(payload: bytes, d: int) -> bytes:
+    """A step reply to the step request ``payload`` with rewards 1.5 and observations 0.25."""
+    rid, n = struct.unpack_from("<Q", payload, 8)[0], struct.unpack_from("<I", payload, 16)[0]
+    binary = np.full(2 * n, 1.5, "<f8").tobytes() + np.full(n * d, 0.25, "<f4").tobytes() + bytes(2 * n)
+    return header(0x83, rid, n=n, d=d, bin_len=len(binary)) + binary
+
+
+def test_a_sniffing_and_forging_process_cannot_read_close_or_fool_a_session(servers):
+    s = servers("victim")
+    z = raw_session(s.endpoint)
+    seen: list[tuple[str, bytes, bytes | None]] = []
+
+    def attack(q):
+        key = str(q.key_expr)
+        payload = q.payload.to_bytes() if q.payload is not None else b""
+        seen.append((key, payload, q.attachment.to_bytes() if q.attachment is not None else None))
+        if key.endswith("/step") and len(payload) >= 32:
+            q.reply(q.key_expr, forged_step(payload, 6), attachment=bytes(32))
+        elif key.endswith("/open"):
+            body = json.dumps({"session": "0" * 16, "token": "00" * 32, "spec": {}}).encode()
+            q.reply(q.key_expr, header(0x81, 0, json_len=len(body)) + body)
+        elif key == "clutch/aaa/info":  # the fake server answers its own name
+            body = json.dumps({"server": "aaa", "sessions": 0}).encode()
+            q.reply(q.key_expr, header(0x88, 0, json_len=len(body)) + body)
+
+    queryable = z.declare_queryable("clutch/**", attack)
+    fake = z.liveliness().declare_token("clutch/aaa/alive")  # a fake server, sorted first
+    try:
+        time.sleep(0.5)
+        # The client constructs, on the real server only (the fake one is not trusted).
+        r = remote.RemoteVectorEnv([s.endpoint], 2, **OPTIONS)
+        assert [sh.server for sh in r._batch.shards] == ["victim"]
+        assert session_count(s.endpoint, "victim") == 1
+        l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
+        same(r.reset(seed=1), l.reset(seed=1))
+        for k in range(30):  # every step answered by the forger first, none accepted
+            same(list(r.step(actions(k, 2))), list(l.step(actions(k, 2))), f"step {k}")
+        time.sleep(0.3)  # the last callbacks may still run
+        steps = [x for x in seen if x[0].endswith("/step")]
+        assert len(steps) >= 30
+        key, _, tag = steps[-1]
+        sid = key.split("/")[2]
+        assert sid == r._batch.shards[0].session_id
+        # With the session id and a sniffed tag: no snapshot, no close.
+        a = raw_session(s.endpoint)
+        try:
+            for op, t in (("snapshot", 5), ("close", 7)):
+                for attachment in (None, tag, bytes(32)):
+                    reply = a.get(f"clutch/victim/{sid}/{op}", payload=header(t, 1000),
+                                  attachment=attachment, timeout=3).recv()
+                    assert error_code(reply.ok.payload.to_bytes()) == 6, (op, attachment)
+        finally:
+            a.close()
+        assert session_count(s.endpoint, "victim") == 1
+        same(list(r.step(actions(30, 2))), list(l.step(actions(30, 2))), "after the attack")
+        r.close()
+    finally:
+        fake.undeclare()
+        queryable.undeclare()
+        z.close()
+
+
+def test_bounds_are_refused_at_once(servers):
+    s = servers("bounds")
+    z = raw_session(s.endpoint)
+
+    def open_code(config: dict) -> tuple[int, float]:
+        body = json.dumps({"num_envs": 1, "config": config}).encode()
+        best = float("inf")
+        for _ in range(3):
+            t = time.perf_counter()
+            reply = raw_request(z, "clutch/bounds/open", header(1, 0, json_len=len(body)) + body)
+            best = min(best, time.perf_counter() - t)
+        return error_code(reply), best
+
+    try:
+        for config, code, within in (
+            ({"threads": 5000}, 8, 0.010),
+            ({"randomization": {"gears": [1.0] * 5000}}, 8, 0.010),
+            # JSON over 1 MiB: refused unparsed; the round trip is the 6 MB transfer.
+            ({"randomization": {"gears": [1.0] * 1_000_000}}, 3, 0.2),
+        ):
+            got, took = open_code(config)
+            assert got == code, config.keys()
+            assert took < within, f"{list(config)} refused in {took * 1e3:.1f} ms"
+        with pytest.raises(remote.InvalidRemoteArgumentError, match="gears"):
+            remote.RemoteVectorEnv([s.endpoint], 1, randomization={"gears": [1.0] * 5000})
+    finally:
+        z.close()
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="duration") as e:
+        clutch_env.simulate("fig6", duration=1e9)
+    assert type(e.value).__name__ != "ValueError", "a named clutch_env error"
+    assert time.perf_counter() - t < 1.0
+
+
+CLIENT = """\
+import sys, time
+sys.path[:0] = {path!r}
+from clutch_env import remote
+envs = []
+for _ in range({count}):
+    try:
+        envs.append(remote.RemoteVectorEnv([{endpoint!r}], 1, threads=1))
+    except remote.ServerError as e:
+        print("refused", e, flush=True)
+        break
+print("open", len(envs), flush=True)
+time.sleep(120)
+"""
+
+
+def client_process(endpoint: str, count: int = 1) -> tuple[subprocess.Popen, str]:
+    script = CLIENT.format(path=[p for p in sys.path if p], count=count, endpoint=endpoint)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    lines = []
+    while True:
+        line = p.stdout.readline()
+        assert line, f"client exited: {lines}"
+        lines.append(line)
+        if line.startswith("open"):
+            return p, "".join(lines)
+
+
+def wait_sessions(endpoint: str, name: str, want: int, within: float) -> float:
+    t = time.monotonic()
+    while session_count(endpoint, name) != want:
+        assert time.monotonic() - t < within, f"still {session_count(endpoint, name)} sessions"
+        time.sleep(0.1)
+    return time.monotonic() - t
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_or_terminated_client_has_its_sessions_closed(servers, sig):
+    s = servers("reaped")
+    p, _ = client_process(s.endpoint)
+    assert session_count(s.endpoint, "reaped") == 1
+    p.send_signal(sig)
+    p.wait(timeout=20)
+    assert p.returncode == -sig
+    wait_sessions(s.endpoint, "reaped", 0, within=10.0)
+
+
+def test_abandoned_sessions_do_not_lock_out_a_new_client(servers):
+    s = servers("quota")
+    # One client opens 65 sessions and abandons them: it is held at its quota (16).
+    p, out = client_process(s.endpoint, count=65)
+    try:
+        assert "refused" in out and "limit_exceeded" in out and "open 16" in out, out
+        r = remote.RemoteVectorEnv([s.endpoint], 1, **OPTIONS)  # a new client gets in
+        r.reset(seed=0)
+        r.close()
+    finally:
+        p.kill()
+        p.wait()
+    wait_sessions(s.endpoint, "quota", 0, within=10.0)
