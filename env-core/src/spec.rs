@@ -184,10 +184,13 @@ pub fn decode_observation(
     }
 }
 
-/// The action: one entry in `[-1, 1]` per env.
+/// The action: one entry in `[-1, 1]` per env (two in `coordinated` mode).
 ///
 /// Direct mode maps it affinely onto the coil-current range; residual mode adds
 /// `residual_scale × action` \[A\] to the baseline's current. Either is clipped to the range.
+/// Coordinated mode: entry `i_c` as in direct mode, entry `pedal` the engine torque request
+/// as a pedal position `(a + 1)/2`: `T_req = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`, from closed
+/// throttle (`a = −1`, the motoring drag) to full load (`a = 1`).
 pub const ACTION_LOW: f32 = -1.0;
 /// Upper bound of the action.
 pub const ACTION_HIGH: f32 = 1.0;
@@ -195,17 +198,20 @@ pub const ACTION_HIGH: f32 = 1.0;
 /// The action entries of a configuration (`scale`: amperes per unit action).
 pub fn action_signals(config: &EnvConfig) -> Vec<Signal> {
     let s = &config.params.solenoid;
-    let (name, scale) = match config.action_mode {
-        ActionMode::Direct => ("i_c", 0.5 * (s.current_max - s.current_min)),
-        ActionMode::Residual => ("delta_i_c", config.residual_scale),
-    };
-    vec![Signal {
+    let signal = |name: &str, scale: f64| Signal {
         name: name.into(),
         unit: "normalised".into(),
         scale,
         low: f64::from(ACTION_LOW),
         high: f64::from(ACTION_HIGH),
-    }]
+    };
+    let current = 0.5 * (s.current_max - s.current_min);
+    match config.action_mode {
+        ActionMode::Direct => vec![signal("i_c", current)],
+        ActionMode::Residual => vec![signal("delta_i_c", config.residual_scale)],
+        // The request's scale is its pedal span: half a pedal per unit action.
+        ActionMode::Coordinated => vec![signal("i_c", current), signal("pedal", 0.5)],
+    }
 }
 
 #[cfg(test)]

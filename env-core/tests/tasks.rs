@@ -83,3 +83,37 @@ fn an_open_clutch_at_full_demand_sits_on_the_limiter_and_is_recorded() {
     assert!(peak <= 681.0, "{peak}");
     assert!(m.time_above_limiter > 0.0 && m.time_above_limiter < 0.1 * m.duration);
 }
+
+#[test]
+fn coordinated_action_commands_current_and_engine_torque() {
+    let mut c = EnvConfig::for_task(Task::Upshift);
+    c.action_mode = ActionMode::Coordinated;
+    let mut env = VecEnv::new(c.clone(), 2, 0, None).unwrap();
+    let names: Vec<&str> = env
+        .action_signals()
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    assert_eq!(names, ["i_c", "pedal"]);
+    let e = env.step(&[1.0, 0.0]).unwrap_err().to_string();
+    assert!(
+        e.contains("actions") && e.contains("2 action entries"),
+        "{e}"
+    );
+    // Clutch held open (full current); env 0 at full throttle, env 1 closed throttle.
+    for _ in 0..100 {
+        env.step(&[1.0, 1.0, 1.0, -1.0]).unwrap();
+    }
+    let (up, down) = (env.batch().state(0), env.batch().state(1));
+    let start = c.params.initial_speeds().0;
+    assert!(up.omega_e > start + 10.0, "{}", up.omega_e);
+    assert!(down.omega_e < start - 2.0, "{}", down.omega_e);
+    assert!((down.t_e + env.batch().model(1).engine().drag(down.omega_e)).abs() < 1.0);
+    // The held engine has no torque to command.
+    let bad = EnvConfig {
+        action_mode: ActionMode::Coordinated,
+        ..Default::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("action_mode") && e.contains("map engine"), "{e}");
+}

@@ -24,6 +24,13 @@ impl ActionMap {
         }
     }
 
+    /// The pedal position in \[0, 1\] of a coordinated action's second entry (clipped to
+    /// `[-1, 1]`).
+    #[inline]
+    pub fn pedal(action: f64) -> f64 {
+        0.5 * (action + 1.0)
+    }
+
     /// The coil current \[A\] commanded by `action` (already clipped to `[-1, 1]`); `base` is
     /// the residual baseline's current \[A\] (ignored in direct mode). Direct:
     /// `i_min + (a + 1)/2·(i_max − i_min)`; residual: `base + residual_scale·a`. The plant
@@ -31,7 +38,7 @@ impl ActionMap {
     #[inline]
     pub fn current(&self, action: f64, base: f64) -> f64 {
         match self.mode {
-            ActionMode::Direct => {
+            ActionMode::Direct | ActionMode::Coordinated => {
                 self.current_min + 0.5 * (action + 1.0) * (self.current_max - self.current_min)
             }
             ActionMode::Residual => base + self.residual_scale * action,
@@ -42,7 +49,7 @@ impl ActionMap {
     /// clipped to `[-1, 1]`.
     pub fn action(&self, current: f64, base: f64) -> f64 {
         let a = match self.mode {
-            ActionMode::Direct => {
+            ActionMode::Direct | ActionMode::Coordinated => {
                 2.0 * (current - self.current_min) / (self.current_max - self.current_min) - 1.0
             }
             ActionMode::Residual if self.residual_scale > 0.0 => {

@@ -19,6 +19,21 @@ pub enum ActionMode {
     Direct,
     /// The action is added to the baseline controller's current.
     Residual,
+    /// Two entries per env: the (normalised) current as in `direct`, and the engine torque
+    /// request as a pedal position `(a + 1)/2` between closed throttle (`−T_f`) and full load
+    /// (`T_max`), replacing the TCU's request (clutch-throttle co-ordination). Needs the map
+    /// engine (`params.engine.model = "map"`).
+    Coordinated,
+}
+
+impl ActionMode {
+    /// Action entries per env.
+    pub fn dim(self) -> usize {
+        match self {
+            ActionMode::Direct | ActionMode::Residual => 1,
+            ActionMode::Coordinated => 2,
+        }
+    }
 }
 
 /// Autoreset behaviour (Gymnasium's `AutoresetMode`).
@@ -181,6 +196,26 @@ impl EnvConfig {
         }
         v.scope("sensors", |v| self.sensors.check(v));
         v.non_negative("residual_scale", self.residual_scale);
+        if self.action_mode == ActionMode::Coordinated
+            && self.params.engine.model != crate::params::EngineModel::Map
+        {
+            v.fail(
+                "action_mode",
+                "coordinated",
+                "needs the map engine (params.engine.model = \"map\", or a task other than engagement)",
+            );
+        }
+        if let Some(k) = self
+            .fixed_plants
+            .iter()
+            .position(|p| p.engine.model != self.params.engine.model)
+        {
+            v.fail(
+                &format!("fixed_plants[{k}].engine.model"),
+                crate::names::serde_name(&self.fixed_plants[k].engine.model),
+                "must equal params.engine.model (the observation depends on it)",
+            );
+        }
         if self.threads > MAX_THREADS {
             v.fail(
                 "threads",

@@ -138,7 +138,7 @@ impl VecEnv {
         }
         config.validate()?;
         let controllers: Vec<_> = match config.action_mode {
-            ActionMode::Direct => (0..num_envs).map(|_| None).collect(),
+            ActionMode::Direct | ActionMode::Coordinated => (0..num_envs).map(|_| None).collect(),
             ActionMode::Residual => {
                 let f = factory.ok_or_else(|| {
                     Error::input(
@@ -285,13 +285,15 @@ impl VecEnv {
     }
 
     /// Steps every env with its action in `[-1, 1]` (values outside are clipped; NaN or
-    /// infinity is rejected). On error nothing changes.
+    /// infinity is rejected): `num_envs × action_dim` entries, row-major (one per env, two in
+    /// `coordinated` mode). On error nothing changes.
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
-        if actions.len() != self.num_envs() {
+        let dim = self.config.action_mode.dim();
+        if actions.len() != self.num_envs() * dim {
             return Err(Error::input(
                 "actions",
                 format!(
-                    "has {} entries, the vector has {} envs",
+                    "has {} entries, the vector has {} envs × {dim} action entries",
                     actions.len(),
                     self.num_envs()
                 ),
@@ -311,8 +313,11 @@ impl VecEnv {
                 ));
             }
         }
-        for (slot, &a) in self.slots.iter_mut().zip(actions) {
-            slot.state.action = f64::from(a).clamp(-1.0, 1.0);
+        for (slot, a) in self.slots.iter_mut().zip(actions.chunks(dim)) {
+            slot.state.action = f64::from(a[0]).clamp(-1.0, 1.0);
+            if dim == 2 {
+                slot.state.engine_action = f64::from(a[1]).clamp(-1.0, 1.0);
+            }
         }
         let ctx = Context {
             config: &self.config,

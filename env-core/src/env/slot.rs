@@ -3,7 +3,7 @@
 //! map, reward, termination and autoreset.
 
 use super::action::ActionMap;
-use super::config::{AutoReset, EnvConfig};
+use super::config::{ActionMode, AutoReset, EnvConfig};
 use super::outputs::{EpisodeSummary, StepRow};
 use super::reward::{Period, StepEnd};
 use super::sensors::{self, Sensors};
@@ -30,6 +30,9 @@ pub(crate) struct SlotState {
     pub done: bool,
     /// The action of the step being run, clipped to `[-1, 1]`.
     pub action: f64,
+    /// The engine entry of a coordinated action, clipped to `[-1, 1]`.
+    #[serde(default)]
+    pub engine_action: f64,
     pub obs: Vec<f32>,
     pub final_obs: Vec<f32>,
     /// Outputs of the last step.
@@ -65,6 +68,7 @@ impl SlotState {
             length: 0,
             done: false,
             action: 0.0,
+            engine_action: 0.0,
             obs: vec![0.0; dim],
             final_obs: vec![0.0; dim],
             last: StepRow::default(),
@@ -133,7 +137,14 @@ impl Slot {
                 None => f64::NAN,
             };
             let energy_before = state.friction_loss;
-            model.step(state, map.current(st.action, base));
+            let current = map.current(st.action, base);
+            if c.action_mode == ActionMode::Coordinated {
+                let pedal = ActionMap::pedal(st.engine_action);
+                let request = model.engine().demand_torque(pedal, state.omega_e);
+                model.step_with(state, current, Some(request));
+            } else {
+                model.step(state, current);
+            }
             finite = state.is_finite();
             let locked_before = st.metrics.lock_time().is_some();
             let sample = Sample {
