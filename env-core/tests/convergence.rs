@@ -120,3 +120,44 @@ fn fig6_converges_in_the_substep() {
     }
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }
+
+/// The new states converge too: the map engine and the TCU of the upshift task on the Fig. 6
+/// profile (plate released and re-clamped; the engine torque responds to the TCU's requests
+/// and the engine is synchronised by the clutch).
+#[test]
+fn map_engine_and_tcu_converge_in_the_substep() {
+    const ENGINE: &[&str] = &[
+        "omega_e", "omega_c2", "T_c", "T_e", "T_air", "T_req", "governor",
+    ];
+    let run = |divisor: f64| -> Vec<Vec<f64>> {
+        let mut p = Params::for_task(env_core::params::Task::Upshift);
+        p.scenario.initial_actuator = InitialActuator::Closed;
+        p.numerics.max_substep /= divisor;
+        let profile = CurrentProfile::builtin("fig6").unwrap();
+        let states = simulate_open_loop(p, &profile, PERIOD, profile.duration()).unwrap();
+        let mut values = vec![0.0; PlantState::LEN];
+        let mut out = vec![Vec::new(); ENGINE.len()];
+        for s in &states {
+            s.write(|k, v| values[k] = v);
+            for (col, name) in out.iter_mut().zip(ENGINE) {
+                col.push(values[PlantState::index_of(name).unwrap()]);
+            }
+        }
+        out
+    };
+    let (coarse, half, fine) = (run(1.0), run(2.0), run(16.0));
+    let e_half = relative_errors(&coarse, &half, &fine);
+    let e_fine = relative_errors(&coarse, &fine, &fine);
+    for (k, name) in ENGINE.iter().enumerate() {
+        if let (Some((a, _)), Some((b, _))) = (e_half[k], e_fine[k]) {
+            println!(
+                "{name:>10} h vs h/2 {:.4} %, h vs h/16 {:.4} %",
+                100.0 * a,
+                100.0 * b
+            );
+            assert!(a < 1e-3 && b < 5e-3, "{name}: {a} {b}");
+        } else {
+            println!("{name:>10} constant");
+        }
+    }
+}

@@ -4,7 +4,7 @@
 //! 0.5 A outside the range, which the plant clips) held for random durations, no state value
 //! ever becomes NaN or infinite (and the hard limits, end stops and `p_2 ≥ p_0`, hold).
 
-use env_core::params::InitialActuator;
+use env_core::params::{InitialActuator, Task};
 use env_core::rng::env_rng;
 use env_core::{Batch, Params, PlantState, Randomization};
 use proptest::prelude::*;
@@ -36,12 +36,44 @@ fn non_finite(s: &PlantState) -> Vec<String> {
 
 /// One case: a batch of randomised plants driven by random held currents.
 fn run_case(seed: u64) -> Result<u64, TestCaseError> {
+    run_tasks_case(seed, false)
+}
+
+/// One case; with `tasks`, env `i` runs task `i % 4` drawn from the task's ranges, with its
+/// engine's time constants, governor gains and limiter speeds drawn too.
+fn run_tasks_case(seed: u64, tasks: bool) -> Result<u64, TestCaseError> {
+    const TASKS: [Task; 4] = [
+        Task::Engagement,
+        Task::Upshift,
+        Task::Downshift,
+        Task::Launch,
+    ];
     let base = Params::default();
     let nominal = Randomization::nominal();
+    let base = &base;
     // Streams 0..ENVS draw the plants; ENVS.. drive the inputs (independent streams).
     let params: Vec<Params> = (0..ENVS as u64)
         .map(|i| {
-            let mut p = nominal.sample(&base, &mut env_rng(seed, i)).unwrap();
+            let mut p = if tasks {
+                let task = TASKS[i as usize % 4];
+                let mut p = Randomization::for_task(task)
+                    .sample(&Params::for_task(task), &mut env_rng(seed, i))
+                    .unwrap();
+                let mut r = env_rng(seed, 3_000 + i);
+                let e = &mut p.engine;
+                e.rise_time_constant = r.gen_range(0.01..0.5);
+                e.fall_time_constant = r.gen_range(0.005..0.1);
+                e.idle_gain = r.gen_range(0.0..5.0);
+                e.idle_integral_gain = r.gen_range(0.0..20.0);
+                e.limiter_restore_speed = r.gen_range(400.0..700.0);
+                e.limiter_cut_speed = e.limiter_restore_speed + r.gen_range(1.0..50.0);
+                p.tcu.cut_torque = r.gen_range(-100.0..100.0);
+                p.tcu.sync_torque = r.gen_range(-100.0..100.0);
+                p.validate().unwrap();
+                p
+            } else {
+                nominal.sample(base, &mut env_rng(seed, i)).unwrap()
+            };
             let mut r = env_rng(seed, 1_000 + i);
             p.scenario.initial_actuator = match r.gen_range(0..3) {
                 0 => InitialActuator::Closed,
@@ -117,4 +149,19 @@ fn no_nan_or_infinity_over_a_million_random_steps() {
     let total = total.into_inner();
     println!("{CASES} cases × {ENVS} envs × {STEPS} periods = {total} finite steps");
     assert!(total >= 1_000_000, "only {total} steps checked");
+}
+
+/// The same property on the tasks with the map engine and the TCU (random engine settings).
+#[test]
+fn no_nan_or_infinity_on_the_tasks() {
+    let mut runner = TestRunner::new(Config {
+        cases: 5,
+        max_shrink_iters: 16,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let result = runner.run(&any::<u64>(), |seed| run_tasks_case(seed, true).map(|_| ()));
+    if let Err(e) = result {
+        panic!("{e}");
+    }
 }
