@@ -11,12 +11,8 @@ fit and the error of each fitted value.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
-import numpy as np
-
-import clutch_env
 from clutch_env import fit as cfit
 
 TRUE = {
@@ -31,16 +27,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--generations", type=int, default=200, help="CMA-ES generations at most")
     args = p.parse_args()
-    base = json.loads(clutch_env._native.default_config_json())["params"]
-    truth = {n: cfit.start_value(base, n) * f for n, f in TRUE.items()}
-    run = clutch_env.simulate("fig6", params=cfit.with_values(base, truth), initial="closed")
-    rng = np.random.default_rng(0)
-    n = len(run["t"])
-    signals = {
-        "x_c1": np.round((run["x_c1"] + rng.normal(0, 2e-5, n)) / 1e-5) * 1e-5,
-        "p_2": np.round((run["p_2"] + rng.normal(0, 2e3, n)) / 1e3) * 1e3,
-    }
-    trace = cfit.Trace(t=run["t"], i_c=run["i_c"], signals=signals)
+    trace, truth = cfit.synthetic_trace(TRUE)
+    n = len(trace.t)
     start = time.perf_counter()
     result = cfit.fit(trace, free=list(TRUE), generations=args.generations)
     wall = time.perf_counter() - start

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -28,20 +27,9 @@ TRUE = {
 }
 
 
-def defaults() -> dict:
-    return json.loads(clutch_env._native.default_config_json())["params"]
-
-
 def synthetic_trace(seed: int = 0) -> tuple[cfit.Trace, dict[str, float]]:
     """A Fig. 6 drive of a perturbed plant, with sensor noise and quantisation."""
-    base = defaults()
-    truth = {n: cfit.start_value(base, n) * f for n, f in TRUE.items()}
-    run = clutch_env.simulate("fig6", params=cfit.with_values(base, truth), initial="closed")
-    rng = np.random.default_rng(seed)
-    n = len(run["t"])
-    x = np.round((run["x_c1"] + rng.normal(0, 2e-5, n)) / 1e-5) * 1e-5  # 10 µm encoder
-    p = np.round((run["p_2"] + rng.normal(0, 2e3, n)) / 1e3) * 1e3  # 0.01 bar steps
-    return cfit.Trace(t=run["t"], i_c=run["i_c"], signals={"x_c1": x, "p_2": p}), truth
+    return cfit.synthetic_trace(TRUE, seed=seed)
 
 
 def test_recovers_the_identifiable_parameters_and_flags_the_others():

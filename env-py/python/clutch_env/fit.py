@@ -217,6 +217,26 @@ def default_free(signals: Sequence[str]) -> list[str]:
     return out
 
 
+def synthetic_trace(
+    factors: Mapping[str, float], *, seed: int = 0, position_noise: float = 2e-5,
+    position_step: float = 1e-5, pressure_noise: float = 2e3, pressure_step: float = 1e3,
+) -> tuple[Trace, dict[str, float]]:
+    """A Fig. 6 drive of the default plant with the free parameters of ``factors`` multiplied
+    by their factors, measured as a bench would (bearing position [m] and chamber pressure
+    [Pa] with Gaussian noise and quantisation): the trace and the true values. For tests,
+    benchmarks and tutorials of the fit."""
+    from .openloop import simulate
+
+    base = json.loads(_native.default_config_json())["params"]
+    truth = {n: start_value(base, n) * f for n, f in factors.items()}
+    run = simulate("fig6", params=with_values(base, truth), initial="closed")
+    rng = np.random.default_rng(seed)
+    n = len(run["t"])
+    x = np.round((run["x_c1"] + rng.normal(0, position_noise, n)) / position_step) * position_step
+    p = np.round((run["p_2"] + rng.normal(0, pressure_noise, n)) / pressure_step) * pressure_step
+    return Trace(t=run["t"], i_c=run["i_c"], signals={"x_c1": x, "p_2": p}), truth
+
+
 # -- simulation ------------------------------------------------------------------------------
 
 
