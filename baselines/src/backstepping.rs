@@ -1,4 +1,4 @@
-//! The paper's backstepping controller (MODEL.md eqs. 19-29).
+//! The paper's backstepping controller (docs/MODEL.md eqs. 19-29).
 //!
 //! Reference: an approach in bearing position (open → kiss point), then the clamp-load ramp
 //! `n_cd(t)` ([`crate::trajectory`]). During the ramp, `n_cd → x_c2d` \[19\] → bearing force

@@ -1,4 +1,4 @@
-//! The controller's model of the plant (MODEL.md eqs. 17-18 and the inversions of the
+//! The controller's model of the plant (docs/MODEL.md eqs. 17-18 and the inversions of the
 //! backstepping chain), built from the *nominal* parameters.
 //!
 //! - mean Belleville curve `(f_be + f_bc)/2` as a natural cubic spline through the table's
@@ -197,7 +197,7 @@ impl ControlModel {
     }
 
     /// Bearing position where the mean curve gives `force` \[N\], on the branch nearest to
-    /// `hint` \[m\] (MODEL.md: the mean curve is not invertible everywhere). `None` if no branch
+    /// `hint` \[m\] (docs/MODEL.md: the mean curve is not invertible everywhere). `None` if no branch
     /// reaches `force`.
     pub fn invert_belleville(&self, force: f64, hint: f64) -> Option<f64> {
         self.belleville

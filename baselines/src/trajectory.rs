@@ -1,6 +1,6 @@
 //! Smooth references with analytic derivatives.
 //!
-//! The engagement reference has two phases (MODEL.md §3): an *approach* that brings the
+//! The engagement reference has two phases (docs/MODEL.md §3): an *approach* that brings the
 //! bearing from where it starts back over the Belleville peak to the kiss point along a
 //! position reference, then the *clamp-load ramp* `n_cd(t)` from 0 to the full load that the
 //! paper's chain (eqs. 19-29) tracks. Both use the septic smoothstep

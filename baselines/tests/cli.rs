@@ -1,4 +1,4 @@
-//! The `clutch-sim` command line: parameter printing, the Fig. 6 open-loop run (MODEL.md §3,
+//! The `clutch-sim` command line: parameter printing, the Fig. 6 open-loop run (docs/MODEL.md §3,
 //! the model-validation profile: the clutch opens under full current and re-clamps at zero
 //! current), and the error contract for bad inputs (exit code 2, one line on stderr).
 
@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The open-loop CSV header, MODEL.md symbols (23 columns).
+/// The open-loop CSV header, docs/MODEL.md symbols (23 columns).
 const COLUMNS: [&str; 23] = [
     "t", "i_c", "f_m", "x_v", "v_v", "q_1", "p_1", "q_2", "p_2", "x_c1", "v_c1", "f_b", "x_c2",
     "v_c2", "n_c", "mu", "T_c", "omega_e", "omega_c2", "omega_g", "omega_w", "theta_cg",

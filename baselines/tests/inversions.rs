@@ -1,5 +1,5 @@
 //! Each inversion of the backstepping chain against the forward model it inverts
-//! (MODEL.md §2: control model [17-18], pipeline [8], orifice [7]).
+//! (docs/MODEL.md §2: control model [17-18], pipeline [8], orifice [7]).
 
 use baselines::control_model::ControlModel;
 use env_core::line::LineModel;

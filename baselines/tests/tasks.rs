@@ -1,4 +1,4 @@
-//! The named tasks (MODEL.md §6) driven by the backstepping baseline: an upshift with torque
+//! The named tasks (docs/MODEL.md §6) driven by the backstepping baseline: an upshift with torque
 //! management, a launch from standstill, and a clamp too fast for the launch.
 
 use baselines::evaluation::run_baseline;

@@ -1,4 +1,4 @@
-//! Slave chamber (MODEL.md eq. 9), release bearing (eq. 10) and Belleville spring with
+//! Slave chamber (docs/MODEL.md eq. 9), release bearing (eq. 10) and Belleville spring with
 //! hysteresis (eq. 12).
 //!
 //! The Belleville force is split into the mean curve `f_m(x) = (f_be + f_bc)/2` and a
@@ -65,7 +65,7 @@ impl Actuator {
         self.belleville.eval(x)
     }
 
-    /// Mean Belleville curve `(f_be + f_bc)/2` \[N\] (control model, MODEL.md eq. 18).
+    /// Mean Belleville curve `(f_be + f_bc)/2` \[N\] (control model, docs/MODEL.md eq. 18).
     pub fn mean_belleville(&self, x: f64) -> f64 {
         let (e, c) = self.belleville(x);
         0.5 * (e + c)

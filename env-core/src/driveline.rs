@@ -1,4 +1,4 @@
-//! Compliant driveline and vehicle load (MODEL.md eqs. 30-31).
+//! Compliant driveline and vehicle load (docs/MODEL.md eqs. 30-31).
 //!
 //! ```text
 //! J_e ·ω̇_e  = T_e − T_c

@@ -1,4 +1,4 @@
-//! The engine (MODEL.md §6): `J_e·ω̇_e = T_e − T_c` with `T_e` the delivered (net) torque.
+//! The engine (docs/MODEL.md §6): `J_e·ω̇_e = T_e − T_c` with `T_e` the delivered (net) torque.
 //!
 //! - full-load curve `T_max(ω_e)` (table) and motoring drag `T_f = a + b·ω_e`;
 //! - the engine control unit, run once per control period ([`Engine::control`]): the command

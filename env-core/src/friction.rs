@@ -1,4 +1,4 @@
-//! Friction torque of the dry clutch (MODEL.md eqs. 14-16).
+//! Friction torque of the dry clutch (docs/MODEL.md eqs. 14-16).
 //!
 //! Slip (`|ω_rel| ≥ ω_0`): `T_c = sgn(ω_rel)·R·μ(ω_rel)·n_c` (Coulomb, default) or the paper's
 //! `sgn(ω_rel)·min(|T_e|, R·μ·n_c)` (`paper_torque_cap`). Stick band (`|ω_rel| < ω_0`):

@@ -1,7 +1,7 @@
 //! # env-core
 //!
 //! The reference simulator of an electrohydraulically actuated dry clutch (the model of
-//! `MODEL.md`): parameters with units and provenance ([`params`]), one module per physical
+//! `docs/MODEL.md`): parameters with units and provenance ([`params`]), one module per physical
 //! part, a plant that steps the whole chain over a control period ([`plant`]), and a
 //! struct-of-arrays batch of N plants stepped in parallel, reproducible bit for bit
 //! ([`batch`]), with seeded domain randomisation ([`randomization`]).
@@ -9,7 +9,7 @@
 //! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`](mod@line) → [`actuator`]
 //! (chamber, bearing, Belleville hysteresis) → [`plate`] (clamp load) → [`friction`] →
 //! [`driveline`]; the engine ([`engine`]) and the TCU's torque management ([`tcu`]) feed the
-//! flywheel (MODEL.md §6, opt-in: the default engine holds its torque as the paper's bench).
+//! flywheel (docs/MODEL.md §6, opt-in: the default engine holds its torque as the paper's bench).
 #![warn(missing_docs)]
 
 pub mod actuator;

@@ -1,4 +1,4 @@
-//! Fluid line between valve and chamber: dissipative modal model (MODEL.md eq. 8,
+//! Fluid line between valve and chamber: dissipative modal model (docs/MODEL.md eq. 8,
 //! Yang & Tobler 1991), a two-port with inputs `(q_1, p_2)` and outputs `(p_1, q_2)`.
 //!
 //! Mode `i` (two states `p_i`, `q_i`):
@@ -9,7 +9,7 @@
 //! line `sech Γ`, so truncation is the only error, and it sits in the DC gains: 6 modes keep
 //! 96.6 % of the laminar resistance and 94.7 % of the pressure and flow transmission.
 //!
-//! **DC correction.** MODEL.md proposes rescaling the modal residues. With two inputs and two
+//! **DC correction.** docs/MODEL.md proposes rescaling the modal residues. With two inputs and two
 //! outputs per mode a residue rescaling cannot make all four DC gains exact at once (the
 //! products of input and output scalings are tied), and the best such rescaling leaves 7 %
 //! error in the transfer channels at 80 % of the 5th mode. We instead add the truncated tail's

@@ -1,4 +1,4 @@
-//! Engagement metrics (MODEL.md §5), accumulated per episode from one sample per control
+//! Engagement metrics (docs/MODEL.md §5), accumulated per episode from one sample per control
 //! period, so that every front end reports the same numbers.
 //!
 //! - **lock-up**: `|ω_rel| < ω_lock` held for `t_hold`; engagement time = the first sample

@@ -1,6 +1,6 @@
 //! Physical and numerical parameters of one plant, with units and provenance.
 //!
-//! Every field documents its symbol in `MODEL.md`, its unit, its default and where the default
+//! Every field documents its symbol in `docs/MODEL.md`, its unit, its default and where the default
 //! comes from: **S** read in a public source, **L** textbook value, **R** physically reasoned
 //! estimate (kept because the behaviour it yields is sensible; see the consistency tests).
 //! Files (TOML or JSON) may give any subset of fields; the rest keep their defaults. Unknown
@@ -21,7 +21,7 @@ pub const MAX_LINE_MODES: usize = 8;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Params {
-    /// Proportional solenoid (MODEL.md eq. 6).
+    /// Proportional solenoid (docs/MODEL.md eq. 6).
     pub solenoid: SolenoidParams,
     /// Spool valve and orifices (eqs. 1-2, 7).
     pub valve: ValveParams,
@@ -37,9 +37,9 @@ pub struct Params {
     pub friction: FrictionParams,
     /// Driveline and vehicle (eqs. 30-31).
     pub driveline: DrivelineParams,
-    /// Engine (MODEL.md §6): held torque (default, the paper's bench) or the engine map.
+    /// Engine (docs/MODEL.md §6): held torque (default, the paper's bench) or the engine map.
     pub engine: EngineParams,
-    /// Torque management of the TCU around the engagement (MODEL.md §6; map engine only).
+    /// Torque management of the TCU around the engagement (docs/MODEL.md §6; map engine only).
     pub tcu: TorqueManagementParams,
     /// Initial condition and engine torque of the engagement.
     pub scenario: ScenarioParams,
@@ -170,7 +170,7 @@ pub struct LineParams {
     pub length: f64,
     /// `r_0` \[m\], inner radius. Default 2e-3 (R).
     pub inner_radius: f64,
-    /// `j` \[-\], number of modes, 1..=8. Default 6 (MODEL.md).
+    /// `j` \[-\], number of modes, 1..=8. Default 6 (docs/MODEL.md).
     pub modes: usize,
 }
 
@@ -252,7 +252,7 @@ pub struct PlateParams {
     /// `k_1` \[N/m\], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
     /// `x_c2 < x_kiss`. Default 2e7 (R).
     pub lining_stiffness: f64,
-    /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (MODEL.md).
+    /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (docs/MODEL.md).
     pub kiss_travel: f64,
 }
 
@@ -402,13 +402,13 @@ pub enum EngineModel {
     /// default). The other engine parameters are not used.
     #[default]
     Held,
-    /// The engine of MODEL.md §6 ([`crate::engine`]): full-load curve, motoring drag, first-order
+    /// The engine of docs/MODEL.md §6 ([`crate::engine`]): full-load curve, motoring drag, first-order
     /// torque response, rev limiter with fuel cut and idle governor, driven by the torque
     /// request of the TCU ([`TorqueManagementParams`]) or of the agent (`coordinated` action).
     Map,
 }
 
-/// The engine (MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
+/// The engine (docs/MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EngineParams {
@@ -470,7 +470,7 @@ impl Default for EngineParams {
     }
 }
 
-/// The TCU's torque management around the engagement (MODEL.md §6), evaluated once per control
+/// The TCU's torque management around the engagement (docs/MODEL.md §6), evaluated once per control
 /// period; used by the map engine only. The driver's demand is a pedal position `d` in
 /// \[0, 1\] between closed throttle and full load: `T_d = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`.
 ///
@@ -512,7 +512,7 @@ impl Default for TorqueManagementParams {
     }
 }
 
-/// The named scenarios (MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
+/// The named scenarios (docs/MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
 /// directly); the others derive the initial speeds from the vehicle (see
 /// [`ScenarioParams::vehicle_speed`]) and are meant for the map engine; their complete
 /// presets are [`Params::for_task`] and [`crate::EnvConfig::for_task`].
@@ -672,7 +672,7 @@ impl Params {
         }
     }
 
-    /// The gear ratio times the final drive: `r_g` of MODEL.md.
+    /// The gear ratio times the final drive: `r_g` of docs/MODEL.md.
     pub fn overall_ratio(&self) -> f64 {
         self.driveline.gear_ratios[self.scenario.gear - 1] * self.driveline.final_drive
     }
@@ -693,7 +693,7 @@ impl Params {
         }
     }
 
-    /// The preset parameters of a task (MODEL.md §6): the map engine with the TCU, and
+    /// The preset parameters of a task (docs/MODEL.md §6): the map engine with the TCU, and
     ///
     /// | task | gear | start | demand | actuator |
     /// |---|---|---|---|---|

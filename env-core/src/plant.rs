@@ -1,4 +1,4 @@
-//! One plant: the whole signal chain of MODEL.md §1 stepped over a control period.
+//! One plant: the whole signal chain of docs/MODEL.md §1 stepped over a control period.
 //!
 //! # Integration scheme
 //! A control period (default 1 ms) is split into `n = ceil(period/max_substep)` equal
@@ -56,7 +56,7 @@ macro_rules! plant_state {
     ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident, )*) => {
         /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
         ///
-        /// Scalars are listed in [`PlantState::NAMES`] (MODEL.md symbols) and described, with
+        /// Scalars are listed in [`PlantState::NAMES`] (docs/MODEL.md symbols) and described, with
         /// units and observation scales, in [`PlantState::VARIABLES`]; the line's modal states
         /// follow as `line_p{i}` and `line_q{i}`.
         #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -105,7 +105,7 @@ macro_rules! plant_state {
 /// One scalar of [`PlantState`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateVariable {
-    /// Name (MODEL.md symbol).
+    /// Name (docs/MODEL.md symbol).
     pub name: &'static str,
     /// SI unit.
     pub unit: &'static str,

@@ -1,4 +1,4 @@
-//! Pressure plate (MODEL.md eq. 11), cushion spring and clamp load (eq. 13).
+//! Pressure plate (docs/MODEL.md eq. 11), cushion spring and clamp load (eq. 13).
 //!
 //! `m_c2·v̇_c2 = −b_c2·v_c2 + c_r·f_b − f_cu(x_c2) + n_c(x_c2)`, with the lining contact
 //! `n_c = k_1·(x_kiss − x_c2)` for `x_c2 < x_kiss` (`k_2 = k_1·x_kiss` at `x_c2 = 0`), else 0.

@@ -1,4 +1,4 @@
-//! Proportional solenoid, MODEL.md eq. 6: `ḟ_m = (K_fc·i_c − f_m)/τ_c`.
+//! Proportional solenoid, docs/MODEL.md eq. 6: `ḟ_m = (K_fc·i_c − f_m)/τ_c`.
 //!
 //! Linear and first order: stepped exactly with the current held over the sub-step.
 

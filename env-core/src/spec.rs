@@ -28,7 +28,7 @@ pub enum ObservationSet {
 /// One observation or action entry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Signal {
-    /// Name (MODEL.md symbol).
+    /// Name (docs/MODEL.md symbol).
     pub name: String,
     /// Unit of the scaled entry.
     pub unit: String,

@@ -1,4 +1,4 @@
-//! The transmission control unit's torque management around the engagement (MODEL.md §6),
+//! The transmission control unit's torque management around the engagement (docs/MODEL.md §6),
 //! run once per control period: it turns the driver's demand into the engine's torque
 //! request ([`TorqueManagementParams`] documents the phases and the ramp).
 

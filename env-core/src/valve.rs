@@ -1,4 +1,4 @@
-//! Spool valve (MODEL.md eqs. 1-2) and its orifices (eq. 7).
+//! Spool valve (docs/MODEL.md eqs. 1-2) and its orifices (eq. 7).
 //!
 //! The spool is a mass-spring-damper between end stops, driven by the solenoid force and
 //! loaded by the Bernoulli flow force of whichever port is open. Its eigenfrequency
@@ -175,7 +175,7 @@ impl Valve {
         SpoolState { x, v }
     }
 
-    /// Static spool position (control model, MODEL.md eq. 17): `(K_fc·i_c − F_0)/k_v`.
+    /// Static spool position (control model, docs/MODEL.md eq. 17): `(K_fc·i_c − F_0)/k_v`.
     pub fn static_position(&self, magnet_force: f64) -> f64 {
         (magnet_force - self.p.preload) / self.p.spring_rate
     }

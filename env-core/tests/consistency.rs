@@ -1,4 +1,4 @@
-//! The four consistency checks of the default parameter set (MODEL.md §4, the numbered list
+//! The four consistency checks of the default parameter set (docs/MODEL.md §4, the numbered list
 //! after the table): no-pressure clamp and torque capacity, full opening at supply pressure,
 //! a unique plate equilibrium, and the falling (negative-stiffness) part of the Belleville curve.
 //! Each uses the model's own parts (`PlantModel::plate`, `actuator`, `friction`), not copies of
@@ -27,7 +27,7 @@ fn simulate(m: &PlantModel, i_c: f64, periods: usize) -> Vec<PlantState> {
     out
 }
 
-/// The largest engine torque of the scenarios [N m]: the top of the randomised range (MODEL.md
+/// The largest engine torque of the scenarios [N m]: the top of the randomised range (docs/MODEL.md
 /// §4 gives 50-150 N m) and never below the default scenario's.
 fn largest_engine_torque() -> f64 {
     let [_, hi] = Randomization::nominal()

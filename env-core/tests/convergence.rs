@@ -1,4 +1,4 @@
-//! Step-size convergence of the plant integrator on the Fig. 6 open-loop profile (MODEL.md §3,
+//! Step-size convergence of the plant integrator on the Fig. 6 open-loop profile (docs/MODEL.md §3,
 //! the model-validation run; the scheme is described in `plant.rs`).
 //!
 //! The same profile is run with the default sub-step `h`, with `h/2` and with `h/16`. For every

@@ -1,4 +1,4 @@
-//! Energy balance of the driveline over an engagement (MODEL.md §2, eqs. 30-31; the dissipated
+//! Energy balance of the driveline over an engagement (docs/MODEL.md §2, eqs. 30-31; the dissipated
 //! energy metric of §5): engine work = change of kinetic and elastic energy + clutch friction
 //! loss + viscous losses + work against the road, to 1 %.
 

@@ -1,4 +1,4 @@
-//! The map engine (MODEL.md §6) with the clutch held open: rev limiter, idle governor and the
+//! The map engine (docs/MODEL.md §6) with the clutch held open: rev limiter, idle governor and the
 //! torque response's two time constants, each measured on the plant.
 
 use env_core::params::{EngineModel, InitialActuator, Params};

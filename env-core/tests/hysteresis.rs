@@ -1,4 +1,4 @@
-//! Belleville hysteresis (MODEL.md §2, eqs. 10 and 12): a quasi-static push and release of the
+//! Belleville hysteresis (docs/MODEL.md §2, eqs. 10 and 12): a quasi-static push and release of the
 //! release bearing traces the loop, `f_be` outward, `f_bc` inward, and a stick band at the
 //! reversal where the bearing holds still while its force crosses from one curve to the other;
 //! and in the full plant driven open loop, `f_b` never leaves the band between the curves.

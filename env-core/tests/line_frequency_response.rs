@@ -1,5 +1,5 @@
 //! Frequency response of the modal fluid-line model against the exact dissipative line
-//! (MODEL.md §2, eq. 8: Yang & Tobler's modal approximation with exact DC gains).
+//! (docs/MODEL.md §2, eq. 8: Yang & Tobler's modal approximation with exact DC gains).
 //!
 //! `G(jω) = C(jωI − A)⁻¹B + D` of [`LineModel::state_space`] is compared channel by channel
 //! with [`LineModel::exact_response`]: the transfer channels `p_1/p_2`, `q_2/q_1` up to 80 % of

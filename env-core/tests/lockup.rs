@@ -1,4 +1,4 @@
-//! Lock-up (stick) of the friction law (MODEL.md §2, eqs. 14-16, and the lock-up metric of
+//! Lock-up (stick) of the friction law (docs/MODEL.md §2, eqs. 14-16, and the lock-up metric of
 //! §5): when the clamp capacity exceeds the engine torque, the slip falls into the stick band,
 //! stays there, and the clutch torque settles without chatter (the stick band is stiff and
 //! solved implicitly: it must never ring).
@@ -104,7 +104,7 @@ fn locks_up_and_holds_without_chatter() {
         t_lo > 0.0 && t_hi < capacity,
         "T_c {t_lo}..{t_hi} N m leaves (0, {capacity}) N m"
     );
-    // Held lock (MODEL.md §5): mean clutch torque over the last 0.2 s carries T_e minus what
+    // Held lock (docs/MODEL.md §5): mean clutch torque over the last 0.2 s carries T_e minus what
     // accelerates the engine, within 5 %.
     let tail = &lock.states[lock.states.len() - 201..];
     let mean_tc = tail.iter().map(|s| s.t_c).sum::<f64>() / tail.len() as f64;

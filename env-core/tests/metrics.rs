@@ -1,4 +1,4 @@
-//! Every engagement metric (MODEL.md §5) on a hand-computable case.
+//! Every engagement metric (docs/MODEL.md §5) on a hand-computable case.
 
 use env_core::metrics::{LockCriteria, MetricsAccumulator, Sample, JERK_FILTER_TIME};
 use env_core::params::{InitialActuator, Params};

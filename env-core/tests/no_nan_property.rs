@@ -1,4 +1,4 @@
-//! Property test of numerical robustness (MODEL.md §2 integration requirements; domain
+//! Property test of numerical robustness (docs/MODEL.md §2 integration requirements; domain
 //! randomisation of `randomization.rs`): over more than 10⁶ admissible control periods of
 //! randomised plants, from random initial actuator states, under random coil currents (up to
 //! 0.5 A outside the range, which the plant clips) held for random durations, no state value
@@ -110,7 +110,7 @@ fn run_tasks_case(seed: u64, tasks: bool) -> Result<u64, TestCaseError> {
                 )));
             }
             let p = batch.model(i).params();
-            // The hard limits of MODEL.md §2 hold too: spool and bearing between their stops,
+            // The hard limits of docs/MODEL.md §2 hold too: spool and bearing between their stops,
             // plate below its lift stop, no cavitation.
             let limits = [
                 ("x_v", s.x_v.abs() <= p.valve.stroke),

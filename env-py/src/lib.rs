@@ -37,7 +37,7 @@ fn detached<T: Send>(
 /// give the parameters (any subset of fields, or a `.toml`/`.json` file); `initial` is the
 /// actuator's start (`closed`, `open`, `kiss_point`). `duration` defaults to the profile's
 /// last sample time. Returns a dict of float64 arrays, one entry per control period plus the
-/// initial state, named as `PlantState` (MODEL.md symbols, SI units) plus `line_p{i}`,
+/// initial state, named as `PlantState` (docs/MODEL.md symbols, SI units) plus `line_p{i}`,
 /// `line_q{i}` for the line modes.
 #[pyfunction]
 #[pyo3(signature = (profile = None, profile_name = None, profile_csv = None, params_json = None, params_path = None, initial = None, control_period = 1e-3, duration = None))]

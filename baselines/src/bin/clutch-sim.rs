@@ -13,7 +13,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Simulator of an electrohydraulically actuated dry clutch (see MODEL.md).
+/// Simulator of an electrohydraulically actuated dry clutch (see docs/MODEL.md).
 #[derive(Parser, Debug)]
 #[command(name = "clutch-sim", version, about)]
 struct Cli {
@@ -71,7 +71,7 @@ enum Command {
         /// Seed of the env's generator (randomisation, sensor noise).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Task (scenario preset, MODEL.md §6): engagement (the paper's; default, or the config file's `task`), upshift,
+        /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's; default, or the config file's `task`), upshift,
         /// downshift, launch.
         #[arg(long, value_enum)]
         task: Option<TaskArg>,
@@ -88,7 +88,7 @@ enum Command {
     /// Run every baseline on the nominal plant and on N randomised plants (nominal ranges)
     /// and print Markdown tables of success rates and metrics (mean / median / p95).
     Compare {
-        /// Task (scenario preset, MODEL.md §6): engagement (the paper's, default), upshift,
+        /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's, default), upshift,
         /// downshift, launch.
         #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
         task: TaskArg,
@@ -108,7 +108,7 @@ enum Command {
     /// Print a held-out scenario set as JSON: the nominal plant, then N plants drawn from the
     /// nominal randomisation ranges with `--seed` (each entry holds the complete parameters).
     Scenarios {
-        /// Task (scenario preset, MODEL.md §6): engagement (the paper's, default), upshift,
+        /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's, default), upshift,
         /// downshift, launch.
         #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
         task: TaskArg,

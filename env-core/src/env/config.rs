@@ -125,7 +125,7 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    /// The preset of `task` (MODEL.md §6): [`Params::for_task`], the task's randomisation
+    /// The preset of `task` (docs/MODEL.md §6): [`Params::for_task`], the task's randomisation
     /// ranges ([`Randomization::for_task`]), episode length and stall limit:
     ///
     /// | task | time limit | stall below | randomisation |

@@ -1,7 +1,7 @@
 //! The engagement environment, written once for every front end (Python, Zenoh, command line).
 //!
 //! # Episode
-//! The last phase of a gearshift (MODEL.md §3): the new gear is engaged, the clutch open (or
+//! The last phase of a gearshift (docs/MODEL.md §3): the new gear is engaged, the clutch open (or
 //! pre-filled at the kiss point), flywheel and disc at different speeds. Each episode draws a
 //! plant and a scenario from [`EnvConfig::randomization`] with the env's own generator.
 //! It ends:

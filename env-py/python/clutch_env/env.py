@@ -19,7 +19,7 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
     __doc__ = f"""Closing a dry clutch after a gearshift, with an electrohydraulic actuator.
 
     ## Description
-    The last phase of a gearshift (MODEL.md §3): the new gear is engaged, the clutch open (or
+    The last phase of a gearshift (docs/MODEL.md §3): the new gear is engaged, the clutch open (or
     pre-filled at the kiss point), engine and disc turn at different speeds. The agent drives
     the solenoid current of the valve that releases the oil, so that the clamp load rises and
     the speeds lock up quickly, with little friction energy and little vehicle jerk. The plant

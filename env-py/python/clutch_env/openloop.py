@@ -32,7 +32,7 @@ def simulate(
     profile's last sample time.
 
     Returns float64 arrays, one entry per control period plus the initial state, named as the
-    plant state (MODEL.md symbols, SI units: ``t``, ``i_c``, ``x_c1``, ``n_c``, ``omega_e``,
+    plant state (docs/MODEL.md symbols, SI units: ``t``, ``i_c``, ``x_c1``, ``n_c``, ``omega_e``,
     ...) and ``line_p{i}``, ``line_q{i}`` for the line modes.
     """
     kwargs: dict[str, Any] = {"control_period": float(control_period), "initial": initial}
