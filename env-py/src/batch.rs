@@ -165,10 +165,7 @@ fn summary_dict<'py>(py: Python<'py>, out: &StepOutputs<'_>) -> PyResult<Bound<'
         "clamp_load_rms_error",
         f64s(|s| opt(s.metrics.clamp_load_rms_error)),
     )?;
-    d.set_item(
-        "time_above_limiter",
-        f64s(|s| s.metrics.time_above_limiter),
-    )?;
+    d.set_item("time_above_limiter", f64s(|s| s.metrics.time_above_limiter))?;
     d.set_item("duration", f64s(|s| s.metrics.duration))?;
     Ok(d)
 }
