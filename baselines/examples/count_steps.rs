@@ -1,0 +1,58 @@
+//! Fixed, deterministic stepping work for instruction counting, so that two builds can be
+//! compared on a loaded machine (BENCHMARKS.md, "Redesign of the environment rules"):
+//!
+//! ```sh
+//! cargo build --release -p baselines --example count_steps
+//! valgrind --tool=callgrind target/release/examples/count_steps residual 64 400
+//! ```
+//!
+//! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `direct` or `residual`
+//! (`VecEnv::step` with the action −1/3); the difference of two step counts gives the
+//! instructions per env-step without the construction.
+
+use env_core::{ActionMode, Batch, EnvConfig, Params};
+use std::hint::black_box;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: count_steps batch|direct|residual N STEPS";
+    let (Some(mode), Some(n), Some(steps)) = (
+        args.get(1),
+        args.get(2).and_then(|a| a.parse::<usize>().ok()),
+        args.get(3).and_then(|a| a.parse::<usize>().ok()),
+    ) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    };
+    match mode.as_str() {
+        "batch" => {
+            let mut b = Batch::new(vec![Params::default(); n], 1e-3, 1).expect("valid");
+            let currents = vec![0.5; n];
+            for _ in 0..steps {
+                b.step(black_box(&currents)).expect("finite currents");
+            }
+            println!("{}", b.state(0).x_c1);
+        }
+        "direct" | "residual" => {
+            let config = EnvConfig {
+                action_mode: if mode == "residual" {
+                    ActionMode::Residual
+                } else {
+                    ActionMode::Direct
+                },
+                threads: 1,
+                ..Default::default()
+            };
+            let mut env = baselines::make_env(config, n, 1).expect("valid");
+            let actions = vec![-1.0f32 / 3.0; n];
+            for _ in 0..steps {
+                env.step(black_box(&actions)).expect("finite actions");
+            }
+            println!("{}", env.observations()[1]);
+        }
+        _ => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    }
+}
