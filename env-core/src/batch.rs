@@ -8,7 +8,7 @@
 //! single thread or a small batch. Every env's step depends only on its own model and state,
 //! so results are bit-identical whatever the thread count.
 
-use crate::error::{Error, Result};
+use crate::error::{check_entries, Error, Result};
 use crate::params::Params;
 use crate::plant::{PlantModel, PlantState};
 use rayon::prelude::*;
@@ -174,22 +174,10 @@ impl Batch {
     /// Steps every env one control period with its coil current `currents[i]` \[A\]. The
     /// currents are checked first (length, finiteness); on error nothing changes.
     pub fn step(&mut self, currents: &[f64]) -> Result<()> {
-        if currents.len() != self.len() {
-            return Err(Error::input(
-                "currents",
-                format!(
-                    "has {} entries, the batch has {} envs",
-                    currents.len(),
-                    self.len()
-                ),
-            ));
-        }
-        if let Some(i) = currents.iter().position(|c| !c.is_finite()) {
-            return Err(Error::input(
-                "currents",
-                format!("entry {i} is {}", currents[i]),
-            ));
-        }
+        let n = self.len();
+        check_entries("currents", currents, n, || {
+            format!("the batch has {n} envs")
+        })?;
         let mut extra = currents.to_vec();
         self.for_each_mut(&mut extra, |_, model, state, &mut i_c| {
             model.step(state, i_c)

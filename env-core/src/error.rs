@@ -83,6 +83,26 @@ impl Error {
     }
 }
 
+/// Checks an input array before any work: `expected` entries (`why` says where that count
+/// comes from, e.g. "the batch has 4 envs") and every entry finite.
+pub fn check_entries<T: Copy + Into<f64> + fmt::Display>(
+    field: &str,
+    values: &[T],
+    expected: usize,
+    why: impl FnOnce() -> String,
+) -> Result<()> {
+    if values.len() != expected {
+        return Err(Error::input(
+            field,
+            format!("has {} entries, {}", values.len(), why()),
+        ));
+    }
+    if let Some(i) = values.iter().position(|&v| !v.into().is_finite()) {
+        return Err(Error::input(field, format!("entry {i} is {}", values[i])));
+    }
+    Ok(())
+}
+
 /// Result alias of env-core.
 pub type Result<T> = std::result::Result<T, Error>;
 

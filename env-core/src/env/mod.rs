@@ -54,7 +54,7 @@ pub use snapshot::EnvSnapshot;
 
 use crate::batch::Batch;
 use crate::controller::ControllerFactory;
-use crate::error::{Error, Result};
+use crate::error::{check_entries, Error, Result};
 use crate::plant::PlantModel;
 use crate::rng::env_rng;
 use crate::spec::{self, ObservationSet, Signal};
@@ -289,22 +289,10 @@ impl VecEnv {
     /// `coordinated` mode). On error nothing changes.
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
         let dim = self.config.action_mode.dim();
-        if actions.len() != self.num_envs() * dim {
-            return Err(Error::input(
-                "actions",
-                format!(
-                    "has {} entries, the vector has {} envs × {dim} action entries",
-                    actions.len(),
-                    self.num_envs()
-                ),
-            ));
-        }
-        if let Some(i) = actions.iter().position(|a| !a.is_finite()) {
-            return Err(Error::input(
-                "actions",
-                format!("entry {i} is {}", actions[i]),
-            ));
-        }
+        let n = self.num_envs();
+        check_entries("actions", actions, n * dim, || {
+            format!("the vector has {n} envs × {dim} action entries")
+        })?;
         if self.config.autoreset == AutoReset::Disabled {
             if let Some(i) = self.slots.iter().position(|s| s.state.done) {
                 return Err(Error::input(
