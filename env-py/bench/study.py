@@ -1,0 +1,91 @@
+"""The learned-versus-classical study: train every (task, agent, seed) run, resumably.
+
+Each run is ``python -m clutch_env train`` in its own directory
+``<root>/<task>/<algo>_<mode>/seed<k>`` on the task's own randomisation (``randomization =
+"task"``), one environment thread and one torch thread, a fixed step budget and a wall-clock cap.
+Runs go ``--parallel`` at a time. A run whose ``model.zip`` exists is skipped, one with
+checkpoints is resumed, so the script can be stopped and started again at any moment. It
+prints the evaluation command for the finished runs at the end (``python -m clutch_env
+evaluate``, which groups the seeds of one agent into one row with intervals over seeds).
+
+    python env-py/bench/study.py --tasks upshift launch --seeds 0 1 2 --steps 600000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+AGENTS = {"ppo_residual": ("ppo", "residual"), "ppo_direct": ("ppo", "direct"),
+          "sac_residual": ("sac", "residual"), "sac_direct": ("sac", "direct")}
+
+
+def run_dir(root: Path, task: str, agent: str, seed: int) -> Path:
+    return root / task / agent / f"seed{seed}"
+
+
+def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[str] | None:
+    """The train command of one run, or None when it has finished."""
+    out = run_dir(args.root, task, agent, seed)
+    if (out / "model.zip").exists():
+        return None
+    algo, mode = AGENTS[agent]
+    cmd = [sys.executable, "-m", "clutch_env", "train", "--algo", algo, "--mode", mode,
+           "--seed", str(seed), "--total-steps", str(args.steps),
+           "--max-minutes", str(args.max_minutes), "--torch-threads", "1",
+           "--env-options", json.dumps({"task": task, "randomization": "task", "threads": 1}),
+           "--out", str(out), "--no-progress-bar"]
+    if out.exists() and any(out.glob("checkpoints/*.zip")):
+        cmd.append("--resume")
+    return cmd
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--tasks", nargs="+", default=["upshift", "downshift", "launch"])
+    p.add_argument("--agents", nargs="+", default=["ppo_residual"], choices=sorted(AGENTS))
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    p.add_argument("--steps", type=int, default=600_000, help="environment steps per run")
+    p.add_argument("--max-minutes", type=float, default=8.0, help="wall-clock cap per run")
+    p.add_argument("--parallel", type=int, default=2)
+    p.add_argument("--root", type=Path, default=Path("runs/study"))
+    args = p.parse_args()
+    if not 1 <= args.parallel <= 8:
+        raise SystemExit(f"--parallel: {args.parallel} must be within 1..8")
+
+    queue = [(t, a, s) for t in args.tasks for a in args.agents for s in args.seeds]
+    running: list[tuple[subprocess.Popen, tuple[str, str, int], float]] = []
+    while queue or running:
+        while queue and len(running) < args.parallel:
+            job = queue.pop(0)
+            cmd = command(args, *job)
+            if cmd is None:
+                print(f"done already: {job}", flush=True)
+                continue
+            out = run_dir(args.root, *job)
+            out.mkdir(parents=True, exist_ok=True)
+            log = open(out / "train.log", "a")
+            print(f"start {job}: {' '.join(cmd)}", flush=True)
+            running.append((subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT),
+                            job, time.monotonic()))
+        time.sleep(2.0)
+        for proc, job, t0 in list(running):
+            if proc.poll() is not None:
+                running.remove((proc, job, t0))
+                print(f"end {job}: exit {proc.returncode} after "
+                      f"{(time.monotonic() - t0) / 60:.1f} min", flush=True)
+
+    for task in args.tasks:
+        dirs = [str(run_dir(args.root, task, a, s)) for a in args.agents for s in args.seeds
+                if (run_dir(args.root, task, a, s) / "model.zip").exists()]
+        print(f"{task}: python -m clutch_env evaluate --task {task} "
+              f"backstepping slip_control ramp pi {' '.join(dirs)}")
+
+
+if __name__ == "__main__":
+    main()
