@@ -7,15 +7,18 @@
 //! ```
 //!
 //! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `direct` or `residual`
-//! (`VecEnv::step` with the action −1/3); the difference of two step counts gives the
-//! instructions per env-step without the construction.
+//! (`VecEnv::step` with the action −1/3, the paper's held-torque engine), or a task name
+//! (`upshift`, `downshift`, `launch`: the task's preset with the map engine and the TCU, residual
+//! mode, zero action); the difference of two step counts gives the instructions per env-step
+//! without the construction.
 
+use env_core::params::Task;
 use env_core::{ActionMode, Batch, EnvConfig, Params};
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: count_steps batch|direct|residual N STEPS";
+    let usage = "usage: count_steps batch|direct|residual|upshift|downshift|launch N STEPS";
     let (Some(mode), Some(n), Some(steps)) = (
         args.get(1),
         args.get(2).and_then(|a| a.parse::<usize>().ok()),
@@ -45,6 +48,20 @@ fn main() {
             };
             let mut env = baselines::make_env(config, n, 1).expect("valid");
             let actions = vec![-1.0f32 / 3.0; n];
+            for _ in 0..steps {
+                env.step(black_box(&actions)).expect("finite actions");
+            }
+            println!("{}", env.observations()[1]);
+        }
+        task @ ("upshift" | "downshift" | "launch") => {
+            let task: Task = env_core::names::parse_name("task", task).expect("a task name");
+            let config = EnvConfig {
+                action_mode: ActionMode::Residual,
+                threads: 1,
+                ..EnvConfig::for_task(task)
+            };
+            let mut env = baselines::make_env(config, n, 1).expect("valid");
+            let actions = vec![0.0f32; n];
             for _ in 0..steps {
                 env.step(black_box(&actions)).expect("finite actions");
             }
