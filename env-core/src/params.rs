@@ -254,6 +254,11 @@ pub struct PlateParams {
     pub lining_stiffness: f64,
     /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (docs/MODEL.md).
     pub kiss_travel: f64,
+    /// `b_cu` \[N s/m\], damping of the lining contact (the hysteresis of the cushion
+    /// segments), acting on the plate only while it touches (`x_c2 < x_kiss`), in addition to
+    /// `b_c2`. Default 8e3 (R: ζ ≈ 0.5 at `k_1`, `2·0.5·sqrt(k_1·m_c2)` = 7.7e3; without it the
+    /// plate lands at ≈ 0.3 m/s on a contact of ζ ≈ 0.065 and bounces).
+    pub contact_damping: f64,
 }
 
 impl Default for PlateParams {
@@ -265,6 +270,7 @@ impl Default for PlateParams {
             cushion: Table::new(vec![0.0, 2e-3], vec![4.5e3, 4.5e3 + 0.5e6 * 2e-3]),
             lining_stiffness: 2e7,
             kiss_travel: 0.7e-3,
+            contact_damping: 8e3,
         }
     }
 }
@@ -836,6 +842,15 @@ impl Params {
             v.non_negative("damping", s.damping);
             v.positive("lining_stiffness", s.lining_stiffness);
             v.positive("kiss_travel", s.kiss_travel);
+            if v.finite("contact_damping", s.contact_damping)
+                && !(0.0..=1e6).contains(&s.contact_damping)
+            {
+                v.fail(
+                    "contact_damping",
+                    s.contact_damping,
+                    "must lie in [0, 1e6] N s/m (ζ ≈ 0.5 at k_1 is ≈ 8e3)",
+                );
+            }
             if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.kiss_travel {
                 v.fail(
                     "lift_stop",

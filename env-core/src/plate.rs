@@ -1,7 +1,14 @@
 //! Pressure plate (docs/MODEL.md eq. 11), cushion spring and clamp load (eq. 13).
 //!
-//! `m_c2·v̇_c2 = −b_c2·v_c2 + c_r·f_b − f_cu(x_c2) + n_c(x_c2)`, with the lining contact
-//! `n_c = k_1·(x_kiss − x_c2)` for `x_c2 < x_kiss` (`k_2 = k_1·x_kiss` at `x_c2 = 0`), else 0.
+//! `m_c2·v̇_c2 = −(b_c2 + b_cu·[x_c2 < x_kiss])·v_c2 + c_r·f_b − f_cu(x_c2) + n_c(x_c2)`, with the
+//! lining contact `n_c = k_1·(x_kiss − x_c2)` for `x_c2 < x_kiss` (`k_2 = k_1·x_kiss` at
+//! `x_c2 = 0`), else 0. The contact damping `b_cu` (docs/MODEL.md §6) acts only while the plate
+//! touches, rising linearly over the first [`CONTACT_DAMPING_RAMP`] of penetration (so that the
+//! force stays continuous at the first touch, which keeps the scheme second order; Hunt and
+//! Crossley's contact damping grows with the penetration for the same reason). It damps the
+//! landing (ζ ≈ 0.5) and is not part of the clamp load `n_c` that makes
+//! the friction torque (at the clamping speeds of an engagement, mm/s, it would add ≈ 10 N to
+//! kilonewtons). Its power `b_cu·v_c2²` leaves the plate, which no driveline ledger books.
 //! Contact is stiff (`sqrt(k_1/m_c2)` ≈ 2600 rad/s) but its period spans ≈ 100 default
 //! sub-steps, so Störmer-Verlet ([`Plate::step`] then [`Plate::step_adjoint`] over half
 //! sub-steps) steps it without ringing; the lift stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
@@ -9,6 +16,10 @@
 
 use crate::params::PlateParams;
 use crate::table::Table;
+
+/// Penetration \[m\] over which the contact damping rises from 0 to `b_cu` (R: small against
+/// the 0.7 mm kiss travel and the ≈ 0.1 mm penetration of a landing at 0.3 m/s).
+pub const CONTACT_DAMPING_RAMP: f64 = 20e-6;
 
 /// Plate position and velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +37,8 @@ pub struct Plate {
     lever_ratio: f64,
     /// `1/m_c2` \[1/kg\].
     inv_mass: f64,
+    /// `b_cu / CONTACT_DAMPING_RAMP` \[N s/m²\].
+    contact_damping_slope: f64,
 }
 
 impl Plate {
@@ -35,6 +48,7 @@ impl Plate {
             p: p.clone(),
             lever_ratio,
             inv_mass: 1.0 / p.mass,
+            contact_damping_slope: p.contact_damping / CONTACT_DAMPING_RAMP,
         }
     }
 
@@ -88,13 +102,21 @@ impl Plate {
         0.5 * (lo + hi)
     }
 
+    /// Damping \[N s/m\] at position `x`: `b_c2`, plus the contact damping while in contact
+    /// (`b_cu` beyond [`CONTACT_DAMPING_RAMP`] of penetration, linear below).
+    #[inline]
+    pub fn damping(&self, x: f64) -> f64 {
+        let depth = (self.p.kiss_travel - x).clamp(0.0, CONTACT_DAMPING_RAMP);
+        self.p.damping + self.contact_damping_slope * depth
+    }
+
     /// Semi-implicit Euler step (the first half of Störmer-Verlet) over `h` \[s\] under bearing
     /// force `f_b` \[N\].
     #[inline]
     pub fn step(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
         let p = &self.p;
         let force = self.net_force(s.x, f_b);
-        let mut v = (p.mass * s.v + h * force) / (p.mass + h * p.damping);
+        let mut v = (p.mass * s.v + h * force) / (p.mass + h * self.damping(s.x));
         let mut x = s.x + h * v;
         if x > p.lift_stop {
             x = p.lift_stop;
@@ -114,7 +136,7 @@ impl Plate {
             x = p.lift_stop;
             v = v.min(0.0);
         }
-        v += h * (self.net_force(x, f_b) - p.damping * v) * self.inv_mass;
+        v += h * (self.net_force(x, f_b) - self.damping(x) * v) * self.inv_mass;
         if x >= p.lift_stop {
             v = v.min(0.0); // the stop holds the plate
         }
