@@ -128,7 +128,10 @@ pub(crate) struct StepEnd {
 pub struct FailureLimits {
     /// Engine idle speed \[rad/s\]; below it the engine stalls. Default 80 (≈ 760 rpm).
     pub idle_speed: f64,
-    /// Largest admissible chamber pressure \[Pa\]. Default 56e5 (1.25 × supply).
+    /// Largest admissible chamber pressure \[Pa\]. Default 80e5, the seal rating of the
+    /// slave cylinder (R; docs/MODEL.md §6 "Pressure limits"): the water hammer of an admissible
+    /// command, the bearing hitting its stop at full current, reaches ≈ 58 bar with the 45 bar
+    /// supply (≈ ρ·c·v of the line; the Fig. 6 drive), which must not count as a failure.
     pub max_pressure: f64,
 }
 
@@ -136,7 +139,7 @@ impl Default for FailureLimits {
     fn default() -> Self {
         Self {
             idle_speed: 80.0,
-            max_pressure: 56e5,
+            max_pressure: 80e5,
         }
     }
 }
