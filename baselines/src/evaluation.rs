@@ -90,6 +90,8 @@ impl Report {
             episodes.iter().filter_map(f).collect()
         };
         let metrics = vec![
+            // The engagement cost J of env-core (failures included, charged).
+            ("engagement cost J [-]", pick(&|e| Some(e.cost.total))),
             ("engagement time [s]", pick(&|e| e.metrics.engagement_time)),
             (
                 "dissipated energy [kJ]",
@@ -106,6 +108,18 @@ impl Report {
             (
                 "clamp-load RMS error [N]",
                 pick(&|e| e.metrics.clamp_load_rms_error),
+            ),
+            (
+                "coil-current variation [A]",
+                pick(&|e| Some(e.metrics.current_variation)),
+            ),
+            (
+                "non-monotone clamp-load travel [kN]",
+                pick(&|e| Some(e.metrics.clamp_load_travel / 1e3)),
+            ),
+            (
+                "clamp-load reversals",
+                pick(&|e| Some(f64::from(e.metrics.clamp_load_reversals))),
             ),
         ];
         Self {

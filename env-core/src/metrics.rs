@@ -16,6 +16,34 @@
 //! - **clamp-load tracking**: RMS of `n_c − n_cd` over the periods with a reference \[N\].
 //! - **time above the limiter**: control periods ending with `ω_e` above the rev limiter's
 //!   cut speed, times the period \[s\].
+//! - **actuator activity**: the coil-current total variation `Σ|i_k − i_{k−1}|` \[A\] over the
+//!   commanded (clipped) currents; the non-monotone clamp-load travel `Σ|Δn_c| − (max n_c −
+//!   min n_c)` \[N\] (the travel beyond one monotone sweep of the same range: 0 for a load
+//!   that only rises, twice the depth of every dip); and the clamp-load reversals, direction
+//!   changes of `n_c` larger than [`REVERSAL_BAND`].
+//!
+//! # The engagement cost
+//! [`CostWeights::cost`] turns the metrics of an episode into the one engagement cost `J`
+//! that every tool reports (the episode summary's `cost`, `clutch-sim`, Python `evaluate`)
+//! and that the default reward spreads over the episode (`env::reward`). All terms are
+//! dimensionless, ≈ 1 for the paper's backstepping baseline on the nominal upshift:
+//!
+//! `J = w_t·t_slip/0.5 s + w_rms·(j_rms/10 m/s³ − 1)⁺ + w_pk·(j_peak/10 m/s³ − 1)⁺
+//!    + w_l·|lurch|/1 m/s² + w_s·shuffle/2 % + w_i·TV(i_c)/1 A + w_n·travel(n_c)/10 kN
+//!    + w_lim·t_limiter/0.1 s + w_f·[failed]`
+//!
+//! - `t_slip` is the slip time: the engagement time if the clutch locked, else the whole
+//!   episode. Time and heat are **not both** charged: they correlate at 0.92 over the
+//!   baselines' episodes, and time is the one defined the same way on every task (the heat
+//!   of a launch is ten times an upshift's), the one a shift-quality engineer specifies, and
+//!   the one that accrues every period an episode has not locked (so the reward spread from
+//!   it charges an open clutch from the first step, not only at the time limit). The
+//!   dissipated energy is still reported.
+//! - Comfort is scored against the 10 m/s³ jerk bound ([`JERK_BOUND`]): only the excess
+//!   counts, for both the peak and the RMS jerk.
+//! - A failed episode (stall, over-pressure, non-finite state, or no held, settled lock-up
+//!   within the time limit) is charged `w_f` **plus** every term it accrued (nothing is
+//!   dropped; its slip time is the whole episode).
 
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -24,6 +52,12 @@ use std::collections::VecDeque;
 pub const JERK_FILTER_TIME: f64 = 0.01;
 /// Averaging window on each side of lock-up for the lurch \[s\].
 pub const LURCH_WINDOW: f64 = 0.02;
+/// Smallest clamp-load swing counted as a reversal \[N\] (R: 1 % of a full clamp load, above
+/// the plate's numerical noise, far below a chattering actuator's swings).
+pub const REVERSAL_BAND: f64 = 50.0;
+/// Comfort bound on the vehicle jerk \[m/s³\] (L: the usual 10 m/s³ of shift-quality
+/// specifications).
+pub const JERK_BOUND: f64 = 10.0;
 
 /// Lock-up detection settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,6 +103,8 @@ pub struct Sample {
     pub clamp_load_ref: Option<f64>,
     /// The engine is above its rev limiter's cut speed (`engine.limiter_cut_speed`).
     pub above_limiter: bool,
+    /// Coil current commanded for the period (after clipping to the range) \[A\].
+    pub current: f64,
 }
 
 /// Metrics of one episode.
@@ -99,6 +135,17 @@ pub struct EngagementMetrics {
     /// here). Absent in older summaries: 0.
     #[serde(default)]
     pub time_above_limiter: f64,
+    /// Coil-current total variation `Σ|i_k − i_{k−1}|` \[A\]. Absent in older summaries: 0.
+    #[serde(default)]
+    pub current_variation: f64,
+    /// Non-monotone clamp-load travel `Σ|Δn_c| − (max − min)` \[N\]. Absent in older
+    /// summaries: 0.
+    #[serde(default)]
+    pub clamp_load_travel: f64,
+    /// Direction changes of the clamp load by more than [`REVERSAL_BAND`]. Absent in older
+    /// summaries: 0.
+    #[serde(default)]
+    pub clamp_load_reversals: u32,
 }
 
 /// Accumulates [`EngagementMetrics`] sample by sample (serialisable for environment snapshots).
@@ -125,6 +172,63 @@ pub struct MetricsAccumulator {
     t: f64,
     #[serde(default)]
     above_limiter_time: f64,
+    #[serde(default)]
+    activity: Activity,
+}
+
+/// Running sums of the actuator activity (O(1) per period).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+struct Activity {
+    last_current: Option<f64>,
+    current_variation: f64,
+    /// Last clamp load, its running min and max, and `Σ|Δn_c|`.
+    last_load: Option<f64>,
+    load_min: f64,
+    load_max: f64,
+    load_variation: f64,
+    /// Direction of the last counted swing (+1 rising, −1 falling, 0 none yet) and the
+    /// extreme reached in it.
+    direction: i8,
+    extreme: f64,
+    reversals: u32,
+}
+
+impl Activity {
+    fn push(&mut self, current: f64, load: f64) {
+        if let Some(i) = self.last_current {
+            self.current_variation += (current - i).abs();
+        }
+        self.last_current = Some(current);
+        let Some(last) = self.last_load else {
+            self.last_load = Some(load);
+            (self.load_min, self.load_max, self.extreme) = (load, load, load);
+            return;
+        };
+        self.load_variation += (load - last).abs();
+        self.last_load = Some(load);
+        self.load_min = self.load_min.min(load);
+        self.load_max = self.load_max.max(load);
+        // A swing counts once it leaves the extreme of the previous one by the band.
+        match self.direction {
+            1 if load > self.extreme => self.extreme = load,
+            -1 if load < self.extreme => self.extreme = load,
+            d => {
+                let swing = load - self.extreme;
+                if swing.abs() > REVERSAL_BAND {
+                    let new = if swing > 0.0 { 1 } else { -1 };
+                    if d != 0 && new != d {
+                        self.reversals += 1;
+                    }
+                    self.direction = new;
+                    self.extreme = load;
+                }
+            }
+        }
+    }
+
+    fn clamp_load_travel(&self) -> f64 {
+        (self.load_variation - (self.load_max - self.load_min)).max(0.0)
+    }
 }
 
 impl MetricsAccumulator {
@@ -151,6 +255,7 @@ impl MetricsAccumulator {
             friction_energy: 0.0,
             t: 0.0,
             above_limiter_time: 0.0,
+            activity: Activity::default(),
         }
     }
 
@@ -180,6 +285,7 @@ impl MetricsAccumulator {
         if s.above_limiter {
             self.above_limiter_time += self.period;
         }
+        self.activity.push(s.current, s.clamp_load);
         let prev = self.accel_filtered.unwrap_or(s.accel);
         let a = prev + self.filter_gain * (s.accel - prev);
         self.accel_filtered = Some(a);
@@ -260,7 +366,148 @@ impl MetricsAccumulator {
                 .then(|| (self.track_sq_sum / self.track_count as f64).sqrt()),
             duration: self.t,
             time_above_limiter: self.above_limiter_time,
+            current_variation: self.activity.current_variation,
+            clamp_load_travel: self.activity.clamp_load_travel(),
+            clamp_load_reversals: self.activity.reversals,
         }
+    }
+}
+
+/// Slip-time scale of the cost \[s\].
+pub const TIME_SCALE: f64 = 0.5;
+/// Lurch scale of the cost \[m/s²\].
+pub const LURCH_SCALE: f64 = 1.0;
+/// Shuffle scale of the cost \[%\].
+pub const SHUFFLE_SCALE: f64 = 2.0;
+/// Coil-current variation scale of the cost \[A\].
+pub const CURRENT_SCALE: f64 = 1.0;
+/// Clamp-load travel scale of the cost \[N\].
+pub const CLAMP_LOAD_SCALE: f64 = 1e4;
+/// Limiter-time scale of the cost \[s\].
+pub const LIMITER_SCALE: f64 = 0.1;
+
+/// Weights of the engagement cost `J` (module docs); the defaults are the benchmark's cost,
+/// the one every summary reports. All are dimensionless (the scales are the constants of
+/// this module).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CostWeights {
+    /// Per 0.5 s of slip time. Default 1.
+    pub time: f64,
+    /// Per 10 m/s³ of RMS jerk above the bound. Default 0.5.
+    pub rms_jerk: f64,
+    /// Per 10 m/s³ of peak jerk above the bound. Default 0.1.
+    pub peak_jerk: f64,
+    /// Per 1 m/s² of lurch (either sign). Default 1.
+    pub lurch: f64,
+    /// Per 2 % of shuffle. Default 1.
+    pub shuffle: f64,
+    /// Per 1 A of coil-current total variation. Default 0.1.
+    pub current_variation: f64,
+    /// Per 10 kN of non-monotone clamp-load travel. Default 1.
+    pub clamp_load_travel: f64,
+    /// Per 0.1 s above the rev limiter. Default 1.
+    pub limiter: f64,
+    /// Charged once for a failed episode (on top of its accrued terms). Default 20, above the
+    /// cost of any engagement of the baselines, so that failing never pays.
+    pub failure: f64,
+}
+
+impl Default for CostWeights {
+    fn default() -> Self {
+        Self {
+            time: 1.0,
+            rms_jerk: 0.5,
+            peak_jerk: 0.1,
+            lurch: 1.0,
+            shuffle: 1.0,
+            current_variation: 0.1,
+            clamp_load_travel: 1.0,
+            limiter: 1.0,
+            failure: 20.0,
+        }
+    }
+}
+
+/// The engagement cost of an episode, term by term (each already weighted).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EngagementCost {
+    /// The sum of the terms.
+    pub total: f64,
+    /// Slip time.
+    pub time: f64,
+    /// RMS jerk above the bound.
+    pub rms_jerk: f64,
+    /// Peak jerk above the bound.
+    pub peak_jerk: f64,
+    /// Lurch.
+    pub lurch: f64,
+    /// Shuffle.
+    pub shuffle: f64,
+    /// Coil-current variation.
+    pub current_variation: f64,
+    /// Non-monotone clamp-load travel.
+    pub clamp_load_travel: f64,
+    /// Time above the rev limiter.
+    pub limiter: f64,
+    /// The failure charge (0 for a success).
+    pub failure: f64,
+}
+
+impl CostWeights {
+    /// Records every bad weight in `v`.
+    pub fn check(&self, v: &mut crate::error::Validator) {
+        for (name, x) in self.named() {
+            if v.finite(name, x) {
+                v.non_negative(name, x);
+            }
+        }
+    }
+
+    /// The weights with their field names.
+    pub fn named(&self) -> [(&'static str, f64); 9] {
+        [
+            ("time", self.time),
+            ("rms_jerk", self.rms_jerk),
+            ("peak_jerk", self.peak_jerk),
+            ("lurch", self.lurch),
+            ("shuffle", self.shuffle),
+            ("current_variation", self.current_variation),
+            ("clamp_load_travel", self.clamp_load_travel),
+            ("limiter", self.limiter),
+            ("failure", self.failure),
+        ]
+    }
+
+    /// The cost of an episode with metrics `m`; `failed` adds the failure charge. Also the
+    /// running cost of an episode in progress (`failed = false`, `m` from
+    /// [`MetricsAccumulator::finish`]): its increments are the default reward.
+    pub fn cost(&self, m: &EngagementMetrics, failed: bool) -> EngagementCost {
+        let over = |j: f64| (j / JERK_BOUND - 1.0).max(0.0);
+        let slip_time = m.engagement_time.unwrap_or(m.duration);
+        let mut c = EngagementCost {
+            total: 0.0,
+            time: self.time * slip_time / TIME_SCALE,
+            rms_jerk: self.rms_jerk * over(m.rms_jerk),
+            peak_jerk: self.peak_jerk * over(m.peak_jerk),
+            lurch: self.lurch * m.lurch.map_or(0.0, f64::abs) / LURCH_SCALE,
+            shuffle: self.shuffle * m.shuffle.unwrap_or(0.0) / SHUFFLE_SCALE,
+            current_variation: self.current_variation * m.current_variation / CURRENT_SCALE,
+            clamp_load_travel: self.clamp_load_travel * m.clamp_load_travel / CLAMP_LOAD_SCALE,
+            limiter: self.limiter * m.time_above_limiter / LIMITER_SCALE,
+            failure: if failed { self.failure } else { 0.0 },
+        };
+        // Summed in a fixed order (part of the bit-for-bit reproducibility of rewards).
+        c.total = c.time
+            + c.rms_jerk
+            + c.peak_jerk
+            + c.lurch
+            + c.shuffle
+            + c.current_variation
+            + c.clamp_load_travel
+            + c.limiter
+            + c.failure;
+        c
     }
 }
 

@@ -1,8 +1,12 @@
-//! Every engagement metric (docs/MODEL.md §5) on a hand-computable case.
+//! Every engagement metric (docs/MODEL.md §5) and every term of the engagement cost on a
+//! hand-computable case; the default reward's episode sum is minus the cost.
 
-use env_core::metrics::{LockCriteria, MetricsAccumulator, Sample, JERK_FILTER_TIME};
+use env_core::metrics::{
+    CostWeights, EngagementMetrics, LockCriteria, MetricsAccumulator, Sample, JERK_FILTER_TIME,
+};
 use env_core::params::{InitialActuator, Params};
 use env_core::plant::PlantModel;
+use env_core::{AutoReset, EnvConfig, VecEnv};
 
 const T: f64 = 1e-3;
 
@@ -138,4 +142,196 @@ fn dissipated_energy_of_a_constant_slip() {
     let got = s.friction_loss - e0;
     println!("E = {got:.3} J, T_c·ω_rel·t = {expected:.3} J");
     assert!((got - expected).abs() < 1e-3 * expected);
+}
+
+#[test]
+fn current_variation_of_a_chattering_current() {
+    // The current toggles between 0.5 and 1.0 A every period: 999 jumps of 0.5 A in 1000
+    // samples; a constant current has none.
+    let m = feed(1000, |t| Sample {
+        current: if ((t / T).round() as i64) % 2 == 0 {
+            0.5
+        } else {
+            1.0
+        },
+        ..base(t)
+    });
+    let r = m.finish();
+    assert!(
+        (r.current_variation - 499.5).abs() < 1e-9,
+        "{}",
+        r.current_variation
+    );
+    let cost = CostWeights::default().cost(&r, false);
+    assert!((cost.current_variation - 49.95).abs() < 1e-9);
+    let calm = feed(1000, |t| Sample {
+        current: 0.7,
+        ..base(t)
+    });
+    assert_eq!(calm.finish().current_variation, 0.0);
+}
+
+#[test]
+fn clamp_load_travel_and_reversals() {
+    // 0 → 10 kN in 0.5 s, dips to 8 kN and back (0.1 s each way), holds: the travel beyond
+    // one monotone sweep is 2·2 kN, two reversals. A monotone rise has neither, and a
+    // ripple within the 50 N band is not a reversal.
+    let load = |t: f64| {
+        if t <= 0.5 {
+            2e4 * t
+        } else if t <= 0.6 {
+            1e4 - 2e4 * (t - 0.5)
+        } else if t <= 0.7 {
+            8e3 + 2e4 * (t - 0.6)
+        } else {
+            1e4
+        }
+    };
+    let r = feed(1000, |t| Sample {
+        clamp_load: load(t),
+        ..base(t)
+    })
+    .finish();
+    assert!(
+        (r.clamp_load_travel - 4e3).abs() < 1e-6,
+        "{}",
+        r.clamp_load_travel
+    );
+    assert_eq!(r.clamp_load_reversals, 2);
+    let cost = CostWeights::default().cost(&r, false);
+    assert!((cost.clamp_load_travel - 0.4).abs() < 1e-9);
+    let rise = feed(1000, |t| Sample {
+        clamp_load: 1e4 * t + 20.0 * (t * 1e3).sin(),
+        ..base(t)
+    })
+    .finish();
+    assert_eq!(rise.clamp_load_reversals, 0);
+    let monotone = feed(1000, |t| Sample {
+        clamp_load: 1e4 * t,
+        ..base(t)
+    })
+    .finish();
+    assert!(monotone.clamp_load_travel < 1e-6);
+}
+
+fn metrics() -> EngagementMetrics {
+    EngagementMetrics {
+        locked: true,
+        engagement_time: Some(0.4),
+        dissipated_energy: 2e3,
+        peak_jerk: 110.0,
+        rms_jerk: 30.0,
+        shuffle: Some(1.0),
+        lurch: Some(-0.5),
+        min_engine_speed: 200.0,
+        clamp_load_rms_error: None,
+        duration: 1.05,
+        time_above_limiter: 0.02,
+        current_variation: 3.0,
+        clamp_load_travel: 5e3,
+        clamp_load_reversals: 4,
+    }
+}
+
+#[test]
+fn every_cost_term_by_hand() {
+    let c = CostWeights::default().cost(&metrics(), false);
+    // 0.4 s / 0.5 s; (30/10 − 1)·0.5; (110/10 − 1)·0.1; 0.5/1; 1 %/2 %; 3 A·0.1; 5 kN/10 kN;
+    // 0.02 s/0.1 s; no failure. The energy is not charged (time is).
+    let terms = [
+        (c.time, 0.8),
+        (c.rms_jerk, 1.0),
+        (c.peak_jerk, 1.0),
+        (c.lurch, 0.5),
+        (c.shuffle, 0.5),
+        (c.current_variation, 0.3),
+        (c.clamp_load_travel, 0.5),
+        (c.limiter, 0.2),
+        (c.failure, 0.0),
+    ];
+    for (k, (got, want)) in terms.iter().enumerate() {
+        assert!((got - want).abs() < 1e-12, "term {k}: {got} vs {want}");
+    }
+    assert!((c.total - 4.8).abs() < 1e-12, "{}", c.total);
+    // Jerk under the bound costs nothing.
+    let smooth = EngagementMetrics {
+        peak_jerk: 9.0,
+        rms_jerk: 4.0,
+        ..metrics()
+    };
+    let s = CostWeights::default().cost(&smooth, false);
+    assert_eq!((s.rms_jerk, s.peak_jerk), (0.0, 0.0));
+}
+
+#[test]
+fn a_failed_episode_pays_the_charge_and_its_accrued_terms() {
+    // A stall at 0.3 s without lock-up: slip time = the whole episode, no lurch or shuffle.
+    let failed = EngagementMetrics {
+        locked: false,
+        engagement_time: None,
+        shuffle: None,
+        lurch: None,
+        duration: 0.3,
+        ..metrics()
+    };
+    let c = CostWeights::default().cost(&failed, true);
+    assert!((c.time - 0.6).abs() < 1e-12);
+    assert_eq!((c.lurch, c.shuffle, c.failure), (0.0, 0.0, 20.0));
+    assert!((c.total - (20.0 + 0.6 + 1.0 + 1.0 + 0.3 + 0.5 + 0.2)).abs() < 1e-12);
+}
+
+/// Runs one episode of `actions(t)` in direct mode; returns the summed rewards and the
+/// summary.
+fn episode(actions: impl Fn(f64) -> f32) -> (f64, env_core::EpisodeSummary) {
+    let config = EnvConfig {
+        autoreset: AutoReset::Disabled,
+        threads: 1,
+        ..EnvConfig::for_task(env_core::params::Task::Upshift)
+    };
+    let mut env = VecEnv::new(config, 1, 0, None).unwrap();
+    let mut sum = 0.0;
+    for k in 0.. {
+        env.step(&[actions(k as f64 * T)]).unwrap();
+        sum += env.rewards().next().unwrap();
+        if let Some(s) = env.summaries().next().unwrap() {
+            return (sum, *s);
+        }
+    }
+    unreachable!()
+}
+
+#[test]
+fn the_default_reward_sums_to_minus_the_cost() {
+    // A recorded engagement (the current falls from the dump edge to the minimum over
+    // 0.4 s, then a chattering tail) and a failure (the clutch held open to the time limit).
+    // Tolerance: 1e-9 relative (the sum of ≈ 1000 rounded increments).
+    let (sum, s) = episode(|t| {
+        if t < 0.4 {
+            (0.1 - 2.75 * t) as f32
+        } else if ((t / T).round() as i64) % 2 == 0 {
+            -1.0
+        } else {
+            -0.8
+        }
+    });
+    assert!(s.success, "{s:?}");
+    assert!(
+        s.metrics.current_variation > 10.0,
+        "chattering tail charged"
+    );
+    assert!(s.cost.failure == 0.0 && s.cost.total > 0.0);
+    assert!(
+        (sum + s.cost.total).abs() < 1e-9 * s.cost.total,
+        "return {sum} vs −J = {}",
+        -s.cost.total
+    );
+    assert_eq!(s.episode_return, sum);
+    let (sum, s) = episode(|_| 1.0);
+    assert!(!s.success && !s.metrics.locked, "{s:?}");
+    assert_eq!(s.cost.failure, 20.0);
+    assert!(
+        (sum + s.cost.total).abs() < 1e-9 * s.cost.total,
+        "{sum} vs {}",
+        s.cost.total
+    );
 }

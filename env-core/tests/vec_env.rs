@@ -114,9 +114,12 @@ fn same_step_autoreset_keeps_the_outputs_of_the_ending_step() {
     run_to_end(&mut e);
     let out = e.outputs();
     assert!(out.truncated.iter().all(|&t| t));
-    let penalty = env_core::env::RewardWeights::default().timeout_penalty;
+    // The reward is the cost spread over the episode: a time-out is a failure, charged on
+    // its last step (was the old reward's timeout_penalty). The step's own cost increment
+    // can be slightly negative (the RMS jerk falls), hence the margin.
+    let penalty = env_core::env::RewardWeights::default().failure;
     assert!(
-        out.rewards.iter().all(|&r| r <= -penalty),
+        out.rewards.iter().all(|&r| r <= -0.9 * penalty),
         "timeout charged"
     );
     assert_eq!(e.observations()[0], 0.0, "already reset");

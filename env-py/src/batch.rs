@@ -134,6 +134,7 @@ fn opt(x: Option<f64>) -> f64 {
 fn summary_dict<'py>(py: Python<'py>, out: &StepOutputs<'_>) -> PyResult<Bound<'py, PyDict>> {
     let empty = EpisodeSummary {
         metrics: Default::default(),
+        cost: Default::default(),
         success: false,
         failure: None,
         episode_return: f64::NAN,
@@ -167,6 +168,29 @@ fn summary_dict<'py>(py: Python<'py>, out: &StepOutputs<'_>) -> PyResult<Bound<'
     )?;
     d.set_item("time_above_limiter", f64s(|s| s.metrics.time_above_limiter))?;
     d.set_item("duration", f64s(|s| s.metrics.duration))?;
+    d.set_item("current_variation", f64s(|s| s.metrics.current_variation))?;
+    d.set_item("clamp_load_travel", f64s(|s| s.metrics.clamp_load_travel))?;
+    d.set_item(
+        "clamp_load_reversals",
+        f64s(|s| f64::from(s.metrics.clamp_load_reversals)),
+    )?;
+    // The engagement cost, computed by the core (fronts never recompute it).
+    d.set_item("cost", f64s(|s| s.cost.total))?;
+    type Term = (&'static str, fn(&EpisodeSummary) -> f64);
+    let terms: [Term; 9] = [
+        ("cost_time", |s| s.cost.time),
+        ("cost_rms_jerk", |s| s.cost.rms_jerk),
+        ("cost_peak_jerk", |s| s.cost.peak_jerk),
+        ("cost_lurch", |s| s.cost.lurch),
+        ("cost_shuffle", |s| s.cost.shuffle),
+        ("cost_current_variation", |s| s.cost.current_variation),
+        ("cost_clamp_load_travel", |s| s.cost.clamp_load_travel),
+        ("cost_limiter", |s| s.cost.limiter),
+        ("cost_failure", |s| s.cost.failure),
+    ];
+    for (name, f) in terms {
+        d.set_item(name, f64s(f))?;
+    }
     Ok(d)
 }
 

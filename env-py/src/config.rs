@@ -83,9 +83,9 @@ mod tests {
 
     #[test]
     fn partial_options_keep_defaults() {
-        let c = parse(r#"{"time_limit": 2.0, "reward": {"jerk": 3}}"#, None).unwrap();
+        let c = parse(r#"{"time_limit": 2.0, "reward": {"rms_jerk": 3}}"#, None).unwrap();
         assert_eq!(c.time_limit, 2.0);
-        assert_eq!(c.reward.jerk, 3.0);
+        assert_eq!(c.reward.rms_jerk, 3.0);
         assert_eq!(c.reward.time, env_core::env::RewardWeights::default().time);
     }
 

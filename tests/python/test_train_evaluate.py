@@ -50,7 +50,7 @@ def test_evaluate_writes_tables_and_plots(tmp_path):
     for name in ("results.md", "results.csv", "episodes.csv", "nominal_trajectories.png", "distributions.png"):
         assert (out / name).stat().st_size > 0, name
     md = (out / "results.md").read_text()
-    assert "### nominal plant" in md and "### randomised plants" in md and "composite cost" in md
+    assert "### nominal plant" in md and "### randomised plants" in md and "engagement cost J" in md
     rows = list(csv.DictReader(open(out / "results.csv")))
     policies = {r["policy"] for r in rows}
     assert policies == {"backstepping", "ramp"}
@@ -63,10 +63,13 @@ def test_evaluate_writes_tables_and_plots(tmp_path):
     assert all(e["success"] in ("True", "False") for e in episodes)
 
 
-def test_composite_cost_by_hand():
-    ep = {"success": True, "engagement_time": 0.5, "dissipated_energy_kj": 10.0, "rms_jerk": 30.0, "shuffle": 2.0}
-    assert evaluate.composite_cost(ep) == pytest.approx(4.0)
-    assert np.isnan(evaluate.composite_cost({**ep, "success": False}))
+def test_evaluate_reads_the_cost_of_the_core(tmp_path):
+    # The cost is env-core's (failures charged), the same as the episode return's negative.
+    policy = evaluate.Policy("ramp")
+    eps, _ = evaluate.run_policy(policy, evaluate.load_scenarios(None, 2))
+    for e in eps:
+        assert e["cost"] == pytest.approx(-e["episode_return"], rel=1e-9)
+        assert e["cost"] == pytest.approx(sum(e[k] for k in evaluate.COST_TERMS), rel=1e-12)
     assert os.path.basename(evaluate.__file__) == "evaluate.py"
 
 

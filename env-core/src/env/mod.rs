@@ -17,10 +17,11 @@
 //! command (reported in the step info). Both are clipped to `[i_min, i_max]`.
 //!
 //! # Reward
-//! `r = −(w_time·T·[not locked] + w_jerk·(j/10 m/s³)²·T + w_energy·ΔE/1 kJ)` per period `T`,
-//! with `ΔE` the friction energy dissipated in the period, plus `+lock_bonus` on success,
-//! `−failure_penalty` on failure and `−timeout_penalty` when the time limit comes before a
-//! held lock-up (see [`RewardWeights`] for the defaults and why).
+//! Minus the engagement cost `J` ([`crate::metrics`]) spread over the episode: each step is
+//! rewarded with minus the increment of the running cost, and the step that ends a failed
+//! episode with minus the failure charge as well, so that with the default weights the
+//! episode return equals `−J` of the episode summary (see [`RewardWeights`] and the
+//! `reward` module).
 //!
 //! # Autoreset
 //! [`AutoReset::NextStep`] (Gymnasium's default): the step after an episode ended resets that

@@ -3,7 +3,7 @@
 //! recomputing anything.
 
 use super::reward::Failure;
-use crate::metrics::EngagementMetrics;
+use crate::metrics::{EngagementCost, EngagementMetrics};
 use serde::{Deserialize, Serialize};
 
 /// What an ended episode reports (Gymnasium's final info).
@@ -11,6 +11,11 @@ use serde::{Deserialize, Serialize};
 pub struct EpisodeSummary {
     /// Engagement metrics.
     pub metrics: EngagementMetrics,
+    /// The engagement cost `J` of the episode with the benchmark's weights
+    /// ([`crate::metrics::CostWeights::default`], whatever the `reward` option), term by term;
+    /// with the default reward, `episode_return = −cost.total`. Absent in older summaries.
+    #[serde(default)]
+    pub cost: EngagementCost,
     /// Whether it ended in a held, settled lock-up.
     pub success: bool,
     /// The failure, if any.

@@ -1,125 +1,52 @@
-//! Reward and failures: the per-period cost, the terminal terms, and the limits whose
-//! violation ends an episode. Adding a reward term touches this file only.
+//! Reward and failures: the engagement cost spread over the episode, and the limits whose
+//! violation ends an episode. Adding a cost term touches `crate::metrics` only.
+//!
+//! # The reward is the cost
+//! The reward weights are the weights of the engagement cost ([`CostWeights`], module docs
+//! of [`crate::metrics`]). Each step is rewarded with minus the increment of the running cost
+//! `J_k` (the cost of the metrics accumulated so far, without the failure charge):
+//! `r_k = −(J_k − J_{k−1})`, `J_0 = 0`, and the step that ends a failed episode is charged
+//! the failure weight as well. The sum telescopes: the return of an episode is exactly
+//! `−J` of its summary (to rounding, ≈ 1e-12 relative) when the `reward` option keeps the
+//! defaults, so that an agent optimises what it is judged on. The terms that are only known
+//! at their time (the lurch 20 ms after lock-up, the shuffle at the end of the settle window,
+//! a new jerk peak) are charged in the step they become known; the RMS jerk's increment is
+//! negative in smooth steps (the mean falls), and the slip-time term refunds the hold time
+//! when a lock-up is confirmed (the lock started `t_hold` earlier).
 
 use crate::error::Validator;
+use crate::metrics::{CostWeights, EngagementMetrics};
 use crate::plant::PlantState;
 use serde::{Deserialize, Serialize};
 
-/// Weights of the per-step cost (see the module docs of [`crate::env`]).
-///
-/// The defaults make the episode cost track the evaluation's composite cost
-/// `t_eng/0.5 s + E/10 kJ + (j_rms/30 m/s³)²`-ish, and make not engaging at all (a timeout)
-/// far costlier than any engagement, so that an agent cannot learn to avoid the jerk and the
-/// heat of an engagement by leaving the clutch open.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardWeights {
-    /// Per second of slipping \[1/s\]. Default 2.
-    pub time: f64,
-    /// Per kJ dissipated \[1/kJ\]. Default 0.1.
-    pub energy: f64,
-    /// Per second of (10 m/s³)² jerk. Default 0.11 (= 1 per second of (30 m/s³)²).
-    pub jerk: f64,
-    /// Added on a successful engagement. Default 2.
-    pub lock_bonus: f64,
-    /// Subtracted on a failure (stall, over-pressure, non-finite state). Default 10.
-    pub failure_penalty: f64,
-    /// Subtracted when the time limit ends an episode without a held lock-up. Default 10.
-    pub timeout_penalty: f64,
-}
+/// The reward weights: those of the engagement cost (the defaults are the benchmark's).
+pub type RewardWeights = CostWeights;
 
-impl Default for RewardWeights {
-    fn default() -> Self {
-        Self {
-            time: 2.0,
-            energy: 0.1,
-            jerk: 0.11,
-            lock_bonus: 2.0,
-            failure_penalty: 10.0,
-            timeout_penalty: 10.0,
-        }
+impl CostWeights {
+    /// The reward of a step whose episode has the running metrics `m` at its end, given the
+    /// running cost `before` at its start; returns the reward and the new running cost. A
+    /// non-finite cost (a diverged plant) is charged as a failure on top of `before`.
+    pub(crate) fn step_reward(
+        &self,
+        before: f64,
+        m: &EngagementMetrics,
+        end: StepEnd,
+    ) -> (f64, f64) {
+        let after = self.cost(m, false).total;
+        let after = if after.is_finite() { after } else { before };
+        let failed = end.failure.is_some() || end.unsuccessful_end;
+        let charge = if failed { self.failure } else { 0.0 };
+        (-(after - before) - charge, after)
     }
-}
-
-/// Jerk normalisation of the reward \[m/s³\].
-const JERK_SCALE: f64 = 10.0;
-/// Energy normalisation of the reward \[J\].
-const ENERGY_SCALE: f64 = 1e3;
-
-impl RewardWeights {
-    /// Records every bad weight in `v` (the caller scopes it as `reward`).
-    pub(crate) fn check(&self, v: &mut Validator) {
-        for (name, x) in [
-            ("time", self.time),
-            ("energy", self.energy),
-            ("jerk", self.jerk),
-            ("lock_bonus", self.lock_bonus),
-            ("failure_penalty", self.failure_penalty),
-            ("timeout_penalty", self.timeout_penalty),
-        ] {
-            v.finite(name, x);
-        }
-    }
-
-    /// Adds the cost of one control period to `cost` (accumulated in place, term by term:
-    /// the order of the sums is part of the bit-for-bit reproducibility of rewards). A new
-    /// term reads what it needs from [`Period`] and is added here.
-    pub(crate) fn add_period_cost(&self, cost: &mut f64, p: &Period<'_>) {
-        let energy = p.state.friction_loss - p.friction_loss_before;
-        *cost +=
-            self.jerk * (p.jerk / JERK_SCALE).powi(2) * p.dt + self.energy * energy / ENERGY_SCALE;
-        if p.slipping {
-            *cost += self.time * p.dt;
-        }
-    }
-
-    /// The reward of an environment step from the summed cost of its periods and how the
-    /// step ended; a non-finite cost (a diverged plant) is charged as a failure.
-    pub(crate) fn step_reward(&self, cost: f64, end: StepEnd) -> f64 {
-        let mut cost = cost;
-        if end.success {
-            cost -= self.lock_bonus;
-        }
-        if end.failure.is_some() {
-            cost += self.failure_penalty;
-        }
-        let reward = if cost.is_finite() {
-            -cost
-        } else {
-            -self.failure_penalty
-        };
-        if end.timed_out_unlocked {
-            reward - self.timeout_penalty
-        } else {
-            reward
-        }
-    }
-}
-
-/// What the reward sees of one control period.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Period<'a> {
-    /// Control period [s].
-    pub dt: f64,
-    /// The plant at the end of the period.
-    pub state: &'a PlantState,
-    /// Friction energy at the start of the period [J].
-    pub friction_loss_before: f64,
-    /// Vehicle jerk of the period [m/s³].
-    pub jerk: f64,
-    /// Lock-up had not been reached before the period.
-    pub slipping: bool,
 }
 
 /// How an environment step ended, for its terminal reward terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct StepEnd {
-    /// A held, settled lock-up.
-    pub success: bool,
     /// A failure.
     pub failure: Option<Failure>,
-    /// Truncated at the time limit without any lock-up.
-    pub timed_out_unlocked: bool,
+    /// Truncated at the time limit without a held, settled lock-up.
+    pub unsuccessful_end: bool,
 }
 
 /// Limits whose violation ends an episode as a failure.
@@ -191,43 +118,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn period_cost_adds_its_terms() {
+    fn step_rewards_are_the_cost_increments() {
         let w = RewardWeights::default();
-        // 1 ms of slipping at 10 m/s³ dissipating 10 J.
-        let state = PlantState {
-            friction_loss: 15.0,
+        let end = |failure, unsuccessful_end| StepEnd {
+            failure,
+            unsuccessful_end,
+        };
+        // 0.1 s of slip: 0.2 of time cost.
+        let m = EngagementMetrics {
+            duration: 0.1,
             ..Default::default()
         };
-        let period = |jerk, slipping| Period {
-            dt: 1e-3,
-            state: &state,
-            friction_loss_before: 5.0,
-            jerk,
-            slipping,
-        };
-        let mut c = 0.0;
-        w.add_period_cost(&mut c, &period(10.0, true));
-        assert!((c - (0.11e-3 + 0.1 * 0.01 + 2e-3)).abs() < 1e-15);
-        let mut locked = 0.0;
-        w.add_period_cost(&mut locked, &period(0.0, false));
-        assert!((locked - 0.1 * 0.01).abs() < 1e-15);
-    }
-
-    #[test]
-    fn terminal_terms() {
-        let w = RewardWeights::default();
-        let end = |success, failure, timed_out_unlocked| StepEnd {
-            success,
-            failure,
-            timed_out_unlocked,
-        };
-        assert_eq!(w.step_reward(0.5, end(true, None, false)), 1.5);
-        assert_eq!(
-            w.step_reward(0.5, end(false, Some(Failure::Stall), false)),
-            -10.5
+        let (r, after) = w.step_reward(0.15, &m, end(None, false));
+        assert!(
+            (after - 0.2).abs() < 1e-15 && (r + 0.05).abs() < 1e-15,
+            "{r} {after}"
         );
-        assert_eq!(w.step_reward(f64::NAN, end(false, None, false)), -10.0);
-        assert_eq!(w.step_reward(0.5, end(false, None, true)), -10.5);
+        let (r, _) = w.step_reward(0.15, &m, end(Some(Failure::Stall), false));
+        assert!((r + 0.05 + 20.0).abs() < 1e-12, "{r}");
+        let (r, _) = w.step_reward(0.15, &m, end(None, true));
+        assert!((r + 0.05 + 20.0).abs() < 1e-12, "{r}");
+        // A non-finite cost keeps the running cost and charges the failure.
+        let bad = EngagementMetrics {
+            duration: f64::NAN,
+            ..Default::default()
+        };
+        let (r, after) = w.step_reward(0.15, &bad, end(Some(Failure::NonFinite), false));
+        assert_eq!((r, after), (-20.0, 0.15));
     }
 
     #[test]

@@ -5,10 +5,10 @@
 use super::action::ActionMap;
 use super::config::{ActionMode, AutoReset, EnvConfig};
 use super::outputs::{EpisodeSummary, StepRow};
-use super::reward::{Period, StepEnd};
+use super::reward::StepEnd;
 use super::sensors::{self, Sensors};
 use crate::controller::{ControlInput, Controller};
-use crate::metrics::{MetricsAccumulator, Sample};
+use crate::metrics::{CostWeights, MetricsAccumulator, Sample};
 use crate::plant::{PlantModel, PlantState};
 use crate::rng::EnvRng;
 use crate::spec::{self, ObservationSet, Signal};
@@ -25,6 +25,10 @@ pub(crate) struct SlotState {
     /// The delayed reading the observation and the baseline see.
     pub sensors: Sensors,
     pub episode_return: f64,
+    /// The running cost `J_k` of the episode at the end of the last step (the reward's
+    /// increments are its differences).
+    #[serde(default)]
+    pub running_cost: f64,
     pub length: u64,
     /// The episode has ended and the env awaits a reset.
     pub done: bool,
@@ -65,6 +69,7 @@ impl SlotState {
             history: VecDeque::new(),
             sensors: Sensors::default(),
             episode_return: 0.0,
+            running_cost: 0.0,
             length: 0,
             done: false,
             action: 0.0,
@@ -97,6 +102,7 @@ impl Slot {
         st.metrics.start(state.omega_e, accel_of(model, state));
         st.history.clear();
         st.episode_return = 0.0;
+        st.running_cost = 0.0;
         st.length = 0;
         st.done = false;
         st.last = StepRow::default();
@@ -117,9 +123,8 @@ impl Slot {
             return;
         }
         let map = ActionMap::new(c, &model.params().solenoid);
-        let dt = c.control_period;
         let st = &mut self.state;
-        let (mut cost, mut failure, mut success, mut finite) = (0.0, None, false, true);
+        let (mut failure, mut success, mut finite) = (None, false, true);
         // The action is held for `action_repeat` control periods; the baseline of the
         // residual mode, the metrics and the sensors still run every period.
         for _ in 0..c.action_repeat {
@@ -136,7 +141,6 @@ impl Slot {
                 }
                 None => f64::NAN,
             };
-            let energy_before = state.friction_loss;
             let current = map.current(st.action, base);
             if c.action_mode == ActionMode::Coordinated {
                 let pedal = ActionMap::pedal(st.engine_action);
@@ -146,7 +150,6 @@ impl Slot {
                 model.step(state, current);
             }
             finite = state.is_finite();
-            let locked_before = st.metrics.lock_time().is_some();
             let sample = Sample {
                 t: state.t,
                 slip: state.omega_e - state.omega_c2,
@@ -160,6 +163,7 @@ impl Slot {
                     .as_ref()
                     .and_then(|k| k.desired_clamp_load()),
                 above_limiter: state.omega_e > model.params().engine.limiter_cut_speed,
+                current,
             };
             let jerk = if finite {
                 st.metrics.push(&sample)
@@ -167,16 +171,6 @@ impl Slot {
                 0.0
             };
             st.last.jerk = jerk;
-            c.reward.add_period_cost(
-                &mut cost,
-                &Period {
-                    dt,
-                    state,
-                    friction_loss_before: energy_before,
-                    jerk,
-                    slipping: !locked_before,
-                },
-            );
             failure = c.limits.failure(state, finite);
             success = failure.is_none() && st.metrics.settled();
             if finite {
@@ -189,14 +183,16 @@ impl Slot {
         st.length += 1;
         let terminated = success || failure.is_some();
         let truncated = !terminated && state.t >= c.time_limit - 1e-9;
-        let reward = c.reward.step_reward(
-            cost,
+        let metrics = st.metrics.finish();
+        let (reward, running_cost) = c.reward.step_reward(
+            st.running_cost,
+            &metrics,
             StepEnd {
-                success,
                 failure,
-                timed_out_unlocked: truncated && st.metrics.lock_time().is_none(),
+                unsuccessful_end: truncated,
             },
         );
+        st.running_cost = running_cost;
         st.last.reward = reward;
         st.last.terminated = terminated;
         st.last.truncated = truncated;
@@ -210,7 +206,8 @@ impl Slot {
         st.last.summary = None;
         if terminated || truncated {
             st.last.summary = Some(EpisodeSummary {
-                metrics: st.metrics.finish(),
+                metrics,
+                cost: CostWeights::default().cost(&metrics, !success),
                 success,
                 failure,
                 episode_return: st.episode_return,

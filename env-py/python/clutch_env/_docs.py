@@ -17,19 +17,23 @@ from ._infos import FAILURES
 from ._options import DEFAULTS
 from ._spec import Spec
 
-#: The reward terms of ``env_core::env::reward`` by weight (the ``reward`` option's fields):
-#: the expression and when it applies. tests/python/test_docs.py checks that every weight of
-#: the core is here.
+#: The terms of the engagement cost ``J`` (``env_core::metrics``) by weight (the ``reward``
+#: option's fields): the expression and what it measures. tests/python/test_docs.py checks
+#: that every weight of the core is here.
 REWARD_TERMS = {
-    "time": ("time·T·[slipping]", "``[slipping]`` = 1 until lock-up"),
-    "jerk": ("jerk·T·(j / 10 m/s³)²", "``j`` the vehicle jerk"),
-    "energy": ("energy·ΔE / 1 kJ", "``ΔE`` the friction energy dissipated in the period"),
-    "lock_bonus": ("+lock_bonus", "on success (a held, settled lock-up)"),
-    "failure_penalty": ("−failure_penalty", "on a failure (also charged for a non-finite cost)"),
-    "timeout_penalty": ("−timeout_penalty", "when the time limit ends the episode before a held lock-up"),
+    "time": ("time·t_slip / 0.5 s", "``t_slip`` the slip time (the whole episode if it never locks)"),
+    "rms_jerk": ("rms_jerk·(j_rms / 10 m/s³ − 1)⁺", "RMS jerk above the 10 m/s³ comfort bound"),
+    "peak_jerk": ("peak_jerk·(j_peak / 10 m/s³ − 1)⁺", "peak jerk above the bound"),
+    "lurch": ("lurch·|lurch| / 1 m/s²", "the acceleration jump at lock-up"),
+    "shuffle": ("shuffle·shuffle / 2 %", "the wheel-speed oscillation after lock-up"),
+    "current_variation": ("current_variation·Σ|Δi_c| / 1 A", "the coil-current total variation"),
+    "clamp_load_travel": (
+        "clamp_load_travel·travel(n_c) / 10 kN",
+        "the non-monotone clamp-load travel ``Σ|Δn_c| − (max − min)``",
+    ),
+    "limiter": ("limiter·t_limiter / 0.1 s", "time above the rev limiter"),
+    "failure": ("failure·[failed]", "a stall, over-pressure, non-finite state or no settled lock-up"),
 }
-#: The terms charged every control period (the others, on the step that ends an episode).
-_PERIOD_TERMS = ("time", "jerk", "energy")
 
 #: What each option sets; the defaults come from the core. tests/python/test_docs.py checks
 #: that every option of ``default_options()`` is here.
@@ -97,15 +101,17 @@ def section(text: str, width: int = 92) -> str:
 
 
 def rewards(defaults: Mapping[str, Any] = DEFAULTS) -> str:
-    """The reward formula with the default weights."""
+    """The reward: the engagement cost spread over the episode, with the default weights."""
     weights = defaults["reward"]
-    cost = " + ".join(REWARD_TERMS[k][0] for k in _PERIOD_TERMS)
-    where = ", ".join(REWARD_TERMS[k][1] for k in _PERIOD_TERMS)
-    ends = ", ".join(f"``{REWARD_TERMS[k][0]}`` {REWARD_TERMS[k][1]}" for k in weights if k not in _PERIOD_TERMS)
+    cost = " + ".join(REWARD_TERMS[k][0] for k in weights)
+    where = "; ".join(f"``{k}``: {REWARD_TERMS[k][1]}" for k in weights)
     shown = ", ".join(f"``{k}={_value(v)}``" for k, v in weights.items())
     return (
-        f"Each control period ``T`` costs ``{cost}`` ({where}). A step's reward is minus the "
-        f"cost of its ``action_repeat`` periods, plus, on the step that ends the episode: {ends}."
+        f"The engagement cost of an episode is ``J = {cost}`` ({where}); every summary reports "
+        "it as ``info[\"cost\"]`` (and its terms as ``cost_<term>``) with the default weights. "
+        "Each step is rewarded with minus the increment of the running cost, the step that ends "
+        "a failed episode with minus the failure charge as well, so that with the default "
+        "weights the episode return is ``−J`` (to rounding)."
         f"\n\nThe weights are the ``reward`` option; defaults {shown}."
     )
 

@@ -20,6 +20,22 @@ from . import _native
 #: Names of the failure codes of ``summary["failure"]`` (code ``k`` is ``FAILURES[k]``).
 FAILURES = tuple(_native.FAILURE_NAMES)
 
+#: The engagement cost's terms (``env_core::metrics::EngagementCost``), as ``cost_<term>``
+#: summary entries beside ``cost`` (their sum); computed by the core, never here.
+COST_TERMS = tuple(
+    f"cost_{t}"
+    for t in (
+        "time",
+        "rms_jerk",
+        "peak_jerk",
+        "lurch",
+        "shuffle",
+        "current_variation",
+        "clamp_load_travel",
+        "limiter",
+        "failure",
+    )
+)
 #: Summary entries that exist only for some episodes (NaN natively): absent keys in infos.
 OPTIONAL = ("engagement_time", "shuffle", "lurch", "clamp_load_rms_error")
 _BOOL = ("success", "locked")
@@ -31,7 +47,11 @@ _FLOAT = (
     "min_engine_speed",
     "time_above_limiter",
     "duration",
-)
+    "current_variation",
+    "clamp_load_travel",
+    "clamp_load_reversals",
+    "cost",
+) + COST_TERMS
 #: Per-step entries (``base_current`` and ``clamp_load_ref`` in residual mode only).
 STEP_KEYS = ("jerk", "base_current", "clamp_load_ref")
 
@@ -72,7 +92,9 @@ def summary_arrays(rows: Mapping[int, Mapping[str, Any]], num_envs: int) -> dict
     for key in _FLOAT + OPTIONAL:
         out[key] = np.full(n, np.nan)
     for i, s in rows.items():
-        flat = {**s["metrics"], **s}
+        cost = s.get("cost") or {}
+        flat = {**s["metrics"], **s, "cost": cost.get("total")}
+        flat.update({f"cost_{k}": v for k, v in cost.items() if k != "total"})
         for key in _BOOL:
             out[key][i] = bool(flat[key])
         out["failure"][i] = FAILURES.index(s["failure"] or "none")

@@ -34,10 +34,11 @@ from typing import Any
 
 import numpy as np
 
+from ._infos import COST_TERMS
 from ._native import BASELINES
 
 METRICS = (
-    ("composite_cost", "composite cost J [-]"),
+    ("cost", "engagement cost J [-]"),
     ("engagement_time", "engagement time [s]"),
     ("dissipated_energy_kj", "dissipated energy [kJ]"),
     ("rms_jerk", "RMS jerk [m/s³]"),
@@ -45,16 +46,12 @@ METRICS = (
     ("shuffle", "shuffle [%]"),
     ("lurch", "lurch [m/s²]"),
     ("min_engine_speed", "min engine speed [rad/s]"),
+    ("time_above_limiter", "time above the limiter [s]"),
+    ("current_variation", "coil-current variation [A]"),
+    ("clamp_load_travel_kn", "non-monotone clamp-load travel [kN]"),
+    ("clamp_load_reversals", "clamp-load reversals"),
 )
-COST_SCALES = {"engagement_time": 0.5, "dissipated_energy_kj": 10.0, "rms_jerk": 30.0, "shuffle": 2.0}
 TRACE = ("t", "n_c", "x_c1", "omega_e", "omega_c2")
-
-
-def composite_cost(ep: dict[str, Any]) -> float:
-    """``J`` of one successful episode (NaN for a failed one)."""
-    if not ep["success"]:
-        return math.nan
-    return sum(ep[k] / s for k, s in COST_SCALES.items())
 
 
 def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
@@ -162,9 +159,15 @@ def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[di
                     "shuffle": d.get("shuffle", math.nan),
                     "lurch": d.get("lurch", math.nan),
                     "min_engine_speed": d["min_engine_speed"],
+                    "time_above_limiter": d["time_above_limiter"],
+                    "current_variation": d["current_variation"],
+                    "clamp_load_travel_kn": d["clamp_load_travel"] / 1e3,
+                    "clamp_load_reversals": d["clamp_load_reversals"],
+                    # The engagement cost of env-core (failures charged), never recomputed here.
+                    "cost": d["cost"],
+                    **{k: d[k] for k in COST_TERMS},
                     "episode_return": d["episode_return"],
                 }
-                ep["composite_cost"] = composite_cost(ep)
                 episodes[i] = ep
     venv.close()
     return [e for e in episodes if e is not None], {k: np.asarray(v) for k, v in trace.items()}
@@ -191,7 +194,7 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
     rows = []
     for set_name, per_policy in results.items():
         names = list(per_policy)
-        ranked = sorted(names, key=lambda n: (per_policy[n]["failures"], (per_policy[n]["composite_cost"] or (math.inf,))[0]))
+        ranked = sorted(names, key=lambda n: (per_policy[n]["cost"] or (math.inf,))[0])
         lines.append(f"### {set_name}\n")
         lines.append("| metric | " + " | ".join(names) + " |")
         lines.append("|---|" + "---|" * len(names))
@@ -202,7 +205,7 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
                 v = per_policy[n][key]
                 cells.append("–" if v is None else " / ".join(_fmt(x) for x in v) if per_policy[n]["episodes"] > 1 else _fmt(v[0]))
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
-        lines.append(f"\nRanking (failures, then mean J): {' < '.join(ranked)}\n")
+        lines.append(f"\nRanking (mean J, failures charged): {' < '.join(ranked)}\n")
         for n in names:
             s = per_policy[n]
             rows.append({"set": set_name, "policy": n, "metric": "success_rate", "mean": s["success_rate"], "median": "", "p95": ""})
