@@ -1,7 +1,11 @@
-# PPO hyperparameters for ClutchEngagement-v0, in the style of rl-baselines3-zoo: one entry
-# per action mode; `env_options` are the environment's options (clutch_env.default_options()).
-# Tuned on this machine within the 30-minute budget (README, "Results").
-residual:
+# PPO hyperparameters in the format of rl-baselines3-zoo: one entry per Gymnasium id (the
+# registered tasks, clutch_env.TASKS), read as they are by
+#   python -m rl_zoo3.train --algo ppo --env ClutchEngagement-v1 --gym-packages clutch_env \
+#       --conf-file clutch_env.hyperparams.ppo
+# (or --conf-file <this file>). `policy_kwargs` is a string, as the zoo wants it.
+# Tuned on ClutchEngagement(-Direct)-v1 on this machine within the 30-minute budget (README,
+# "Results"); the vehicle tasks reuse the residual entry (not tuned for them).
+ClutchEngagement-v1: &residual
   n_envs: 16
   n_timesteps: 1500000
   policy: MlpPolicy
@@ -15,24 +19,24 @@ residual:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
+ClutchEngagementDirect-v1: &direct
+  <<: *residual
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+ClutchUpshift-v0: *residual
+ClutchDownshift-v0: *residual
+ClutchLaunch-v0: *residual
+
+# The entries of `python -m clutch_env train --mode {residual,direct}`: the same
+# hyperparameters on the native batch, with the options of the ids above (clutch_env.TASKS;
+# tests/python/test_zoo.py checks that they agree).
+residual:
+  <<: *residual
   env_options:
     action_mode: residual
     action_repeat: 5
     randomization: nominal
 direct:
-  n_envs: 16
-  n_timesteps: 1500000
-  policy: MlpPolicy
-  normalize: true
-  learning_rate: 3.0e-4
-  n_steps: 128
-  batch_size: 512
-  n_epochs: 5
-  gamma: 0.995
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  <<: *direct
   env_options:
     action_mode: direct
     action_repeat: 5

@@ -1,5 +1,7 @@
-# SAC hyperparameters for ClutchEngagement-v0 (rl-baselines3-zoo style; see ppo.yml).
-residual:
+# SAC hyperparameters in the format of rl-baselines3-zoo (see ppo.yml):
+#   python -m rl_zoo3.train --algo sac --env ClutchEngagement-v1 --gym-packages clutch_env \
+#       --conf-file clutch_env.hyperparams.sac
+ClutchEngagement-v1: &residual
   n_envs: 4
   n_timesteps: 200000
   policy: MlpPolicy
@@ -13,24 +15,22 @@ residual:
   gamma: 0.995
   tau: 0.01
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
+ClutchEngagementDirect-v1: &direct
+  <<: *residual
+  policy_kwargs: "dict(net_arch=[64, 64])"
+ClutchUpshift-v0: *residual
+ClutchDownshift-v0: *residual
+ClutchLaunch-v0: *residual
+
+# The entries of `python -m clutch_env train --mode {residual,direct}` (see ppo.yml).
+residual:
+  <<: *residual
   env_options:
     action_mode: residual
     action_repeat: 5
     randomization: nominal
 direct:
-  n_envs: 4
-  n_timesteps: 200000
-  policy: MlpPolicy
-  normalize: true
-  learning_rate: 3.0e-4
-  buffer_size: 200000
-  batch_size: 256
-  learning_starts: 2000
-  train_freq: 4
-  gradient_steps: 1
-  gamma: 0.995
-  tau: 0.01
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  <<: *direct
   env_options:
     action_mode: direct
     action_repeat: 5
