@@ -38,6 +38,7 @@ demo: build install
 lint:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps --quiet
 
 # Release profile: the tests share their build with the demo and the Python extension.
 rust-test:
@@ -59,6 +60,7 @@ bench:
 
 # The documentation site (MkDocs Material) in site/: the README as its home page (docs/index.md includes it), the model
 # reference and tutorials of docs/, the Python API (mkdocstrings); --strict: no warnings.
+# tests/requirements.txt brings MkDocs (the venv): no install step of its own. `make test` builds
+# the site too (tests/python/test_docs_site.py) and checks rustdoc (`lint`).
 docs: install
-	$(VPY) -m pip install --quiet mkdocs-material "mkdocstrings[python]" jupytext
 	$(VPY) -m mkdocs build --strict --quiet

@@ -7,7 +7,14 @@ strict: true
 theme:
   name: material
   features: [navigation.sections, content.code.copy]
-# No nav: every page of docs/ is listed (docs/MODEL.md when present), index.md first.
+# The reading order of a new user; a page of docs/ left out here is still built (MkDocs notes it).
+nav:
+  - Home: index.md
+  - Tutorial: tutorial.md
+  - Ecosystem (RL Zoo, Minari, workers): ecosystem.md
+  - Model reference: MODEL.md
+  - Fit your clutch: fit_your_clutch.md
+  - Python API: api.md
 plugins:
   - search
   - mkdocstrings:

@@ -3,6 +3,8 @@ engagements that ``minari.load_dataset`` loads, and what it holds is what the en
 (replayed from each episode's seed and stored actions)."""
 
 import os
+import re
+import shlex
 import subprocess
 import sys
 
@@ -16,6 +18,8 @@ minari = pytest.importorskip("minari")
 pytest.importorskip("h5py")
 
 DIRECT = "ClutchEngagementDirect-v1"
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PAGE = open(os.path.join(ROOT, "docs", "ecosystem.md")).read()
 
 
 def _load(root, dataset_id, monkeypatch):
@@ -79,6 +83,27 @@ def test_default_task_baseline_is_the_zero_residual_and_noise_varies_it(tmp_path
     assert episode.actions.std() > 0.1 and np.abs(episode.actions).max() <= 1
     _replay(noisy, episode, meta)
     assert _load(tmp_path, "clutch/engagement/noisy-v0", monkeypatch).total_steps == len(episode)
+
+
+def test_the_pages_commands_and_snippet(tmp_path):
+    """docs/ecosystem.md's dataset commands (2 episodes instead of 100) and Python snippet."""
+    lines = [line for b in re.findall(r"^```sh\n(.*?)^```", PAGE, re.S | re.M) for line in b.splitlines()]
+    write = next(shlex.split(line) for line in lines if line.startswith("python -m clutch_env dataset"))
+    write[write.index("--episodes") + 1] = "2"
+    load = next(line for line in lines if line.startswith("MINARI_DATASETS_PATH="))
+    root, code = shlex.split(load)[0].split("=", 1)[1], shlex.split(load)[-1]
+    run = dict(cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, *write[1:]], **run)
+    assert out.returncode == 0, out.stderr
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, MINARI_DATASETS_PATH=str(tmp_path / root)), **run)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "2"
+    (snippet,) = re.findall(r"^```python\n(.*?)^```", PAGE, re.S | re.M)
+    (tmp_path / "snippet.py").write_text(snippet)
+    out = subprocess.run([sys.executable, "snippet.py"], **run)
+    assert out.returncode == 0, out.stderr
+    length, success = out.stdout.split()[:2]
+    assert int(length) > 0 and success == "True"
 
 
 def test_bad_arguments_name_the_field(tmp_path):

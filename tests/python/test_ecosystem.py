@@ -176,6 +176,31 @@ def test_make_vec_env_by_id_in_forkserver_workers():
         venv.close()
 
 
+def test_task_ids_register_where_they_are_unpickled():
+    # A fresh interpreter that never imported clutch_env: unpickling the id registers the tasks.
+    assert isinstance(clutch_env.ENV_ID, clutch_env.TaskId) and clutch_env.ENV_ID == "ClutchEngagement-v1"
+    assert all(isinstance(t, clutch_env.TaskId) for t in clutch_env.TASKS)
+    code = ("import pickle, sys, gymnasium as gym; env_id = pickle.loads(sys.stdin.buffer.read()); "
+            "print(type(env_id).__name__, gym.spec(env_id).entry_point)")
+    out = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(clutch_env.ENV_ID),
+                         capture_output=True, timeout=120)
+    assert out.returncode == 0, out.stderr.decode()
+    assert out.stdout.decode().split() == ["TaskId", "clutch_env.env:ClutchEnv"]
+
+
+def test_make_vec_env_by_task_id_in_spawned_workers():
+    # A parent that is not a script importing clutch_env (pytest here, a notebook for a user):
+    # spawned workers learn the id from clutch_env.ENV_ID itself.
+    venv = make_vec_env(clutch_env.ENV_ID, n_envs=2, vec_env_cls=SubprocVecEnv,
+                        vec_env_kwargs={"start_method": "spawn"})
+    try:
+        venv.reset()
+        obs = venv.step(np.zeros((2, 1), np.float32))[0]
+        assert obs.shape == (2, 6) and np.isfinite(obs).all()
+    finally:
+        venv.close()
+
+
 @pytest.mark.parametrize("start_method", ["forkserver", "spawn"])
 def test_make_vec_env_by_id_from_a_script(tmp_path, start_method):
     script = tmp_path / "train.py"

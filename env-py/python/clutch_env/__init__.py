@@ -46,6 +46,7 @@ __all__ = [
     "ENV_ID",
     "PAPER_ENV_ID",
     "TASKS",
+    "TaskId",
     "InternalError",
     "InvalidInputError",
     "InvalidParamsError",
@@ -58,11 +59,41 @@ __all__ = [
     "task_randomization",
 ]
 
+class TaskId(str):
+    """A registered id (a ``str``) that registers the ids where it is unpickled: a worker
+    process started with ``spawn`` (``SubprocVecEnv(start_method="spawn")``, the only method
+    on Windows and macOS) from a notebook or another non-script parent imports no
+    ``clutch_env`` of its own, so ``make_vec_env("ClutchEngagement-v1", ...)`` raises
+    ``NameNotFound`` in the worker; ``make_vec_env(clutch_env.ENV_ID, ...)`` sends this id,
+    whose unpickling imports the package first. (The plain string works in forkserver
+    workers, preloaded below, and in spawned workers of a script that imports
+    ``clutch_env``; ``"clutch_env:ClutchEngagement-v1"`` works everywhere.)"""
+
+    __slots__ = ()
+
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        return (_task_id, (str(self),))
+
+
+def _task_id(name: str) -> TaskId:
+    """Unpickles a :class:`TaskId` (this module is imported, so the ids are registered)."""
+    return TaskId(name)
+
+
+def _yaml_as_str() -> None:
+    """Lets ``yaml.safe_dump`` write a :class:`TaskId` as the plain string it is."""
+    try:
+        import yaml
+    except ImportError:  # PyYAML comes with the [train] extra only
+        return
+    yaml.SafeDumper.add_representer(TaskId, lambda dumper, value: dumper.represent_str(str(value)))
+
+
 #: The default task: what a first ``PPO("MlpPolicy", make_vec_env(ENV_ID))`` learns on.
-ENV_ID = "ClutchEngagement-v1"
+ENV_ID = TaskId("ClutchEngagement-v1")
 #: The paper-faithful task: the core's defaults (1 ms steps, direct current command, the
 #: nominal plant only).
-PAPER_ENV_ID = "ClutchEngagementPaper-v0"
+PAPER_ENV_ID = TaskId("ClutchEngagementPaper-v0")
 
 #: The registered tasks: Gymnasium id -> the options it sets over ``default_options()``.
 #:
@@ -92,6 +123,7 @@ TASKS: dict[str, dict[str, Any]] = {
     "ClutchDownshift-v0": {"task": "downshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
     "ClutchLaunch-v0": {"task": "launch", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
 }
+TASKS = {TaskId(env_id): options for env_id, options in TASKS.items()}
 
 
 def default_options() -> dict[str, Any]:
@@ -142,3 +174,4 @@ def _preload_in_forkserver() -> None:
 
 _register()
 _preload_in_forkserver()
+_yaml_as_str()
