@@ -27,3 +27,20 @@ def test_site_builds_without_warnings(tmp_path):
     home = (tmp_path / "index.html").read_text()
     for page in ("tutorial/", "ecosystem/", "MODEL/", "api/"):
         assert f'href="{page}"' in home, page  # in the navigation
+
+
+def test_make_test_checks_rustdoc_and_builds_the_site():
+    import shutil
+
+    if shutil.which("make") is None:
+        import pytest
+
+        pytest.skip("no make")
+    lines = subprocess.run(["make", "-n", "--no-print-directory", "test"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.splitlines()
+    assert any('RUSTDOCFLAGS="-D warnings"' in line and "cargo doc --workspace --no-deps" in line for line in lines)
+    assert any("pytest" in line and "tests/python" in line for line in lines)  # with this file's site build
+    assert not any("pip install" in line and "mkdocs" in line for line in lines)  # in tests/requirements.txt
+    requirements = open(os.path.join(ROOT, "tests", "requirements.txt")).read()
+    for package in ("mkdocs-material", "mkdocstrings[python]", "jupytext", "nbclient", "ipykernel"):
+        assert package in requirements, package
