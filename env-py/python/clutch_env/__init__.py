@@ -59,6 +59,7 @@ __all__ = [
     "task_randomization",
 ]
 
+
 class TaskId(str):
     """A registered id (a ``str``) that registers the ids where it is unpickled: a worker
     process started with ``spawn`` (``SubprocVecEnv(start_method="spawn")``, the only method
