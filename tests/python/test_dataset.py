@@ -113,8 +113,10 @@ def test_bad_arguments_name_the_field(tmp_path):
         collect(episodes=0, out=str(tmp_path))
     with pytest.raises(ValueError, match="noise `-1"):
         collect(noise=-1.0, out=str(tmp_path))
-    with pytest.raises(clutch_env.InvalidInputError, match="action_mode"):  # a baseline on a residual env of another
-        collect("ramp", 1, out=str(tmp_path))
+    with pytest.raises(clutch_env.InvalidInputError, match=r"^policy: `ramp`.*action_mode=\"residual\".*ClutchEngagementDirect-v1"):
+        collect("ramp", 1, out=str(tmp_path))  # a baseline on a residual env of another controller
+    with pytest.raises(ValueError, match="policy `greedy`: expected one of backstepping, ramp, pi, random"):
+        collect("greedy", 1, out=str(tmp_path))
     collect("random", 1, out=str(tmp_path), env_id=DIRECT)
     with pytest.raises(ValueError, match="already exists"):
         collect("random", 1, out=str(tmp_path), env_id=DIRECT)

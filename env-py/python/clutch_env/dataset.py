@@ -49,8 +49,15 @@ def _actor(env: Any, policy: str, noise: float, rng: np.random.Generator) -> Cal
     if config["action_mode"] == "residual" and config["residual_controller"] == policy:
         # The residual mode's zero action is this controller's current (``info["base_current"]``).
         base: Callable[[np.ndarray, bool], np.ndarray] = lambda obs, start: np.zeros(space.shape, space.dtype)  # noqa: E731
+    elif config["action_mode"] == "residual":
+        from . import _options
+
+        raise _options.invalid_input("policy", (
+            f"`{policy}` acts on the direct current command, and {env.spec.id if env.spec else 'this env'} has "
+            f"action_mode=\"residual\" (its action 0 is the {config['residual_controller']} controller): "
+            "pass --env-id ClutchEngagementDirect-v1 (or env_id=...), or the residual's own controller"))
     else:
-        controller = BASELINES[policy](env)  # raises for a residual env of another controller
+        controller = BASELINES[policy](env)
 
         def base(obs: np.ndarray, start: bool) -> np.ndarray:
             return controller.predict(obs, episode_start=[start])[0]
