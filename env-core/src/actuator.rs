@@ -48,7 +48,7 @@ impl Actuator {
     pub fn new(p: &ActuatorParams, fluid: &FluidParams) -> Self {
         Self {
             p: p.clone(),
-            bulk_modulus: fluid.chamber_bulk_modulus,
+            bulk_modulus: fluid.chamber_bulk(),
             belleville: TablePair::new(&p.belleville_engage, &p.belleville_disengage),
             inv_mass: 1.0 / p.bearing_mass,
         }

@@ -70,11 +70,7 @@ pub struct LineModel {
 impl LineModel {
     /// Builds the model from fluid and geometry.
     pub fn new(fluid: &FluidParams, line: &LineParams) -> Self {
-        let (rho, nu, beta) = (
-            fluid.density,
-            fluid.kinematic_viscosity,
-            fluid.line_bulk_modulus,
-        );
+        let (rho, nu, beta) = (fluid.density, fluid.viscosity(), fluid.line_bulk());
         let (l, r0) = (line.length, line.inner_radius);
         let area = std::f64::consts::PI * r0 * r0;
         let c = (beta / rho).sqrt();

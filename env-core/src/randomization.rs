@@ -6,7 +6,7 @@
 //!
 //! | field | range | what it changes |
 //! |---|---|---|
-//! | `oil_temperature` \[°C\] | 20 … 90 | `ν = ν_ref·exp(−0.025·(T − 40))` (VG-class oil: ν falls ≈ 4.5× from 40 to 100 °C) and both bulk moduli `β = β_ref·(1 − 0.004·(T − 40))`; the base parameters are taken at 40 °C |
+//! | `oil_temperature` \[°C\] | −20 … 100 | `fluid.temperature`: the viscosity by the Walther law through the base's 40 and 100 °C points (VG 10: 197 cSt at −20 °C, 20× the 40 °C value; 2.7 cSt at 100 °C) and both bulk moduli `β = β_40·exp(−k_β·(T − 40))` ([`crate::params::FluidParams`]) |
 //! | `friction_scale` \[-\] | 0.85 … 1.15 | multiplier on `μ` (lining wear, temperature) |
 //! | `clamp_spring_scale` \[-\] | 0.92 … 1.08 | multiplier on the cushion spring `f_cu` |
 //! | `engine_torque` \[N m\] | 50 … 150 | `T_e` |
@@ -38,14 +38,13 @@ use crate::rng::EnvRng;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Reference temperature of the base parameters \[°C\].
-pub const REFERENCE_TEMPERATURE: f64 = 40.0;
+pub use crate::params::REFERENCE_TEMPERATURE;
 
 /// Ranges to randomise over; `None` keeps the base value.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Randomization {
-    /// Oil temperature [°C]: viscosity and bulk moduli.
+    /// Oil temperature \[°C\] (`fluid.temperature`): viscosity and bulk moduli.
     pub oil_temperature: Option<[f64; 2]>,
     /// Multiplier on the friction coefficient \[-\].
     pub friction_scale: Option<[f64; 2]>,
@@ -76,7 +75,7 @@ impl Randomization {
     /// The documented nominal ranges (module docs).
     pub fn nominal() -> Self {
         Self {
-            oil_temperature: Some([20.0, 90.0]),
+            oil_temperature: Some([-20.0, 100.0]),
             friction_scale: Some([0.85, 1.15]),
             clamp_spring_scale: Some([0.92, 1.08]),
             engine_torque: Some([50.0, 150.0]),
@@ -91,7 +90,7 @@ impl Randomization {
     /// The documented ranges of a task (module docs); `engagement` gives [`Randomization::nominal`].
     pub fn for_task(task: Task) -> Self {
         let common = Self {
-            oil_temperature: Some([20.0, 90.0]),
+            oil_temperature: Some([-20.0, 100.0]),
             friction_scale: Some([0.85, 1.15]),
             clamp_spring_scale: Some([0.92, 1.08]),
             vehicle_mass: Some([1100.0, 1700.0]),
@@ -276,11 +275,7 @@ impl Randomization {
     ) -> Params {
         let mut p = base.clone();
         if let Some(temp) = value(self.oil_temperature) {
-            let dt = temp - REFERENCE_TEMPERATURE;
-            p.fluid.kinematic_viscosity *= (-0.025 * dt).exp();
-            let beta = 1.0 - 0.004 * dt;
-            p.fluid.line_bulk_modulus *= beta;
-            p.fluid.chamber_bulk_modulus *= beta;
+            p.fluid.temperature = temp;
         }
         if let Some(s) = value(self.friction_scale) {
             p.friction.scale *= s;
