@@ -173,6 +173,24 @@ impl Backstepping {
             };
         }
         let [n, dn, ddn, _] = self.ramp.eval(t);
+        self.reference_for_load([n, dn, ddn], x)
+    }
+
+    /// End of the approach to the kiss point \[s\].
+    pub fn approach_end(&self) -> f64 {
+        self.approach.end()
+    }
+
+    /// The full clamp load of the controller's plate model \[N\].
+    pub fn full_clamp_load(&self) -> f64 {
+        self.ramp.to
+    }
+
+    /// Position references for the clamp-load reference `n_cd, ṅ_cd, n̈_cd` with the bearing
+    /// at `x` \[m\]: `n_cd → x_c2d` \[19\] → `f_bd` → `x_c1d` \[20\], derivatives by the chain
+    /// rule (for other controllers that set the clamp load, e.g. [`crate::slip_control`]).
+    pub fn reference_for_load(&self, load: [f64; 3], x: f64) -> Reference {
+        let [n, dn, ddn] = load;
         let (f, df_dn) = self.model.bearing_force_for_load(n);
         let xd = self.model.invert_belleville(f, x).unwrap_or(0.0);
         let [_, b1, b2] = self.model.belleville.eval(xd);
@@ -189,33 +207,23 @@ impl Backstepping {
             clamp_load: Some(n),
         }
     }
-}
 
-impl Controller for Backstepping {
-    fn reset(&mut self, sensors: &Sensors) {
-        self.observer.reset(sensors.x_c1);
-        self.approach = Transition {
-            start: 0.0,
-            duration: self.cfg.approach_time,
-            from: sensors.x_c1,
-            to: self.kiss_position(),
-            shape: self.cfg.shape,
-        };
-        self.last_ref = None;
+    /// Holds the clamp load: the minimum current (the valve dumps), updating the observer.
+    pub fn hold(&mut self, input: &ControlInput<'_>) -> f64 {
+        self.observer.update(input.sensors.x_c1);
+        self.last_ref = Some(self.ramp.to);
+        self.model.params.solenoid.current_min
     }
 
-    fn current(&mut self, input: &ControlInput<'_>) -> f64 {
+    /// The current that tracks the references `r` through the position, velocity and
+    /// pressure loops and the hydraulic inverses (module docs); updates the observer.
+    pub fn track(&mut self, input: &ControlInput<'_>, r: &Reference) -> f64 {
         let s = input.sensors;
         let v_est = self.observer.update(s.x_c1);
         let p = &self.model.params;
         let i_min = p.solenoid.current_min;
-        if s.t >= self.ramp.end() {
-            self.last_ref = Some(self.ramp.to);
-            return i_min;
-        }
         let v = input.state.map_or(v_est, |st| st.v_c1);
         let x = s.x_c1;
-        let r = self.reference(s.t, x);
         self.last_ref = r.clamp_load;
         let [xd, dxd, ddxd, dddxd] = r.position;
         let a = &p.actuator;
@@ -248,6 +256,29 @@ impl Controller for Backstepping {
         self.model
             .current_for_spool(x_vd, p_1d)
             .clamp(i_min, p.solenoid.current_max)
+    }
+}
+
+impl Controller for Backstepping {
+    fn reset(&mut self, sensors: &Sensors) {
+        self.observer.reset(sensors.x_c1);
+        self.approach = Transition {
+            start: 0.0,
+            duration: self.cfg.approach_time,
+            from: sensors.x_c1,
+            to: self.kiss_position(),
+            shape: self.cfg.shape,
+        };
+        self.last_ref = None;
+    }
+
+    fn current(&mut self, input: &ControlInput<'_>) -> f64 {
+        let s = input.sensors;
+        if s.t >= self.ramp.end() {
+            return self.hold(input);
+        }
+        let r = self.reference(s.t, s.x_c1);
+        self.track(input, &r)
     }
 
     fn desired_clamp_load(&self) -> Option<f64> {
@@ -286,13 +317,56 @@ impl ControllerFactory for BacksteppingFactory {
 }
 
 /// Builds [`Backstepping`] controllers with the settings of the nominal plant's task
-/// ([`BacksteppingConfig::for_task`]); the baseline named `backstepping`.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct TaskBacksteppingFactory;
+/// ([`BacksteppingConfig::for_task`]) overlaid by `settings` (a JSON object of any subset of
+/// the fields, or `null`); the baseline named `backstepping`.
+#[derive(Debug, Clone, Default)]
+pub struct TaskBacksteppingFactory {
+    /// The settings laid over the task's (validated by [`TaskBacksteppingFactory::new`]).
+    settings: serde_json::Value,
+    /// The name of the settings in errors.
+    field: String,
+}
+
+impl TaskBacksteppingFactory {
+    /// A factory with `settings` over each task's defaults; errors are named `{field}.…`.
+    pub fn new(settings: &serde_json::Value, field: &str) -> Result<Self> {
+        crate::settings::overlay(&BacksteppingConfig::default(), settings, field)?;
+        Ok(Self {
+            settings: settings.clone(),
+            field: field.into(),
+        })
+    }
+
+    /// The settings this factory uses for `task`.
+    pub fn config(&self, task: Task) -> Result<BacksteppingConfig> {
+        crate::settings::overlay(
+            &BacksteppingConfig::for_task(task),
+            &self.settings,
+            &self.field,
+        )
+    }
+}
 
 impl ControllerFactory for TaskBacksteppingFactory {
     fn build(&self, nominal: &Params, control_period: f64) -> Result<Box<dyn Controller>> {
-        let cfg = BacksteppingConfig::for_task(nominal.scenario.task);
+        let cfg = self.config(nominal.scenario.task)?;
         Ok(Box::new(Backstepping::new(nominal, control_period, cfg)))
+    }
+}
+
+impl crate::settings::Settings for BacksteppingConfig {
+    fn check(&self, v: &mut env_core::error::Validator) {
+        v.non_negative("approach_time", self.approach_time);
+        for (name, x) in [
+            ("ramp_time", self.ramp_time),
+            ("k_x", self.k_x),
+            ("k_v", self.k_v),
+            ("k_p", self.k_p),
+            ("observer_bandwidth", self.observer_bandwidth),
+            ("dead_zone_blend", self.dead_zone_blend),
+            ("hysteresis_speed", self.hysteresis_speed),
+        ] {
+            v.positive(name, x);
+        }
     }
 }

@@ -13,19 +13,47 @@ pub mod estimator;
 pub mod evaluation;
 pub mod pi;
 pub mod ramp;
+pub mod settings;
+pub mod slip_control;
 pub mod trajectory;
 
 use env_core::{ControllerFactory, EnvConfig, Error, Result, VecEnv};
 
 /// Names of the baselines.
-pub const BASELINES: &[&str] = &["backstepping", "ramp", "pi"];
+pub const BASELINES: &[&str] = &["backstepping", "ramp", "pi", "slip_control"];
 
 /// The factory of a baseline by name, with default settings.
 pub fn factory(name: &str) -> Result<Box<dyn ControllerFactory>> {
+    factory_with(name, &serde_json::Value::Null, "settings")
+}
+
+/// The factory of baseline `name` with `settings` (a JSON object of any subset of the fields
+/// of its settings struct — [`backstepping::BacksteppingConfig`], [`ramp::RampConfig`],
+/// [`pi::PiConfig`], [`slip_control::SlipControlConfig`] — or `null` for the defaults),
+/// validated here; a bad setting is an error named `{field}.{setting}`.
+pub fn factory_with(
+    name: &str,
+    settings: &serde_json::Value,
+    field: &str,
+) -> Result<Box<dyn ControllerFactory>> {
+    use settings::overlay;
     match name {
-        "backstepping" => Ok(Box::new(backstepping::TaskBacksteppingFactory)),
-        "ramp" => Ok(Box::new(ramp::RampFactory::default())),
-        "pi" => Ok(Box::new(pi::PiFactory::default())),
+        "backstepping" => Ok(Box::new(backstepping::TaskBacksteppingFactory::new(
+            settings, field,
+        )?)),
+        "ramp" => Ok(Box::new(ramp::RampFactory(overlay(
+            &ramp::RampConfig::default(),
+            settings,
+            field,
+        )?))),
+        "pi" => Ok(Box::new(pi::PiFactory(overlay(
+            &pi::PiConfig::default(),
+            settings,
+            field,
+        )?))),
+        "slip_control" => Ok(Box::new(slip_control::SlipControlFactory::new(
+            settings, field,
+        )?)),
         other => Err(Error::input(
             "controller",
             format!(
@@ -48,7 +76,13 @@ pub fn make_env_at(
     seed: u64,
     stream_offset: u64,
 ) -> Result<VecEnv> {
-    let f = factory(&config.residual_controller)
-        .map_err(|e| Error::input("residual_controller", e.to_string()))?;
+    if let Err(e) = factory(&config.residual_controller) {
+        return Err(Error::input("residual_controller", e.to_string()));
+    }
+    let f = factory_with(
+        &config.residual_controller,
+        &config.residual_settings,
+        "residual_settings",
+    )?;
     VecEnv::new_at(config, num_envs, seed, stream_offset, Some(f.as_ref()))
 }

@@ -149,3 +149,13 @@ impl ControllerFactory for PiFactory {
         Ok(Box::new(Pi::new(nominal, control_period, self.0)))
     }
 }
+
+impl crate::settings::Settings for PiConfig {
+    fn check(&self, v: &mut env_core::error::Validator) {
+        v.non_negative("approach_time", self.approach_time);
+        v.positive("ramp_time", self.ramp_time);
+        v.non_negative("k_p", self.k_p);
+        v.non_negative("k_i", self.k_i);
+        v.positive("blend", self.blend);
+    }
+}

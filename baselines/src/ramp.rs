@@ -78,3 +78,12 @@ impl ControllerFactory for RampFactory {
         Ok(Box::new(Ramp::new(nominal, self.0)))
     }
 }
+
+impl crate::settings::Settings for RampConfig {
+    fn check(&self, v: &mut env_core::error::Validator) {
+        v.positive("duration", self.duration);
+        if let Some(i) = self.start_current {
+            v.finite("start_current", i);
+        }
+    }
+}

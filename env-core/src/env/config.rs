@@ -82,6 +82,10 @@ pub struct EnvConfig {
     pub residual_scale: f64,
     /// Baseline controller of the residual mode. Default `backstepping`.
     pub residual_controller: String,
+    /// Settings of the residual baseline: a JSON object of any subset of the fields of its
+    /// settings struct (the `baselines` crate validates it into that struct, naming a bad
+    /// field `residual_settings.<name>`), or `null` for its defaults. Default `null`.
+    pub residual_settings: serde_json::Value,
     /// Reward weights.
     pub reward: RewardWeights,
     /// Lock-up detection.
@@ -113,6 +117,7 @@ impl Default for EnvConfig {
             action_mode: ActionMode::Direct,
             residual_scale: 0.375,
             residual_controller: "backstepping".into(),
+            residual_settings: serde_json::Value::Null,
             reward: RewardWeights::default(),
             lock: LockCriteria::default(),
             limits: FailureLimits::default(),
@@ -196,6 +201,13 @@ impl EnvConfig {
         }
         v.scope("sensors", |v| self.sensors.check(v));
         v.non_negative("residual_scale", self.residual_scale);
+        if !(self.residual_settings.is_null() || self.residual_settings.is_object()) {
+            v.fail(
+                "residual_settings",
+                &self.residual_settings,
+                "must be an object of the baseline's settings, or null",
+            );
+        }
         if self.action_mode == ActionMode::Coordinated
             && self.params.engine.model != crate::params::EngineModel::Map
         {
