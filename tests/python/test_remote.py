@@ -253,6 +253,26 @@ def test_remote_equals_local_vector_env(servers, mode, action_mode):
     assert session_count(s.endpoint, "ref") == 0
 
 
+def test_coordinated_action_sharded_equals_local(servers):
+    """Two action entries per env (clutch current, engine torque request) over two shards."""
+    a, b = servers("coord-a"), servers("coord-b")
+    opts = dict(OPTIONS, task="upshift", action_mode="coordinated")
+    r = remote.RemoteVectorEnv([a.endpoint, b.endpoint], 5, **opts)
+    l = clutch_env.ClutchVectorEnv(5, **opts)
+    assert r.single_action_space == l.single_action_space and r.single_action_space.shape == (2,)
+    same(r.reset(seed=3), l.reset(seed=3), "reset")
+    ended = 0
+    for k in range(90):
+        act = actions(k, 10).reshape(5, 2)
+        rs, ls = r.step(act), l.step(act)
+        same(list(rs), list(ls), f"step {k}")
+        ended += int(np.sum(rs[2] | rs[3]))
+    assert ended > 0
+    with pytest.raises(clutch_env.InvalidInputError, match="actions"):
+        r.step(np.zeros(5, np.float32))
+    r.close()
+
+
 def test_seed_list_with_none_equals_local(servers):
     """One reset rule for both: ``None`` in a seed list keeps a seeded env's stream and draws
     from the env's generator before the first seeding."""

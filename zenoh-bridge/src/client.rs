@@ -350,6 +350,11 @@ impl Client {
             .as_u64()
             .ok_or_else(|| ClientError::Protocol("spec without obs_dim".into()))?
             as usize;
+        let action_dim = spec["action"]["shape"][0]
+            .as_u64()
+            .filter(|&m| m >= 1)
+            .ok_or_else(|| ClientError::Protocol("spec without an action shape".into()))?
+            as usize;
         Ok(RemoteEnv {
             client: self.clone(),
             server: server.into(),
@@ -359,6 +364,7 @@ impl Client {
             spec,
             num_envs,
             obs_dim,
+            action_dim,
             next_id: 1,
             unanswered: None,
             stream_offset,
@@ -466,6 +472,8 @@ pub struct RemoteEnv {
     spec: serde_json::Value,
     num_envs: usize,
     obs_dim: usize,
+    /// Action entries per env (the spec's action shape: 2 in `coordinated` mode).
+    action_dim: usize,
     /// The id of the next new request.
     next_id: u64,
     /// The last request that got no reply (timed out): its type, id and bytes. Only a
@@ -510,6 +518,11 @@ impl RemoteEnv {
     /// Observation dimension.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+
+    /// Action entries per env (1, or 2 in `coordinated` mode).
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
     }
 
     /// The spec sent when the session opened.
@@ -698,7 +711,8 @@ impl RemoteEnv {
         Ok(obs)
     }
 
-    /// Steps every env with its action.
+    /// Steps every env with its action: `num_envs × action_dim` entries, row-major (env by
+    /// env).
     pub fn step(&mut self, actions: &[f32]) -> Result<StepReply> {
         let pending = self.begin_step(actions)?;
         self.finish_step(pending)
@@ -706,7 +720,11 @@ impl RemoteEnv {
 
     /// Sends a step without waiting for its reply ([`RemoteEnv::finish_step`]).
     pub fn begin_step(&mut self, actions: &[f32]) -> Result<InFlight> {
-        self.begin(MsgType::Step, |id| protocol::encode_step(id, actions))
+        check_actions(actions, self.num_envs, self.action_dim)?;
+        let dim = self.action_dim;
+        self.begin(MsgType::Step, |id| {
+            protocol::encode_step_entries(id, dim, actions)
+        })
     }
 
     /// The reply of [`RemoteEnv::begin_step`].
@@ -773,6 +791,17 @@ impl Drop for RemoteEnv {
             let _ = self.close_inner();
         }
     }
+}
+
+/// `actions` must hold `num_envs × action_dim` entries.
+fn check_actions(actions: &[f32], num_envs: usize, action_dim: usize) -> Result<()> {
+    if actions.len() == num_envs * action_dim {
+        return Ok(());
+    }
+    Err(ClientError::Protocol(format!(
+        "actions: {} entries, the session has {num_envs} envs × {action_dim} action entries",
+        actions.len()
+    )))
 }
 
 /// Sizes of `shards` shards of `num_envs` envs: as equal as possible, the first ones larger.
@@ -860,17 +889,26 @@ impl ShardedEnv {
         Ok(obs)
     }
 
-    /// Steps every shard in parallel; the replies concatenated in shard order (episode
-    /// infos renumbered to the whole vector).
+    /// Action entries per env (the shards agree: they have the same options).
+    pub fn action_dim(&self) -> usize {
+        self.shards.first().map_or(1, RemoteEnv::action_dim)
+    }
+
+    /// Steps every shard in parallel (`num_envs × action_dim` entries, row-major); the
+    /// replies concatenated in shard order (episode infos renumbered to the whole vector).
     pub fn step(&mut self, actions: &[f32]) -> Result<StepReply> {
-        if actions.len() != self.num_envs() {
-            return Err(ClientError::Protocol(format!(
-                "{} actions for {} envs",
-                actions.len(),
-                self.num_envs()
-            )));
-        }
-        let parts = self.split(actions);
+        let dim = self.action_dim();
+        check_actions(actions, self.num_envs(), dim)?;
+        let mut at = 0;
+        let parts: Vec<&[f32]> = self
+            .shards
+            .iter()
+            .map(|s| {
+                let part = &actions[at..at + s.num_envs() * dim];
+                at += part.len();
+                part
+            })
+            .collect();
         let pending: Vec<_> = self
             .shards
             .iter_mut()

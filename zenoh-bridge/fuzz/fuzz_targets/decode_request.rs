@@ -9,8 +9,14 @@ fuzz_target!(|data: &[u8]| {
     let _ = protocol::peek_request_id(data);
     if let Ok((h, req)) = protocol::decode_request(data, 1 << 20) {
         // A decoded step re-encodes to the same bytes.
-        if let Request::Step { actions } = &req {
-            assert_eq!(protocol::encode_step(h.request_id, actions), data);
+        // (`d = 0` is read as one entry per env but encoded as `d = 1`.)
+        if let Request::Step { actions, action_dim } = &req {
+            if h.d != 0 {
+                assert_eq!(
+                    protocol::encode_step_entries(h.request_id, *action_dim, actions),
+                    data
+                );
+            }
         }
     }
     if let Ok(f) = protocol::decode_frame(data, usize::MAX) {

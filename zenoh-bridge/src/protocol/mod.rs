@@ -41,7 +41,8 @@ pub use replies::{
 };
 pub use requests::{
     decode_request, encode_open, encode_reset, encode_reset_seeds, encode_restore, encode_step,
-    OpenRequest, Request, ResetSeeds, MAX_CONFIG_LIST, MAX_OPEN_JSON, RESET_HAS_MASK,
+    encode_step_entries, OpenRequest, Request, ResetSeeds, MAX_CONFIG_LIST, MAX_OPEN_JSON,
+    RESET_HAS_MASK,
 };
 
 #[cfg(test)]

@@ -113,8 +113,10 @@ pub enum Request {
     },
     /// Step every env.
     Step {
-        /// One action per env.
+        /// `n × action_dim` action entries, row-major (env by env).
         actions: Vec<f32>,
+        /// Action entries per env (the header's `d`; 0 there stands for 1).
+        action_dim: usize,
     },
     /// Spec of the session.
     Spec,
@@ -248,19 +250,22 @@ fn decode_reset(f: &Frame<'_>) -> Result<Request, ProtoError> {
 
 fn decode_step(f: &Frame<'_>) -> Result<Request, ProtoError> {
     let h = &f.header;
-    if h.flags != 0 || h.d != 0 || h.json_len != 0 {
+    if h.flags != 0 || h.json_len != 0 {
         return Err(malformed(
-            "a step request has only its actions (no flags, d or JSON)",
+            "a step request has only its actions (no flags or JSON)",
         ));
     }
-    if u64::from(h.bin_len) != 4 * u64::from(h.n) {
+    // `d` = action entries per env; 0 is what clients of one entry sent before `d` counted.
+    let action_dim = h.d.max(1);
+    if u64::from(h.bin_len) != 4 * u64::from(h.n) * u64::from(action_dim) {
         return Err(malformed(format!(
-            "step: {} bytes of actions for n = {}",
+            "step: {} bytes of actions for n = {} envs × d = {action_dim} entries",
             h.bin_len, h.n
         )));
     }
     Ok(Request::Step {
         actions: f32s(f.binary),
+        action_dim: action_dim as usize,
     })
 }
 
@@ -304,10 +309,17 @@ pub fn encode_reset_seeds(request_id: u64, seeds: &ResetSeeds, mask: Option<&[bo
     w.finish()
 }
 
-/// A step request.
+/// A step request with one action entry per env.
 pub fn encode_step(request_id: u64, actions: &[f32]) -> Vec<u8> {
-    let n = actions.len();
-    let mut w = Writer::new(MsgType::Step, 0, request_id, (n, 0), 4 * n, 0);
+    encode_step_entries(request_id, 1, actions)
+}
+
+/// A step request with `action_dim` entries per env (`actions` row-major, env by env: two
+/// per env in `coordinated` mode). `action_dim` ≥ 1 divides `actions.len()`.
+pub fn encode_step_entries(request_id: u64, action_dim: usize, actions: &[f32]) -> Vec<u8> {
+    let dim = action_dim.max(1);
+    let n = actions.len() / dim;
+    let mut w = Writer::new(MsgType::Step, 0, request_id, (n, dim), 4 * actions.len(), 0);
     w.f32s(actions);
     w.finish()
 }
@@ -361,6 +373,14 @@ mod tests {
                 encode_step(4, &[0.5, -1.0, 2.0]),
                 Request::Step {
                     actions: vec![0.5, -1.0, 2.0],
+                    action_dim: 1,
+                },
+            ),
+            (
+                encode_step_entries(9, 2, &[0.5, -1.0, 2.0, 0.25]),
+                Request::Step {
+                    actions: vec![0.5, -1.0, 2.0, 0.25],
+                    action_dim: 2,
                 },
             ),
             (
@@ -437,6 +457,14 @@ mod tests {
         let mut n = good.clone();
         n[16] = 3;
         assert_eq!(code(&n), Malformed);
+        // d (action entries per env) disagrees with the binary length.
+        let mut d = good.clone();
+        d[20] = 2;
+        assert_eq!(code(&d), Malformed);
+        // An old client's d = 0 reads as one entry per env.
+        let mut d0 = good.clone();
+        d0[20] = 0;
+        assert!(decode_request(&d0, 4096).is_ok());
         // Bad JSON, unknown field, wrong type.
         let bad = [
             msg(MsgType::Open, 0, 0, &[], b"{"),

@@ -24,6 +24,11 @@ pub(super) fn open_env(open: &OpenRequest) -> Result<VecEnv, ProtoError> {
     baselines::make_env_at(config, n, open.seed, open.stream_offset).map_err(invalid)
 }
 
+/// The number of envs of a step request's `actions` with `action_dim` entries each.
+fn h_n(actions: &[f32], action_dim: usize) -> usize {
+    actions.len() / action_dim.max(1)
+}
+
 /// What a session's worker thread receives.
 pub(super) enum Job {
     /// An authenticated request on the key of an operation, with its payload.
@@ -193,7 +198,23 @@ impl SessionWorker {
                     false,
                 )
             }
-            Request::Step { actions } => {
+            Request::Step {
+                actions,
+                action_dim,
+            } => {
+                // The env checks the total; the header's split into envs × entries must be
+                // the session's too (2 × 2 entries are not 4 × 1).
+                let dim = self.env.action_signals().len();
+                if (h_n(&actions, action_dim), action_dim) != (n, dim) {
+                    return Err(invalid(env_core::Error::input(
+                        "actions",
+                        format!(
+                            "{} envs × {action_dim} entries per env, the session has {n} envs × \
+                             {dim} (its action_mode's entries per env)",
+                            h_n(&actions, action_dim),
+                        ),
+                    )));
+                }
                 if !self.reset_done {
                     return Err(ProtoError::new(
                         ErrorCode::OutOfOrder,

@@ -18,9 +18,11 @@ fn run(config: serde_json::Value, n: usize, seed: u64, steps: usize) {
     let obs = remote.reset(Some(seed + 1), None).unwrap();
     env.reset(Some(seed + 1), None).unwrap();
     assert_eq!(obs, env.observations(), "reset obs");
+    let dim = env.action_signals().len();
+    assert_eq!(remote.action_dim(), dim);
     let mut ended = 0;
     for k in 0..steps {
-        let a = actions(k, n, 0);
+        let a = actions(k, n * dim, 0);
         let r = remote.step(&a).unwrap();
         env.step(&a).unwrap();
         assert_same_step(&r, &env, &format!("step {k}"));
@@ -64,6 +66,67 @@ fn residual_mode_next_step_autoreset() {
         "threads": 2,
     });
     run(config, 33, 9, 150);
+}
+
+#[test]
+fn coordinated_mode_two_action_entries_per_env() {
+    // Current and engine torque request per env, with autoresets.
+    let config = json!({
+        "task": "upshift",
+        "action_mode": "coordinated",
+        "time_limit": 0.06,
+        "randomization": {"engine_torque": [40.0, 120.0]},
+        "threads": 1,
+    });
+    run(config, 5, 11, 120);
+}
+
+#[test]
+fn a_step_with_the_wrong_action_entries_is_a_named_error() {
+    let port = free_port();
+    let _server = start_server(port, "coord", ServerOptions::default());
+    let c = client(port);
+    let config = json!({"task": "upshift", "action_mode": "coordinated", "threads": 1});
+    let n = 3;
+    let mut remote = c.open("coord", n, 2, config.clone()).unwrap();
+    let mut env = local(&config, n, 2);
+    assert_eq!(remote.action_dim(), 2);
+    assert_eq!(remote.spec()["action"]["shape"], json!([2]));
+    remote.reset(None, None).unwrap();
+    env.reset(None, None).unwrap();
+    // The client refuses a wrong count before sending.
+    let e = remote.step(&[0.0; 3]).unwrap_err().to_string();
+    assert!(e.contains("actions") && e.contains("3 envs × 2"), "{e}");
+    // The server refuses what the header splits otherwise: 6 envs × 1, 2 × 2, 3 × 1.
+    let key = remote.key(MsgType::Step);
+    let id = remote.next_request_id();
+    for (k, bytes) in [
+        protocol::encode_step(id, &[0.0; 6]),
+        protocol::encode_step_entries(id + 1, 2, &[0.0; 4]),
+        protocol::encode_step(id + 2, &[0.0; 3]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let reply = remote.send_raw(&key, bytes).unwrap();
+        let f = protocol::decode_frame(&reply, usize::MAX).unwrap();
+        let e = protocol::reply_error(&f).expect("an error reply");
+        assert_eq!(e.code, protocol::ErrorCode::InvalidArgument, "case {k}");
+        assert!(e.message.contains("actions"), "case {k}: {}", e.message);
+    }
+    // Nothing stepped: the next step equals the local env's first.
+    let a = [0.5, 1.0, -0.2, -1.0, 1.0, 0.3];
+    // (The raw requests used ids up to id + 2.)
+    let bytes = remote
+        .send_raw(&key, protocol::encode_step_entries(id + 3, 2, &a))
+        .unwrap();
+    let f = protocol::decode_reply(&bytes, MsgType::StepOk, id + 3).unwrap();
+    env.step(&a).unwrap();
+    assert_same_step(
+        &protocol::StepReply::decode(&f).unwrap(),
+        &env,
+        "after the errors",
+    );
 }
 
 #[test]

@@ -109,6 +109,8 @@ class RemoteBatch:
         #: The spec of the first shard (the others agree).
         self.spec: dict[str, Any] = self.shards[0].spec
         self.obs_dim = int(self.spec["obs_dim"])
+        #: Action entries per env (2 in ``coordinated`` mode), as the servers' spec says.
+        self.action_dim = int(self.spec["action"]["shape"][0])
 
     def _check_same_spec(self) -> None:
         """Servers of other versions could resolve the same options differently, and servers
@@ -162,9 +164,11 @@ class RemoteBatch:
     def step(self, actions: np.ndarray, float32_rewards: bool = False
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env; ``(obs, rewards, terminated, truncated, info)`` with ``info`` in
-        the layout of the native step (``_infos``)."""
-        pending = [s.begin(_wire.STEP, **_wire.step_parts(a, s.num_envs))
-                   for s, a in zip(self.shards, self._split(actions))]
+        the layout of the native step (``_infos``). ``actions``: ``num_envs × action_dim``
+        entries, env by env (as the native batch takes them)."""
+        rows = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, self.action_dim)
+        pending = [s.begin(_wire.STEP, **_wire.step_parts(a))
+                   for s, a in zip(self.shards, self._split(rows))]
         parts = []
         summaries: dict[int, dict[str, Any]] = {}
         for s, p in zip(self.shards, pending):

@@ -100,9 +100,11 @@ def reset_parts(seeds: Sequence[int | None], mask: np.ndarray | None,
     return parts
 
 
-def step_parts(actions: np.ndarray, num_envs: int) -> dict[str, Any]:
-    """A step request with the actions of ``num_envs`` envs."""
-    return {"n": num_envs, "binary": actions.astype("<f4").tobytes()}
+def step_parts(actions: np.ndarray) -> dict[str, Any]:
+    """A step request with the ``(n, action_dim)`` actions of ``n`` envs (header ``d`` =
+    action entries per env)."""
+    n, dim = actions.shape
+    return {"n": n, "d": dim, "binary": np.ascontiguousarray(actions, dtype="<f4").tobytes()}
 
 
 # -- replies -----------------------------------------------------------------------------
