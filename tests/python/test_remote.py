@@ -432,6 +432,23 @@ def test_bad_inputs_raise_clear_errors_and_change_nothing(servers):
         remote.RemoteVectorEnv([f"tcp/127.0.0.1:{free_port()}"], 1)
 
 
+def test_a_request_over_the_servers_limit_is_refused_before_sending(servers):
+    """Zenoh drops a message over the server's transport limit without any reply: the client
+    refuses it itself, with a named error, instead of timing out."""
+    s = servers("small", "--max-request-bytes", "65536")
+    r = remote.RemoteVectorEnv([s.endpoint], 2, timeout=30.0, **OPTIONS)
+    l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
+    same(r.reset(seed=1), l.reset(seed=1))
+    t = time.monotonic()
+    with pytest.raises(remote.OversizedRequestError, match="65536") as e:
+        r.restore(["x" * 70_000])
+    assert time.monotonic() - t < 25  # not the timeout (30 s)
+    assert isinstance(e.value, ValueError) and (e.value.code, e.value.name) == (3, "oversized")
+    for k in range(5):  # nothing changed
+        same(list(r.step(actions(k, 2))), list(l.step(actions(k, 2))), f"step {k}")
+    r.close()
+
+
 def test_plain_python_protocol_and_malformed_requests(servers):
     """The protocol from plain Python (struct + numpy), and error replies with codes."""
     s = servers("raw")

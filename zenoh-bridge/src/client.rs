@@ -64,6 +64,18 @@ pub enum ClientError {
     /// The server answered with an error.
     #[error("server error {0}")]
     Remote(ProtoError),
+    /// A request larger than the server's `--max-request-bytes` (from the open reply): not
+    /// sent, since Zenoh drops a message over its transport limit without any reply. Its
+    /// [`ClientError::code`] is `oversized`, as the server's reply to one slightly over.
+    #[error("request on `{key}` of {bytes} bytes exceeds the server's limit of {limit} bytes (--max-request-bytes): not sent")]
+    Oversized {
+        /// The key of the request.
+        key: String,
+        /// Its size.
+        bytes: usize,
+        /// The server's limit.
+        limit: usize,
+    },
     /// The reply could not be understood, or the client was misused.
     #[error("protocol: {0}")]
     Protocol(String),
@@ -74,6 +86,7 @@ impl ClientError {
     pub fn code(&self) -> Option<protocol::ErrorCode> {
         match self {
             ClientError::Remote(e) => Some(e.code),
+            ClientError::Oversized { .. } => Some(protocol::ErrorCode::Oversized),
             _ => None,
         }
     }
@@ -338,6 +351,9 @@ impl Client {
             .and_then(SessionKey::from_hex)
             .ok_or_else(|| ClientError::Protocol("open reply without a valid token".into()))?;
         let spec = reply["spec"].clone();
+        let max_request_bytes = reply["max_request_bytes"]
+            .as_u64()
+            .map(|m| usize::try_from(m).unwrap_or(usize::MAX));
         // The client's liveliness for this session: when this process dies, the server
         // closes the session.
         let presence = self
@@ -365,6 +381,7 @@ impl Client {
             num_envs,
             obs_dim,
             action_dim,
+            max_request_bytes,
             next_id: 1,
             unanswered: None,
             stream_offset,
@@ -474,6 +491,8 @@ pub struct RemoteEnv {
     obs_dim: usize,
     /// Action entries per env (the spec's action shape: 2 in `coordinated` mode).
     action_dim: usize,
+    /// The server's request limit (open reply; `None` from servers that do not say).
+    max_request_bytes: Option<usize>,
     /// The id of the next new request.
     next_id: u64,
     /// The last request that got no reply (timed out): its type, id and bytes. Only a
@@ -602,8 +621,16 @@ impl RemoteEnv {
         if self.server_lost() {
             return Err(self.lost_error());
         }
-        let (id, bytes) = self.prepare(op, encode);
         let key = self.key(op);
+        let (id, bytes) = self.prepare(op, encode);
+        // Not sent (its id stays unused: ids may have gaps).
+        if let Some(limit) = self.max_request_bytes.filter(|&m| bytes.len() > m) {
+            return Err(ClientError::Oversized {
+                key,
+                bytes: bytes.len(),
+                limit,
+            });
+        }
         let tag = self.auth.request_tag(&key, &bytes);
         let pending = self.client.send(&key, bytes.clone(), Some(tag))?;
         Ok(InFlight {

@@ -486,7 +486,14 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec
             let (token, key) = SessionKey::generate().ok_or_else(|| {
                 ProtoError::new(ErrorCode::Internal, "no random numbers for a session token")
             })?;
-            let reply = serde_json::json!({"session": sid, "token": token, "spec": spec});
+            // The request limit too: clients refuse a larger request themselves, since
+            // Zenoh drops one over the transport limit without any reply.
+            let reply = serde_json::json!({
+                "session": sid,
+                "token": token,
+                "spec": spec,
+                "max_request_bytes": l.max_request_bytes,
+            });
             let last_active = Arc::new(AtomicU64::new(shared.now_ms()));
             let worker = SessionWorker::new(shared.clone(), sid.clone(), key.clone(), &spec, env);
             let (tx, rx) = mpsc::sync_channel(l.queue_depth);

@@ -9,6 +9,7 @@ mod attacker;
 mod auth;
 mod kill_restart;
 mod malformed;
+mod oversized;
 mod remote_vs_local;
 mod sessions;
 mod sharding;

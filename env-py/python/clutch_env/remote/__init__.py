@@ -21,7 +21,9 @@ server's error replies raise :class:`ServerError` (``InvalidRemoteArgumentError`
 ``ValueError``, for bad option values or actions), a missing reply :class:`RemoteTimeoutError`
 (a ``TimeoutError``) after ``timeout`` seconds, a server whose liveliness token disappears
 :class:`ServerLostError` (a ``ConnectionError``) on the pending or next request, and an
-endpoint without a server :class:`NoServerError`. Sessions are closed by ``close()``, when the
+endpoint without a server :class:`NoServerError`, a request larger than the server's
+``--max-request-bytes`` :class:`OversizedRequestError` (a ``ValueError``, raised before
+sending: Zenoh would drop it without any reply). Sessions are closed by ``close()``, when the
 env is garbage-collected and at interpreter exit.
 
 Modules: ``_wire`` (the protocol of ``zenoh-bridge/PROTOCOL.md``: a 32-byte header and raw
@@ -43,6 +45,7 @@ from ._errors import (  # noqa: F401
     ERROR_CODES,
     InvalidRemoteArgumentError,
     NoServerError,
+    OversizedRequestError,
     RemoteError,
     RemoteTimeoutError,
     ServerError,
@@ -57,6 +60,7 @@ __all__ = [
     "PROTOCOL_VERSION",
     "InvalidRemoteArgumentError",
     "NoServerError",
+    "OversizedRequestError",
     "RemoteError",
     "RemoteTimeoutError",
     "RemoteVecEnv",

@@ -34,6 +34,15 @@ class InvalidRemoteArgumentError(ServerError, ValueError):
     """The environment rejected an option, an action or a snapshot (``invalid_argument``)."""
 
 
+class OversizedRequestError(RemoteError, ValueError):
+    """A request larger than the server's ``--max-request-bytes``: refused by the client
+    before sending (Zenoh would drop it without a reply). ``code`` and ``name`` are those of
+    the server's ``oversized`` error."""
+
+    code = 3
+    name = "oversized"
+
+
 class RemoteTimeoutError(RemoteError, TimeoutError):
     """No reply within the timeout."""
 

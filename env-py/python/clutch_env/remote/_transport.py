@@ -23,7 +23,9 @@ from typing import Any, Mapping
 import zenoh
 
 from . import _wire
-from ._errors import NoServerError, RemoteError, RemoteTimeoutError, ServerLostError
+from ._errors import (
+    NoServerError, OversizedRequestError, RemoteError, RemoteTimeoutError, ServerLostError,
+)
 
 
 def zenoh_config(endpoint: str, extra: Any) -> zenoh.Config:
@@ -153,6 +155,9 @@ class Shard:
             raise RemoteError(f"server {server!r}: open reply without a valid token") from e
         #: The spec reply of the session (PROTOCOL.md § spec).
         self.spec: dict[str, Any] = reply["spec"]
+        #: The server's request limit (None from a server that does not say): a larger
+        #: request is refused here, since Zenoh drops it without any reply.
+        self.max_request_bytes: int | None = reply.get("max_request_bytes")
         self.base = f"{prefix}/{server}/{self.session_id}"
         # This client's liveliness for the session: if the process dies, the server closes it.
         self._presence = link.session.liveliness().declare_token(f"{self.base}/client")
@@ -264,6 +269,12 @@ class Shard:
             rid = self.next_id
             self.next_id += 1
             message = _wire.encode(op, rid, **parts)
+        if self.max_request_bytes is not None and len(message) > self.max_request_bytes:
+            # Not sent; its id stays unused (ids may have gaps).
+            raise OversizedRequestError(
+                f"{_wire.OPS[op]} request of {len(message)} bytes exceeds the limit of server "
+                f"{self.server!r} ({self.max_request_bytes} bytes, --max-request-bytes): not sent"
+            )
         return op, rid, message, self._send(f"{self.base}/{_wire.OPS[op]}", message)
 
     def finish(self, pending: tuple[int, int, bytes, Pending]) -> _wire.Reply:
