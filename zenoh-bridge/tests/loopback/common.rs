@@ -226,3 +226,18 @@ pub fn wait_port(port: u16, within: Duration) {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// A `/proc/<pid>/status` field in bytes (`VmRSS`, `VmHWM`).
+pub fn status_bytes(pid: u32, field: &str) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("/proc status");
+    let line = status
+        .lines()
+        .find(|l| l.starts_with(&format!("{field}:")))
+        .unwrap_or_else(|| panic!("{field} in /proc/{pid}/status"));
+    let kib: u64 = line
+        .split_whitespace()
+        .nth(1)
+        .and_then(|v| v.parse().ok())
+        .expect("a number of kB");
+    kib * 1024
+}

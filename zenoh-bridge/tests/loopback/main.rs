@@ -13,3 +13,4 @@ mod oversized;
 mod remote_vs_local;
 mod sessions;
 mod sharding;
+mod soak;

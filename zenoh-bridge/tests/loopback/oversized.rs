@@ -9,21 +9,6 @@ use std::time::Duration;
 use zenoh_bridge::client::{client_config, Client, ClientError};
 use zenoh_bridge::protocol::{self, ErrorCode, MsgType};
 
-/// A `/proc/<pid>/status` field in bytes (`VmRSS`, `VmHWM`).
-pub fn status_bytes(pid: u32, field: &str) -> u64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("/proc status");
-    let line = status
-        .lines()
-        .find(|l| l.starts_with(&format!("{field}:")))
-        .unwrap_or_else(|| panic!("{field} in /proc/{pid}/status"));
-    let kib: u64 = line
-        .split_whitespace()
-        .nth(1)
-        .and_then(|v| v.parse().ok())
-        .expect("a number of kB");
-    kib * 1024
-}
-
 /// Bytes received on the loopback interface so far (all processes: `/proc/net/dev`).
 fn loopback_bytes() -> u64 {
     let dev = std::fs::read_to_string("/proc/net/dev").expect("/proc/net/dev");
