@@ -259,7 +259,6 @@ fn make_certificates(dir: &std::path::Path) {
 }
 
 #[test]
-#[ignore = "the Rust client's TLS handshake with a client certificate fails here; under investigation"]
 fn mutual_tls_admits_only_clients_with_a_certificate() {
     if std::process::Command::new("openssl")
         .arg("version")
@@ -311,6 +310,11 @@ fn mutual_tls_admits_only_clients_with_a_certificate() {
             &p("ca.pem"),
         );
         if with_cert {
+            // Zenoh's TLS client sends its certificate only with `enable_mtls` set on the
+            // client too (zenoh-link-tls `TlsClientConfig::new`: `with_client_auth_cert`
+            // only then, else `with_no_client_auth` and the server ends the handshake).
+            cfg.insert_json5("transport/link/tls/enable_mtls", "true")
+                .unwrap();
             set(
                 &mut cfg,
                 "transport/link/tls/connect_private_key",
