@@ -193,3 +193,125 @@ fn unknown_flag_is_reported() {
     assert_fails(&["open-loop", "--bogus"], &["--bogus"]);
     assert_fails(&["params", "--format", "yaml"], &["yaml"]);
 }
+
+#[test]
+fn out_of_range_durations_and_profiles_are_named_errors_before_any_output() {
+    let out = TempPath::new("unused.csv");
+    for (duration, needles) in [
+        ("-1", vec!["duration", "-1", ">= 0"]),
+        ("1e20", vec!["duration", "more than the 100000000"]),
+        ("inf", vec!["duration", "inf"]),
+    ] {
+        let args = ["open-loop", "--duration", duration, "--out", out.as_str()];
+        assert_fails(&args, &needles);
+        assert!(!out.0.exists(), "{duration}: no output file");
+    }
+    assert_fails(
+        &["open-loop", "--period", "-0.001", "--out", out.as_str()],
+        &["control_period", "-0.001"],
+    );
+    // The last sample time is the default duration: too long, refused before any output.
+    let far = TempPath::with_text("far.csv", "t,i_c\n0,0\n1e300,1\n");
+    assert_fails(
+        &[
+            "open-loop",
+            "--profile",
+            far.as_str(),
+            "--out",
+            out.as_str(),
+        ],
+        &["duration", "control periods", "more than the 100000000"],
+    );
+    assert!(!out.0.exists(), "no output file");
+    let back = TempPath::with_text("back.csv", "t,i_c\n0,0\n0.2,1\n0.1,1\n");
+    assert_fails(
+        &[
+            "open-loop",
+            "--profile",
+            back.as_str(),
+            "--out",
+            out.as_str(),
+        ],
+        &[back.as_str(), "sample 2", "previous time"],
+    );
+}
+
+#[test]
+fn input_files_with_a_utf8_byte_order_mark_are_read() {
+    let plain = TempPath::new("plain.csv");
+    let profile = TempPath::with_text("bom.csv", "\u{feff}t,i_c\n0,0\n0.05,1.5\n0.1,0\n");
+    let toml = TempPath::with_text("bom.toml", "\u{feff}[scenario]\nengine_torque = 80.0\n");
+    let json = TempPath::with_text(
+        "bom.json",
+        "\u{feff}{\"scenario\": {\"engine_torque\": 80.0}}",
+    );
+    let mut outputs = Vec::new();
+    for params in [&toml, &json] {
+        let out = clutch_sim(&[
+            "open-loop",
+            "--profile",
+            profile.as_str(),
+            "--params",
+            params.as_str(),
+            "--out",
+            plain.as_str(),
+        ]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        outputs.push(std::fs::read_to_string(&plain.0).unwrap());
+    }
+    assert_eq!(outputs[0], outputs[1]);
+    assert_eq!(
+        outputs[0].lines().count(),
+        102,
+        "header, initial state, 100 periods"
+    );
+}
+
+/// Peak resident memory \[bytes\] of a running process (`VmHWM`), if it still runs.
+fn peak_rss(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kib: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    Some(kib * 1024)
+}
+
+#[test]
+fn a_long_open_loop_run_streams_in_bounded_memory() {
+    // 2·10⁵ profile rows, 2·10⁵ CSV rows (75 MB of text): stored whole, the profile, the
+    // states and the text would take over 100 MiB.
+    let rows = 200_000;
+    let mut csv = String::with_capacity(rows * 24);
+    csv.push_str("t,i_c\n");
+    for k in 0..rows {
+        let t = k as f64 * 1e-3;
+        csv.push_str(&format!("{t},{}\n", 1.5 * (0.5 + 0.5 * (t * 7.0).sin())));
+    }
+    let profile = TempPath::with_text("long.csv", &csv);
+    drop(csv);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_clutch-sim"))
+        .args([
+            "open-loop",
+            "--profile",
+            profile.as_str(),
+            "--out",
+            "/dev/null",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut peak = 0;
+    while child.try_wait().unwrap().is_none() {
+        peak = peak.max(peak_rss(child.id()).unwrap_or(0));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    println!("open-loop of {rows} rows: peak RSS {} MiB", peak >> 20);
+    assert!(peak > 0, "sampled while running");
+    assert!(peak < 32 << 20, "peak RSS {peak} bytes");
+}

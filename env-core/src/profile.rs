@@ -71,37 +71,10 @@ impl CurrentProfile {
         }
     }
 
-    /// Parses CSV text with columns `t,i_c` (a header line is optional; `#` starts a comment).
+    /// Parses CSV text with columns `t,i_c` (a header line is optional; `#` starts a comment;
+    /// a UTF-8 byte-order mark is skipped), at most [`MAX_PROFILE_ROWS`] samples.
     pub fn from_csv(text: &str) -> Result<Self> {
-        let mut points = Vec::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
-            if line.is_empty() {
-                continue;
-            }
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != 2 {
-                return Err(Error::input(
-                    "profile",
-                    format!(
-                        "line {}: expected 2 columns `t,i_c`, got {}",
-                        n + 1,
-                        fields.len()
-                    ),
-                ));
-            }
-            match (fields[0].parse::<f64>(), fields[1].parse::<f64>()) {
-                (Ok(t), Ok(i)) => points.push((t, i)),
-                _ if points.is_empty() && fields[0] == "t" => continue,
-                _ => {
-                    return Err(Error::input(
-                        "profile",
-                        format!("line {}: `{line}` is not two numbers", n + 1),
-                    ))
-                }
-            }
-        }
-        Self::new(points)
+        Self::new(CsvPoints::new(text.as_bytes()).collect::<Result<_>>()?)
     }
 
     /// Current at time `t` \[A\].
@@ -124,29 +97,223 @@ impl CurrentProfile {
     }
 }
 
-/// Runs one plant open loop under `profile` for `duration` \[s\]; the current of each period is
-/// the profile at the period's midpoint. Returns the initial state and one state per period.
-pub fn simulate_open_loop(
-    params: Params,
-    profile: &CurrentProfile,
-    control_period: f64,
-    duration: f64,
-) -> Result<Vec<PlantState>> {
+/// Most samples of a profile file: a longer one is an error before any work (the open-loop
+/// run streams the file, so this bounds time, not memory).
+pub const MAX_PROFILE_ROWS: usize = 100_000_000;
+/// Most control periods of one open-loop run (10⁵ s at 1 ms): a longer `duration` is an
+/// error before any work.
+pub const MAX_OPEN_LOOP_PERIODS: u64 = 100_000_000;
+
+/// The samples `(t, i_c)` of CSV text read line by line (constant memory): the rules of
+/// [`CurrentProfile::from_csv`] and [`CurrentProfile::new`] (times finite, ≥ 0, strictly
+/// increasing; currents finite), checked as they come; at most [`MAX_PROFILE_ROWS`].
+pub struct CsvPoints<R> {
+    lines: std::io::Lines<R>,
+    line: usize,
+    count: usize,
+    last_t: Option<f64>,
+    failed: bool,
+}
+
+impl<R: std::io::BufRead> CsvPoints<R> {
+    /// The samples of `reader`.
+    pub fn new(reader: R) -> Self {
+        Self {
+            lines: reader.lines(),
+            line: 0,
+            count: 0,
+            last_t: None,
+            failed: false,
+        }
+    }
+
+    fn parse(&mut self, raw: &str) -> Result<Option<(f64, f64)>> {
+        let n = self.line;
+        let raw = if n == 1 {
+            raw.strip_prefix('\u{feff}').unwrap_or(raw)
+        } else {
+            raw
+        };
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            return Ok(None);
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != 2 {
+            return Err(Error::input(
+                "profile",
+                format!("line {n}: expected 2 columns `t,i_c`, got {}", fields.len()),
+            ));
+        }
+        let (t, i) = match (fields[0].parse::<f64>(), fields[1].parse::<f64>()) {
+            (Ok(t), Ok(i)) => (t, i),
+            _ if self.count == 0 && fields[0] == "t" => return Ok(None),
+            _ => {
+                return Err(Error::input(
+                    "profile",
+                    format!("line {n}: `{line}` is not two numbers"),
+                ))
+            }
+        };
+        let k = self.count;
+        if k >= MAX_PROFILE_ROWS {
+            return Err(Error::input(
+                "profile",
+                format!("line {n}: more than {MAX_PROFILE_ROWS} samples"),
+            ));
+        }
+        if !t.is_finite() || t < 0.0 {
+            return Err(Error::input(
+                "profile",
+                format!("sample {k}: t = {t} must be finite and >= 0"),
+            ));
+        }
+        if !i.is_finite() {
+            return Err(Error::input(
+                "profile",
+                format!("sample {k}: i_c = {i} must be finite"),
+            ));
+        }
+        if self.last_t.is_some_and(|last| t <= last) {
+            return Err(Error::input(
+                "profile",
+                format!("sample {k}: t = {t} must exceed the previous time"),
+            ));
+        }
+        self.last_t = Some(t);
+        self.count += 1;
+        Ok(Some((t, i)))
+    }
+}
+
+impl<R: std::io::BufRead> Iterator for CsvPoints<R> {
+    type Item = Result<(f64, f64)>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while !self.failed {
+            self.line += 1;
+            let item = match self.lines.next()? {
+                Ok(raw) => self.parse(&raw).transpose(),
+                Err(e) => Some(Err(Error::input(
+                    "profile",
+                    format!("line {}: {e}", self.line),
+                ))),
+            };
+            if let Some(r) = item {
+                self.failed = r.is_err();
+                return Some(r);
+            }
+        }
+        None
+    }
+}
+
+/// Linear interpolation of samples that arrive in time order, for times that do not
+/// decrease (an open-loop run): holds two samples, whatever the profile's length.
+pub struct StreamingProfile<I> {
+    points: I,
+    prev: (f64, f64),
+    next: Option<(f64, f64)>,
+}
+
+impl<I: Iterator<Item = Result<(f64, f64)>>> StreamingProfile<I> {
+    /// The profile of `points` (at least one).
+    pub fn new(mut points: I) -> Result<Self> {
+        let first = points
+            .next()
+            .unwrap_or_else(|| Err(Error::input("profile", "needs at least one sample")))?;
+        let next = points.next().transpose()?;
+        Ok(Self {
+            points,
+            prev: first,
+            next,
+        })
+    }
+
+    /// Current at `t` \[A\] (as [`CurrentProfile::eval`]); `t` must not decrease between calls.
+    pub fn eval(&mut self, t: f64) -> Result<f64> {
+        while let Some(n) = self.next.filter(|n| n.0 <= t) {
+            self.prev = n;
+            self.next = self.points.next().transpose()?;
+        }
+        let (t0, i0) = self.prev;
+        Ok(match self.next {
+            _ if t <= t0 => i0,
+            Some((t1, i1)) => i0 + (i1 - i0) * (t - t0) / (t1 - t0),
+            None => i0,
+        })
+    }
+}
+
+/// The number of control periods of an open-loop run of `duration` \[s\]: finite, ≥ 0 and
+/// at most [`MAX_OPEN_LOOP_PERIODS`] periods, else a named error.
+pub fn open_loop_periods(control_period: f64, duration: f64) -> Result<u64> {
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(Error::input(
             "duration",
             format!("{duration}: must be finite and >= 0"),
         ));
     }
+    if !(control_period.is_finite() && control_period > 0.0) {
+        return Err(Error::input(
+            "control_period",
+            format!("{control_period}: must be finite and > 0"),
+        ));
+    }
+    let steps = (duration / control_period).round();
+    if steps > MAX_OPEN_LOOP_PERIODS as f64 {
+        return Err(Error::input(
+            "duration",
+            format!(
+                "{duration} s is {steps:.0} control periods of {control_period} s, more than \
+                 the {MAX_OPEN_LOOP_PERIODS} of one run"
+            ),
+        ));
+    }
+    Ok(steps as u64)
+}
+
+/// Runs one plant open loop for `duration` \[s\] with the current `current(t)` of each period
+/// at its midpoint `t`, handing the initial state and then one state per period to `emit`
+/// (constant memory). Bounds ([`open_loop_periods`]) checked before any work.
+pub fn run_open_loop(
+    params: Params,
+    control_period: f64,
+    duration: f64,
+    mut current: impl FnMut(f64) -> Result<f64>,
+    mut emit: impl FnMut(&PlantState) -> Result<()>,
+) -> Result<()> {
+    let steps = open_loop_periods(control_period, duration)?;
     let model = PlantModel::new(params, control_period)?;
     let mut s = model.initial_state();
-    let steps = (duration / control_period).round() as usize;
-    let mut out = Vec::with_capacity(steps + 1);
-    out.push(s);
+    emit(&s)?;
     for k in 0..steps {
-        model.step(&mut s, profile.eval((k as f64 + 0.5) * control_period));
-        out.push(s);
+        model.step(&mut s, current((k as f64 + 0.5) * control_period)?);
+        emit(&s)?;
     }
+    Ok(())
+}
+
+/// Runs one plant open loop under `profile` for `duration` \[s\]; the current of each period is
+/// the profile at the period's midpoint. Returns the initial state and one state per period
+/// ([`run_open_loop`] streams them instead).
+pub fn simulate_open_loop(
+    params: Params,
+    profile: &CurrentProfile,
+    control_period: f64,
+    duration: f64,
+) -> Result<Vec<PlantState>> {
+    let mut out = Vec::new();
+    run_open_loop(
+        params,
+        control_period,
+        duration,
+        |t| Ok(profile.eval(t)),
+        |s| {
+            out.push(*s);
+            Ok(())
+        },
+    )?;
     Ok(out)
 }
 
@@ -161,5 +328,26 @@ mod tests {
         assert_eq!(p.eval(5.0), 1.0);
         assert!(CurrentProfile::from_csv("0,0\n0,1\n").is_err());
         assert!(CurrentProfile::from_csv("0,x\n").is_err());
+        // A byte-order mark before the header is skipped.
+        let bom = CurrentProfile::from_csv("\u{feff}t,i_c\n0,0\n1,1\n").unwrap();
+        assert_eq!(bom.eval(0.25), 0.25);
+    }
+
+    #[test]
+    fn streaming_interpolation_equals_the_stored_profile() {
+        let text = "t,i_c\n0.1,0\n0.3,1\n0.35,-2\n1,0.5\n";
+        let stored = CurrentProfile::from_csv(text).unwrap();
+        let mut streamed = StreamingProfile::new(CsvPoints::new(text.as_bytes())).unwrap();
+        for k in 0..1200 {
+            let t = k as f64 * 1e-3;
+            assert_eq!(streamed.eval(t).unwrap(), stored.eval(t), "t = {t}");
+        }
+        let e = open_loop_periods(1e-3, 1e20).unwrap_err().to_string();
+        assert!(e.contains("duration") && e.contains("100000000"), "{e}");
+        assert!(open_loop_periods(1e-3, -1.0).is_err());
+        let e = CsvPoints::new("0,0\n0,1\n".as_bytes())
+            .collect::<Result<Vec<_>>>()
+            .unwrap_err();
+        assert!(e.to_string().contains("previous time"), "{e}");
     }
 }

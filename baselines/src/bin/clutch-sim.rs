@@ -5,11 +5,13 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use env_core::params::{Format, InitialActuator, Task};
-use env_core::profile::{simulate_open_loop, CurrentProfile};
+use env_core::profile::{
+    open_loop_periods, run_open_loop, CsvPoints, CurrentProfile, StreamingProfile,
+};
 use env_core::{
     ActionMode, AutoReset, EnvConfig, EpisodeSummary, Error, Params, PlantState, Randomization,
 };
-use std::io::Write;
+use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,10 +47,10 @@ enum Command {
         #[arg(long, value_enum, default_value_t = InitialArg::Closed)]
         initial: InitialArg,
         /// Control period [s]: the current is held over each period, one CSV row per period.
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
         period: f64,
         /// Duration [s]; defaults to the profile's last sample time.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Output CSV file; `-` writes to stdout.
         #[arg(long, default_value = "-")]
@@ -206,7 +208,38 @@ fn main() -> ExitCode {
 }
 
 fn load_params(path: Option<&PathBuf>) -> Result<Params, Error> {
-    path.map_or_else(|| Ok(Params::default()), Params::from_file)
+    let Some(path) = path else {
+        return Ok(Params::default());
+    };
+    let format = Format::from_path(path)?;
+    Params::from_str_as(&read_text(path)?, format).map_err(|e| match e {
+        Error::Parse { message, .. } => Error::Parse {
+            what: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}
+
+/// The text of an input file, without a UTF-8 byte-order mark.
+fn read_text(path: &std::path::Path) -> Result<String, Error> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
+}
+
+/// An input file, buffered, to read line by line.
+fn open_text(path: &str) -> Result<impl BufRead, Error> {
+    let f = std::fs::File::open(path).map_err(|source| Error::Io {
+        path: path.to_string(),
+        source,
+    })?;
+    Ok(BufReader::new(f))
 }
 
 fn run(cli: Cli) -> Result<(), Error> {
@@ -229,19 +262,44 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             let mut p = load_params(params.as_ref())?;
             p.scenario.initial_actuator = initial.actuator();
-            let profile = if env_core::profile::BUILTIN_PROFILES.contains(&profile.as_str()) {
-                CurrentProfile::builtin(&profile)?
+            if env_core::profile::BUILTIN_PROFILES.contains(&profile.as_str()) {
+                let profile = CurrentProfile::builtin(&profile)?;
+                let duration = duration.unwrap_or(profile.duration());
+                open_loop_periods(period, duration)?; // before the output file is created
+                let mut csv = CsvOut::create(&out, &p, false)?;
+                run_open_loop(
+                    p,
+                    period,
+                    duration,
+                    |t| Ok(profile.eval(t)),
+                    |s| csv.row(s, None),
+                )?;
+                csv.finish()?;
             } else {
-                let text = std::fs::read_to_string(&profile).map_err(|source| Error::Io {
-                    path: profile.clone(),
-                    source,
-                })?;
-                CurrentProfile::from_csv(&text)
-                    .map_err(|e| Error::input(profile.clone(), e.to_string()))?
-            };
-            let duration = duration.unwrap_or(profile.duration());
-            let states = simulate_open_loop(p.clone(), &profile, period, duration)?;
-            write_csv(&out, &p, &states)
+                // Two passes over the file, each line by line (constant memory): the first
+                // checks every sample and finds the last time before any output.
+                let bad = |e: Error| Error::input(profile.clone(), e.to_string());
+                let mut last = None;
+                for point in CsvPoints::new(open_text(&profile)?) {
+                    last = Some(point.map_err(bad)?.0);
+                }
+                let last =
+                    last.ok_or_else(|| Error::input(profile.clone(), "needs at least one sample"))?;
+                let duration = duration.unwrap_or(last);
+                open_loop_periods(period, duration)?;
+                let mut points =
+                    StreamingProfile::new(CsvPoints::new(open_text(&profile)?)).map_err(bad)?;
+                let mut csv = CsvOut::create(&out, &p, false)?;
+                run_open_loop(
+                    p,
+                    period,
+                    duration,
+                    |t| points.eval(t).map_err(bad),
+                    |s| csv.row(s, None),
+                )?;
+                csv.finish()?;
+            }
+            Ok(())
         }
         Command::Engage {
             controller,
@@ -256,10 +314,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let task_name = task.map(|t| env_core::names::serde_name(&t.task()));
             let mut cfg = match &config {
                 Some(path) => {
-                    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-                        path: path.display().to_string(),
-                        source,
-                    })?;
+                    let text = read_text(path)?;
                     let bad = |e: Error| Error::input(path.display().to_string(), e.to_string());
                     let mut value: serde_json::Value = serde_json::from_str(&text)
                         .map_err(|e| Error::input(path.display().to_string(), e.to_string()))?;
@@ -384,46 +439,86 @@ fn engage(config: EnvConfig, seed: u64) -> Result<Engagement, Error> {
     }
 }
 
-fn write_csv(out: &str, params: &Params, states: &[PlantState]) -> Result<(), Error> {
-    write_csv_with(out, params, states, None)
-}
-
 fn write_csv_with(
     out: &str,
     params: &Params,
     states: &[PlantState],
     refs: Option<&[Option<f64>]>,
 ) -> Result<(), Error> {
-    let names: Vec<&str> = columns(params).collect();
-    let index: Vec<usize> = names
-        .iter()
-        .map(|c| PlantState::index_of(c).expect("CSV column is a state variable"))
-        .collect();
-    let mut text = names.join(",");
-    if refs.is_some() {
-        text.push_str(",n_cd");
-    }
-    text.push('\n');
+    let mut csv = CsvOut::create(out, params, refs.is_some())?;
     for (j, s) in states.iter().enumerate() {
-        let mut values = vec![0.0; PlantState::LEN];
-        s.write(|k, v| values[k] = v);
-        let mut row: Vec<String> = index
-            .iter()
-            .map(|&k| format!("{:.9e}", values[k]))
-            .collect();
-        if let Some(r) = refs {
-            row.push(r[j].map_or(String::new(), |v| format!("{v:.9e}")));
-        }
-        text.push_str(&row.join(","));
-        text.push('\n');
+        csv.row(s, refs.map(|r| r[j]))?;
     }
-    let io = |source| Error::Io {
-        path: out.to_string(),
-        source,
-    };
-    if out == "-" {
-        std::io::stdout().write_all(text.as_bytes()).map_err(io)
-    } else {
-        std::fs::write(out, text).map_err(io)
+    csv.finish()
+}
+
+/// The trajectory CSV, written row by row through a buffer (constant memory).
+struct CsvOut {
+    out: String,
+    sink: BufWriter<Box<dyn Write>>,
+    index: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl CsvOut {
+    /// Creates `out` (`-`: stdout) and writes the header (plus `n_cd` with `refs`).
+    fn create(out: &str, params: &Params, refs: bool) -> Result<Self, Error> {
+        let sink: Box<dyn Write> = if out == "-" {
+            Box::new(std::io::stdout())
+        } else {
+            Box::new(std::fs::File::create(out).map_err(|source| Error::Io {
+                path: out.to_string(),
+                source,
+            })?)
+        };
+        let names: Vec<&str> = columns(params).collect();
+        let index = names
+            .iter()
+            .map(|c| PlantState::index_of(c).expect("CSV column is a state variable"))
+            .collect();
+        let mut csv = Self {
+            out: out.to_string(),
+            sink: BufWriter::with_capacity(1 << 16, sink),
+            index,
+            values: vec![0.0; PlantState::LEN],
+        };
+        let header = names.join(",") + if refs { ",n_cd\n" } else { "\n" };
+        csv.write(header.as_bytes())?;
+        Ok(csv)
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        self.sink.write_all(bytes).map_err(|source| Error::Io {
+            path: self.out.clone(),
+            source,
+        })
+    }
+
+    /// One row: the state's columns, then the reference (empty where `None`) if given.
+    fn row(&mut self, s: &PlantState, reference: Option<Option<f64>>) -> Result<(), Error> {
+        let values = &mut self.values;
+        s.write(|k, v| values[k] = v);
+        let mut line = String::with_capacity(16 * (self.index.len() + 1));
+        for (j, &k) in self.index.iter().enumerate() {
+            if j > 0 {
+                line.push(',');
+            }
+            line.push_str(&format!("{:.9e}", self.values[k]));
+        }
+        if let Some(r) = reference {
+            line.push(',');
+            if let Some(v) = r {
+                line.push_str(&format!("{v:.9e}"));
+            }
+        }
+        line.push('\n');
+        self.write(line.as_bytes())
+    }
+
+    fn finish(mut self) -> Result<(), Error> {
+        self.sink.flush().map_err(|source| Error::Io {
+            path: self.out.clone(),
+            source,
+        })
     }
 }
