@@ -253,6 +253,26 @@ def test_remote_equals_local_vector_env(servers, mode, action_mode):
     assert session_count(s.endpoint, "ref") == 0
 
 
+def test_coordinated_action_sharded_equals_local(servers):
+    """Two action entries per env (clutch current, engine torque request) over two shards."""
+    a, b = servers("coord-a"), servers("coord-b")
+    opts = dict(OPTIONS, task="upshift", action_mode="coordinated")
+    r = remote.RemoteVectorEnv([a.endpoint, b.endpoint], 5, **opts)
+    l = clutch_env.ClutchVectorEnv(5, **opts)
+    assert r.single_action_space == l.single_action_space and r.single_action_space.shape == (2,)
+    same(r.reset(seed=3), l.reset(seed=3), "reset")
+    ended = 0
+    for k in range(90):
+        act = actions(k, 10).reshape(5, 2)
+        rs, ls = r.step(act), l.step(act)
+        same(list(rs), list(ls), f"step {k}")
+        ended += int(np.sum(rs[2] | rs[3]))
+    assert ended > 0
+    with pytest.raises(clutch_env.InvalidInputError, match="actions"):
+        r.step(np.zeros(5, np.float32))
+    r.close()
+
+
 def test_seed_list_with_none_equals_local(servers):
     """One reset rule for both: ``None`` in a seed list keeps a seeded env's stream and draws
     from the env's generator before the first seeding."""
@@ -410,6 +430,23 @@ def test_bad_inputs_raise_clear_errors_and_change_nothing(servers):
         r.step(actions(0, 2))
     with pytest.raises(remote.NoServerError):
         remote.RemoteVectorEnv([f"tcp/127.0.0.1:{free_port()}"], 1)
+
+
+def test_a_request_over_the_servers_limit_is_refused_before_sending(servers):
+    """Zenoh drops a message over the server's transport limit without any reply: the client
+    refuses it itself, with a named error, instead of timing out."""
+    s = servers("small", "--max-request-bytes", "65536")
+    r = remote.RemoteVectorEnv([s.endpoint], 2, timeout=30.0, **OPTIONS)
+    l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
+    same(r.reset(seed=1), l.reset(seed=1))
+    t = time.monotonic()
+    with pytest.raises(remote.OversizedRequestError, match="65536") as e:
+        r.restore(["x" * 70_000])
+    assert time.monotonic() - t < 25  # not the timeout (30 s)
+    assert isinstance(e.value, ValueError) and (e.value.code, e.value.name) == (3, "oversized")
+    for k in range(5):  # nothing changed
+        same(list(r.step(actions(k, 2))), list(l.step(actions(k, 2))), f"step {k}")
+    r.close()
 
 
 def test_plain_python_protocol_and_malformed_requests(servers):

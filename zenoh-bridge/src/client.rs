@@ -64,6 +64,18 @@ pub enum ClientError {
     /// The server answered with an error.
     #[error("server error {0}")]
     Remote(ProtoError),
+    /// A request larger than the server's `--max-request-bytes` (from the open reply): not
+    /// sent, since Zenoh drops a message over its transport limit without any reply. Its
+    /// [`ClientError::code`] is `oversized`, as the server's reply to one slightly over.
+    #[error("request on `{key}` of {bytes} bytes exceeds the server's limit of {limit} bytes (--max-request-bytes): not sent")]
+    Oversized {
+        /// The key of the request.
+        key: String,
+        /// Its size.
+        bytes: usize,
+        /// The server's limit.
+        limit: usize,
+    },
     /// The reply could not be understood, or the client was misused.
     #[error("protocol: {0}")]
     Protocol(String),
@@ -74,6 +86,7 @@ impl ClientError {
     pub fn code(&self) -> Option<protocol::ErrorCode> {
         match self {
             ClientError::Remote(e) => Some(e.code),
+            ClientError::Oversized { .. } => Some(protocol::ErrorCode::Oversized),
             _ => None,
         }
     }
@@ -338,6 +351,9 @@ impl Client {
             .and_then(SessionKey::from_hex)
             .ok_or_else(|| ClientError::Protocol("open reply without a valid token".into()))?;
         let spec = reply["spec"].clone();
+        let max_request_bytes = reply["max_request_bytes"]
+            .as_u64()
+            .map(|m| usize::try_from(m).unwrap_or(usize::MAX));
         // The client's liveliness for this session: when this process dies, the server
         // closes the session.
         let presence = self
@@ -350,6 +366,11 @@ impl Client {
             .as_u64()
             .ok_or_else(|| ClientError::Protocol("spec without obs_dim".into()))?
             as usize;
+        let action_dim = spec["action"]["shape"][0]
+            .as_u64()
+            .filter(|&m| m >= 1)
+            .ok_or_else(|| ClientError::Protocol("spec without an action shape".into()))?
+            as usize;
         Ok(RemoteEnv {
             client: self.clone(),
             server: server.into(),
@@ -359,6 +380,8 @@ impl Client {
             spec,
             num_envs,
             obs_dim,
+            action_dim,
+            max_request_bytes,
             next_id: 1,
             unanswered: None,
             stream_offset,
@@ -466,6 +489,10 @@ pub struct RemoteEnv {
     spec: serde_json::Value,
     num_envs: usize,
     obs_dim: usize,
+    /// Action entries per env (the spec's action shape: 2 in `coordinated` mode).
+    action_dim: usize,
+    /// The server's request limit (open reply; `None` from servers that do not say).
+    max_request_bytes: Option<usize>,
     /// The id of the next new request.
     next_id: u64,
     /// The last request that got no reply (timed out): its type, id and bytes. Only a
@@ -510,6 +537,11 @@ impl RemoteEnv {
     /// Observation dimension.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+
+    /// Action entries per env (1, or 2 in `coordinated` mode).
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
     }
 
     /// The spec sent when the session opened.
@@ -589,8 +621,16 @@ impl RemoteEnv {
         if self.server_lost() {
             return Err(self.lost_error());
         }
-        let (id, bytes) = self.prepare(op, encode);
         let key = self.key(op);
+        let (id, bytes) = self.prepare(op, encode);
+        // Not sent (its id stays unused: ids may have gaps).
+        if let Some(limit) = self.max_request_bytes.filter(|&m| bytes.len() > m) {
+            return Err(ClientError::Oversized {
+                key,
+                bytes: bytes.len(),
+                limit,
+            });
+        }
         let tag = self.auth.request_tag(&key, &bytes);
         let pending = self.client.send(&key, bytes.clone(), Some(tag))?;
         Ok(InFlight {
@@ -698,7 +738,8 @@ impl RemoteEnv {
         Ok(obs)
     }
 
-    /// Steps every env with its action.
+    /// Steps every env with its action: `num_envs × action_dim` entries, row-major (env by
+    /// env).
     pub fn step(&mut self, actions: &[f32]) -> Result<StepReply> {
         let pending = self.begin_step(actions)?;
         self.finish_step(pending)
@@ -706,7 +747,11 @@ impl RemoteEnv {
 
     /// Sends a step without waiting for its reply ([`RemoteEnv::finish_step`]).
     pub fn begin_step(&mut self, actions: &[f32]) -> Result<InFlight> {
-        self.begin(MsgType::Step, |id| protocol::encode_step(id, actions))
+        check_actions(actions, self.num_envs, self.action_dim)?;
+        let dim = self.action_dim;
+        self.begin(MsgType::Step, |id| {
+            protocol::encode_step_entries(id, dim, actions)
+        })
     }
 
     /// The reply of [`RemoteEnv::begin_step`].
@@ -773,6 +818,17 @@ impl Drop for RemoteEnv {
             let _ = self.close_inner();
         }
     }
+}
+
+/// `actions` must hold `num_envs × action_dim` entries.
+fn check_actions(actions: &[f32], num_envs: usize, action_dim: usize) -> Result<()> {
+    if actions.len() == num_envs * action_dim {
+        return Ok(());
+    }
+    Err(ClientError::Protocol(format!(
+        "actions: {} entries, the session has {num_envs} envs × {action_dim} action entries",
+        actions.len()
+    )))
 }
 
 /// Sizes of `shards` shards of `num_envs` envs: as equal as possible, the first ones larger.
@@ -860,17 +916,26 @@ impl ShardedEnv {
         Ok(obs)
     }
 
-    /// Steps every shard in parallel; the replies concatenated in shard order (episode
-    /// infos renumbered to the whole vector).
+    /// Action entries per env (the shards agree: they have the same options).
+    pub fn action_dim(&self) -> usize {
+        self.shards.first().map_or(1, RemoteEnv::action_dim)
+    }
+
+    /// Steps every shard in parallel (`num_envs × action_dim` entries, row-major); the
+    /// replies concatenated in shard order (episode infos renumbered to the whole vector).
     pub fn step(&mut self, actions: &[f32]) -> Result<StepReply> {
-        if actions.len() != self.num_envs() {
-            return Err(ClientError::Protocol(format!(
-                "{} actions for {} envs",
-                actions.len(),
-                self.num_envs()
-            )));
-        }
-        let parts = self.split(actions);
+        let dim = self.action_dim();
+        check_actions(actions, self.num_envs(), dim)?;
+        let mut at = 0;
+        let parts: Vec<&[f32]> = self
+            .shards
+            .iter()
+            .map(|s| {
+                let part = &actions[at..at + s.num_envs() * dim];
+                at += part.len();
+                part
+            })
+            .collect();
         let pending: Vec<_> = self
             .shards
             .iter_mut()
