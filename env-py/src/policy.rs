@@ -11,8 +11,9 @@ use pyo3::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Mutex;
 
-/// Baseline controller `name` (`backstepping`, `ramp`, `pi`) as a policy for environments
-/// configured by `config_json` (the options of `VecEnv`).
+/// Baseline controller `name` (`backstepping`, `ramp`, `pi`, `slip_control`) as a policy for
+/// environments configured by `config_json` (the options of `VecEnv`), with `settings_json`
+/// (a JSON object of any subset of the controller's settings, or none for its defaults).
 ///
 /// The environment must use `action_mode = "direct"`: the policy maps the controller's current
 /// onto the normalised action. With `observation = "sensors"` the controller sees what the
@@ -22,6 +23,8 @@ use std::sync::Mutex;
 #[pyclass(module = "clutch_env._native", name = "Policy")]
 pub struct Policy {
     name: String,
+    /// The controller's settings (a JSON object over its defaults, or null).
+    settings: serde_json::Value,
     config: EnvConfig,
     signals: Vec<Signal>,
     controllers: Mutex<Vec<Box<dyn Controller>>>,
@@ -30,7 +33,7 @@ pub struct Policy {
 
 impl Policy {
     fn build(&self, n: usize) -> Result<Vec<Box<dyn Controller>>, Error> {
-        let factory = baselines::factory(&self.name)?;
+        let factory = baselines::factory_with(&self.name, &self.settings, "settings")?;
         // The policy acts once per env step, which spans `action_repeat` control periods.
         let period = self.config.control_period * self.config.action_repeat as f64;
         (0..n)
@@ -42,12 +45,13 @@ impl Policy {
 #[pymethods]
 impl Policy {
     #[new]
-    #[pyo3(signature = (name, config_json = "{}", params_path = None))]
+    #[pyo3(signature = (name, config_json = "{}", params_path = None, settings_json = None))]
     fn new(
         py: Python<'_>,
         name: &str,
         config_json: &str,
         params_path: Option<std::path::PathBuf>,
+        settings_json: Option<&str>,
     ) -> PyResult<Self> {
         let config = config::parse(config_json, params_path.as_deref()).py_result(py)?;
         config.validate().py_result(py)?;
@@ -62,9 +66,18 @@ impl Policy {
         baselines::factory(name)
             .map_err(|e| BindError::about("name", e))
             .py_result(py)?;
+        let settings: serde_json::Value = match settings_json {
+            None => serde_json::Value::Null,
+            Some(text) => serde_json::from_str(text)
+                .map_err(|e| Error::input("settings", format!("not JSON: {e}")))
+                .py_result(py)?,
+        };
+        // Validated now (named errors `settings.<name>`), used at the first `act`.
+        baselines::factory_with(name, &settings, "settings").py_result(py)?;
         let signals = config.observation_signals();
         Ok(Self {
             name: name.into(),
+            settings,
             config,
             signals,
             controllers: Mutex::new(Vec::new()),

@@ -110,6 +110,7 @@ def test_every_option_is_reachable(tmp_path):
         "action_mode": "residual",
         "residual_scale": 0.2,
         "residual_controller": "pi",
+        "residual_settings": {"k_p": 120.0},
         # The reward's weights are the engagement cost's (issue 12: the reward is the cost).
         "reward": {"time": 2.0, "rms_jerk": 0.4, "peak_jerk": 0.2, "lurch": 0.5, "shuffle": 0.3,
                    "current_variation": 0.05, "clamp_load_travel": 2.0, "limiter": 1.5, "failure": 7.0},

@@ -1,4 +1,4 @@
-"""``python -m clutch_env {demo,train,evaluate,fit}``."""
+"""``python -m clutch_env {demo,train,evaluate,fit,tune}``."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ COMMANDS = {
     "train": ("train", "train a stable-baselines3 agent (needs the [train] extra)"),
     "evaluate": ("evaluate", "compare policies on the held-out set"),
     "fit": ("fit", "fit the plant's parameters to a measured trace (CMA-ES; needs the [fit] extra)"),
+    "tune": ("tune", "tune a baseline's settings on a training plant set (CMA-ES; needs the [fit] extra)"),
 }
 
 

@@ -54,6 +54,8 @@ OPTION_DOCS = {
     "residual_scale": "current of a residual action of 1 [A]",
     "residual_controller": "the baseline of the residual mode: "
     + ", ".join(f"``\"{b}\"``" for b in _native.BASELINES),
+    "residual_settings": "settings of ``residual_controller`` (a dict of any subset of its "
+    "settings struct's fields, e.g. ``{\"ramp_time\": 0.2}``), or ``None`` for its defaults",
     "reward": "the reward weights (see Rewards)",
     "lock": "lock-up detection: slip threshold [rad/s], hold and settle times [s]",
     "limits": "failure limits: engine idle speed [rad/s], chamber pressure [Pa]",

@@ -80,6 +80,7 @@ class Policy:
         name: str,
         config_json: str = "{}",
         params_path: str | PathLike[str] | None = None,
+        settings_json: str | None = None,
     ) -> None: ...
     @property
     def name(self) -> str: ...

@@ -75,12 +75,15 @@ class BaselinePolicy:
 
     ``Policy(env)`` takes the configuration of ``env`` (a ``ClutchEnv``, ``ClutchVectorEnv``,
     ``ClutchVecEnv``, a remote vector env or a wrapper of one); ``Policy(**options)`` takes options directly.
+    ``settings`` (a dict of any subset of the controller's settings, e.g. ``{"ramp_time": 0.2}``
+    for backstepping) replaces its defaults; a bad setting raises ``InvalidInputError`` /
+    ``InvalidParamsError`` naming ``settings.<name>``.
     """
 
     #: Name of the native controller.
     controller = ""
 
-    def __init__(self, env: Any = None, **options: Any):
+    def __init__(self, env: Any = None, settings: dict[str, Any] | None = None, **options: Any):
         if env is not None and options:
             raise _options.invalid_type("options", "give an env or options, not both")
         if env is not None:
@@ -88,7 +91,10 @@ class BaselinePolicy:
         else:
             config, path = _options.build(options, where=type(self).__name__)
             text = json.dumps(config)
-        self._native = _native.Policy(self.controller, text, path)
+        if settings is not None and not isinstance(settings, dict):
+            raise _options.invalid_type("settings", f"{type(settings).__name__}: expected a dict")
+        self.settings = dict(settings or {})
+        self._native = _native.Policy(self.controller, text, path, json.dumps(settings) if settings else None)
 
     def predict(
         self,
@@ -136,5 +142,11 @@ class Pi(BaselinePolicy):
     controller = "pi"
 
 
+class SlipControl(BaselinePolicy):
+    """TCU slip control: engine-torque feed-forward plus slip feedback, tracked by the backstepping chain."""
+
+    controller = "slip_control"
+
+
 #: The baseline policies by controller name (one per name of the native ``BASELINES``).
-POLICIES = {cls.controller: cls for cls in (Backstepping, Ramp, Pi)}
+POLICIES = {cls.controller: cls for cls in (Backstepping, Ramp, Pi, SlipControl)}

@@ -34,8 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from . import _options, stats, tune
 from ._infos import COST_TERMS
-from ._native import BASELINES
+from ._native import BASELINES, VecEnv, task_randomization_json
 
 METRICS = (
     ("cost", "engagement cost J [-]"),
@@ -68,16 +69,43 @@ def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
     return scenarios
 
 
+def task_scenarios(task: str, plants: int, seed: int) -> list[dict[str, Any]]:
+    """The held-out set of ``task``: its nominal plant, then ``plants`` plants drawn from the
+    task's randomisation with ``seed`` (the tuner's training plants use other seeds)."""
+    cfg = json.loads(VecEnv(json.dumps({"task": task, "threads": 1}), 1, 0).config_json)
+    out = [{"name": "nominal", "randomized": False, "params": cfg["params"]}]
+    options = {"task": task, "threads": 1, "randomization": json.loads(task_randomization_json(task))}
+    env = VecEnv(json.dumps(options), plants, seed)
+    env.reset(seed)
+    # The plants the reset drew (the snapshot holds each env's complete parameters).
+    for k, p in enumerate(json.loads(env.snapshot_json())["batch"]["params"]):
+        out.append({"name": f"{task}-{seed}-{k}", "randomized": True, "params": p})
+    return out
+
+
 class Policy:
     """A policy under evaluation: a native baseline or a trained model."""
 
-    def __init__(self, spec: str):
+    def __init__(self, spec: str, task: str | None = None):
         self.spec = spec
         self.model = None
         self.vecnormalize_path = None
-        if spec in BASELINES:
-            self.name = spec
-            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": spec}
+        self.classical = False
+        base, _, variant = spec.partition(":")
+        if base in BASELINES and variant in ("", "paper", "tuned"):
+            self.classical = True
+            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": base}
+            self.name = base if task is None else f"{base} (paper)"
+            self.tuned = variant == "tuned"
+            if self.tuned:
+                if task is None:
+                    raise _options.invalid_input("policies", f"{spec}: tuned settings need --task")
+                record = tune.load_tuned(task, base)
+                if record is None:
+                    raise _options.invalid_input("policies", f"{spec}: no tuned settings for {task} "
+                                                 f"(run python -m clutch_env tune {base} --task {task})")
+                self.options["residual_settings"] = record["settings"]
+                self.name = f"{base} (tuned)"
             return
         run_dir = spec if os.path.isdir(spec) else os.path.dirname(spec)
         model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
@@ -85,19 +113,23 @@ class Policy:
             run = json.load(f)
         import stable_baselines3 as sb3
 
-        self.name = f"{run['algo']}-{run['mode']}"
+        # The label is the run directory's name: two runs are never merged into one column.
+        self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
         self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
 
-    def make_env(self, plants: list[dict[str, Any]]):
-        """A vector env running one episode on each plant."""
+    def make_env(self, plants: list[dict[str, Any]], task: str | None = None):
+        """A vector env running one episode on each plant (of ``task`` if given)."""
         from stable_baselines3.common.vec_env import VecNormalize
 
         from .sb3 import ClutchVecEnv
 
-        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **self.options)
+        options = dict(self.options)
+        if task is not None:
+            options["task"] = task
+        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
         if self.vecnormalize_path is not None:
             venv = VecNormalize.load(self.vecnormalize_path, venv)
             venv.training = False
@@ -118,10 +150,12 @@ def _native(venv):
     return venv._batch
 
 
-def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+def run_policy(
+    policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None
+) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One episode per scenario; returns the episodes and the nominal plant's trajectory."""
     plants = [s["params"] for s in scenarios]
-    venv = policy.make_env(plants)
+    venv = policy.make_env(plants, task)
     native = _native(venv)
     obs = venv.reset()
     episodes: list[dict[str, Any] | None] = [None] * len(plants)
@@ -173,10 +207,34 @@ def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[di
     return [e for e in episodes if e is not None], {k: np.asarray(v) for k, v in trace.items()}
 
 
+def cost_interval(episodes: list[dict[str, Any]]) -> stats.Interval | None:
+    """Mean cost with its 95 % BCa bootstrap interval over the plants (seeded: reproducible)."""
+    costs = [e["cost"] for e in episodes]
+    if len(costs) < 3 or len(set(costs)) < 2:
+        return None
+    return stats.bootstrap_ci(costs, seed=0)
+
+
+def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """Score per policy: 0 = the open-loop ramp, 100 = the best tuned classical baseline (the
+    best classical row if none is tuned), from the mean costs: ``100·(J_ramp − J)/(J_ramp − J_best)``."""
+    ramp = next((n for n in per_policy if n.split(" ")[0] == "ramp"), None)
+    classical = [n for n in per_policy if n.split(" ")[0] in BASELINES and n.split(" ")[0] != "ramp"]
+    tuned = [n for n in classical if n.endswith("(tuned)")] or classical
+    if ramp is None or not tuned:
+        return {}
+    j = {n: per_policy[n]["cost"][0] for n in per_policy if per_policy[n]["cost"]}
+    best = min(j[n] for n in tuned)
+    if j[ramp] == best:
+        return {}
+    return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
+
+
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
     out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
     out["failures"] = sum(not e["success"] for e in episodes)
+    out["cost_ci"] = cost_interval(episodes)
     for key, _ in METRICS:
         v = np.array([e[key] for e in episodes], dtype=float)
         v = v[np.isfinite(v)]
@@ -205,10 +263,21 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
                 v = per_policy[n][key]
                 cells.append("–" if v is None else " / ".join(_fmt(x) for x in v) if per_policy[n]["episodes"] > 1 else _fmt(v[0]))
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        ci = [per_policy[n]["cost_ci"] for n in names]
+        lines.append("| J mean [95 % CI] | " + " | ".join("–" if c is None else str(c) for c in ci) + " |")
+        scores = normalised_scores(per_policy)
+        if scores:
+            lines.append("| normalised score | " + " | ".join(f"{scores[n]:.1f}" for n in names) + " |")
         lines.append(f"\nRanking (mean J, failures charged): {' < '.join(ranked)}\n")
         for n in names:
             s = per_policy[n]
             rows.append({"set": set_name, "policy": n, "metric": "success_rate", "mean": s["success_rate"], "median": "", "p95": ""})
+            if s["cost_ci"] is not None:
+                rows.append({"set": set_name, "policy": n, "metric": "cost_ci95", "mean": s["cost_ci"].estimate,
+                             "median": s["cost_ci"].low, "p95": s["cost_ci"].high})
+            scores = normalised_scores(per_policy)
+            if n in scores:
+                rows.append({"set": set_name, "policy": n, "metric": "normalised_score", "mean": scores[n], "median": "", "p95": ""})
             for key, _ in METRICS:
                 v = s[key]
                 rows.append({"set": set_name, "policy": n, "metric": key, "mean": v[0] if v else "", "median": v[1] if v else "", "p95": v[2] if v else ""})
@@ -266,12 +335,19 @@ def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[st
 def main(args: argparse.Namespace) -> None:
     """Runs the evaluation and writes every output."""
     os.makedirs(args.out, exist_ok=True)
-    scenarios = load_scenarios(args.scenarios, args.limit)
+    task = getattr(args, "task", None)
+    if task is None:
+        scenarios = load_scenarios(args.scenarios, args.limit)
+    else:
+        scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed)
     all_eps: list[dict[str, Any]] = []
     traces = {}
     for spec in args.policies:
-        policy = Policy(spec)
-        eps, trace = run_policy(policy, scenarios)
+        policy = Policy(spec, task)
+        if policy.name in traces:
+            raise _options.invalid_input("policies", f"{spec}: a second policy labelled {policy.name!r} "
+                                         "(labels come from the run directory's name: rename one)")
+        eps, trace = run_policy(policy, scenarios, task)
         all_eps.extend(eps)
         traces[policy.name] = trace
     results: dict[str, dict[str, Any]] = {"nominal plant": {}, "randomised plants": {}}
@@ -290,7 +366,11 @@ def main(args: argparse.Namespace) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``evaluate``."""
-    p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)}, or a run directory / model.zip")
+    p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)} (with --task: NAME for the paper's "
+                   "settings, NAME:tuned for the shipped tuned ones), or run directories / model.zip")
+    p.add_argument("--task", default=None, choices=tune.TASKS,
+                   help="evaluate on this task: its nominal plant and --limit plants drawn from its randomisation")
+    p.add_argument("--heldout-seed", type=int, default=777, help="seed of the task's held-out plants (tuning uses 0)")
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")

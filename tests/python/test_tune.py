@@ -1,0 +1,43 @@
+"""The baseline tuner (issue 12): reproducible CMA-ES on a training plant set, with the cost
+of the evaluation; baseline settings reach the native controllers."""
+
+import json
+
+import numpy as np
+import pytest
+
+import clutch_env
+from clutch_env import __main__ as cli
+from clutch_env import baselines, tune
+
+
+def test_same_seed_same_result_and_never_worse_than_the_paper(tmp_path):
+    args = ["tune", "backstepping", "--task", "downshift", "--trials", "6", "--plants", "2", "--seed", "3"]
+    cli.main(args + ["--out", str(tmp_path / "a")])
+    cli.main(args + ["--out", str(tmp_path / "b")])
+    a = (tmp_path / "a" / "downshift" / "backstepping.json").read_text()
+    assert a == (tmp_path / "b" / "downshift" / "backstepping.json").read_text()
+    record = json.loads(a)
+    assert record["budget"]["trials"] == 6
+    t = record["training"]
+    assert t["mean_cost"] <= t["paper_mean_cost"]
+    # The file's settings give the file's objective.
+    got = tune.objective("backstepping", "downshift", record["settings"], 2, 3)
+    assert got == pytest.approx(t["mean_cost"], rel=1e-12)
+
+
+def test_the_objective_is_the_evaluation_cost():
+    # action_repeat while tuning does not change the cost (the baseline runs every period).
+    opts = tune.training_options("upshift", "backstepping", None)
+    fast = tune.episode_costs(opts, 2, 0)
+    slow = tune.episode_costs({**opts, "action_repeat": 1}, 2, 0)
+    np.testing.assert_allclose(fast, slow, rtol=1e-12)
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(clutch_env.InvalidInputError, match="settings.k_q"):
+        baselines.Backstepping(task="upshift", settings={"k_q": 1.0})
+    with pytest.raises(ValueError, match="residual_settings.ramp_time"):
+        clutch_env.ClutchEnv(task="upshift", action_mode="residual", residual_settings={"ramp_time": -1.0})
+    with pytest.raises(ValueError, match="baseline"):
+        tune.tune("bang_bang", "upshift", 4, 0, 1)
