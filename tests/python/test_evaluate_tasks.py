@@ -32,3 +32,24 @@ def test_scores_are_relative_to_the_ramp_and_the_best_tuned():
             "backstepping (paper)": {"cost": (4.0,)}, "my-agent": {"cost": (1.0,)}}
     s = evaluate.normalised_scores(rows)
     assert s == {"ramp (paper)": 0.0, "backstepping (tuned)": 100.0, "backstepping (paper)": 50.0, "my-agent": 125.0}
+
+
+def test_seed_table_aggregates_runs_of_one_configuration():
+    # Three seeds of one configuration over 4 plants, against a tuned baseline; the paper row
+    # and the ramp are not the reference. Run costs = baseline − 1 ± seed offsets.
+    eps = []
+    base = [3.0, 4.0, 5.0, 6.0]
+    for k, b in enumerate(base):
+        eps.append({"policy": "backstepping (tuned)", "scenario": f"p{k}", "randomized": True, "cost": b})
+        eps.append({"policy": "backstepping (paper)", "scenario": f"p{k}", "randomized": True, "cost": b + 2})
+        eps.append({"policy": "ramp (paper)", "scenario": f"p{k}", "randomized": True, "cost": b - 5})
+        for seed, offset in enumerate((-0.2, 0.0, 0.2)):
+            eps.append({"policy": f"ppo_s{seed}", "scenario": f"p{k}", "randomized": True,
+                        "cost": b - 1 + offset + 0.1 * k})
+    table = evaluate.seed_table(eps, {f"ppo_s{s}": "ppo-residual" for s in range(3)})
+    row = [r for r in table.splitlines() if r.startswith("| ppo-residual |")][0].split("|")
+    assert row[2].strip() == "3"
+    assert row[3].strip().startswith("3.65 [")  # mean over seeds of the per-seed means
+    assert row[4].strip().startswith("-0.85 [")  # paired: −1 + 0.1·mean(k)
+    assert "vs backstepping (tuned)" in table
+    assert evaluate.seed_table(eps, {"ppo_s0": "ppo-residual"}) == ""

@@ -56,8 +56,14 @@ def test_evaluate_writes_tables_and_plots(tmp_path):
     assert policies == {"backstepping", "ramp"}
     sets = {r["set"] for r in rows}
     assert sets == {"nominal plant", "randomised plants"}
-    # One success-rate row and one row per metric, per policy and set.
-    assert len(rows) == 2 * 2 * (1 + len(evaluate.METRICS))
+    # One success-rate row and one row per metric, per policy and set; besides them (issue 12)
+    # the normalised score of every policy and set, and the cost's 95 % interval where the set
+    # has at least 3 plants (the randomised one).
+    extra = {"normalised_score", "cost_ci95"}
+    assert len([r for r in rows if r["metric"] not in extra]) == 2 * 2 * (1 + len(evaluate.METRICS))
+    assert len([r for r in rows if r["metric"] == "normalised_score"]) == 2 * 2
+    assert {(r["set"], r["policy"]) for r in rows if r["metric"] == "cost_ci95"} == {
+        ("randomised plants", "backstepping"), ("randomised plants", "ramp")}
     episodes = list(csv.DictReader(open(out / "episodes.csv")))
     assert len(episodes) == 2 * (1 + 3)
     assert all(e["success"] in ("True", "False") for e in episodes)

@@ -91,6 +91,8 @@ class Policy:
         self.model = None
         self.vecnormalize_path = None
         self.classical = False
+        #: Runs of one training configuration (algorithm-mode) form a group: seeds.
+        self.group: str | None = None
         base, _, variant = spec.partition(":")
         if base in BASELINES and variant in ("", "paper", "tuned"):
             self.classical = True
@@ -115,6 +117,7 @@ class Policy:
 
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
+        self.group = f"{run['algo']}-{run['mode']}"
         self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
@@ -230,6 +233,36 @@ def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]
     return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
 
 
+def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
+    """Markdown: per training configuration (``groups``: run label → configuration) with at
+    least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
+    Student-t 95 % interval, and the paired difference (plant by plant, the seeds' mean) to the
+    best tuned classical baseline with a paired bootstrap 95 % interval. Empty without groups."""
+    randomised = [e for e in episodes if e["randomized"]]
+    by_policy: dict[str, dict[str, float]] = {}
+    for e in randomised:
+        by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    classical = [n for n in by_policy if n not in groups and n.split(" ")[0] != "ramp"]
+    tuned = [n for n in classical if n.endswith("(tuned)")] or classical
+    members: dict[str, list[str]] = {}
+    for name, group in groups.items():
+        members.setdefault(group, []).append(name)
+    members = {g: m for g, m in members.items() if len(m) >= 2}
+    if not members or not tuned:
+        return ""
+    best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
+    plants = sorted(by_policy[best])
+    lines = [f"Mean J over seeds (Student-t 95 % CI) and paired difference to {best} (plants resampled, "
+             "paired bootstrap 95 % CI; negative = better than it).\n",
+             f"| configuration | seeds | mean J [95 % CI] | ΔJ vs {best} [95 % CI] |", "|---|---|---|---|"]
+    for group, names in sorted(members.items()):
+        per_seed = [float(np.mean([by_policy[n][p] for p in plants])) for n in names]
+        over_seeds = [float(np.mean([by_policy[n][p] for n in names])) for p in plants]
+        diff = stats.paired_difference(over_seeds, [by_policy[best][p] for p in plants], seed=0)
+        lines.append(f"| {group} | {len(names)} | {stats.mean_ci(per_seed)} | {diff} |")
+    return "\n".join(lines) + "\n"
+
+
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
     out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
@@ -342,11 +375,14 @@ def main(args: argparse.Namespace) -> None:
         scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed)
     all_eps: list[dict[str, Any]] = []
     traces = {}
+    groups: dict[str, str] = {}
     for spec in args.policies:
         policy = Policy(spec, task)
         if policy.name in traces:
             raise _options.invalid_input("policies", f"{spec}: a second policy labelled {policy.name!r} "
                                          "(labels come from the run directory's name: rename one)")
+        if policy.group is not None:
+            groups[policy.name] = policy.group
         eps, trace = run_policy(policy, scenarios, task)
         all_eps.extend(eps)
         traces[policy.name] = trace
@@ -361,7 +397,11 @@ def main(args: argparse.Namespace) -> None:
         w.writeheader()
         w.writerows(all_eps)
     write_plots(traces, all_eps, args.out)
-    print(open(os.path.join(args.out, "results.md")).read())
+    seeds = seed_table(all_eps, groups)
+    if seeds:
+        with open(os.path.join(args.out, "seeds.md"), "w") as f:
+            f.write(seeds)
+    print(open(os.path.join(args.out, "results.md")).read() + ("\n" + seeds if seeds else ""))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
