@@ -53,3 +53,25 @@ def test_seed_table_aggregates_runs_of_one_configuration():
     assert row[4].strip().startswith("-0.85 [")  # paired: −1 + 0.1·mean(k)
     assert "vs backstepping (tuned)" in table
     assert evaluate.seed_table(eps, {"ppo_s0": "ppo-residual"}) == ""
+
+
+#: The families whose names exist on this branch (cold_oil needs the −20 °C oil range,
+#: glazed_lining `friction_slope`, worn_lining `kiss_point_offset`: added in parallel).
+AVAILABLE = ("heavy_vehicle", "sensor_noise_delay", "kiss_point_start", "high_engine_torque")
+
+
+@pytest.mark.parametrize("family", AVAILABLE)
+def test_each_family_changes_the_plants_or_the_env(family):
+    plant, env = evaluate.family_options(family)
+    nominal = evaluate.task_scenarios("upshift", 2, 777)
+    drawn = evaluate.task_scenarios("upshift", 2, 777, plant)
+    assert env or drawn != nominal, family
+
+
+def test_families_are_reported_separately(tmp_path):
+    out = tmp_path / "r"
+    cli.main(["evaluate", "ramp", "--task", "upshift", "--limit", "1", "--families", "kiss_point_start",
+              "heavy_vehicle", "--out", str(out)])
+    md = (out / "results.md").read_text()
+    assert "### family: kiss_point_start" in md and "### family: heavy_vehicle" in md
+    assert len(evaluate.FAMILIES) == 7

@@ -69,12 +69,52 @@ def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
     return scenarios
 
 
-def task_scenarios(task: str, plants: int, seed: int) -> list[dict[str, Any]]:
+#: The held-out scenario families (``scenarios/families/<name>.json``): each an overlay of
+#: environment options on the task (``randomization`` ranges and ``params`` change the plants
+#: drawn; the other options, e.g. ``sensors``, the environment the policies run in).
+FAMILIES = (
+    "cold_oil",
+    "glazed_lining",
+    "heavy_vehicle",
+    "sensor_noise_delay",
+    "kiss_point_start",
+    "high_engine_torque",
+    "worn_lining",
+)
+
+
+def load_family(name: str) -> dict[str, Any]:
+    """The family file ``name``."""
+    if name not in FAMILIES:
+        raise _options.invalid_input("families", f"{name!r}: one of {', '.join(FAMILIES)}")
+    return json.loads(resources.files("clutch_env").joinpath("scenarios", "families", f"{name}.json").read_text())
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def family_options(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The family's plant overlay (``params``, ``randomization``) and environment overlay."""
+    options = load_family(name)["options"]
+    plant = {k: v for k, v in options.items() if k in ("params", "randomization")}
+    return plant, {k: v for k, v in options.items() if k not in plant}
+
+
+def task_scenarios(
+    task: str, plants: int, seed: int, overlay: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
     """The held-out set of ``task``: its nominal plant, then ``plants`` plants drawn from the
-    task's randomisation with ``seed`` (the tuner's training plants use other seeds)."""
-    cfg = json.loads(VecEnv(json.dumps({"task": task, "threads": 1}), 1, 0).config_json)
+    task's randomisation with ``seed`` (the tuner's training plants use other seeds); a
+    family's ``overlay`` (``params``, ``randomization``) changes both."""
+    overlay = overlay or {}
+    nominal = _merge({"task": task, "threads": 1}, {k: v for k, v in overlay.items() if k == "params"})
+    cfg = json.loads(VecEnv(json.dumps(nominal), 1, 0).config_json)
     out = [{"name": "nominal", "randomized": False, "params": cfg["params"]}]
-    options = {"task": task, "threads": 1, "randomization": json.loads(task_randomization_json(task))}
+    options = _merge({"task": task, "threads": 1, "randomization": json.loads(task_randomization_json(task))}, overlay)
     env = VecEnv(json.dumps(options), plants, seed)
     env.reset(seed)
     # The plants the reset drew (the snapshot holds each env's complete parameters).
@@ -123,13 +163,14 @@ class Policy:
         vn = os.path.join(run_dir, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
 
-    def make_env(self, plants: list[dict[str, Any]], task: str | None = None):
-        """A vector env running one episode on each plant (of ``task`` if given)."""
+    def make_env(self, plants: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None):
+        """A vector env running one episode on each plant (of ``task`` if given), with the
+        environment overlay ``env`` of a scenario family."""
         from stable_baselines3.common.vec_env import VecNormalize
 
         from .sb3 import ClutchVecEnv
 
-        options = dict(self.options)
+        options = _merge(dict(self.options), env or {})
         if task is not None:
             options["task"] = task
         venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
@@ -154,11 +195,11 @@ def _native(venv):
 
 
 def run_policy(
-    policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None
+    policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None
 ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One episode per scenario; returns the episodes and the nominal plant's trajectory."""
     plants = [s["params"] for s in scenarios]
-    venv = policy.make_env(plants, task)
+    venv = policy.make_env(plants, task, env)
     native = _native(venv)
     obs = venv.reset()
     episodes: list[dict[str, Any] | None] = [None] * len(plants)
@@ -187,6 +228,7 @@ def run_policy(
                     "policy": policy.name,
                     "scenario": scenarios[i]["name"],
                     "randomized": scenarios[i]["randomized"],
+                    "family": "",
                     "success": bool(d["success"]),
                     "failure": d["failure"],
                     "engagement_time": d.get("engagement_time", math.nan),
@@ -238,7 +280,7 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
     least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
     Student-t 95 % interval, and the paired difference (plant by plant, the seeds' mean) to the
     best tuned classical baseline with a paired bootstrap 95 % interval. Empty without groups."""
-    randomised = [e for e in episodes if e["randomized"]]
+    randomised = [e for e in episodes if e["randomized"] and not e.get("family")]
     by_policy: dict[str, dict[str, float]] = {}
     for e in randomised:
         by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
@@ -349,7 +391,7 @@ def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[st
     fig.savefig(os.path.join(out, "nominal_trajectories.png"), dpi=110)
     plt.close(fig)
 
-    randomized = [e for e in episodes if e["randomized"]]
+    randomized = [e for e in episodes if e["randomized"] and not e.get("family")]
     names = list(dict.fromkeys(e["policy"] for e in randomized))
     keys = [k for k in METRICS if k[0] != "lurch"]
     fig, axes = plt.subplots(2, (len(keys) + 1) // 2, figsize=(14, 7))
@@ -391,6 +433,20 @@ def main(args: argparse.Namespace) -> None:
         mine = [e for e in all_eps if e["policy"] == name]
         results["nominal plant"][name] = summarize([e for e in mine if not e["randomized"]])
         results["randomised plants"][name] = summarize([e for e in mine if e["randomized"]])
+    for family in getattr(args, "families", None) or []:
+        if task is None:
+            raise _options.invalid_input("families", "scenario families need --task")
+        plant, env = family_options(family)
+        fam_scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed, plant)[1:]
+        key = f"family: {family}"
+        results[key] = {}
+        for spec in args.policies:
+            policy = Policy(spec, task)
+            eps, _ = run_policy(policy, fam_scenarios, task, env)
+            for e in eps:
+                e["family"] = family
+            all_eps.extend(eps)
+            results[key][policy.name] = summarize(eps)
     write_tables(results, args.out)
     with open(os.path.join(args.out, "episodes.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(all_eps[0]))
@@ -411,6 +467,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default=None, choices=tune.TASKS,
                    help="evaluate on this task: its nominal plant and --limit plants drawn from its randomisation")
     p.add_argument("--heldout-seed", type=int, default=777, help="seed of the task's held-out plants (tuning uses 0)")
+    p.add_argument("--families", nargs="*", default=None, choices=FAMILIES, metavar="FAMILY",
+                   help=f"also run these held-out scenario families (with --task): {', '.join(FAMILIES)}")
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")
