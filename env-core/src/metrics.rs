@@ -28,9 +28,11 @@
 //! and that the default reward spreads over the episode (`env::reward`). All terms are
 //! dimensionless, ≈ 1 for the paper's backstepping baseline on the nominal upshift:
 //!
-//! `J = w_t·t_slip/0.5 s + w_rms·(j_rms/10 m/s³ − 1)⁺ + w_pk·(j_peak/10 m/s³ − 1)⁺
-//!    + w_l·|lurch|/1 m/s² + w_s·shuffle/2 % + w_i·TV(i_c)/1 A + w_n·travel(n_c)/10 kN
-//!    + w_lim·t_limiter/0.1 s + w_f·[failed]`
+//! ```text
+//! J = w_t·t_slip/0.5 s + w_rms·(j_rms/10 m/s³ − 1)⁺ + w_pk·(j_peak/10 m/s³ − 1)⁺
+//!   + w_l·|lurch|/1 m/s² + w_s·shuffle/2 % + w_i·TV(i_c)/1 A + w_n·travel(n_c)/10 kN
+//!   + w_lim·t_limiter/0.1 s + w_f·[failed]
+//! ```
 //!
 //! - `t_slip` is the slip time: the engagement time if the clutch locked, else the whole
 //!   episode. Time and heat are **not both** charged: they correlate at 0.92 over the
