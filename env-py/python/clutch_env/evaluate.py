@@ -34,8 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from . import _options, stats, tune
 from ._infos import COST_TERMS
-from ._native import BASELINES
+from ._native import BASELINES, VecEnv, task_randomization_json
 
 METRICS = (
     ("cost", "engagement cost J [-]"),
@@ -68,16 +69,85 @@ def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
     return scenarios
 
 
+#: The held-out scenario families (``scenarios/families/<name>.json``): each an overlay of
+#: environment options on the task (``randomization`` ranges and ``params`` change the plants
+#: drawn; the other options, e.g. ``sensors``, the environment the policies run in).
+FAMILIES = (
+    "cold_oil",
+    "glazed_lining",
+    "heavy_vehicle",
+    "sensor_noise_delay",
+    "kiss_point_start",
+    "high_engine_torque",
+    "worn_lining",
+)
+
+
+def load_family(name: str) -> dict[str, Any]:
+    """The family file ``name``."""
+    if name not in FAMILIES:
+        raise _options.invalid_input("families", f"{name!r}: one of {', '.join(FAMILIES)}")
+    return json.loads(resources.files("clutch_env").joinpath("scenarios", "families", f"{name}.json").read_text())
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def family_options(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The family's plant overlay (``params``, ``randomization``) and environment overlay."""
+    options = load_family(name)["options"]
+    plant = {k: v for k, v in options.items() if k in ("params", "randomization")}
+    return plant, {k: v for k, v in options.items() if k not in plant}
+
+
+def task_scenarios(
+    task: str, plants: int, seed: int, overlay: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
+    """The held-out set of ``task``: its nominal plant, then ``plants`` plants drawn from the
+    task's randomisation with ``seed`` (the tuner's training plants use other seeds); a
+    family's ``overlay`` (``params``, ``randomization``) changes both."""
+    overlay = overlay or {}
+    nominal = _merge({"task": task, "threads": 1}, {k: v for k, v in overlay.items() if k == "params"})
+    cfg = json.loads(VecEnv(json.dumps(nominal), 1, 0).config_json)
+    out = [{"name": "nominal", "randomized": False, "params": cfg["params"]}]
+    options = _merge({"task": task, "threads": 1, "randomization": json.loads(task_randomization_json(task))}, overlay)
+    env = VecEnv(json.dumps(options), plants, seed)
+    env.reset(seed)
+    # The plants the reset drew (the snapshot holds each env's complete parameters).
+    for k, p in enumerate(json.loads(env.snapshot_json())["batch"]["params"]):
+        out.append({"name": f"{task}-{seed}-{k}", "randomized": True, "params": p})
+    return out
+
+
 class Policy:
     """A policy under evaluation: a native baseline or a trained model."""
 
-    def __init__(self, spec: str):
+    def __init__(self, spec: str, task: str | None = None):
         self.spec = spec
         self.model = None
         self.vecnormalize_path = None
-        if spec in BASELINES:
-            self.name = spec
-            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": spec}
+        self.classical = False
+        #: Runs of one training configuration (algorithm-mode) form a group: seeds.
+        self.group: str | None = None
+        base, _, variant = spec.partition(":")
+        if base in BASELINES and variant in ("", "paper", "tuned"):
+            self.classical = True
+            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": base}
+            self.name = base if task is None else f"{base} (paper)"
+            self.tuned = variant == "tuned"
+            if self.tuned:
+                if task is None:
+                    raise _options.invalid_input("policies", f"{spec}: tuned settings need --task")
+                record = tune.load_tuned(task, base)
+                if record is None:
+                    raise _options.invalid_input("policies", f"{spec}: no tuned settings for {task} "
+                                                 f"(run python -m clutch_env tune {base} --task {task})")
+                self.options["residual_settings"] = record["settings"]
+                self.name = f"{base} (tuned)"
             return
         run_dir = spec if os.path.isdir(spec) else os.path.dirname(spec)
         model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
@@ -85,19 +155,25 @@ class Policy:
             run = json.load(f)
         import stable_baselines3 as sb3
 
-        self.name = f"{run['algo']}-{run['mode']}"
+        # The label is the run directory's name: two runs are never merged into one column.
+        self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
+        self.group = f"{run['algo']}-{run['mode']}"
         self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
 
-    def make_env(self, plants: list[dict[str, Any]]):
-        """A vector env running one episode on each plant."""
+    def make_env(self, plants: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None):
+        """A vector env running one episode on each plant (of ``task`` if given), with the
+        environment overlay ``env`` of a scenario family."""
         from stable_baselines3.common.vec_env import VecNormalize
 
         from .sb3 import ClutchVecEnv
 
-        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **self.options)
+        options = _merge(dict(self.options), env or {})
+        if task is not None:
+            options["task"] = task
+        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
         if self.vecnormalize_path is not None:
             venv = VecNormalize.load(self.vecnormalize_path, venv)
             venv.training = False
@@ -118,10 +194,12 @@ def _native(venv):
     return venv._batch
 
 
-def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+def run_policy(
+    policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None
+) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One episode per scenario; returns the episodes and the nominal plant's trajectory."""
     plants = [s["params"] for s in scenarios]
-    venv = policy.make_env(plants)
+    venv = policy.make_env(plants, task, env)
     native = _native(venv)
     obs = venv.reset()
     episodes: list[dict[str, Any] | None] = [None] * len(plants)
@@ -150,6 +228,7 @@ def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[di
                     "policy": policy.name,
                     "scenario": scenarios[i]["name"],
                     "randomized": scenarios[i]["randomized"],
+                    "family": "",
                     "success": bool(d["success"]),
                     "failure": d["failure"],
                     "engagement_time": d.get("engagement_time", math.nan),
@@ -173,10 +252,64 @@ def run_policy(policy: Policy, scenarios: list[dict[str, Any]]) -> tuple[list[di
     return [e for e in episodes if e is not None], {k: np.asarray(v) for k, v in trace.items()}
 
 
+def cost_interval(episodes: list[dict[str, Any]]) -> stats.Interval | None:
+    """Mean cost with its 95 % BCa bootstrap interval over the plants (seeded: reproducible)."""
+    costs = [e["cost"] for e in episodes]
+    if len(costs) < 3 or len(set(costs)) < 2:
+        return None
+    return stats.bootstrap_ci(costs, seed=0)
+
+
+def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """Score per policy: 0 = the open-loop ramp, 100 = the best tuned classical baseline (the
+    best classical row if none is tuned), from the mean costs: ``100·(J_ramp − J)/(J_ramp − J_best)``."""
+    ramp = next((n for n in per_policy if n.split(" ")[0] == "ramp"), None)
+    classical = [n for n in per_policy if n.split(" ")[0] in BASELINES and n.split(" ")[0] != "ramp"]
+    tuned = [n for n in classical if n.endswith("(tuned)")] or classical
+    if ramp is None or not tuned:
+        return {}
+    j = {n: per_policy[n]["cost"][0] for n in per_policy if per_policy[n]["cost"]}
+    best = min(j[n] for n in tuned)
+    if j[ramp] == best:
+        return {}
+    return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
+
+
+def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
+    """Markdown: per training configuration (``groups``: run label → configuration) with at
+    least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
+    Student-t 95 % interval, and the paired difference (plant by plant, the seeds' mean) to the
+    best tuned classical baseline with a paired bootstrap 95 % interval. Empty without groups."""
+    randomised = [e for e in episodes if e["randomized"] and not e.get("family")]
+    by_policy: dict[str, dict[str, float]] = {}
+    for e in randomised:
+        by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    classical = [n for n in by_policy if n not in groups and n.split(" ")[0] != "ramp"]
+    tuned = [n for n in classical if n.endswith("(tuned)")] or classical
+    members: dict[str, list[str]] = {}
+    for name, group in groups.items():
+        members.setdefault(group, []).append(name)
+    members = {g: m for g, m in members.items() if len(m) >= 2}
+    if not members or not tuned:
+        return ""
+    best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
+    plants = sorted(by_policy[best])
+    lines = [f"Mean J over seeds (Student-t 95 % CI) and paired difference to {best} (plants resampled, "
+             "paired bootstrap 95 % CI; negative = better than it).\n",
+             f"| configuration | seeds | mean J [95 % CI] | ΔJ vs {best} [95 % CI] |", "|---|---|---|---|"]
+    for group, names in sorted(members.items()):
+        per_seed = [float(np.mean([by_policy[n][p] for p in plants])) for n in names]
+        over_seeds = [float(np.mean([by_policy[n][p] for n in names])) for p in plants]
+        diff = stats.paired_difference(over_seeds, [by_policy[best][p] for p in plants], seed=0)
+        lines.append(f"| {group} | {len(names)} | {stats.mean_ci(per_seed)} | {diff} |")
+    return "\n".join(lines) + "\n"
+
+
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
     out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
     out["failures"] = sum(not e["success"] for e in episodes)
+    out["cost_ci"] = cost_interval(episodes)
     for key, _ in METRICS:
         v = np.array([e[key] for e in episodes], dtype=float)
         v = v[np.isfinite(v)]
@@ -205,10 +338,21 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
                 v = per_policy[n][key]
                 cells.append("–" if v is None else " / ".join(_fmt(x) for x in v) if per_policy[n]["episodes"] > 1 else _fmt(v[0]))
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        ci = [per_policy[n]["cost_ci"] for n in names]
+        lines.append("| J mean [95 % CI] | " + " | ".join("–" if c is None else str(c) for c in ci) + " |")
+        scores = normalised_scores(per_policy)
+        if scores:
+            lines.append("| normalised score | " + " | ".join(f"{scores[n]:.1f}" for n in names) + " |")
         lines.append(f"\nRanking (mean J, failures charged): {' < '.join(ranked)}\n")
         for n in names:
             s = per_policy[n]
             rows.append({"set": set_name, "policy": n, "metric": "success_rate", "mean": s["success_rate"], "median": "", "p95": ""})
+            if s["cost_ci"] is not None:
+                rows.append({"set": set_name, "policy": n, "metric": "cost_ci95", "mean": s["cost_ci"].estimate,
+                             "median": s["cost_ci"].low, "p95": s["cost_ci"].high})
+            scores = normalised_scores(per_policy)
+            if n in scores:
+                rows.append({"set": set_name, "policy": n, "metric": "normalised_score", "mean": scores[n], "median": "", "p95": ""})
             for key, _ in METRICS:
                 v = s[key]
                 rows.append({"set": set_name, "policy": n, "metric": key, "mean": v[0] if v else "", "median": v[1] if v else "", "p95": v[2] if v else ""})
@@ -247,7 +391,7 @@ def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[st
     fig.savefig(os.path.join(out, "nominal_trajectories.png"), dpi=110)
     plt.close(fig)
 
-    randomized = [e for e in episodes if e["randomized"]]
+    randomized = [e for e in episodes if e["randomized"] and not e.get("family")]
     names = list(dict.fromkeys(e["policy"] for e in randomized))
     keys = [k for k in METRICS if k[0] != "lurch"]
     fig, axes = plt.subplots(2, (len(keys) + 1) // 2, figsize=(14, 7))
@@ -266,12 +410,22 @@ def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[st
 def main(args: argparse.Namespace) -> None:
     """Runs the evaluation and writes every output."""
     os.makedirs(args.out, exist_ok=True)
-    scenarios = load_scenarios(args.scenarios, args.limit)
+    task = getattr(args, "task", None)
+    if task is None:
+        scenarios = load_scenarios(args.scenarios, args.limit)
+    else:
+        scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed)
     all_eps: list[dict[str, Any]] = []
     traces = {}
+    groups: dict[str, str] = {}
     for spec in args.policies:
-        policy = Policy(spec)
-        eps, trace = run_policy(policy, scenarios)
+        policy = Policy(spec, task)
+        if policy.name in traces:
+            raise _options.invalid_input("policies", f"{spec}: a second policy labelled {policy.name!r} "
+                                         "(labels come from the run directory's name: rename one)")
+        if policy.group is not None:
+            groups[policy.name] = policy.group
+        eps, trace = run_policy(policy, scenarios, task)
         all_eps.extend(eps)
         traces[policy.name] = trace
     results: dict[str, dict[str, Any]] = {"nominal plant": {}, "randomised plants": {}}
@@ -279,18 +433,42 @@ def main(args: argparse.Namespace) -> None:
         mine = [e for e in all_eps if e["policy"] == name]
         results["nominal plant"][name] = summarize([e for e in mine if not e["randomized"]])
         results["randomised plants"][name] = summarize([e for e in mine if e["randomized"]])
+    for family in getattr(args, "families", None) or []:
+        if task is None:
+            raise _options.invalid_input("families", "scenario families need --task")
+        plant, env = family_options(family)
+        fam_scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed, plant)[1:]
+        key = f"family: {family}"
+        results[key] = {}
+        for spec in args.policies:
+            policy = Policy(spec, task)
+            eps, _ = run_policy(policy, fam_scenarios, task, env)
+            for e in eps:
+                e["family"] = family
+            all_eps.extend(eps)
+            results[key][policy.name] = summarize(eps)
     write_tables(results, args.out)
     with open(os.path.join(args.out, "episodes.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(all_eps[0]))
         w.writeheader()
         w.writerows(all_eps)
     write_plots(traces, all_eps, args.out)
-    print(open(os.path.join(args.out, "results.md")).read())
+    seeds = seed_table(all_eps, groups)
+    if seeds:
+        with open(os.path.join(args.out, "seeds.md"), "w") as f:
+            f.write(seeds)
+    print(open(os.path.join(args.out, "results.md")).read() + ("\n" + seeds if seeds else ""))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``evaluate``."""
-    p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)}, or a run directory / model.zip")
+    p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)} (with --task: NAME for the paper's "
+                   "settings, NAME:tuned for the shipped tuned ones), or run directories / model.zip")
+    p.add_argument("--task", default=None, choices=tune.TASKS,
+                   help="evaluate on this task: its nominal plant and --limit plants drawn from its randomisation")
+    p.add_argument("--heldout-seed", type=int, default=777, help="seed of the task's held-out plants (tuning uses 0)")
+    p.add_argument("--families", nargs="*", default=None, choices=FAMILIES, metavar="FAMILY",
+                   help=f"also run these held-out scenario families (with --task): {', '.join(FAMILIES)}")
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")
