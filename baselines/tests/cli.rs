@@ -8,11 +8,33 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The open-loop CSV header, docs/MODEL.md symbols (23 columns).
-const COLUMNS: [&str; 23] = [
-    "t", "i_c", "f_m", "x_v", "v_v", "q_1", "p_1", "q_2", "p_2", "x_c1", "v_c1", "f_b", "x_c2",
-    "v_c2", "n_c", "mu", "T_c", "omega_e", "omega_c2", "omega_g", "omega_w", "theta_cg",
+/// The open-loop CSV header, docs/MODEL.md symbols (25 columns).
+const COLUMNS: [&str; 25] = [
+    "t",
+    "i_c",
+    "f_m",
+    "x_v",
+    "v_v",
+    "q_1",
+    "p_1",
+    "q_2",
+    "p_2",
+    "x_c1",
+    "v_c1",
+    "f_b",
+    "x_c2",
+    "v_c2",
+    "n_c",
+    "mu",
+    "T_c",
+    "omega_e",
+    "omega_c2",
+    "omega_g",
+    "omega_w",
+    "theta_cg",
     "theta_gw",
+    "temp_surface",
+    "temp_body",
 ];
 
 fn clutch_sim(args: &[&str]) -> Output {

@@ -8,15 +8,23 @@
 //! slip speed at the end of the sub-step (backward Euler on `ω_rel`): inside the band the
 //! linear law is solved exactly, so lock-up is reached and held without ringing. Outside, `μ`
 //! is taken at the slip predicted by one fixed-point pass.
+//!
+//! Fade (docs/MODEL.md §6.6): a hot surface lowers `μ` by [`FrictionParams::fade`], down to
+//! [`MIN_FADED_MU`]; the plant takes the surface temperature at the start of each control period
+//! ([`Friction::faded`]), so the law stays a function of the slip within the period.
 
-use crate::params::FrictionParams;
+use crate::params::{FrictionParams, MIN_FADED_MU};
 
 /// The clutch friction law.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Friction {
     p: FrictionParams,
-    /// `R·μ(ω_0)/ω_0` [m s]: stick-band slope per newton of clamp load (constant per plant).
+    /// `R·μ(ω_0)/ω_0` \[m s\]: stick-band slope per newton of clamp load.
     band_slope_per_load: f64,
+    /// Fade taken off `μ` \[-\] (≤ 0; 0 for a cool lining).
+    mu_offset: f64,
+    /// Floor of the faded `μ` \[-\]: 0 without fade (so `μ` is untouched), else [`MIN_FADED_MU`].
+    mu_floor: f64,
 }
 
 impl Friction {
@@ -25,7 +33,30 @@ impl Friction {
         Self {
             band_slope_per_load: p.radius * p.mu(p.stick_speed) / p.stick_speed,
             p: p.clone(),
+            mu_offset: 0.0,
+            mu_floor: 0.0,
         }
+    }
+
+    /// The law of a lining whose surface is at `surface_temperature` \[°C\]; `None` if it does
+    /// not fade there (the law is `self`).
+    #[inline]
+    pub fn faded(&self, surface_temperature: f64) -> Option<Friction> {
+        let fade = self.p.fade(surface_temperature);
+        if fade <= 0.0 {
+            return None;
+        }
+        let mut f = self.clone();
+        f.mu_offset = -fade;
+        f.mu_floor = MIN_FADED_MU;
+        f.band_slope_per_load = f.p.radius * f.mu(f.p.stick_speed) / f.p.stick_speed;
+        Some(f)
+    }
+
+    /// `μ(ω_rel)` \[-\] with the fade.
+    #[inline]
+    pub fn mu(&self, omega_rel: f64) -> f64 {
+        (self.p.mu(omega_rel) + self.mu_offset).max(self.mu_floor)
     }
 
     /// The parameters.
@@ -36,7 +67,7 @@ impl Friction {
     /// Largest torque magnitude \[N m\] in slip at `|ω_rel|`, clamp load `n_c` \[N\].
     #[inline]
     pub fn slip_capacity(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
-        let coulomb = self.p.radius * self.p.mu(omega_rel) * n_c;
+        let coulomb = self.p.radius * self.mu(omega_rel) * n_c;
         if self.p.paper_torque_cap {
             coulomb.min(engine_torque.abs())
         } else {
@@ -100,6 +131,24 @@ mod tests {
         let a = f.torque(1.0 - 1e-9, 4000.0, 100.0);
         let b = f.torque(1.0 + 1e-9, 4000.0, 100.0);
         assert!((a - b).abs() < 1e-5);
+    }
+
+    #[test]
+    fn fade_lowers_mu_as_documented() {
+        let p = FrictionParams::default();
+        let f = Friction::new(&p);
+        assert!(f.faded(200.0).is_none() && f.faded(25.0).is_none());
+        let hot = f.faded(300.0).unwrap();
+        for w in [0.5, 5.0, 100.0] {
+            // −0.001 per K above 200 °C: −0.1 at 300 °C.
+            assert!((f.mu(w) - hot.mu(w) - 0.1).abs() < 1e-12, "{w}");
+        }
+        assert!(
+            (hot.torque(0.5, 4000.0, 0.0) / f.torque(0.5, 4000.0, 0.0) - hot.mu(1.0) / f.mu(1.0))
+                .abs()
+                < 1e-12
+        );
+        assert_eq!(f.faded(2000.0).unwrap().mu(50.0), MIN_FADED_MU);
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //! Signal chain: [`solenoid`] → [`valve`] (spool, orifices) → [`line`](mod@line) → [`actuator`]
 //! (chamber, bearing, Belleville hysteresis) → [`plate`] (clamp load) → [`friction`] →
 //! [`driveline`]; the engine ([`engine`]) and the TCU's torque management ([`tcu`]) feed the
-//! flywheel (docs/MODEL.md §6, opt-in: the default engine holds its torque as the paper's bench).
+//! flywheel (docs/MODEL.md §6, opt-in: the default engine holds its torque as the paper's bench);
+//! the lining's two-node heat model ([`thermal`]) takes the dissipated energy and fades `μ`.
 #![warn(missing_docs)]
 
 pub mod actuator;
@@ -33,6 +34,7 @@ pub mod solenoid;
 pub mod spec;
 pub mod table;
 pub mod tcu;
+pub mod thermal;
 pub mod valve;
 
 pub use batch::{Batch, BatchSnapshot};

@@ -33,8 +33,10 @@ pub struct Params {
     pub actuator: ActuatorParams,
     /// Pressure plate, cushion spring and lining contact (eqs. 11, 13).
     pub plate: PlateParams,
-    /// Friction torque (eqs. 14-16).
+    /// Friction torque (eqs. 14-16), with its speed slope and fade (docs/MODEL.md §6.6).
     pub friction: FrictionParams,
+    /// Lining heat: two thermal nodes (docs/MODEL.md §6.6).
+    pub thermal: ThermalParams,
     /// Driveline and vehicle (eqs. 30-31).
     pub driveline: DrivelineParams,
     /// Engine (docs/MODEL.md §6): held torque (default, the paper's bench) or the engine map.
@@ -377,7 +379,22 @@ pub struct FrictionParams {
     /// there (the default polynomial is fitted over 0-40 m/s and would grow without bound).
     /// Default 40 (R).
     pub max_sliding_speed: f64,
+    /// `dμ/dv` \[1/(m/s)\], a slope added to the polynomial, `μ += slope·v` (same `v`, capped
+    /// alike). Default 0 (neutral). A negative slope is a glazed or contaminated lining
+    /// (−0.002 … 0, L; docs/MODEL.md §6.6): it feeds energy into the driveline's torsional
+    /// modes while slipping (judder).
+    pub slope: f64,
+    /// `T_fade` \[°C\], surface temperature above which the lining fades. Default 200 (L:
+    /// organic linings).
+    pub fade_temperature: f64,
+    /// `k_fade` \[1/K\], fade: `μ −= s_μ·k_fade·(T_s − T_fade)` above `T_fade`, down to
+    /// [`MIN_FADED_MU`]. Default 1e-3 (L: organic linings lose ≈ 0.1 of μ per 100 K).
+    pub fade_rate: f64,
 }
+
+/// Smallest friction coefficient a faded lining keeps \[-\] (R: a glowing organic lining still
+/// grips; keeps μ positive at any temperature).
+pub const MIN_FADED_MU: f64 = 0.05;
 
 impl Default for FrictionParams {
     fn default() -> Self {
@@ -388,6 +405,9 @@ impl Default for FrictionParams {
             paper_torque_cap: false,
             scale: 1.0,
             max_sliding_speed: 40.0,
+            slope: 0.0,
+            fade_temperature: 200.0,
+            fade_rate: 1e-3,
         }
     }
 }
@@ -398,7 +418,49 @@ impl FrictionParams {
     pub fn mu(&self, omega_rel: f64) -> f64 {
         let v = (self.radius * omega_rel.abs()).min(self.max_sliding_speed);
         let [c1, c2, c3, c4] = self.coefficients;
-        self.scale * (((c4 * v + c3) * v + c2) * v + c1)
+        self.scale * ((((c4 * v + c3) * v + c2 + self.slope) * v) + c1)
+    }
+
+    /// Fade `s_μ·k_fade·max(0, T_s − T_fade)` \[-\]: what the surface temperature `T_s` \[°C\]
+    /// takes off `μ` (before the [`MIN_FADED_MU`] floor).
+    #[inline]
+    pub fn fade(&self, surface_temperature: f64) -> f64 {
+        self.scale * self.fade_rate * (surface_temperature - self.fade_temperature).max(0.0)
+    }
+}
+
+/// Lining heat: friction surfaces and pressure plate + flywheel as two thermal nodes
+/// (docs/MODEL.md §6.6; all R, for a 228 mm single-plate clutch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ThermalParams {
+    /// `C_s` \[J/K\], heat capacity of the friction surfaces (linings and the faces they heat
+    /// within a second). Default 300 (R).
+    pub surface_capacity: f64,
+    /// `C_b` \[J/K\], heat capacity of pressure plate and flywheel. Default 4000 (R: ≈ 9 kg of
+    /// cast iron).
+    pub body_capacity: f64,
+    /// `G` \[W/K\], conductance from the surfaces into the body. Default 40 (R).
+    pub conductance: f64,
+    /// `H` \[W/K\], convection from the body to the bell housing. Default 10 (R).
+    pub convection: f64,
+    /// `T_h` \[°C\], bell-housing air temperature. Default 60 (R).
+    pub housing_temperature: f64,
+    /// Temperature of both nodes at the start of an episode \[°C\] (unless the environment
+    /// carries them over, `carry_temperatures`). Default 60 (R: in equilibrium with the housing).
+    pub initial_temperature: f64,
+}
+
+impl Default for ThermalParams {
+    fn default() -> Self {
+        Self {
+            surface_capacity: 300.0,
+            body_capacity: 4000.0,
+            conductance: 40.0,
+            convection: 10.0,
+            housing_temperature: 60.0,
+            initial_temperature: 60.0,
+        }
     }
 }
 
@@ -972,6 +1034,29 @@ impl Params {
             v.positive("stick_speed", s.stick_speed);
             v.positive("scale", s.scale);
             v.positive("max_sliding_speed", s.max_sliding_speed);
+            if v.finite("slope", s.slope) && !(-0.02..=0.02).contains(&s.slope) {
+                v.fail(
+                    "slope",
+                    s.slope,
+                    "must lie in [-0.02, 0.02] 1/(m/s) (glazed linings: -0.002 … 0)",
+                );
+            }
+            if v.finite("fade_temperature", s.fade_temperature)
+                && !(50.0..=600.0).contains(&s.fade_temperature)
+            {
+                v.fail(
+                    "fade_temperature",
+                    s.fade_temperature,
+                    "must lie in [50, 600] °C (organic linings: ≈ 200)",
+                );
+            }
+            if v.finite("fade_rate", s.fade_rate) && !(0.0..=0.01).contains(&s.fade_rate) {
+                v.fail(
+                    "fade_rate",
+                    s.fade_rate,
+                    "must lie in [0, 0.01] 1/K (organic linings: ≈ 0.001)",
+                );
+            }
             for (i, c) in s.coefficients.iter().enumerate() {
                 v.finite(&format!("coefficients[{i}]"), *c);
             }
@@ -983,6 +1068,39 @@ impl Params {
                         format!("{:?}", s.coefficients),
                         format!("μ ≤ 0 at ω_rel = {w} rad/s"),
                     );
+                }
+            }
+        });
+        v.scope("thermal", |v| {
+            let t = &self.thermal;
+            for (name, value, lo, hi, typical) in [
+                (
+                    "surface_capacity",
+                    t.surface_capacity,
+                    1.0,
+                    1e5,
+                    "≈ 300 J/K",
+                ),
+                ("body_capacity", t.body_capacity, 10.0, 1e6, "≈ 4000 J/K"),
+                ("conductance", t.conductance, 0.0, 1e4, "≈ 40 W/K"),
+                ("convection", t.convection, 0.0, 1e4, "≈ 10 W/K"),
+                (
+                    "housing_temperature",
+                    t.housing_temperature,
+                    -40.0,
+                    150.0,
+                    "≈ 60 °C",
+                ),
+                (
+                    "initial_temperature",
+                    t.initial_temperature,
+                    -40.0,
+                    600.0,
+                    "≈ 60 °C",
+                ),
+            ] {
+                if v.finite(name, value) && !(lo..=hi).contains(&value) {
+                    v.fail(name, value, format!("must lie in [{lo}, {hi}] ({typical})"));
                 }
             }
         });

@@ -49,6 +49,7 @@ use crate::params::{EngineModel, InitialActuator, Params, Task, MAX_LINE_MODES};
 use crate::plate::{Plate, PlateState};
 use crate::solenoid::Solenoid;
 use crate::tcu::{Tcu, TcuInput, TcuState};
+use crate::thermal::{Thermal, ThermalState};
 use crate::valve::{SpoolState, Valve};
 use serde::{Deserialize, Serialize};
 
@@ -216,6 +217,12 @@ plant_state! {
     tcu_since_lock => "tcu_since_lock", "s", Some(("s", 1.0)), Engine,
     /// Start of the TCU's restoration ramp \[N m\].
     tcu_ramp_from => "tcu_ramp_from", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_s` \[°C\], temperature of the friction surfaces.
+    temp_surface => "temp_surface", "°C", Some(("100 °C", 100.0)), Core,
+    /// `T_b` \[°C\], temperature of pressure plate and flywheel.
+    temp_body => "temp_body", "°C", Some(("100 °C", 100.0)), Core,
+    /// Heat convected from the body node to the housing \[J\].
+    heat_convected => "heat_convected", "J", None, Core,
 }
 
 impl PlantState {
@@ -268,6 +275,7 @@ pub struct PlantModel {
     driveline: Driveline,
     engine: Engine,
     tcu: Tcu,
+    thermal: Thermal,
     control_period: f64,
     substep: f64,
     substeps: usize,
@@ -305,6 +313,7 @@ impl PlantModel {
             driveline: Driveline::new(&params),
             engine: Engine::new(&params, 0.5 * h),
             tcu: Tcu::new(&params),
+            thermal: Thermal::new(&params.thermal, control_period),
             control_period,
             substep: h,
             substeps,
@@ -355,6 +364,10 @@ impl PlantModel {
     /// The TCU's torque management.
     pub fn tcu(&self) -> &Tcu {
         &self.tcu
+    }
+    /// The lining's thermal model.
+    pub fn thermal(&self) -> &Thermal {
+        &self.thermal
     }
 
     /// Clips a current command to the coil's range \[A\].
@@ -413,6 +426,9 @@ impl PlantModel {
         let (omega_e, omega_c2) = p.initial_speeds();
         let dl = self.driveline.coasting(omega_e, omega_c2);
         let n_c = self.plate.clamp_load(x_c2);
+        let heat = self.thermal.initial();
+        let friction = self.friction.faded(heat.surface);
+        let friction = friction.as_ref().unwrap_or(&self.friction);
         let mut s = PlantState {
             t: 0.0,
             i_c,
@@ -429,7 +445,7 @@ impl PlantModel {
             x_c2,
             v_c2: 0.0,
             n_c,
-            mu: self.friction.params().mu(match sc.task {
+            mu: friction.mu(match sc.task {
                 Task::Engagement => sc.slip_speed,
                 _ => omega_e - omega_c2,
             }),
@@ -446,6 +462,9 @@ impl PlantModel {
             damping_loss: 0.0,
             road_work: 0.0,
             line: self.line_model.equilibrium(p_2),
+            temp_surface: heat.surface,
+            temp_body: heat.body,
+            heat_convected: 0.0,
             ..Default::default()
         };
         self.initial_engine(&mut s);
@@ -508,6 +527,9 @@ impl PlantModel {
         let i_c = self.clip_current(i_c);
         let h = self.substep;
         let mut w = Work::from_state(s, self);
+        // The lining's fade at the surface temperature of the period's start.
+        let faded = self.friction.faded(s.temp_surface);
+        let friction = faded.as_ref().unwrap_or(&self.friction);
         if self.engine.is_map() {
             // The ECU and the TCU run once per period, on the state at its start.
             let mut tcu = TcuState {
@@ -527,15 +549,27 @@ impl PlantModel {
             w.tcu = tcu;
             w.t_req = request;
             for _ in 0..self.substeps {
-                self.advance::<true>(&mut w, i_c, h);
+                self.advance::<true>(&mut w, i_c, h, friction);
             }
         } else {
             for _ in 0..self.substeps {
-                self.advance::<false>(&mut w, i_c, h);
+                self.advance::<false>(&mut w, i_c, h, friction);
             }
         }
         w.flush_tiny();
-        *s = w.into_state(s.t + self.control_period, i_c, self);
+        // The lining heat, once per period, fed by the friction energy the driveline booked.
+        let mut heat = ThermalState {
+            surface: s.temp_surface,
+            body: s.temp_body,
+        };
+        let convected = self
+            .thermal
+            .step(&mut heat, w.ledger.friction_loss - s.friction_loss);
+        let heat_convected = s.heat_convected + convected;
+        *s = w.into_state(s.t + self.control_period, i_c, self, friction);
+        s.temp_surface = heat.surface;
+        s.temp_body = heat.body;
+        s.heat_convected = heat_convected;
     }
 
     /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
@@ -544,7 +578,7 @@ impl PlantModel {
     /// torque at the sub-step's midpoint drives both driveline halves; otherwise the torque is
     /// held.
     #[inline(always)]
-    fn advance<const MAP: bool>(&self, w: &mut Work, i_c: f64, h: f64) {
+    fn advance<const MAP: bool>(&self, w: &mut Work, i_c: f64, h: f64, friction: &Friction) {
         let p_0 = self.params.valve.tank_pressure;
         let t_e = if MAP {
             self.engine.step(&mut w.engine)
@@ -567,10 +601,10 @@ impl PlantModel {
         w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
         let n_c = self.plate.clamp_load(w.plate.x);
         self.driveline
-            .step(&mut w.dl, t_e, n_c, &self.friction, h2, &mut w.ledger);
+            .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         // Reverse order, adjoint steps.
         self.driveline
-            .step_adjoint(&mut w.dl, t_e, n_c, &self.friction, h2, &mut w.ledger);
+            .step_adjoint(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         w.plate = self.plate.step_adjoint(w.plate, w.bearing.f_b, h2);
         w.bearing = self.actuator.step_bearing_adjoint(w.bearing, w.p_2, h2);
         let rest = w.bearing.x - x_c1 - swept;
@@ -685,7 +719,7 @@ impl Work {
 
     /// The state at the end of the period; the outputs of the last sub-step (clamp load,
     /// clutch torque, wheel acceleration) are evaluated here, once.
-    fn into_state(self, t: f64, i_c: f64, model: &PlantModel) -> PlantState {
+    fn into_state(self, t: f64, i_c: f64, model: &PlantModel, friction: &Friction) -> PlantState {
         let dl = self.dl;
         let n_c = model.plate.clamp_load(self.plate.x);
         // The clutch torque of the end state: the law is continuous, and its implicit solution
@@ -697,7 +731,7 @@ impl Work {
             let t = model.engine.held_torque();
             (t, t, t)
         };
-        let t_c = model.friction.torque(slip, n_c, t_e);
+        let t_c = friction.torque(slip, n_c, t_e);
         PlantState {
             t,
             i_c,
@@ -714,7 +748,7 @@ impl Work {
             x_c2: self.plate.x,
             v_c2: self.plate.v,
             n_c,
-            mu: model.friction.params().mu(dl.omega_e - dl.omega_c2),
+            mu: friction.mu(dl.omega_e - dl.omega_c2),
             t_c,
             omega_e: dl.omega_e,
             omega_c2: dl.omega_c2,
@@ -736,6 +770,10 @@ impl Work {
             tcu_lock_time: self.tcu.lock_time,
             tcu_since_lock: self.tcu.since_lock,
             tcu_ramp_from: self.tcu.ramp_from,
+            // Set by the caller.
+            temp_surface: 0.0,
+            temp_body: 0.0,
+            heat_convected: 0.0,
         }
     }
 }

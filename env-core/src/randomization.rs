@@ -14,7 +14,7 @@
 //! | `vehicle_mass` \[kg\] | 1100 … 1700 | `m` (and so `J_w`) |
 //! | `gears` | 2, 3, 4 | engaged gear, uniform over the list (the gear after an upshift) |
 //! | `downshift_probability` | 0.25 | chance that the shift was a downshift: the slip is negative (disc faster than the engine) |
-//!
+//! | `friction_slope` \[1/(m/s)\] | −0.002 … 0 | `friction.slope`, `dμ/dv` of a glazed or contaminated lining (0: a sound one) |
 //!
 //! The tasks ([`Randomization::for_task`]) add, after the fields above:
 //!
@@ -28,9 +28,9 @@
 //! and each task draws its gears from its own list (upshift into 2-4, downshift into 2-3,
 //! launch in 1-2), with the nominal oil, friction, clamp-spring and mass ranges.
 //!
-//! The draws happen in the order of the tables, one uniform number per present range, so a
-//! given seed and index always give the same plant (and the ranges of the second table, absent
-//! by default, draw nothing).
+//! The draws happen in the order `oil_temperature` … `grade` (the tables' order, with the
+//! lining's `friction_slope` last), one uniform number per present range, so a given seed and
+//! index always give the same plant (and absent ranges draw nothing).
 
 use crate::error::{Result, Validator};
 use crate::params::{Params, Task};
@@ -69,6 +69,8 @@ pub struct Randomization {
     pub grade: Option<[f64; 2]>,
     /// Probability that the driver is off the pedal (demand 0), in \[0, 1\].
     pub coasting_probability: Option<f64>,
+    /// Slope `dμ/dv` of the lining \[1/(m/s)\] (`friction.slope`).
+    pub friction_slope: Option<[f64; 2]>,
 }
 
 impl Randomization {
@@ -83,6 +85,7 @@ impl Randomization {
             vehicle_mass: Some([1100.0, 1700.0]),
             gears: Some(vec![2, 3, 4]),
             downshift_probability: Some(0.25),
+            friction_slope: Some([-0.002, 0.0]),
             ..Self::default()
         }
     }
@@ -94,6 +97,7 @@ impl Randomization {
             friction_scale: Some([0.85, 1.15]),
             clamp_spring_scale: Some([0.92, 1.08]),
             vehicle_mass: Some([1100.0, 1700.0]),
+            friction_slope: Some([-0.002, 0.0]),
             ..Self::default()
         };
         match task {
@@ -120,7 +124,7 @@ impl Randomization {
         }
     }
 
-    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 9] {
+    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 10] {
         [
             ("oil_temperature", self.oil_temperature),
             ("friction_scale", self.friction_scale),
@@ -131,6 +135,7 @@ impl Randomization {
             ("shift_engine_speed", self.shift_engine_speed),
             ("demand", self.demand),
             ("grade", self.grade),
+            ("friction_slope", self.friction_slope),
         ]
     }
 
@@ -224,6 +229,15 @@ impl Randomization {
                     v.fail("demand", format!("[{lo}, {hi}]"), "must lie in [0, 1]");
                 }
             }
+            if let Some([lo, hi]) = self.friction_slope {
+                if lo < -0.02 || hi > 0.02 {
+                    v.fail(
+                        "friction_slope",
+                        format!("[{lo}, {hi}]"),
+                        "must lie in [-0.02, 0.02] 1/(m/s) (glazed linings: -0.002 … 0)",
+                    );
+                }
+            }
             if let Some([lo, hi]) = self.grade {
                 if lo < -0.5 || hi > 0.5 {
                     v.fail("grade", format!("[{lo}, {hi}]"), "must lie in [-0.5, 0.5]");
@@ -245,7 +259,7 @@ impl Randomization {
     /// [`Randomization::validate_against`] on the same `base` (every draw is then valid).
     pub fn draw(&self, base: &Params, rng: &mut EnvRng) -> Params {
         let mut uniform = |r: Option<[f64; 2]>| r.map(|[lo, hi]| lo + (hi - lo) * rng.gen::<f64>());
-        let mut values = Vec::with_capacity(9);
+        let mut values = Vec::with_capacity(10);
         for (_, r) in self.ranges() {
             values.push(uniform(r));
         }
@@ -319,6 +333,9 @@ impl Randomization {
         }
         if coasting {
             p.scenario.demand = 0.0;
+        }
+        if let Some(x) = value(self.friction_slope) {
+            p.friction.slope = x;
         }
         p
     }

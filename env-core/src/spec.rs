@@ -221,11 +221,12 @@ mod tests {
     #[test]
     fn full_set_is_every_observed_state_variable_then_the_modes() {
         let signals = observation_signals(ObservationSet::Full, 1.5, 6);
-        assert_eq!(signals.len(), 23 + 12);
+        assert_eq!(signals.len(), 25 + 12);
         assert_eq!(signals[0].name, "t");
         assert_eq!(signals[22].name, "theta_gw");
-        assert_eq!(signals[23].name, "line_p1");
-        assert_eq!(signals[34].name, "line_q6");
+        assert_eq!(signals[24].name, "temp_body");
+        assert_eq!(signals[25].name, "line_p1");
+        assert_eq!(signals[36].name, "line_q6");
         for s in &signals {
             assert!(state_index(&s.name).is_some(), "{}", s.name);
         }

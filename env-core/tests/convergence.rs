@@ -11,8 +11,30 @@ use env_core::{Params, PlantState};
 
 /// The CSV columns of `clutch-sim open-loop`, without `t`.
 const SIGNALS: &[&str] = &[
-    "i_c", "f_m", "x_v", "v_v", "q_1", "p_1", "q_2", "p_2", "x_c1", "v_c1", "f_b", "x_c2", "v_c2",
-    "n_c", "mu", "T_c", "omega_e", "omega_c2", "omega_g", "omega_w", "theta_cg", "theta_gw",
+    "i_c",
+    "f_m",
+    "x_v",
+    "v_v",
+    "q_1",
+    "p_1",
+    "q_2",
+    "p_2",
+    "x_c1",
+    "v_c1",
+    "f_b",
+    "x_c2",
+    "v_c2",
+    "n_c",
+    "mu",
+    "T_c",
+    "omega_e",
+    "omega_c2",
+    "omega_g",
+    "omega_w",
+    "theta_cg",
+    "theta_gw",
+    "temp_surface",
+    "temp_body",
 ];
 
 const PERIOD: f64 = 1e-3;

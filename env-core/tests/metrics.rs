@@ -123,6 +123,9 @@ fn dissipated_energy_of_a_constant_slip() {
     p.driveline.vehicle_mass = 1e12;
     p.driveline.rolling_coefficient = 0.0;
     p.driveline.drag_area = 0.0;
+    // Constant μ: the 50 kW of this slip heat the surface past the fade onset (200 °C) within
+    // the run, so fade is switched off here.
+    p.friction.fade_rate = 0.0;
     let model = PlantModel::new(p, T).unwrap();
     let mut s = model.initial_state();
     // Let the disc-gearbox torsional transient (≈ 13 Hz, decay 10 1/s) die out first.

@@ -50,13 +50,14 @@ fn full_observation_adds_the_engine_only_when_enabled() {
         .into_iter()
         .map(|s| s.name)
         .collect();
-    assert_eq!(names.len(), 23 + 12 + 8);
-    assert_eq!(&names[35..37], ["T_e", "T_req"]);
+    // 25 core entries (with the two lining temperatures), 12 line modes, 8 engine entries.
+    assert_eq!(names.len(), 25 + 12 + 8);
+    assert_eq!(&names[37..39], ["T_e", "T_req"]);
     c = EnvConfig {
         observation: env_core::spec::ObservationSet::Full,
         ..Default::default()
     };
-    assert_eq!(c.observation_signals().len(), 23 + 12);
+    assert_eq!(c.observation_signals().len(), 25 + 12);
 }
 
 #[test]

@@ -98,6 +98,10 @@ pub struct EnvConfig {
     /// draw from `randomization` (evaluation on a fixed scenario set; the residual baseline
     /// is still built on `params`).
     pub fixed_plants: Vec<Params>,
+    /// Carry the lining's temperatures (`temp_surface`, `temp_body`) from the end of an env's
+    /// episode into its next one instead of starting at `params.thermal.initial_temperature`
+    /// (repeated launches heat the clutch; docs/MODEL.md §6.6). Default false.
+    pub carry_temperatures: bool,
 }
 
 impl Default for EnvConfig {
@@ -120,6 +124,7 @@ impl Default for EnvConfig {
             threads: 0,
             action_repeat: 1,
             fixed_plants: Vec::new(),
+            carry_temperatures: false,
         }
     }
 }

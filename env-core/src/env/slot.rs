@@ -92,7 +92,17 @@ impl Slot {
         if model.params() != &params {
             *model = PlantModel::from_validated(params, c.control_period);
         }
+        // A stepped, finite state carries its temperatures over (`carry_temperatures`); the
+        // first reset starts from the parameters'.
+        let carried = (c.carry_temperatures
+            && state.t > 0.0
+            && state.temp_surface.is_finite()
+            && state.temp_body.is_finite())
+        .then_some((state.temp_surface, state.temp_body));
         *state = model.initial_state();
+        if let Some((surface, body)) = carried {
+            (state.temp_surface, state.temp_body) = (surface, body);
+        }
         st.metrics = MetricsAccumulator::new(c.lock, c.control_period);
         st.metrics.start(state.omega_e, accel_of(model, state));
         st.history.clear();
