@@ -439,14 +439,7 @@ impl VecEnv {
                 "differs from the configuration",
             ));
         }
-        for (i, s) in snapshot.slots.iter().enumerate() {
-            if s.state.obs.len() != dim || s.state.final_obs.len() != dim {
-                return Err(Error::input(
-                    "snapshot",
-                    format!("env {i}: observations do not have {dim} entries"),
-                ));
-            }
-        }
+        snapshot.check_slots(&self.config, dim)?;
         let batch = Batch::restore(&snapshot.batch, self.config.threads)?;
         // Controllers last: roll back those already restored if one refuses.
         let previous: Vec<serde_json::Value> = self
