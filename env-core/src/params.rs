@@ -334,6 +334,11 @@ pub struct PlateParams {
     /// `b_c2`. Default 8e3 (R: ζ ≈ 0.5 at `k_1`, `2·0.5·sqrt(k_1·m_c2)` = 7.7e3; without it the
     /// plate lands at ≈ 0.3 m/s on a contact of ζ ≈ 0.065 and bounces).
     pub contact_damping: f64,
+    /// Kiss-point offset from lining wear \[m\]: the lining contact starts at
+    /// `x_kiss + offset` instead of `x_kiss` (positive: the plate touches earlier on closing).
+    /// Default 0 (R; randomised as `kiss_point_offset`, −0.3 … +0.3 mm). The baselines' nominal
+    /// model does not know it.
+    pub kiss_point_offset: f64,
 }
 
 impl Default for PlateParams {
@@ -346,6 +351,7 @@ impl Default for PlateParams {
             lining_stiffness: 2e7,
             kiss_travel: 0.7e-3,
             contact_damping: 8e3,
+            kiss_point_offset: 0.0,
         }
     }
 }
@@ -354,6 +360,11 @@ impl PlateParams {
     /// `k_2 = k_1·x_kiss` \[N\], the clamp load at `x_c2 = 0`.
     pub fn k2(&self) -> f64 {
         self.lining_stiffness * self.kiss_travel
+    }
+
+    /// `x_kiss + offset` \[m\], where the lining contact starts.
+    pub fn contact_position(&self) -> f64 {
+        self.kiss_travel + self.kiss_point_offset
     }
 }
 
@@ -1019,7 +1030,16 @@ impl Params {
                     "must lie in [0, 1e6] N s/m (ζ ≈ 0.5 at k_1 is ≈ 8e3)",
                 );
             }
-            if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.kiss_travel {
+            if v.finite("kiss_point_offset", s.kiss_point_offset)
+                && !(-0.5e-3..=0.5e-3).contains(&s.kiss_point_offset)
+            {
+                v.fail(
+                    "kiss_point_offset",
+                    s.kiss_point_offset,
+                    "must lie in [-0.5e-3, 0.5e-3] m (wear moves the kiss point by ≈ ±0.3 mm)",
+                );
+            }
+            if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.contact_position() {
                 v.fail(
                     "lift_stop",
                     s.lift_stop,

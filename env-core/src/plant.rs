@@ -400,7 +400,7 @@ impl PlantModel {
             InitialActuator::KissPoint => {
                 // Approached from open (moving −x), the bearing rests on the disengage curve
                 // where the plate just touches: c_r·f_bc(x) = f_cu(x_kiss), first crossing.
-                let f_b = self.plate.cushion(p.plate.kiss_travel) / p.actuator.lever_ratio;
+                let f_b = self.plate.cushion(p.plate.contact_position()) / p.actuator.lever_ratio;
                 let x = first_crossing(
                     |x| self.actuator.belleville(x).1,
                     f_b,

@@ -39,6 +39,8 @@ pub struct Plate {
     inv_mass: f64,
     /// `b_cu / CONTACT_DAMPING_RAMP` \[N s/m²\].
     contact_damping_slope: f64,
+    /// `x_kiss + offset` \[m\], where the contact starts (wear, `kiss_point_offset`).
+    kiss: f64,
 }
 
 impl Plate {
@@ -49,6 +51,7 @@ impl Plate {
             lever_ratio,
             inv_mass: 1.0 / p.mass,
             contact_damping_slope: p.contact_damping / CONTACT_DAMPING_RAMP,
+            kiss: p.contact_position(),
         }
     }
 
@@ -60,8 +63,8 @@ impl Plate {
     /// Clamp load `n_c(x_c2)` \[N\].
     #[inline]
     pub fn clamp_load(&self, x: f64) -> f64 {
-        if x < self.p.kiss_travel {
-            self.p.lining_stiffness * (self.p.kiss_travel - x)
+        if x < self.kiss {
+            self.p.lining_stiffness * (self.kiss - x)
         } else {
             0.0
         }
@@ -106,7 +109,7 @@ impl Plate {
     /// (`b_cu` beyond [`CONTACT_DAMPING_RAMP`] of penetration, linear below).
     #[inline]
     pub fn damping(&self, x: f64) -> f64 {
-        let depth = (self.p.kiss_travel - x).clamp(0.0, CONTACT_DAMPING_RAMP);
+        let depth = (self.kiss - x).clamp(0.0, CONTACT_DAMPING_RAMP);
         self.p.damping + self.contact_damping_slope * depth
     }
 
@@ -141,5 +144,36 @@ impl Plate {
             v = v.min(0.0); // the stop holds the plate
         }
         PlateState { x, v }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kiss_point_offset_moves_the_contact() {
+        let nominal = PlateParams::default();
+        for offset in [-0.3e-3, 0.0, 0.3e-3] {
+            let p = PlateParams {
+                kiss_point_offset: offset,
+                ..nominal.clone()
+            };
+            let plate = Plate::new(&p, 4.0);
+            let kiss = nominal.kiss_travel + offset;
+            // No load above the moved kiss point, the lining rate just below it.
+            assert_eq!(plate.clamp_load(kiss + 1e-9), 0.0);
+            let below = plate.clamp_load(kiss - 1e-6);
+            assert!(
+                (below - p.lining_stiffness * 1e-6).abs() < 1e-6 * below,
+                "{below}"
+            );
+            // The clamp load at a given lift shifts by k_1·offset.
+            let shift = plate.clamp_load(0.3e-3) - Plate::new(&nominal, 4.0).clamp_load(0.3e-3);
+            assert!(
+                (shift - p.lining_stiffness * offset).abs() < 1e-6,
+                "{shift}"
+            );
+        }
     }
 }

@@ -15,6 +15,7 @@
 //! | `gears` | 2, 3, 4 | engaged gear, uniform over the list (the gear after an upshift) |
 //! | `downshift_probability` | 0.25 | chance that the shift was a downshift: the slip is negative (disc faster than the engine) |
 //! | `friction_slope` \[1/(m/s)\] | −0.002 … 0 | `friction.slope`, `dμ/dv` of a glazed or contaminated lining (0: a sound one) |
+//! | `kiss_point_offset` \[m\] | −0.3e-3 … 0.3e-3 | `plate.kiss_point_offset`, lining wear (unknown to the baselines) |
 //!
 //! The tasks ([`Randomization::for_task`]) add, after the fields above:
 //!
@@ -71,6 +72,8 @@ pub struct Randomization {
     pub coasting_probability: Option<f64>,
     /// Slope `dμ/dv` of the lining \[1/(m/s)\] (`friction.slope`).
     pub friction_slope: Option<[f64; 2]>,
+    /// Kiss-point offset from wear \[m\] (`plate.kiss_point_offset`).
+    pub kiss_point_offset: Option<[f64; 2]>,
 }
 
 impl Randomization {
@@ -86,6 +89,7 @@ impl Randomization {
             gears: Some(vec![2, 3, 4]),
             downshift_probability: Some(0.25),
             friction_slope: Some([-0.002, 0.0]),
+            kiss_point_offset: Some([-0.3e-3, 0.3e-3]),
             ..Self::default()
         }
     }
@@ -98,6 +102,7 @@ impl Randomization {
             clamp_spring_scale: Some([0.92, 1.08]),
             vehicle_mass: Some([1100.0, 1700.0]),
             friction_slope: Some([-0.002, 0.0]),
+            kiss_point_offset: Some([-0.3e-3, 0.3e-3]),
             ..Self::default()
         };
         match task {
@@ -124,7 +129,7 @@ impl Randomization {
         }
     }
 
-    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 10] {
+    fn ranges(&self) -> [(&'static str, Option<[f64; 2]>); 11] {
         [
             ("oil_temperature", self.oil_temperature),
             ("friction_scale", self.friction_scale),
@@ -136,6 +141,7 @@ impl Randomization {
             ("demand", self.demand),
             ("grade", self.grade),
             ("friction_slope", self.friction_slope),
+            ("kiss_point_offset", self.kiss_point_offset),
         ]
     }
 
@@ -259,7 +265,7 @@ impl Randomization {
     /// [`Randomization::validate_against`] on the same `base` (every draw is then valid).
     pub fn draw(&self, base: &Params, rng: &mut EnvRng) -> Params {
         let mut uniform = |r: Option<[f64; 2]>| r.map(|[lo, hi]| lo + (hi - lo) * rng.gen::<f64>());
-        let mut values = Vec::with_capacity(10);
+        let mut values = Vec::with_capacity(11);
         for (_, r) in self.ranges() {
             values.push(uniform(r));
         }
@@ -336,6 +342,9 @@ impl Randomization {
         }
         if let Some(x) = value(self.friction_slope) {
             p.friction.slope = x;
+        }
+        if let Some(x) = value(self.kiss_point_offset) {
+            p.plate.kiss_point_offset = x;
         }
         p
     }

@@ -13,7 +13,7 @@ const PERIOD: f64 = 5e-5;
 
 /// `(time of the first touch after the lift, time and lift of the first loss of contact after it)`.
 fn landing(p: Params) -> (f64, Option<(f64, f64)>) {
-    let kiss = p.plate.kiss_travel;
+    let kiss = p.plate.kiss_travel + p.plate.kiss_point_offset;
     let profile = CurrentProfile::builtin("fig6").unwrap();
     let states = simulate_open_loop(p, &profile, PERIOD, profile.duration()).unwrap();
     let lifted = states
