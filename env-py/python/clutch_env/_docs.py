@@ -56,6 +56,8 @@ OPTION_DOCS = {
     + ", ".join(f"``\"{b}\"``" for b in _native.BASELINES),
     "residual_settings": "settings of ``residual_controller`` (a dict of any subset of its "
     "settings struct's fields, e.g. ``{\"ramp_time\": 0.2}``), or ``None`` for its defaults",
+    "carry_temperatures": "carry the lining temperatures of an env's episode into its next one "
+    "(repeated launches heat the clutch); ``False``: every episode starts at the housing temperature",
     "reward": "the reward weights (see Rewards)",
     "lock": "lock-up detection: slip threshold [rad/s], hold and settle times [s]",
     "limits": "failure limits: engine idle speed [rad/s], chamber pressure [Pa]",
