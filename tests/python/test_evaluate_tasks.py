@@ -55,9 +55,10 @@ def test_seed_table_aggregates_runs_of_one_configuration():
     assert evaluate.seed_table(eps, {"ppo_s0": "ppo-residual"}) == ""
 
 
-#: The families whose names exist on this branch (cold_oil needs the −20 °C oil range,
-#: glazed_lining `friction_slope`, worn_lining `kiss_point_offset`: added in parallel).
-AVAILABLE = ("heavy_vehicle", "sensor_noise_delay", "kiss_point_start", "high_engine_torque")
+#: Every shipped family: each must build valid plants (its ranges within the parameters'
+#: plausible ranges) and change the plants or the env.
+AVAILABLE = ("cold_oil", "glazed_lining", "heavy_vehicle", "sensor_noise_delay", "kiss_point_start",
+             "high_engine_torque", "worn_lining")
 
 
 @pytest.mark.parametrize("family", AVAILABLE)
