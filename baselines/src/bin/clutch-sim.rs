@@ -60,9 +60,10 @@ enum Command {
     /// trajectory (the open-loop columns plus `n_cd` [N], the clamp-load reference, empty
     /// where the controller has none).
     Engage {
-        /// Baseline controller.
-        #[arg(long, value_enum, default_value_t = ControllerArg::Backstepping)]
-        controller: ControllerArg,
+        /// Baseline controller (the names of `baselines::BASELINES`).
+        #[arg(long, default_value = "backstepping",
+              value_parser = clap::builder::PossibleValuesParser::new(baselines::BASELINES))]
+        controller: String,
         /// Parameter file (.toml or .json); missing fields keep their defaults.
         #[arg(long)]
         params: Option<PathBuf>,
@@ -124,23 +125,6 @@ enum Command {
         #[arg(long, value_enum, default_value_t = InitialArg::Open)]
         initial: InitialArg,
     },
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
-enum ControllerArg {
-    Backstepping,
-    Ramp,
-    Pi,
-}
-
-impl ControllerArg {
-    fn name(self) -> &'static str {
-        match self {
-            ControllerArg::Backstepping => "backstepping",
-            ControllerArg::Ramp => "ramp",
-            ControllerArg::Pi => "pi",
-        }
-    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -333,7 +317,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 cfg.randomization = Randomization::for_task(cfg.task);
             }
             cfg.action_mode = ActionMode::Residual;
-            cfg.residual_controller = controller.name().into();
+            cfg.residual_controller = controller;
             cfg.autoreset = AutoReset::Disabled;
             cfg.threads = 1;
             let params = cfg.params.clone();
