@@ -3,9 +3,9 @@
 ``PPO("MlpPolicy", make_vec_env(task, n_envs))`` with every hyperparameter at SB3's default
 (no normaliser, no tuned exploration), trained for a fixed step budget, then evaluated
 deterministically on ``--eval-episodes`` episodes with held-out seeds: success rate, mean
-return and the composite engagement cost ``J`` of ``python -m clutch_env evaluate``
-(``t_eng/0.5 s + E/10 kJ + j_rms/30 m/s³ + shuffle/2 %``, successful episodes), beside the
-zero action on the same episodes (for the residual tasks: the backstepping controller).
+return and the mean engagement cost ``J`` of every episode (failures charged; the final
+info's ``cost``, docs/MODEL.md §3.5: the return is ``−J``), beside the zero action on the
+same episodes (for the residual tasks: the backstepping controller).
 A benchmark, not a test (BENCHMARKS.md records its output):
 
     python env-py/bench/stock_sb3.py                          # the default task, 300k steps
@@ -15,7 +15,6 @@ A benchmark, not a test (BENCHMARKS.md records its output):
 from __future__ import annotations
 
 import argparse
-import math
 import platform
 import time
 
@@ -27,7 +26,6 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 
 import clutch_env
-from clutch_env.evaluate import composite_cost
 
 
 def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
@@ -42,17 +40,10 @@ def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
                 break
         succ.append(info["is_success"])
         returns.append(info["episode_return"])
-        if info["is_success"]:
-            costs.append(composite_cost({
-                "success": True,
-                "engagement_time": info["engagement_time"],
-                "dissipated_energy_kj": info["dissipated_energy"] / 1e3,
-                "rms_jerk": info["rms_jerk"],
-                "shuffle": info.get("shuffle", math.nan),
-            }))
+        costs.append(info["cost"])
     env.close()
     return {"success_rate": float(np.mean(succ)), "mean_return": float(np.mean(returns)),
-            "mean_cost": float(np.nanmean(costs)) if costs else math.nan}
+            "mean_cost": float(np.mean(costs))}
 
 
 def main() -> None:
