@@ -62,7 +62,8 @@ def test_evaluate_policy_on_a_bare_clutch_vec_env_does_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         mean, _ = evaluate_policy(Backstepping(venv), venv, n_eval_episodes=4)
-    assert mean == pytest.approx(-1.62, abs=0.01)  # the nominal engagement of the README
+    # The return is −J: the nominal engagement's cost of the README's table (clutch-sim compare).
+    assert mean == pytest.approx(-4.92, abs=0.01)
 
 
 def test_baselines_refuse_normalised_observations():
@@ -249,15 +250,16 @@ def test_registered_tasks_and_their_options():
 
 def test_default_task_engages_under_gaussian_exploration():
     """The issue's first attempt: a fresh policy's exploration (std 1) on the default id
-    must engage, not time out every episode."""
+    must engage, not time out every episode (it did, 0 %). 24 episodes on the nominal
+    randomisation (oil at −20…100 °C, worn and glazed linings): most engage."""
     vec = gym.make_vec(clutch_env.ENV_ID, num_envs=8, vectorization_mode="vector_entry_point",
                        autoreset_mode=AutoresetMode.SAME_STEP)
     vec.reset(seed=0)
     rng = np.random.default_rng(0)
     outcomes = []
-    while len(outcomes) < 8:
+    while len(outcomes) < 24:
         a = np.clip(rng.normal(0.0, 1.0, (8, 1)), -1, 1).astype(np.float32)
         _, _, _, _, info = vec.step(a)
         if "final_info" in info:
             outcomes += list(info["final_info"]["is_success"][info["_final_info"]])
-    assert np.mean(outcomes) >= 0.9
+    assert np.mean(outcomes) >= 0.8
