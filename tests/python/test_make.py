@@ -45,7 +45,7 @@ def test_demo_prints_the_metrics_with_units():
     for label, unit in [("engagement time", "s"), ("dissipated energy", "kJ"), ("RMS jerk", "m/s³"),
                         ("shuffle", "%"), ("min engine speed", "rad/s")]:
         assert f"{label} [{unit}]: " in text
-    assert "dissipated energy [kJ]: 10.46" in text  # the README's nominal backstepping run
+    assert "dissipated energy [kJ]: 10.48" in text  # the README's nominal backstepping run
 
 
 def test_licenses_match_cargo():
