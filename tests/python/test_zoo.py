@@ -66,14 +66,15 @@ def test_zoo_trains_and_enjoy_replays(tmp_path):
     (enjoy,) = page_commands("python -m rl_zoo3.enjoy")
     env_id = train[train.index("--env") + 1]
     assert env_id == clutch_env.ENV_ID and enjoy[enjoy.index("--env") + 1] == env_id
-    _run(train + ["-n", "512", "--eval-freq", "-1", "-f", "logs", "--seed", "1",
+    _run(train + ["-n", "1024", "--eval-freq", "-1", "-f", "logs", "--seed", "1",
                   "--hyperparams", "n_envs:2", "n_steps:128", "batch_size:128"], cwd=tmp_path)
     run = tmp_path / "logs" / "ppo" / f"{env_id}_1"
     assert (run / f"{env_id}.zip").exists() and (run / env_id / "vecnormalize.pkl").exists()
     saved = dict(yaml.unsafe_load((run / env_id / "config.yml").read_text()))
     shipped = hyperparams.load("ppo")[env_id]
     assert saved["policy_kwargs"] == shipped["policy_kwargs"] and saved["gamma"] == shipped["gamma"]
-    # Monitor files of the zoo: the episodes of the registered task (300 agent steps at most).
+    # Monitor files of the zoo: the episodes of the registered task (300 agent steps at most;
+    # 512 steps per env, so that even an episode that runs to the time limit is recorded).
     lengths = [int(line.split(",")[1]) for line in (run / "0.monitor.csv").read_text().splitlines()[2:]]
     assert lengths and max(lengths) <= 300
     out = _run(enjoy + ["-n", "400"], cwd=tmp_path)
