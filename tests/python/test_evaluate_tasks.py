@@ -53,6 +53,9 @@ def test_seed_table_aggregates_runs_of_one_configuration():
     assert row[4].strip().startswith("-0.85 [")  # paired: −1 + 0.1·mean(k)
     assert "vs backstepping (tuned)" in table
     assert evaluate.seed_table(eps, {"ppo_s0": "ppo-residual"}) == ""
+    # One held-out plant (`--limit 1`): no paired interval over plants, no table, no error.
+    one = [e for e in eps if e["scenario"] == "p0"]
+    assert evaluate.seed_table(one, {f"ppo_s{s}": "ppo-residual" for s in range(3)}) == ""
 
 
 #: Every shipped family: each must build valid plants (its ranges within the parameters'

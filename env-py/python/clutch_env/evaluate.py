@@ -294,6 +294,8 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
         return ""
     best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
     plants = sorted(by_policy[best])
+    if len(plants) < 2:
+        return ""  # a paired interval over plants needs two plants at least (e.g. --limit 1)
     lines = [f"Mean J over seeds (Student-t 95 % CI) and paired difference to {best} (plants resampled, "
              "paired bootstrap 95 % CI; negative = better than it).\n",
              f"| configuration | seeds | mean J [95 % CI] | ΔJ vs {best} [95 % CI] |", "|---|---|---|---|"]
