@@ -16,6 +16,30 @@ pub struct CurrentProfile {
     points: Vec<(f64, f64)>,
 }
 
+/// The rule for sample `k` of every profile (in memory or streamed): time finite, ≥ 0 and
+/// after the previous sample's `previous`; current finite.
+fn check_sample(k: usize, t: f64, i: f64, previous: Option<f64>) -> Result<()> {
+    if !t.is_finite() || t < 0.0 {
+        return Err(Error::input(
+            "profile",
+            format!("sample {k}: t = {t} must be finite and >= 0"),
+        ));
+    }
+    if !i.is_finite() {
+        return Err(Error::input(
+            "profile",
+            format!("sample {k}: i_c = {i} must be finite"),
+        ));
+    }
+    if previous.is_some_and(|last| t <= last) {
+        return Err(Error::input(
+            "profile",
+            format!("sample {k}: t = {t} must exceed the previous time"),
+        ));
+    }
+    Ok(())
+}
+
 /// Names of the built-in profiles.
 pub const BUILTIN_PROFILES: &[&str] = &["fig6"];
 
@@ -26,24 +50,7 @@ impl CurrentProfile {
             return Err(Error::input("profile", "needs at least one sample"));
         }
         for (k, &(t, i)) in points.iter().enumerate() {
-            if !t.is_finite() || t < 0.0 {
-                return Err(Error::input(
-                    "profile",
-                    format!("sample {k}: t = {t} must be finite and >= 0"),
-                ));
-            }
-            if !i.is_finite() {
-                return Err(Error::input(
-                    "profile",
-                    format!("sample {k}: i_c = {i} must be finite"),
-                ));
-            }
-            if k > 0 && t <= points[k - 1].0 {
-                return Err(Error::input(
-                    "profile",
-                    format!("sample {k}: t = {t} must exceed the previous time"),
-                ));
-            }
+            check_sample(k, t, i, k.checked_sub(1).map(|j| points[j].0))?;
         }
         Ok(Self { points })
     }
@@ -162,24 +169,7 @@ impl<R: std::io::BufRead> CsvPoints<R> {
                 format!("line {n}: more than {MAX_PROFILE_ROWS} samples"),
             ));
         }
-        if !t.is_finite() || t < 0.0 {
-            return Err(Error::input(
-                "profile",
-                format!("sample {k}: t = {t} must be finite and >= 0"),
-            ));
-        }
-        if !i.is_finite() {
-            return Err(Error::input(
-                "profile",
-                format!("sample {k}: i_c = {i} must be finite"),
-            ));
-        }
-        if self.last_t.is_some_and(|last| t <= last) {
-            return Err(Error::input(
-                "profile",
-                format!("sample {k}: t = {t} must exceed the previous time"),
-            ));
-        }
+        check_sample(k, t, i, self.last_t)?;
         self.last_t = Some(t);
         self.count += 1;
         Ok(Some((t, i)))
