@@ -9,7 +9,7 @@
 //! linear law is solved exactly, so lock-up is reached and held without ringing. Outside, `μ`
 //! is taken at the slip predicted by one fixed-point pass.
 //!
-//! Fade (docs/MODEL.md §6.6): a hot surface lowers `μ` by [`FrictionParams::fade`], down to
+//! Fade (docs/MODEL.md §6.5): a hot surface lowers `μ` by [`FrictionParams::fade`], down to
 //! [`MIN_FADED_MU`]; the plant takes the surface temperature at the start of each control period
 //! ([`Friction::faded`]), so the law stays a function of the slip within the period.
 

@@ -33,9 +33,9 @@ pub struct Params {
     pub actuator: ActuatorParams,
     /// Pressure plate, cushion spring and lining contact (eqs. 11, 13).
     pub plate: PlateParams,
-    /// Friction torque (eqs. 14-16), with its speed slope and fade (docs/MODEL.md §6.6).
+    /// Friction torque (eqs. 14-16), with its speed slope and fade (docs/MODEL.md §6.5).
     pub friction: FrictionParams,
-    /// Lining heat: two thermal nodes (docs/MODEL.md §6.6).
+    /// Lining heat: two thermal nodes (docs/MODEL.md §6.5).
     pub thermal: ThermalParams,
     /// Driveline and vehicle (eqs. 30-31).
     pub driveline: DrivelineParams,
@@ -392,7 +392,7 @@ pub struct FrictionParams {
     pub max_sliding_speed: f64,
     /// `dμ/dv` \[1/(m/s)\], a slope added to the polynomial, `μ += slope·v` (same `v`, capped
     /// alike). Default 0 (neutral). A negative slope is a glazed or contaminated lining
-    /// (−0.002 … 0, L; docs/MODEL.md §6.6): it feeds energy into the driveline's torsional
+    /// (−0.002 … 0, L; docs/MODEL.md §6.5): it feeds energy into the driveline's torsional
     /// modes while slipping (judder).
     pub slope: f64,
     /// `T_fade` \[°C\], surface temperature above which the lining fades. Default 200 (L:
@@ -441,7 +441,7 @@ impl FrictionParams {
 }
 
 /// Lining heat: friction surfaces and pressure plate + flywheel as two thermal nodes
-/// (docs/MODEL.md §6.6; all R, for a 228 mm single-plate clutch).
+/// (docs/MODEL.md §6.5; all R, for a 228 mm single-plate clutch).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ThermalParams {

@@ -22,12 +22,12 @@
 //! | field | range (upshift / downshift / launch) | what it changes |
 //! |---|---|---|
 //! | `shift_engine_speed` \[rad/s\] | 300 … 600 / 150 … 330 / – | engine speed before the shift, from which the vehicle speed follows: `v = ω·r_w/(i_from·i_f)` |
-//! | `demand` \[-\] | 0.3 … 1 / 0.3 … 1 / 0.2 … 0.8 | driver's pedal position |
-//! | `grade` \[-\] | – / – / 0 … 0.12 | road grade, rise over run (a hill start); `α = atan(grade)` |
+//! | `demand` \[-\] | 0.3 … 1 / 0.3 … 1 / 0.5 … 1 | driver's pedal position |
+//! | `grade` \[-\] | – / – / 0 … 0.06 | road grade, rise over run (a hill start); `α = atan(grade)` |
 //! | `coasting_probability` | – / 0.3 / – | chance that the driver is off the pedal (demand 0: a coasting downshift) |
 //!
 //! and each task draws its gears from its own list (upshift into 2-4, downshift into 2-3,
-//! launch in 1-2), with the nominal oil, friction, clamp-spring and mass ranges.
+//! launch in 1), with the nominal oil, friction, clamp-spring and mass ranges.
 //!
 //! The draws happen in the order `oil_temperature` … `grade` (the tables' order, with the
 //! lining's `friction_slope` last), one uniform number per present range, so a given seed and
@@ -120,10 +120,15 @@ impl Randomization {
                 coasting_probability: Some(0.3),
                 ..common
             },
+            // Every plant of the box can lock within the time limit: the smallest lock-up time
+            // of an ideal launch (engine held at its best speed, the clutch passing its whole
+            // torque) is 1.9 s at the worst corner (50 %, 6 %, 1700 kg), against 2.5 s for
+            // 20 % on the flat and ∞ (the engine cannot lift the car) for 20-35 % on a 12 %
+            // grade or any second-gear start below 50 % of the earlier box.
             Task::Launch => Self {
-                gears: Some(vec![1, 2]),
-                demand: Some([0.2, 0.8]),
-                grade: Some([0.0, 0.12]),
+                gears: Some(vec![1]),
+                demand: Some([0.5, 1.0]),
+                grade: Some([0.0, 0.06]),
                 ..common
             },
         }

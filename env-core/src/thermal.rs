@@ -1,4 +1,4 @@
-//! Lining heat (docs/MODEL.md §6.6): two thermal nodes fed by the clutch's dissipated energy.
+//! Lining heat (docs/MODEL.md §6.5): two thermal nodes fed by the clutch's dissipated energy.
 //!
 //! ```text
 //! C_s·Ṫ_s = P − G·(T_s − T_b)                   friction surfaces (lining and the faces)

@@ -1,4 +1,4 @@
-//! Lining heat and friction (docs/MODEL.md §6.6): the heat balance of an engagement closes, the
+//! Lining heat and friction (docs/MODEL.md §6.5): the heat balance of an engagement closes, the
 //! μ slope decides whether a slipping hold self-excites (judder), and carried temperatures
 //! rise over repeated launches. (Fade itself is a unit test in `friction.rs`.)
 

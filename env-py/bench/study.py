@@ -3,8 +3,8 @@
 Each run is ``python -m clutch_env train`` in its own directory
 ``<root>/<task>/<algo>_<mode>/seed<k>`` on the task's own randomisation (``randomization =
 "task"``), one environment thread and one torch thread, a fixed step budget and a wall-clock cap.
-Runs go ``--parallel`` at a time. A run whose ``model.zip`` exists is skipped, one with
-checkpoints is resumed, so the script can be stopped and started again at any moment. It
+Runs go ``--parallel`` at a time. A run whose ``model.zip`` holds ``--steps`` steps is
+skipped, one with fewer (stopped by the cap) or with checkpoints is resumed, so the script can be stopped and started again at any moment. It
 prints the evaluation command for the finished runs at the end (``python -m clutch_env
 evaluate``, which groups the seeds of one agent into one row with intervals over seeds).
 
@@ -20,8 +20,10 @@ import sys
 import time
 from pathlib import Path
 
-AGENTS = {"ppo_residual": ("ppo", "residual"), "ppo_direct": ("ppo", "direct"),
-          "sac_residual": ("sac", "residual"), "sac_direct": ("sac", "direct")}
+#: agent name -> (algorithm, action mode, residual over the *tuned* base controller).
+AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "direct", False),
+          "sac_residual": ("sac", "residual", False), "sac_direct": ("sac", "direct", False),
+          "ppo_residual_tuned": ("ppo", "residual", True), "sac_residual_tuned": ("sac", "residual", True)}
 
 
 def run_dir(root: Path, task: str, agent: str, seed: int) -> Path:
@@ -32,14 +34,26 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
     """The train command of one run, or None when it has finished."""
     out = run_dir(args.root, task, agent, seed)
     if (out / "model.zip").exists():
-        return None
-    algo, mode = AGENTS[agent]
+        # Finished, unless the wall-clock cap stopped it short of a larger --steps: continue.
+        done = json.loads((out / "run.json").read_text()).get("total_timesteps", 0)
+        if done >= args.steps:
+            return None
+    algo, mode, over_tuned = AGENTS[agent]
+    options = {"task": task, "randomization": "task", "threads": 1}
+    if over_tuned:
+        # The residual action corrects the base controller with its shipped tuned settings.
+        from clutch_env.tune import load_tuned
+
+        record = load_tuned(task, args.base)
+        if record is None:
+            raise SystemExit(f"{agent}: no tuned settings of {args.base} for {task}")
+        options.update(residual_controller=args.base, residual_settings=record["settings"])
     cmd = [sys.executable, "-m", "clutch_env", "train", "--algo", algo, "--mode", mode,
            "--seed", str(seed), "--total-steps", str(args.steps),
            "--max-minutes", str(args.max_minutes), "--torch-threads", "1",
-           "--env-options", json.dumps({"task": task, "randomization": "task", "threads": 1}),
+           "--env-options", json.dumps(options),
            "--out", str(out), "--no-progress-bar"]
-    if out.exists() and any(out.glob("checkpoints/*.zip")):
+    if (out / "model.zip").exists() or any(out.glob("checkpoints/*.zip")):
         cmd.append("--resume")
     return cmd
 
@@ -53,6 +67,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=600_000, help="environment steps per run")
     p.add_argument("--max-minutes", type=float, default=8.0, help="wall-clock cap per run")
     p.add_argument("--parallel", type=int, default=2)
+    p.add_argument("--base", default="backstepping",
+                   help="base controller of the *_tuned agents (its shipped tuned settings)")
     p.add_argument("--root", type=Path, default=Path("runs/study"))
     args = p.parse_args()
     if not 1 <= args.parallel <= 8:

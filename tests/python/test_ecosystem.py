@@ -240,7 +240,7 @@ def test_registered_tasks_and_their_options():
     assert paper["action_repeat"] == 1 and paper["action_mode"] == "direct"
     # The vehicle tasks carry their presets: a launch starts at rest, at idle.
     launch = gym.make("ClutchLaunch-v0").unwrapped.config
-    assert launch["task"] == "launch" and launch["time_limit"] == 2.5
+    assert launch["task"] == "launch" and launch["time_limit"] == 3.5
     assert launch["randomization"] != clutch_env.nominal_randomization()
     # The former default id still runs, as the paper-faithful task.
     with warnings.catch_warnings():

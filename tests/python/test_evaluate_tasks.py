@@ -32,6 +32,11 @@ def test_scores_are_relative_to_the_ramp_and_the_best_tuned():
             "backstepping (paper)": {"cost": (4.0,)}, "my-agent": {"cost": (1.0,)}}
     s = evaluate.normalised_scores(rows)
     assert s == {"ramp (paper)": 0.0, "backstepping (tuned)": 100.0, "backstepping (paper)": 50.0, "my-agent": 125.0}
+    # A set on which the ramp is nearly as good as the best baseline has no score (the scale
+    # would divide by noise), and one on which it is better has none either.
+    for ramp in (2.1, 1.5):
+        rows["ramp (paper)"] = {"cost": (ramp,)}
+        assert evaluate.normalised_scores(rows) == {}
 
 
 def test_seed_table_aggregates_runs_of_one_configuration():

@@ -104,7 +104,7 @@ pub struct EnvConfig {
     pub fixed_plants: Vec<Params>,
     /// Carry the lining's temperatures (`temp_surface`, `temp_body`) from the end of an env's
     /// episode into its next one instead of starting at `params.thermal.initial_temperature`
-    /// (repeated launches heat the clutch; docs/MODEL.md §6.6). Default false.
+    /// (repeated launches heat the clutch; docs/MODEL.md §6.5). Default false.
     pub carry_temperatures: bool,
 }
 
@@ -143,7 +143,7 @@ impl EnvConfig {
     /// | `engagement` | 1.5 s | 80 rad/s | none (the defaults) |
     /// | `upshift` | 1.5 s | 50 rad/s (`engine.stall_speed`) | none |
     /// | `downshift` | 1.5 s | 50 rad/s | none |
-    /// | `launch` | 2.5 s | 50 rad/s | none |
+    /// | `launch` | 3.5 s | 50 rad/s | none |
     ///
     /// Every preset has no randomisation, like the default; `Randomization::for_task` gives
     /// the documented ranges of each task.
@@ -157,7 +157,8 @@ impl EnvConfig {
             c.limits.idle_speed = params.engine.stall_speed;
         }
         if task == Task::Launch {
-            c.time_limit = 2.5;
+            // The slowest launch of the task's randomisation needs ≈ 1.9 s even when ideal.
+            c.time_limit = 3.5;
         }
         c.params = params;
         c

@@ -158,6 +158,10 @@ class Policy:
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
         self.group = f"{run['algo']}-{run['mode']}"
+        if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
+            # Residual over a base with other settings (the tuned ones): another configuration.
+            base = run["env_options"].get("residual_controller", "backstepping")
+            self.group += f" over {base} (tuned)"
         self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
@@ -260,9 +264,17 @@ def cost_interval(episodes: list[dict[str, Any]]) -> stats.Interval | None:
     return stats.bootstrap_ci(costs, seed=0)
 
 
+#: Smallest gap between the ramp's mean cost and the best tuned baseline's, relative to the
+#: latter, for which the normalised score is defined: below it the scale's denominator is
+#: noise and the scores run into the thousands (the downshift's sensor-noise family).
+SCORE_MIN_GAP = 0.1
+
+
 def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]:
     """Score per policy: 0 = the open-loop ramp, 100 = the best tuned classical baseline (the
-    best classical row if none is tuned), from the mean costs: ``100·(J_ramp − J)/(J_ramp − J_best)``."""
+    best classical row if none is tuned), from the mean costs: ``100·(J_ramp − J)/(J_ramp − J_best)``.
+    Empty (no score) when the ramp is not worse than the best baseline by at least
+    ``SCORE_MIN_GAP`` of its cost: the set does not separate the two anchors."""
     ramp = next((n for n in per_policy if n.split(" ")[0] == "ramp"), None)
     classical = [n for n in per_policy if n.split(" ")[0] in BASELINES and n.split(" ")[0] != "ramp"]
     tuned = [n for n in classical if n.endswith("(tuned)")] or classical
@@ -270,7 +282,7 @@ def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]
         return {}
     j = {n: per_policy[n]["cost"][0] for n in per_policy if per_policy[n]["cost"]}
     best = min(j[n] for n in tuned)
-    if j[ramp] == best:
+    if j[ramp] - best < SCORE_MIN_GAP * abs(best):
         return {}
     return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
 
@@ -345,6 +357,10 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
         scores = normalised_scores(per_policy)
         if scores:
             lines.append("| normalised score | " + " | ".join(f"{scores[n]:.1f}" for n in names) + " |")
+        elif any(n.split(" ")[0] == "ramp" for n in names):
+            lines.append("| normalised score | " + " | ".join("–" for _ in names) + " |")
+            lines.append(f"\n(No normalised score: the ramp is within {100 * SCORE_MIN_GAP:.0f} % of the best "
+                         "baseline's mean J on this set, so the scale is undefined; read J.)\n")
         lines.append(f"\nRanking (mean J, failures charged): {' < '.join(ranked)}\n")
         for n in names:
             s = per_policy[n]
