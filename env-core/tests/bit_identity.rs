@@ -95,7 +95,7 @@ fn run(config: &EnvConfig, threads: usize, n: usize, offset: u64) -> (Vec<Vec<Ve
 fn check(name: &str, config: EnvConfig) {
     let (reference, episodes) = run(&config, 1, 64, 0);
     // The runs must exercise the episode logic (autoreset with fresh draws), not only the
-    // plant: every env ends at least two episodes.
+    // plant: two episodes per env on average.
     assert!(
         episodes >= 2 * 64,
         "{name}: only {episodes} episodes ended in {STEPS} steps"
