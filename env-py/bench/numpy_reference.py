@@ -13,9 +13,10 @@ What is *not* the ODE that the project integrates, and how it is treated here:
 
 - the orifice flow ``q_1`` is algebraic: solved in closed form against the line's static
   feedthrough ``p_1 = Σp_i + D_11·q_1 + D_12·p_2`` at every stage (``valve::solve_orifice``);
-- the inelastic stops (spool ±stroke, bearing 0 and full travel, plate lift stop) and the
-  chamber's clamp at tank pressure are projections after each RK4 step (position clipped,
-  velocity into the stop zeroed);
+- the inelastic stops (spool ±stroke, bearing 0 and full travel, plate lift stop): against
+  a stop, moving or pushed into it, the right-hand side holds position and velocity (so the
+  piston sweeps no chamber volume there), and after each RK4 step the position is clipped
+  and the velocity into the stop zeroed; the chamber's clamp at tank pressure likewise;
 - the Belleville hysteresis band (set-valued dry friction) is a *switching* (Karnopp-type)
   law: a moving bearing feels the band edge against its velocity; a bearing at rest
   (``v_c1 == 0``) feels whatever force inside the band holds it (so it stays at rest), and a
@@ -27,7 +28,7 @@ What is *not* the ODE that the project integrates, and how it is treated here:
 
 Known limitation of the method (not hidden by the check): with the fill or dump port open
 and a pressure drop inside the orifice's laminar band (the chamber at supply pressure), the
-orifice-line loop has a time constant of ≈ 2 µs, outside RK4's stability region at 20 µs;
+orifice-line loop has a time constant of ≈ 3 µs, outside RK4's stability region at 20 µs;
 the inlet pressure ``p_1`` then chatters in a bounded limit cycle (the turbulent branch's
 falling conductance bounds it). The project steps that loop implicitly.
 
@@ -37,8 +38,9 @@ Commands (after ``pip install ./env-py``):
     python env-py/bench/numpy_reference.py --bench   # env-steps/s, NumPy vs ClutchVectorEnv
 
 Parameters come from ``clutch_env.default_options()["params"]`` and the initial state from
-``clutch_env.simulate(..., duration=0)`` (the package's own initial state), so no number of
-the model is copied here.
+``clutch_env.simulate(..., duration=0)`` (the package's own initial state), so no parameter
+value is copied here (only constants of the code that are not parameters: g, the contact
+damping's ramp, the faded μ's floor, the Walther law's reference temperatures).
 """
 
 from __future__ import annotations
