@@ -220,7 +220,8 @@ class Plant:
         inside = np.abs(omega_rel) < self.fr["stick_speed"]
         return np.where(inside, band_slope * n_c * omega_rel, slip)
 
-    def rhs(self, y: np.ndarray, i_c: np.ndarray, fade: np.ndarray, band_slope: np.ndarray) -> np.ndarray:
+    def rhs(self, y: np.ndarray, i_c: np.ndarray, fade: np.ndarray,
+            band_slope: np.ndarray) -> np.ndarray:
         """`dy/dt` of the (S, N) state `y` under coil currents `i_c`, μ offsets `fade` and
         stick-band slopes `band_slope` (the last two held over the period)."""
         ix, va, ac, pl, dl = self.index, self.va, self.ac, self.pl, self.dl
@@ -230,7 +231,8 @@ class Plant:
         p_2 = y[ix["p_2"]]
         x_c1, v_c1 = y[ix["x_c1"]], y[ix["v_c1"]]
         x_c2, v_c2 = y[ix["x_c2"]], y[ix["v_c2"]]
-        w_e, w_c2, w_g, w_w = y[ix["omega_e"]], y[ix["omega_c2"]], y[ix["omega_g"]], y[ix["omega_w"]]
+        w_e, w_c2 = y[ix["omega_e"]], y[ix["omega_c2"]]
+        w_g, w_w = y[ix["omega_g"]], y[ix["omega_w"]]
         th_cg, th_gw = y[ix["theta_cg"]], y[ix["theta_gw"]]
         # Solenoid, spool, orifice, line.
         dy[0] = (self.k_fc * i_c - f_m) / self.tau_c
@@ -247,7 +249,8 @@ class Plant:
         dy[self.lq] = self.b_over_a * lp - self.sigma * lq - self.d * p_2
         # Chamber, bearing.
         f_b, net = self.hysteresis(y)
-        dx_c1, dy[ix["v_c1"]] = stops(x_c1, v_c1, net / ac["bearing_mass"], 0.0, ac["bearing_travel"])
+        dx_c1, dy[ix["v_c1"]] = stops(x_c1, v_c1, net / ac["bearing_mass"], 0.0,
+                                      ac["bearing_travel"])
         dy[ix["x_c1"]] = dx_c1
         # The piston sweeps volume at the rate its position changes (0 against a stop).
         volume = ac["dead_volume"] + ac["piston_area"] * x_c1
@@ -264,13 +267,16 @@ class Plant:
         omega_rel = w_e - w_c2
         t_c = self.clutch_torque(omega_rel, n_c, fade, band_slope)
         t_cg = dl["main_shaft_stiffness"] * th_cg + dl["main_shaft_damping"] * (w_c2 - w_g)
-        t_gw = dl["drive_shaft_stiffness"] * th_gw + dl["drive_shaft_damping"] * (w_g / self.r_g - w_w)
+        t_gw = (dl["drive_shaft_stiffness"] * th_gw
+                + dl["drive_shaft_damping"] * (w_g / self.r_g - w_w))
         v = dl["tyre_radius"] * w_w
-        t_r = dl["tyre_radius"] * (self.rolling * np.minimum(np.maximum(v / 0.1, -1.0), 1.0) + self.grade_force
+        rolling = self.rolling * np.minimum(np.maximum(v / 0.1, -1.0), 1.0)
+        t_r = dl["tyre_radius"] * (rolling + self.grade_force
                                    + self.drag * v * np.abs(v))
         dy[ix["omega_e"]] = (self.t_e - t_c) / dl["engine_inertia"]
         dy[ix["omega_c2"]] = (t_c - t_cg) / dl["disc_inertia"]
-        dy[ix["omega_g"]] = (t_cg - dl["gearbox_damping"] * w_g - t_gw / self.r_g) / dl["gearbox_inertia"]
+        dy[ix["omega_g"]] = ((t_cg - dl["gearbox_damping"] * w_g - t_gw / self.r_g)
+                             / dl["gearbox_inertia"])
         dy[ix["omega_w"]] = (t_gw - t_r) / self.j_w
         dy[ix["theta_cg"]] = w_c2 - w_g
         dy[ix["theta_gw"]] = w_g / self.r_g - w_w
@@ -316,7 +322,8 @@ class Reference:
         pl = self.plant
         i_c = np.clip(np.broadcast_to(np.asarray(i_c, float), (self.n,)), pl.i_min, pl.i_max)
         fr = pl.fr
-        fade = -fr["scale"] * fr["fade_rate"] * np.maximum(self.temp_surface - fr["fade_temperature"], 0.0)
+        over = np.maximum(self.temp_surface - fr["fade_temperature"], 0.0)
+        fade = -fr["scale"] * fr["fade_rate"] * over
         slope = pl.band_slope(fade)
         e_start = self.y[pl.index["friction_loss"]].copy()
         h = STEP
@@ -458,7 +465,8 @@ def bench(repeats: int, action: float) -> None:
             ours.append(time_project(n, steps, action))
         rows.append((n, periods, steps, statistics.median(theirs), statistics.median(ours)))
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
-    print("| N | NumPy periods / run | project steps / run | NumPy RK4 20 µs | ClutchVectorEnv | ratio |")
+    print("| N | NumPy periods / run | project steps / run | NumPy RK4 20 µs "
+          "| ClutchVectorEnv | ratio |")
     print("|---:|---:|---:|---:|---:|---:|")
     for n, periods, steps, a, b in rows:
         print(f"| {n} | {periods} | {steps} | {a:,.0f} | {b:,.0f} | {b / a:,.0f}× |")
