@@ -44,6 +44,8 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
         "torque_observer_bandwidth": (5.0, 200.0, True),
         "load_filter_time": (0.003, 0.06, True),
         "close_time": (0.03, 0.4, False),
+        # The slip at which closing starts: a wide band locks with a slip step (lurch).
+        "slip_band": (0.3, 6.0, True),
     },
     "pi": {
         "approach_time": (0.02, 0.5, False),
