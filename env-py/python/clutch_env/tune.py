@@ -61,7 +61,8 @@ PAPER = {("backstepping", "launch"): {"approach_time": 0.35, "ramp_time": 0.7}}
 DEFAULTS = {
     "backstepping": {"approach_time": 0.12, "ramp_time": 0.3, "k_x": 40.0, "k_v": 120.0, "k_p": 300.0},
     "slip_control": {"approach_time": 0.1, "sync_time": 0.3, "k_slip": 15.0, "k_int": 50.0,
-                     "torque_observer_bandwidth": 40.0, "load_filter_time": 0.015, "close_time": 0.1},
+                     "torque_observer_bandwidth": 40.0, "load_filter_time": 0.015, "close_time": 0.1,
+                     "slip_band": 2.0},
     "pi": {"approach_time": 0.12, "ramp_time": 0.3, "k_p": 150.0, "k_i": 1500.0},
     "ramp": {"duration": 0.5},
 }
