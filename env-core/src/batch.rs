@@ -261,6 +261,15 @@ impl Batch {
             ));
         }
         let mut batch = Self::new(snapshot.params.clone(), snapshot.control_period, threads)?;
+        // Each state as a new one would be: within the plant's plausible ranges.
+        for (i, (s, p)) in snapshot.states.iter().zip(&snapshot.params).enumerate() {
+            crate::plausible::check_state(s, p).map_err(|e| match e {
+                Error::InvalidInput { field, reason } => {
+                    Error::input(format!("snapshot.states[{i}].{field}"), reason)
+                }
+                other => other,
+            })?;
+        }
         for (i, s) in snapshot.states.iter().enumerate() {
             batch.set_state(i, s);
         }

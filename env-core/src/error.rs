@@ -176,6 +176,11 @@ impl Validator {
         }
     }
 
+    /// Whether the field at the absolute dotted path `field` has failed already.
+    pub fn failed(&self, field: &str) -> bool {
+        self.errors.iter().any(|e| e.field == field)
+    }
+
     /// Whether nothing has failed so far.
     pub fn errors_empty(&self) -> bool {
         self.errors.is_empty()

@@ -27,6 +27,7 @@ pub mod names;
 pub mod params;
 pub mod plant;
 pub mod plate;
+pub mod plausible;
 pub mod profile;
 pub mod randomization;
 pub mod rng;

@@ -261,6 +261,118 @@ impl MetricsAccumulator {
         }
     }
 
+    /// Checks a restored accumulator as a new one of `criteria` sampled every `period` \[s\]
+    /// would be after at most `max_periods` samples: the same criteria and period (a period of
+    /// 0 would make every step a failure), its filter gain derived from that period, every
+    /// number finite (the minimum engine speed may still be +∞ before the first sample), times
+    /// and counts within the episode. The error names the field (`metrics.<name>`).
+    pub fn check(
+        &self,
+        criteria: &LockCriteria,
+        period: f64,
+        max_periods: f64,
+    ) -> crate::Result<()> {
+        let bad = |name: &str, reason: String| {
+            Err(crate::Error::input(format!("metrics.{name}"), reason))
+        };
+        if self.period != period {
+            return bad(
+                "period",
+                format!("{} s, the control period is {period} s", self.period),
+            );
+        }
+        if self.criteria != *criteria {
+            return bad(
+                "criteria",
+                format!(
+                    "{:?}, the env's lock criteria are {criteria:?}",
+                    self.criteria
+                ),
+            );
+        }
+        let gain = Self::new(*criteria, period).filter_gain;
+        if self.filter_gain != gain {
+            return bad(
+                "filter_gain",
+                format!("{}, a period of {period} s gives {gain}", self.filter_gain),
+            );
+        }
+        let a = &self.activity;
+        let numbers = [
+            ("accel_filtered", self.accel_filtered.unwrap_or(0.0)),
+            ("jerk_peak", self.jerk_peak),
+            ("jerk_sq_sum", self.jerk_sq_sum),
+            ("lock_start", self.lock_start.unwrap_or(0.0)),
+            ("lock_time", self.lock_time.unwrap_or(0.0)),
+            ("lurch", self.lurch.unwrap_or(0.0)),
+            ("lurch_before", self.lurch_before.unwrap_or(0.0)),
+            ("wheel_at_lock", self.wheel_at_lock),
+            ("track_sq_sum", self.track_sq_sum),
+            ("friction_energy", self.friction_energy),
+            ("t", self.t),
+            ("above_limiter_time", self.above_limiter_time),
+            ("activity.last_current", a.last_current.unwrap_or(0.0)),
+            ("activity.current_variation", a.current_variation),
+            ("activity.last_load", a.last_load.unwrap_or(0.0)),
+            ("activity.load_min", a.load_min),
+            ("activity.load_max", a.load_max),
+            ("activity.load_variation", a.load_variation),
+            ("activity.extreme", a.extreme),
+        ];
+        let pairs = self
+            .recent_accel
+            .iter()
+            .chain(&self.settle)
+            .flat_map(|&(x, y)| [x, y]);
+        if let Some((name, x)) = numbers.into_iter().find(|(_, x)| !x.is_finite()) {
+            return bad(name, format!("{x} is not finite"));
+        }
+        if self.min_engine_speed.is_nan() || self.min_engine_speed == f64::NEG_INFINITY {
+            return bad(
+                "min_engine_speed",
+                format!("{} is not a speed", self.min_engine_speed),
+            );
+        }
+        if pairs.clone().any(|x| !x.is_finite()) {
+            return bad("recent_accel", "holds a non-finite sample".into());
+        }
+        let duration = max_periods * period;
+        for (name, t) in [
+            ("t", self.t),
+            ("above_limiter_time", self.above_limiter_time),
+            ("lock_start", self.lock_start.unwrap_or(0.0)),
+            ("lock_time", self.lock_time.unwrap_or(0.0)),
+        ] {
+            if !(0.0..=duration).contains(&t) {
+                return bad(
+                    name,
+                    format!("{t} s, outside the episode's [0, {duration}] s"),
+                );
+            }
+        }
+        for (name, count) in [
+            ("jerk_count", self.jerk_count),
+            ("track_count", self.track_count),
+            ("recent_accel", self.recent_accel.len()),
+            ("settle", self.settle.len()),
+            ("activity.reversals", a.reversals as usize),
+        ] {
+            if count as f64 > max_periods {
+                return bad(
+                    name,
+                    format!("{count} samples, an episode has at most {max_periods}"),
+                );
+            }
+        }
+        if !(-1..=1).contains(&a.direction) {
+            return bad(
+                "activity.direction",
+                format!("{}: must be -1, 0 or 1", a.direction),
+            );
+        }
+        Ok(())
+    }
+
     /// Records the episode's initial condition (engine speed, acceleration) before any step.
     pub fn start(&mut self, omega_e: f64, accel: f64) {
         self.min_engine_speed = omega_e;

@@ -783,8 +783,10 @@ impl Format {
 }
 
 impl Params {
-    /// Parses parameters from text and validates them.
+    /// Parses parameters from text and validates them. A leading UTF-8 byte-order mark (as
+    /// some editors write) is skipped.
     pub fn from_str_as(text: &str, format: Format) -> Result<Self> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let params: Params = match format {
             Format::Toml => toml::from_str(text).map_err(|e| Error::Parse {
                 what: "TOML parameters".into(),
@@ -884,7 +886,8 @@ impl Params {
         p
     }
 
-    /// Checks every field; reports all bad ones at once.
+    /// Checks every field; reports all bad ones at once: signs, definitions and relations
+    /// here, the physically plausible range of every number in [`crate::plausible`].
     pub fn validate(&self) -> Result<()> {
         let mut v = Validator::new();
         v.scope("solenoid", |v| {
@@ -925,8 +928,8 @@ impl Params {
             }
             v.positive("area_gradient", s.area_gradient);
             v.positive("port_area_max", s.port_area_max);
-            v.within("discharge_coefficient", s.discharge_coefficient, 1e-3, 1.0);
-            v.within("flow_force_coefficient", s.flow_force_coefficient, 0.0, 2.0);
+            v.finite("discharge_coefficient", s.discharge_coefficient);
+            v.finite("flow_force_coefficient", s.flow_force_coefficient);
             v.finite("tank_pressure", s.tank_pressure);
             if v.finite("supply_pressure", s.supply_pressure)
                 && s.supply_pressure <= s.tank_pressure
@@ -941,55 +944,33 @@ impl Params {
         });
         v.scope("fluid", |v| {
             let s = &self.fluid;
-            if v.finite("temperature", s.temperature) && !(-40.0..=150.0).contains(&s.temperature)
-            {
-                v.fail(
-                    "temperature",
-                    s.temperature,
-                    "must lie in [-40, 150] °C (a transmission between a cold start and overheating)",
-                );
-            }
+            v.finite("temperature", s.temperature);
             v.positive("density", s.density);
             v.positive("kinematic_viscosity", s.kinematic_viscosity);
-            // Walther needs ν_cSt + 0.7 > 1; 0.5 cSt is thinner than any hydraulic fluid.
+            // Its lower bound (the Walther law's) is in the plausible table.
             if v.finite("kinematic_viscosity_100", s.kinematic_viscosity_100)
-                && !(s.kinematic_viscosity_100 >= 0.5e-6
-                    && s.kinematic_viscosity_100 < s.kinematic_viscosity)
+                && s.kinematic_viscosity_100 >= s.kinematic_viscosity
             {
                 v.fail(
                     "kinematic_viscosity_100",
                     s.kinematic_viscosity_100,
                     format!(
-                        "must lie in [0.5e-6, kinematic_viscosity = {}) m²/s (oil thins when hot)",
+                        "must be below kinematic_viscosity = {} m²/s (oil thins when hot)",
                         s.kinematic_viscosity
                     ),
                 );
             }
             v.positive("line_bulk_modulus", s.line_bulk_modulus);
             v.positive("chamber_bulk_modulus", s.chamber_bulk_modulus);
-            if v.finite(
+            v.finite(
                 "bulk_modulus_temperature_coefficient",
                 s.bulk_modulus_temperature_coefficient,
-            ) && !(0.0..=0.02).contains(&s.bulk_modulus_temperature_coefficient)
-            {
-                v.fail(
-                    "bulk_modulus_temperature_coefficient",
-                    s.bulk_modulus_temperature_coefficient,
-                    "must lie in [0, 0.02] 1/K (mineral oils: ≈ 0.005)",
-                );
-            }
+            );
         });
         v.scope("line", |v| {
             let s = &self.line;
             v.positive("length", s.length);
             v.positive("inner_radius", s.inner_radius);
-            if !(1..=MAX_LINE_MODES).contains(&s.modes) {
-                v.fail(
-                    "modes",
-                    s.modes,
-                    format!("must lie in 1..={MAX_LINE_MODES}"),
-                );
-            }
         });
         v.scope("actuator", |v| {
             let s = &self.actuator;
@@ -1021,24 +1002,8 @@ impl Params {
             v.non_negative("damping", s.damping);
             v.positive("lining_stiffness", s.lining_stiffness);
             v.positive("kiss_travel", s.kiss_travel);
-            if v.finite("contact_damping", s.contact_damping)
-                && !(0.0..=1e6).contains(&s.contact_damping)
-            {
-                v.fail(
-                    "contact_damping",
-                    s.contact_damping,
-                    "must lie in [0, 1e6] N s/m (ζ ≈ 0.5 at k_1 is ≈ 8e3)",
-                );
-            }
-            if v.finite("kiss_point_offset", s.kiss_point_offset)
-                && !(-0.5e-3..=0.5e-3).contains(&s.kiss_point_offset)
-            {
-                v.fail(
-                    "kiss_point_offset",
-                    s.kiss_point_offset,
-                    "must lie in [-0.5e-3, 0.5e-3] m (wear moves the kiss point by ≈ ±0.3 mm)",
-                );
-            }
+            v.finite("contact_damping", s.contact_damping);
+            v.finite("kiss_point_offset", s.kiss_point_offset);
             if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.contact_position() {
                 v.fail(
                     "lift_stop",
@@ -1054,29 +1019,9 @@ impl Params {
             v.positive("stick_speed", s.stick_speed);
             v.positive("scale", s.scale);
             v.positive("max_sliding_speed", s.max_sliding_speed);
-            if v.finite("slope", s.slope) && !(-0.02..=0.02).contains(&s.slope) {
-                v.fail(
-                    "slope",
-                    s.slope,
-                    "must lie in [-0.02, 0.02] 1/(m/s) (glazed linings: -0.002 … 0)",
-                );
-            }
-            if v.finite("fade_temperature", s.fade_temperature)
-                && !(50.0..=600.0).contains(&s.fade_temperature)
-            {
-                v.fail(
-                    "fade_temperature",
-                    s.fade_temperature,
-                    "must lie in [50, 600] °C (organic linings: ≈ 200)",
-                );
-            }
-            if v.finite("fade_rate", s.fade_rate) && !(0.0..=0.01).contains(&s.fade_rate) {
-                v.fail(
-                    "fade_rate",
-                    s.fade_rate,
-                    "must lie in [0, 0.01] 1/K (organic linings: ≈ 0.001)",
-                );
-            }
+            v.finite("slope", s.slope);
+            v.finite("fade_temperature", s.fade_temperature);
+            v.finite("fade_rate", s.fade_rate);
             for (i, c) in s.coefficients.iter().enumerate() {
                 v.finite(&format!("coefficients[{i}]"), *c);
             }
@@ -1093,35 +1038,15 @@ impl Params {
         });
         v.scope("thermal", |v| {
             let t = &self.thermal;
-            for (name, value, lo, hi, typical) in [
-                (
-                    "surface_capacity",
-                    t.surface_capacity,
-                    1.0,
-                    1e5,
-                    "≈ 300 J/K",
-                ),
-                ("body_capacity", t.body_capacity, 10.0, 1e6, "≈ 4000 J/K"),
-                ("conductance", t.conductance, 0.0, 1e4, "≈ 40 W/K"),
-                ("convection", t.convection, 0.0, 1e4, "≈ 10 W/K"),
-                (
-                    "housing_temperature",
-                    t.housing_temperature,
-                    -40.0,
-                    150.0,
-                    "≈ 60 °C",
-                ),
-                (
-                    "initial_temperature",
-                    t.initial_temperature,
-                    -40.0,
-                    600.0,
-                    "≈ 60 °C",
-                ),
+            for (name, value) in [
+                ("surface_capacity", t.surface_capacity),
+                ("body_capacity", t.body_capacity),
+                ("conductance", t.conductance),
+                ("convection", t.convection),
+                ("housing_temperature", t.housing_temperature),
+                ("initial_temperature", t.initial_temperature),
             ] {
-                if v.finite(name, value) && !(lo..=hi).contains(&value) {
-                    v.fail(name, value, format!("must lie in [{lo}, {hi}] ({typical})"));
-                }
+                v.finite(name, value);
             }
         });
         v.scope("driveline", |v| {
@@ -1147,7 +1072,7 @@ impl Params {
             v.non_negative("rolling_coefficient", s.rolling_coefficient);
             v.non_negative("drag_area", s.drag_area);
             v.non_negative("air_density", s.air_density);
-            v.within("grade", s.grade, -0.5, 0.5);
+            v.finite("grade", s.grade);
         });
         v.scope("scenario", |v| {
             let s = &self.scenario;
@@ -1160,9 +1085,9 @@ impl Params {
             }
             v.finite("engine_torque", s.engine_torque);
             v.positive("engine_speed", s.engine_speed);
-            v.within("demand", s.demand, 0.0, 1.0);
-            v.within("demand_rise_time", s.demand_rise_time, 0.0, 10.0);
-            v.within("vehicle_speed", s.vehicle_speed, 0.0, 100.0);
+            v.finite("demand", s.demand);
+            v.finite("demand_rise_time", s.demand_rise_time);
+            v.finite("vehicle_speed", s.vehicle_speed);
             let gears = self.driveline.gear_ratios.len();
             match s.task {
                 Task::Upshift if s.gear < 2 => {
@@ -1198,13 +1123,6 @@ impl Params {
         v.scope("engine", |v| {
             let e = &self.engine;
             e.full_load.validate(v, "full_load");
-            if e.full_load.y.iter().any(|&y| y < 0.0) {
-                v.fail(
-                    "full_load",
-                    format!("{:?}", e.full_load.y),
-                    "torques must be ≥ 0",
-                );
-            }
             v.non_negative("drag_constant", e.drag_constant);
             v.non_negative("drag_slope", e.drag_slope);
             v.positive("rise_time_constant", e.rise_time_constant);
@@ -1237,8 +1155,11 @@ impl Params {
             v.non_negative("restore_time", t.restore_time);
         });
         v.scope("numerics", |v| {
-            v.within("max_substep", self.numerics.max_substep, 1e-7, 1e-3);
+            v.finite("max_substep", self.numerics.max_substep);
         });
+        // Every number within its physically plausible range (one table), except the fields
+        // already reported above.
+        crate::plausible::check(self, &mut v);
         v.finish()
     }
 }
@@ -1324,6 +1245,26 @@ mod tests {
         let msg = p.validate().unwrap_err().to_string();
         assert!(msg.contains("fluid.temperature = -60"), "{msg}");
         assert!(msg.contains("fluid.kinematic_viscosity_100"), "{msg}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped_in_both_formats() {
+        let dir = std::env::temp_dir().join(format!("env-core-bom-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, text) in [
+            ("p.toml", "\u{feff}[valve]\nspool_mass = 0.01\n"),
+            ("p.json", "\u{feff}{\"valve\": {\"spool_mass\": 0.01}}"),
+        ] {
+            let path = dir.join(name);
+            std::fs::write(&path, text).unwrap();
+            let p = Params::from_file(&path).unwrap();
+            assert_eq!(p.valve.spool_mass, 0.01, "{name}");
+            let format = Format::from_path(&path).unwrap();
+            assert_eq!(Params::from_str_as(text, format).unwrap(), p);
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        // Only one mark, only at the start.
+        assert!(Params::from_str_as("\u{feff}\u{feff}{}", Format::Json).is_err());
     }
 
     #[test]

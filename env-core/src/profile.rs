@@ -284,16 +284,33 @@ pub fn run_open_loop(
     Ok(())
 }
 
+/// Most control periods of an open-loop run whose states are kept in memory
+/// ([`simulate_open_loop`]; 1000 s at 1 ms, ≈ 0.5 GB of states): longer runs stream
+/// ([`run_open_loop`]).
+pub const MAX_STORED_PERIODS: u64 = 1_000_000;
+
 /// Runs one plant open loop under `profile` for `duration` \[s\]; the current of each period is
 /// the profile at the period's midpoint. Returns the initial state and one state per period
-/// ([`run_open_loop`] streams them instead).
+/// ([`run_open_loop`] streams them instead). The bounds ([`open_loop_periods`], at most
+/// [`MAX_STORED_PERIODS`]) are checked before anything is allocated.
 pub fn simulate_open_loop(
     params: Params,
     profile: &CurrentProfile,
     control_period: f64,
     duration: f64,
 ) -> Result<Vec<PlantState>> {
-    let mut out = Vec::new();
+    let steps = open_loop_periods(control_period, duration)?;
+    if steps > MAX_STORED_PERIODS {
+        return Err(Error::input(
+            "duration",
+            format!(
+                "{duration} s is {steps} control periods of {control_period} s, more than the \
+                 {MAX_STORED_PERIODS} whose states one run keeps in memory (stream longer runs: \
+                 clutch-sim open-loop)"
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(steps as usize + 1);
     run_open_loop(
         params,
         control_period,
@@ -310,6 +327,29 @@ pub fn simulate_open_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stored_runs_are_bounded_before_any_work() {
+        let p = CurrentProfile::builtin("fig6").unwrap();
+        let run = |period: f64, duration: f64| {
+            simulate_open_loop(Params::default(), &p, period, duration)
+                .unwrap_err()
+                .to_string()
+        };
+        for (period, duration, needle) in [
+            (1e-3, 1e9, "more than the 1000000"),
+            (1e-3, 1001.0, "more than the 1000000"),
+            (1e-3, -1.0, "must be finite and >= 0"),
+            (1e-3, f64::NAN, "must be finite and >= 0"),
+            (0.0, 1.0, "control_period"),
+            (f64::INFINITY, 1.0, "control_period"),
+        ] {
+            let e = run(period, duration);
+            assert!(e.contains(needle), "{period} {duration}: {e}");
+        }
+        let states = simulate_open_loop(Params::default(), &p, 1e-3, 0.01).unwrap();
+        assert_eq!(states.len(), 11);
+    }
 
     #[test]
     fn csv_and_interpolation() {

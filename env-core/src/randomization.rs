@@ -41,6 +41,10 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::params::REFERENCE_TEMPERATURE;
 
+/// Most entries of [`Randomization::gears`]: every gear is validated at every corner of the
+/// ranges, so the list bounds that work (a gearbox has at most 16 gears; repeats weight them).
+pub const MAX_GEARS: usize = 64;
+
 /// Ranges to randomise over; `None` keeps the base value.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -153,10 +157,13 @@ impl Randomization {
         let present: Vec<usize> = (0..ranges.len())
             .filter(|&k| ranges[k].1.is_some())
             .collect();
-        let gears = self
+        let mut gears = self
             .gears
             .clone()
             .unwrap_or_else(|| vec![base.scenario.gear]);
+        // Repeats weight a gear's draws; one check each.
+        gears.sort_unstable();
+        gears.dedup();
         for corner in 0..(1u32 << present.len()) {
             let pick: Vec<f64> = present
                 .iter()
@@ -191,13 +198,32 @@ impl Randomization {
                     );
                 }
             }
-            if let Some([lo, hi]) = self.oil_temperature {
-                if lo < -40.0 || hi > 150.0 {
-                    v.fail(
-                        "oil_temperature",
-                        format!("[{lo}, {hi}]"),
-                        "must lie in [-40, 150] °C",
-                    );
+            // The ranges that set a parameter: inside its plausible range (one table).
+            for (name, range, path) in [
+                ("oil_temperature", self.oil_temperature, "fluid.temperature"),
+                (
+                    "engine_torque",
+                    self.engine_torque,
+                    "scenario.engine_torque",
+                ),
+                ("slip_speed", self.slip_speed, "scenario.slip_speed"),
+                ("vehicle_mass", self.vehicle_mass, "driveline.vehicle_mass"),
+                ("demand", self.demand, "scenario.demand"),
+                // Drawn as rise over run, stored as an angle.
+                (
+                    "grade",
+                    self.grade.map(|g| g.map(f64::atan)),
+                    "driveline.grade",
+                ),
+                ("friction_slope", self.friction_slope, "friction.slope"),
+                (
+                    "kiss_point_offset",
+                    self.kiss_point_offset,
+                    "plate.kiss_point_offset",
+                ),
+            ] {
+                if let Some(r) = range.filter(|r| r.iter().all(|x| x.is_finite())) {
+                    crate::plausible::check_range(v, name, r, path);
                 }
             }
             for (name, r) in [
@@ -214,6 +240,12 @@ impl Randomization {
             if let Some(g) = &self.gears {
                 if g.is_empty() {
                     v.fail("gears", "[]", "needs at least one gear");
+                } else if g.len() > MAX_GEARS {
+                    v.fail(
+                        "gears",
+                        format!("{} entries", g.len()),
+                        format!("at most {MAX_GEARS} (each is validated at every corner)"),
+                    );
                 }
             }
             if let Some(p) = self.downshift_probability {
@@ -228,25 +260,6 @@ impl Randomization {
                 }
                 if hi > 1000.0 {
                     v.fail("shift_engine_speed", hi, "upper bound must be ≤ 1000 rad/s");
-                }
-            }
-            if let Some([lo, hi]) = self.demand {
-                if lo < 0.0 || hi > 1.0 {
-                    v.fail("demand", format!("[{lo}, {hi}]"), "must lie in [0, 1]");
-                }
-            }
-            if let Some([lo, hi]) = self.friction_slope {
-                if lo < -0.02 || hi > 0.02 {
-                    v.fail(
-                        "friction_slope",
-                        format!("[{lo}, {hi}]"),
-                        "must lie in [-0.02, 0.02] 1/(m/s) (glazed linings: -0.002 … 0)",
-                    );
-                }
-            }
-            if let Some([lo, hi]) = self.grade {
-                if lo < -0.5 || hi > 0.5 {
-                    v.fail("grade", format!("[{lo}, {hi}]"), "must lie in [-0.5, 0.5]");
                 }
             }
         });

@@ -71,26 +71,8 @@ fn simulate<'py>(
         )),
     }
     .py_result(py)?;
+    // env-core bounds the run (duration, period, stored states) before allocating.
     let duration = duration.unwrap_or(profile.duration());
-    // Bounded before anything is allocated: the result holds one state per period.
-    const MAX_PERIODS: f64 = 1e6;
-    if !(control_period.is_finite() && control_period > 0.0) {
-        return Err(BindError::from(Error::input(
-            "control_period",
-            format!("{control_period} s: must be a finite number > 0"),
-        ))
-        .into_py_err(py));
-    }
-    if !(duration.is_finite() && duration >= 0.0) || duration / control_period > MAX_PERIODS {
-        return Err(BindError::from(Error::input(
-            "duration",
-            format!(
-                "{duration} s at a control period of {control_period} s: must be >= 0 and at \
-                 most {MAX_PERIODS:e} periods (the result holds one state per period)"
-            ),
-        ))
-        .into_py_err(py));
-    }
     let modes = params.line.modes;
     let states = detached(py, || {
         simulate_open_loop(params, &profile, control_period, duration)

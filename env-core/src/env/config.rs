@@ -55,6 +55,40 @@ pub const MAX_THREADS: usize = 256;
 /// Largest number of fixed plants (each is validated and kept in memory).
 pub const MAX_FIXED_PLANTS: usize = 100_000;
 
+/// Most entries of any list in a JSON configuration (e.g. `randomization.gears`,
+/// `fixed_plants`, a table's points): longer ones are refused before they are deserialised
+/// (their validation would take seconds).
+pub const MAX_CONFIG_LIST: usize = 4096;
+
+/// Refuses the first list in the JSON options `v` longer than [`MAX_CONFIG_LIST`], naming its
+/// path from `root` (e.g. `config.randomization.gears`; `""` for none) and its length.
+pub fn check_list_lengths(v: &serde_json::Value, root: &str) -> Result<()> {
+    fn long_list(v: &serde_json::Value, path: &str) -> Option<(String, usize)> {
+        let join = |k: &str| match path {
+            "" => k.to_string(),
+            _ => format!("{path}.{k}"),
+        };
+        match v {
+            serde_json::Value::Array(a) if a.len() > MAX_CONFIG_LIST => {
+                Some((path.into(), a.len()))
+            }
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| long_list(x, &format!("{path}[{i}]"))),
+            serde_json::Value::Object(o) => o.iter().find_map(|(k, x)| long_list(x, &join(k))),
+            _ => None,
+        }
+    }
+    match long_list(v, root) {
+        Some((path, len)) => Err(Error::input(
+            path,
+            format!("has {len} entries, more than the {MAX_CONFIG_LIST} allowed"),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Every option of the environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -277,8 +311,10 @@ impl EnvConfig {
 /// ([`EnvConfig::for_task`]; an object without `task` is returned unchanged, and its missing
 /// fields then take [`EnvConfig::default`]'s values): objects are merged field by field, any
 /// other value replaces the preset's. The fronts parse their options through this, so that
-/// every one of them gets the same task presets.
+/// every one of them gets the same task presets and the same list bound
+/// ([`check_list_lengths`], checked first).
 pub fn with_task_preset(options: serde_json::Value) -> Result<serde_json::Value> {
+    check_list_lengths(&options, "")?;
     let Some(task) = options.get("task") else {
         return Ok(options);
     };

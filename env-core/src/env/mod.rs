@@ -46,7 +46,8 @@ mod snapshot;
 
 pub use action::ActionMap;
 pub use config::{
-    with_task_preset, ActionMode, AutoReset, EnvConfig, MAX_FIXED_PLANTS, MAX_THREADS,
+    check_list_lengths, with_task_preset, ActionMode, AutoReset, EnvConfig, MAX_CONFIG_LIST,
+    MAX_FIXED_PLANTS, MAX_THREADS,
 };
 pub use outputs::{EpisodeSummary, StepOutputs};
 pub use reward::{Failure, FailureLimits, RewardWeights};

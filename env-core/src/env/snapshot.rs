@@ -94,16 +94,27 @@ impl EnvSnapshot {
             if readings.flat_map(|r| r.values()).any(|v| !v.is_finite()) {
                 return Err(Error::input(field("sensors"), "holds a non-finite reading"));
             }
-            // The accumulator's own fields (its module owns them): every number finite, and
-            // sampled every control period (a period of 0 would make every step a failure).
-            let metrics = serde_json::to_value(&st.metrics).unwrap_or_default();
-            if let Some(p) = metrics.get("period").and_then(serde_json::Value::as_f64) {
-                if p != config.control_period {
-                    return Err(Error::input(
-                        field("metrics.period"),
-                        format!("{p} s, the control period is {} s", config.control_period),
-                    ));
-                }
+            // The accumulator checks its own (private) fields.
+            let periods = max_length * config.action_repeat as f64;
+            st.metrics
+                .check(&config.lock, config.control_period, periods)
+                .map_err(|e| match e {
+                    Error::InvalidInput { field: f, reason } => Error::input(field(&f), reason),
+                    other => other,
+                })?;
+        }
+        // The plants' own states are checked by the batch's restore; their clocks are the
+        // episodes'.
+        let duration = max_length * config.action_repeat as f64 * config.control_period;
+        for (i, st) in self.batch.states.iter().enumerate() {
+            if !(0.0..=duration).contains(&st.t) {
+                return Err(Error::input(
+                    format!("snapshot.states[{i}].t"),
+                    format!(
+                        "{} s, outside the episode's [0, {duration}] s (time limit {} s)",
+                        st.t, config.time_limit
+                    ),
+                ));
             }
         }
         Ok(())
@@ -144,6 +155,21 @@ mod tests {
     }
 
     #[test]
+    fn a_snapshot_with_an_absurd_plant_state_is_a_named_error() {
+        for (name, value, needle) in [
+            ("omega_e", 1e308, "snapshot.states[1].omega_e"),
+            ("x_v", 0.5, "snapshot.states[1].x_v"),
+            ("p_1", -1e9, "snapshot.states[1].p_1"),
+            ("temp_body", -300.0, "snapshot.states[1].temp_body"),
+            ("omega_c2", 2e4, "snapshot.states[1].omega_c2"),
+            ("t", 1e6, "snapshot.states[1].t"),
+        ] {
+            let e = restore_edited(|v| v["batch"]["states"][1][name] = value.into());
+            assert!(e.contains(needle), "{name}: {e}");
+        }
+    }
+
+    #[test]
     fn a_snapshot_with_an_impossible_episode_state_is_a_named_error() {
         let e = restore_edited(|v| v["slots"][1]["state"]["length"] = u64::MAX.into());
         assert!(
@@ -160,6 +186,12 @@ mod tests {
             e.contains("metrics.period") && e.contains("control period"),
             "{e}"
         );
+        let e = restore_edited(|v| {
+            v["slots"][1]["state"]["metrics"]["jerk_count"] = 1_000_000_000u64.into()
+        });
+        assert!(e.contains("snapshot.env[1].metrics.jerk_count"), "{e}");
+        let e = restore_edited(|v| v["slots"][0]["state"]["metrics"]["t"] = 1e300.into());
+        assert!(e.contains("snapshot.env[0].metrics.t"), "{e}");
         let e = restore_edited(|v| {
             v["slots"][0]["state"]["obs"].as_array_mut().unwrap().pop();
         });

@@ -34,26 +34,11 @@ pub struct OpenRequest {
 /// Largest JSON section of an open request \[bytes\]: larger ones are `oversized` before
 /// they are parsed.
 pub const MAX_OPEN_JSON: usize = 1 << 20;
-/// Most entries of any list in an open request's `config` (e.g. `randomization.gears`,
-/// `fixed_plants`): longer ones are `invalid_argument` before the environment sees them.
-pub const MAX_CONFIG_LIST: usize = 4096;
+/// Most entries of any list in an open request's `config` (env-core's bound, checked at
+/// decoding): longer ones are `invalid_argument` before the environment sees them.
+pub use env_core::env::MAX_CONFIG_LIST;
 /// Longest `client` id of an open request.
 const MAX_CLIENT_ID: usize = 64;
-
-/// The first list in `v` longer than [`MAX_CONFIG_LIST`]: its path and length.
-fn long_list(v: &serde_json::Value, path: &str) -> Option<(String, usize)> {
-    match v {
-        serde_json::Value::Array(a) if a.len() > MAX_CONFIG_LIST => Some((path.into(), a.len())),
-        serde_json::Value::Array(a) => a
-            .iter()
-            .enumerate()
-            .find_map(|(i, x)| long_list(x, &format!("{path}[{i}]"))),
-        serde_json::Value::Object(o) => o
-            .iter()
-            .find_map(|(k, x)| long_list(x, &format!("{path}.{k}"))),
-        _ => None,
-    }
-}
 
 fn empty_object() -> serde_json::Value {
     serde_json::Value::Object(Default::default())
@@ -188,12 +173,8 @@ fn decode_open(f: &Frame<'_>) -> Result<Request, ProtoError> {
     if !open.config.is_object() {
         return Err(malformed("open request: `config` must be an object"));
     }
-    if let Some((path, len)) = long_list(&open.config, "config") {
-        return Err(ProtoError::new(
-            ErrorCode::InvalidArgument,
-            format!("`{path}` has {len} entries, more than the {MAX_CONFIG_LIST} allowed"),
-        ));
-    }
+    env_core::env::check_list_lengths(&open.config, "config")
+        .map_err(|e| ProtoError::new(ErrorCode::InvalidArgument, e.to_string()))?;
     if open
         .client
         .as_ref()
