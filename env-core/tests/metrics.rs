@@ -119,12 +119,13 @@ fn minimum_engine_speed_and_clamp_load_tracking() {
 
 #[test]
 fn dissipated_energy_of_a_constant_slip() {
-    // A huge engine inertia and vehicle mass (no road load) hold both speeds: constant slip,
-    // constant clamp load, so E = T_c·ω_rel·t exactly as integrated by the plant's ledger.
+    // A dynamometer's engine inertia and the heaviest plausible vehicle (no road load) nearly
+    // hold both speeds: a slowly drifting slip at a constant clamp load, so E is the
+    // trapezoid of T_c·ω_rel over the window, as integrated by the plant's ledger.
     let mut p = Params::default();
     p.scenario.initial_actuator = InitialActuator::Closed;
-    p.driveline.engine_inertia = 1e12;
-    p.driveline.vehicle_mass = 1e12;
+    p.driveline.engine_inertia = 1e3;
+    p.driveline.vehicle_mass = 1e5;
     p.driveline.rolling_coefficient = 0.0;
     p.driveline.drag_area = 0.0;
     // Constant μ: the 50 kW of this slip heat the surface past the fade onset (200 °C) within
@@ -136,12 +137,12 @@ fn dissipated_energy_of_a_constant_slip() {
     for _ in 0..1500 {
         model.step(&mut s, 0.0);
     }
-    let (e0, t0) = (s.friction_loss, s.t);
+    let power = |s: &env_core::PlantState| s.t_c * (s.omega_e - s.omega_c2);
+    let (e0, t0, p0) = (s.friction_loss, s.t, power(&s));
     for _ in 0..200 {
         model.step(&mut s, 0.0);
     }
-    let slip = s.omega_e - s.omega_c2;
-    let expected = s.t_c * slip * (s.t - t0);
+    let expected = 0.5 * (p0 + power(&s)) * (s.t - t0);
     let got = s.friction_loss - e0;
     println!("E = {got:.3} J, T_c·ω_rel·t = {expected:.3} J");
     assert!((got - expected).abs() < 1e-3 * expected);

@@ -3,7 +3,7 @@
 //! the configuration when it is built (once); what builds no environment calls
 //! [`EnvConfig::validate`] itself.
 
-use crate::error::{from_serde, BindError, BindResult};
+use crate::error::{deserialize_option, BindError, BindResult};
 use env_core::error::Error;
 use env_core::{EnvConfig, Params};
 use std::path::Path;
@@ -17,8 +17,12 @@ pub fn parse(json: &str, params_path: Option<&Path>) -> BindResult<EnvConfig> {
             path: ".".into(),
             message: e.to_string(),
         })?;
+    // The task first, through the same mapping as every option (the preset depends on it).
+    if let Some(task) = value.get("task") {
+        deserialize_option::<env_core::params::Task>(task, "task")?;
+    }
     let value = env_core::env::with_task_preset(value)?;
-    let mut config: EnvConfig = serde_path_to_error::deserialize(value).map_err(from_serde)?;
+    let mut config: EnvConfig = deserialize_option(&value, "")?;
     if let Some(path) = params_path {
         config.params = Params::from_file(path).map_err(params_error)?;
     }
@@ -48,19 +52,12 @@ pub fn parse_params(json: Option<&str>, path: Option<&Path>) -> BindResult<Param
     match (json, path) {
         (_, Some(p)) => Params::from_file(p).map_err(params_error),
         (Some(text), None) => {
-            let de = &mut serde_json::Deserializer::from_str(text);
-            let params: Params =
-                serde_path_to_error::deserialize(&mut *de).map_err(|e| match from_serde(e) {
-                    BindError::OptionType { path, message } => BindError::OptionType {
-                        path: format!("params.{path}"),
-                        message,
-                    },
-                    BindError::OptionValue { path, message } => BindError::OptionValue {
-                        path: format!("params.{path}"),
-                        message,
-                    },
-                    other => other,
+            let value: serde_json::Value =
+                serde_json::from_str(text).map_err(|e| BindError::OptionValue {
+                    path: "params".into(),
+                    message: e.to_string(),
                 })?;
+            let params: Params = deserialize_option(&value, "params")?;
             params.validate().map_err(params_error)?;
             Ok(params)
         }

@@ -12,6 +12,15 @@
 //! └── InternalError(ClutchEnvError, RuntimeError)      a Rust panic, caught before the FFI
 //! ```
 //!
+//! One rule classifies every bad option, whichever front it reaches ([`from_serde`] and the
+//! core's validation; `clutch_env._options.jsonable` for what Python alone sees): a value of
+//! the wrong JSON type is `InvalidTypeError` (with the names allowed where a name is
+//! expected); a number the option cannot hold, whether its Rust type refuses it (`threads=-1`),
+//! it exceeds 64 bits (`2**70`), it is not finite, or validation finds it out of range
+//! (`threads=5000`), is `InvalidParamsError` with its `(field, value, reason)`; an unknown name
+//! (field, variant, preset) is `ParseError`. Arguments that are not options (actions, seeds,
+//! masks) are `InvalidInputError`.
+//!
 //! Bad input extends `ValueError` (as pydantic's `ValidationError` does), so callers may catch
 //! either the package's class or the builtin one. Every message starts with the option or
 //! argument it is about; `InvalidParamsError.errors` lists `(field, value, reason)` triples and
@@ -84,21 +93,98 @@ impl BindError {
     }
 }
 
-/// A serde error with its option path: wrong JSON types become [`BindError::OptionType`].
+/// A serde error with its option path, classified by the one rule of the module docs: a
+/// wrong JSON type is [`BindError::OptionType`], a number outside what its Rust type holds
+/// (`-1` for a count) an invalid parameter (as the validator's out-of-range values are), an
+/// unknown name [`BindError::OptionValue`].
 pub fn from_serde(e: serde_path_to_error::Error<serde_json::Error>) -> BindError {
-    let path = e.path().to_string();
-    let inner = e.inner().to_string();
+    classify(e.path().to_string(), e.inner())
+}
+
+/// [`from_serde`] of an error at option path `path` (`.` for the root).
+fn classify(path: String, inner: &serde_json::Error) -> BindError {
+    let inner = inner.to_string();
     // serde_json appends the position in the JSON text, which the caller never wrote.
     let message = match inner.rfind(" at line ") {
         Some(k) => inner[..k].to_string(),
         None => inner,
     };
-    // `invalid type: ...` is serde's fixed wording for `de::Error::invalid_type`.
+    // `invalid type: ...` and `invalid value: ...` are serde's fixed wordings for
+    // `de::Error::invalid_type` and `de::Error::invalid_value`.
     if message.starts_with("invalid type") {
-        BindError::OptionType { path, message }
-    } else {
-        BindError::OptionValue { path, message }
+        return BindError::OptionType { path, message };
     }
+    if let Some(rest) = message.strip_prefix("invalid value: integer `") {
+        if let Some((value, expected)) = rest.split_once("`, expected ") {
+            let reason = match expected {
+                "usize" | "u64" => "must be an integer in [0, 2^64)".to_string(),
+                "u32" => format!("must be an integer in [0, {}]", u32::MAX),
+                "u16" => format!("must be an integer in [0, {}]", u16::MAX),
+                "u8" => format!("must be an integer in [0, {}]", u8::MAX),
+                other => format!("expected {other}"),
+            };
+            return BindError::from(Error::InvalidParams(vec![FieldError {
+                field: path,
+                value: value.to_string(),
+                reason,
+            }]));
+        }
+    }
+    BindError::OptionValue { path, message }
+}
+
+/// `value` deserialised as a `T`, the option `root` (`""` for the whole configuration): every
+/// error named by its option path and classified by [`from_serde`]; a value of the wrong type
+/// where a name is expected (`action_mode = 1`) also lists the names allowed there.
+pub fn deserialize_option<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+    root: &str,
+) -> BindResult<T> {
+    let full = |path: &serde_path_to_error::Path| {
+        let p = path.to_string();
+        match (root, p.as_str()) {
+            (r, ".") => r.to_string(),
+            ("", _) => p,
+            (r, _) => format!("{r}.{p}"),
+        }
+    };
+    let e = match serde_path_to_error::deserialize::<_, T>(value) {
+        Ok(t) => return Ok(t),
+        Err(e) => e,
+    };
+    let path = full(e.path());
+    let mut err = classify(path, e.inner());
+    // serde's enum visitor says only `expected string or map`: ask it for the names by
+    // putting a name no enum has at the same place.
+    if let BindError::OptionType { message, .. } = &mut err {
+        if let Some(head) = message.strip_suffix("expected string or map") {
+            let mut probe = value.clone();
+            if let Some(slot) = slot_at(&mut probe, e.path()) {
+                *slot = serde_json::Value::String("\u{1}".into());
+                if let Err(again) = serde_path_to_error::deserialize::<_, T>(&probe) {
+                    let text = again.inner().to_string();
+                    if let Some(k) = text.find("expected ") {
+                        let names = text[k..].split(" at line ").next().unwrap_or_default();
+                        *message = format!("{head}{names}");
+                    }
+                }
+            }
+        }
+    }
+    Err(err)
+}
+
+/// The value at a serde path inside `v`.
+fn slot_at<'a>(
+    v: &'a mut serde_json::Value,
+    path: &serde_path_to_error::Path,
+) -> Option<&'a mut serde_json::Value> {
+    use serde_path_to_error::Segment;
+    path.iter().try_fold(v, |v, seg| match seg {
+        Segment::Seq { index } => v.get_mut(*index),
+        Segment::Map { key } => v.get_mut(key.as_str()),
+        Segment::Enum { .. } | Segment::Unknown => Some(v),
+    })
 }
 
 struct Classes {

@@ -51,3 +51,27 @@ def test_restore_refuses_a_snapshot_of_other_options_and_changes_nothing():
     assert env._batch.snapshot_json() == snap
     with pytest.raises(ValueError):
         env._batch.restore_json("{not json")
+
+
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda s: s["batch"]["states"][1].update(omega_e=1e308), "snapshot.states[1].omega_e"),
+        (lambda s: s["batch"]["states"][0].update(x_v=0.05), "snapshot.states[0].x_v"),
+        (lambda s: s["batch"]["states"][0].update(temp_surface=-500.0), "snapshot.states[0].temp_surface"),
+        (lambda s: s["slots"][1]["state"].update(length=2**64 - 1), "snapshot.env[1].length"),
+        (lambda s: s["slots"][0]["state"]["metrics"].update(period=0.0), "snapshot.env[0].metrics.period"),
+    ],
+)
+def test_restore_refuses_an_absurd_state_naming_the_field(edit, field):
+    import json
+
+    env = clutch_env.ClutchVectorEnv(2)
+    env.reset(seed=0)
+    env.step(np.zeros((2, 1), np.float32))
+    snap = env._batch.snapshot_json()
+    bad = json.loads(snap)
+    edit(bad)
+    with pytest.raises(clutch_env.InvalidInputError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        env._batch.restore_json(json.dumps(bad))
+    assert env._batch.snapshot_json() == snap

@@ -43,15 +43,18 @@ def jsonable(value: Any, path: str) -> Any:
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, (int, np.integer)) and not isinstance(value, np.bool_):
-        return int(value)
+        i = int(value)
+        # JSON carries it, but the core reads integers as 64-bit: the class of an
+        # out-of-range value (as `threads=-1` is), not a float's type error.
+        if not -(2**63) <= i < 2**64:
+            raise invalid_param(path, i, "must be a 64-bit integer, in [-2**63, 2**64)")
+        return i
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, (float, np.floating)):
         f = float(value)
         if not math.isfinite(f):
-            e = _native.InvalidParamsError(f"invalid parameters: {path} = {f}: must be finite")
-            e.errors = [(path, str(f), "must be finite")]
-            raise e
+            raise invalid_param(path, f, "must be finite")
         return f
     if isinstance(value, Mapping):
         out = {}
@@ -67,6 +70,13 @@ def jsonable(value: Any, path: str) -> Any:
     raise _native.InvalidTypeError(
         f"option `{path}`: {type(value).__name__} is not a valid option value"
     )
+
+
+def invalid_param(path: str, value: Any, reason: str) -> Exception:
+    """``InvalidParamsError`` of one option value, worded as the core's."""
+    e = _native.InvalidParamsError(f"invalid parameters: {path} = {value}: {reason}")
+    e.errors = [(path, str(value), reason)]
+    return e
 
 
 def build(

@@ -408,6 +408,27 @@ mod tests {
         encode(msg_type, flags, 1, n, 0, binary, json)
     }
 
+    /// env-core's list bound, at decoding: `invalid_argument` naming the list.
+    #[test]
+    fn an_open_request_with_a_long_config_list_is_an_invalid_argument() {
+        let open = |gears: usize| OpenRequest {
+            num_envs: 1,
+            seed: 0,
+            stream_offset: 0,
+            config: serde_json::json!({"randomization": {"gears": vec![2; gears]}}),
+            client: None,
+        };
+        let bytes = encode_open(1, &open(MAX_CONFIG_LIST + 1));
+        let e = decode_request(&bytes, 1 << 20).unwrap_err();
+        assert_eq!(e.code, ErrorCode::InvalidArgument, "{e:?}");
+        assert!(
+            e.message.contains("config.randomization.gears") && e.message.contains("4097"),
+            "{e:?}"
+        );
+        let bytes = encode_open(1, &open(MAX_CONFIG_LIST));
+        assert!(decode_request(&bytes, 1 << 20).is_ok());
+    }
+
     #[test]
     fn every_kind_of_bad_request_has_its_code() {
         use ErrorCode::*;
