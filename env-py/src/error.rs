@@ -18,7 +18,8 @@
 //! expected); a number the option cannot hold, whether its Rust type refuses it (`threads=-1`),
 //! it exceeds 64 bits (`2**70`), it is not finite, or validation finds it out of range
 //! (`threads=5000`), is `InvalidParamsError` with its `(field, value, reason)`; an unknown name
-//! (field, variant, preset) is `ParseError`. Arguments that are not options (actions, seeds,
+//! (field, variant, preset) is `ParseError`, as is a parameter file that does not parse (its
+//! parser reports no option path). Arguments that are not options (actions, seeds,
 //! masks) are `InvalidInputError`.
 //!
 //! Bad input extends `ValueError` (as pydantic's `ValidationError` does), so callers may catch

@@ -340,3 +340,42 @@ fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
         (slot, v) => *slot = v,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_lists_are_refused_before_deserialising_naming_the_list() {
+        let gears = vec![2; MAX_CONFIG_LIST + 1];
+        let text = serde_json::json!({"task": "upshift", "randomization": {"gears": gears}});
+        let e = EnvConfig::from_json(&text.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`randomization.gears`") && e.contains("4097 entries"),
+            "{e}"
+        );
+        let x = vec![0.0; MAX_CONFIG_LIST + 1];
+        let text = serde_json::json!({"fixed_plants": [{}, {"plate": {"cushion": {"x": x}}}]});
+        let e = EnvConfig::from_json(&text.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`fixed_plants[1].plate.cushion.x`"), "{e}");
+        let ok = serde_json::json!({"randomization": {"gears": vec![2; MAX_CONFIG_LIST]}});
+        assert!(check_list_lengths(&ok, "config").is_ok());
+    }
+
+    #[test]
+    fn randomised_gears_are_bounded_and_repeats_validated_once() {
+        let mut c = EnvConfig::default();
+        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS + 1]);
+        let e = c.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("randomization.gears") && e.contains("at most 64"),
+            "{e}"
+        );
+        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS]);
+        c.validate().unwrap();
+    }
+}
