@@ -172,12 +172,60 @@ pub const RANGES: &[Range] = &[
 /// The row of `path`: an exact match (`a.b`, `a.b[2]`) first, else the row of every entry of
 /// the list (`a.b[]` for `a.b[2]`).
 pub fn range_of(path: &str) -> Option<&'static Range> {
-    static INDEX: OnceLock<HashMap<&'static str, &'static Range>> = OnceLock::new();
-    let index = INDEX.get_or_init(|| RANGES.iter().map(|r| (r.path, r)).collect());
-    index.get(path).copied().or_else(|| {
-        let generic = generic_path(path);
-        (generic != path).then(|| index.get(generic.as_str()).copied())?
-    })
+    row(path, &generic_path(path))
+}
+
+/// The rows of one generic path (`a.b[]`): the row of every entry and those of single entries.
+#[derive(Default)]
+struct Rows {
+    any: Option<&'static Range>,
+    single: Vec<&'static Range>,
+}
+
+/// FNV-1a: the table's keys are short and fixed, and the check hashes one per leaf at every
+/// validation (SipHash made it the cost of the whole validation).
+#[derive(Default)]
+struct Fnv(u64);
+
+impl std::hash::Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut h = if self.0 == 0 {
+            0xcbf2_9ce4_8422_2325
+        } else {
+            self.0
+        };
+        for &b in bytes {
+            h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+        }
+        self.0 = h;
+    }
+}
+
+/// The row of the leaf at `exact` (`a.b[2]`), whose path with `[]` for indices is `generic`.
+fn row(exact: &str, generic: &str) -> Option<&'static Range> {
+    type Index = HashMap<String, Rows, std::hash::BuildHasherDefault<Fnv>>;
+    static INDEX: OnceLock<Index> = OnceLock::new();
+    let index = INDEX.get_or_init(|| {
+        let mut index = Index::default();
+        for r in RANGES {
+            let rows = index.entry(generic_path(r.path)).or_default();
+            if r.path.ends_with("[]") || !r.path.contains('[') {
+                rows.any = Some(r);
+            } else {
+                rows.single.push(r);
+            }
+        }
+        index
+    });
+    let rows = index.get(generic)?;
+    rows.single
+        .iter()
+        .find(|r| r.path == exact)
+        .copied()
+        .or(rows.any)
 }
 
 /// `path` with every list index replaced by `[]`.
@@ -229,58 +277,249 @@ fn show(x: f64) -> String {
 
 /// Every numeric leaf of `params` with its dotted path (list entries as `name[i]`).
 pub fn numeric_leaves(params: &Params) -> Vec<(String, f64)> {
-    fn walk(v: &serde_json::Value, path: &mut String, out: &mut Vec<(String, f64)>) {
-        let len = path.len();
-        match v {
-            serde_json::Value::Number(n) => {
-                out.push((path.clone(), n.as_f64().unwrap_or(f64::NAN)))
-            }
-            serde_json::Value::Array(a) => {
-                for (i, x) in a.iter().enumerate() {
-                    path.push_str(&format!("[{i}]"));
-                    walk(x, path, out);
-                    path.truncate(len);
-                }
-            }
-            serde_json::Value::Object(o) => {
-                for (k, x) in o {
-                    if !path.is_empty() {
-                        path.push('.');
-                    }
-                    path.push_str(k);
-                    walk(x, path, out);
-                    path.truncate(len);
-                }
-            }
-            // Names, flags and non-finite numbers (serialised as null: `validate` reports
-            // those as not finite).
-            _ => {}
+    let mut out = Vec::new();
+    for_each_leaf(params, |path, _, x| out.push((path.to_string(), x)));
+    out
+}
+
+/// Calls `f` with the dotted path (`a.b[2]`), the path with `[]` for list indices (`a.b[]`)
+/// and the value of every finite numeric leaf of `params`, as
+/// serde sees them (names, flags and non-finite numbers are skipped: `validate` reports the
+/// latter as not finite). A serializer that builds only the path, not a JSON tree: the check
+/// runs at every validation, thousands of times when randomisation ranges are checked.
+pub fn for_each_leaf(params: &Params, f: impl FnMut(&str, &str, f64)) {
+    let mut walker = leaves::Walker {
+        path: String::with_capacity(64),
+        generic: String::with_capacity(64),
+        f,
+    };
+    serde::Serialize::serialize(params, &mut walker).expect("parameters serialise");
+}
+
+mod leaves {
+    use serde::ser::{self, Serialize};
+    use std::fmt;
+
+    /// Never produced by a walk of the parameters (they hold no map).
+    #[derive(Debug)]
+    pub struct Never;
+
+    impl fmt::Display for Never {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("the parameters hold a map")
         }
     }
-    let value = serde_json::to_value(params).expect("parameters serialise");
-    let mut out = Vec::new();
-    walk(&value, &mut String::new(), &mut out);
-    out
+
+    impl std::error::Error for Never {}
+
+    impl ser::Error for Never {
+        fn custom<T: fmt::Display>(_: T) -> Self {
+            Never
+        }
+    }
+
+    pub struct Walker<F> {
+        pub path: String,
+        pub generic: String,
+        pub f: F,
+    }
+
+    impl<F: FnMut(&str, &str, f64)> Walker<F> {
+        fn leaf(&mut self, x: f64) -> Result<(), Never> {
+            if x.is_finite() {
+                (self.f)(&self.path, &self.generic, x);
+            }
+            Ok(())
+        }
+
+        fn nested<T: Serialize + ?Sized>(&mut self, name: &str, value: &T) -> Result<(), Never> {
+            let (len, generic) = (self.path.len(), self.generic.len());
+            if len > 0 {
+                self.path.push('.');
+                self.generic.push('.');
+            }
+            self.path.push_str(name);
+            self.generic.push_str(name);
+            value.serialize(&mut *self)?;
+            self.path.truncate(len);
+            self.generic.truncate(generic);
+            Ok(())
+        }
+    }
+
+    /// The walker inside a list: the index of the next entry.
+    pub struct Seq<'a, F> {
+        walker: &'a mut Walker<F>,
+        index: usize,
+    }
+
+    impl<F: FnMut(&str, &str, f64)> Seq<'_, F> {
+        fn entry<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), Never> {
+            use std::fmt::Write;
+            let w = &mut *self.walker;
+            let (len, generic) = (w.path.len(), w.generic.len());
+            let _ = write!(w.path, "[{}]", self.index);
+            w.generic.push_str("[]");
+            self.index += 1;
+            value.serialize(&mut *w)?;
+            w.path.truncate(len);
+            w.generic.truncate(generic);
+            Ok(())
+        }
+    }
+
+    macro_rules! numbers {
+        ($($method:ident: $t:ty),*) => {
+            $(fn $method(self, v: $t) -> Result<(), Never> { self.leaf(v as f64) })*
+        };
+    }
+
+    macro_rules! ignored {
+        ($($method:ident($($t:ty),*)),*) => {
+            $(fn $method(self, $(_: $t),*) -> Result<(), Never> { Ok(()) })*
+        };
+    }
+
+    impl<'a, F: FnMut(&str, &str, f64)> ser::Serializer for &'a mut Walker<F> {
+        type Ok = ();
+        type Error = Never;
+        type SerializeSeq = Seq<'a, F>;
+        type SerializeTuple = Seq<'a, F>;
+        type SerializeTupleStruct = Seq<'a, F>;
+        type SerializeTupleVariant = Seq<'a, F>;
+        type SerializeMap = ser::Impossible<(), Never>;
+        type SerializeStruct = Self;
+        type SerializeStructVariant = Self;
+
+        numbers!(serialize_i8: i8, serialize_i16: i16, serialize_i32: i32, serialize_i64: i64,
+            serialize_u8: u8, serialize_u16: u16, serialize_u32: u32, serialize_u64: u64,
+            serialize_f32: f32, serialize_f64: f64);
+        ignored!(
+            serialize_bool(bool),
+            serialize_char(char),
+            serialize_str(&str),
+            serialize_bytes(&[u8]),
+            serialize_none(),
+            serialize_unit(),
+            serialize_unit_struct(&'static str),
+            serialize_unit_variant(&'static str, u32, &'static str)
+        );
+
+        fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<(), Never> {
+            v.serialize(self)
+        }
+        fn serialize_newtype_struct<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            v: &T,
+        ) -> Result<(), Never> {
+            v.serialize(self)
+        }
+        fn serialize_newtype_variant<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            _: u32,
+            variant: &'static str,
+            v: &T,
+        ) -> Result<(), Never> {
+            self.nested(variant, v)
+        }
+        fn serialize_seq(self, _: Option<usize>) -> Result<Seq<'a, F>, Never> {
+            Ok(Seq {
+                walker: self,
+                index: 0,
+            })
+        }
+        fn serialize_tuple(self, _: usize) -> Result<Seq<'a, F>, Never> {
+            self.serialize_seq(None)
+        }
+        fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Seq<'a, F>, Never> {
+            self.serialize_seq(None)
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Seq<'a, F>, Never> {
+            self.serialize_seq(None)
+        }
+        fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Never> {
+            Err(Never)
+        }
+        fn serialize_struct(self, _: &'static str, _: usize) -> Result<Self, Never> {
+            Ok(self)
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self, Never> {
+            Ok(self)
+        }
+    }
+
+    macro_rules! structs {
+        ($($tr:ident),*) => {$(
+            impl<F: FnMut(&str, &str, f64)> ser::$tr for &mut Walker<F> {
+                type Ok = ();
+                type Error = Never;
+                fn serialize_field<T: Serialize + ?Sized>(
+                    &mut self,
+                    key: &'static str,
+                    v: &T,
+                ) -> Result<(), Never> {
+                    self.nested(key, v)
+                }
+                fn end(self) -> Result<(), Never> {
+                    Ok(())
+                }
+            }
+        )*};
+    }
+
+    structs!(SerializeStruct, SerializeStructVariant);
+
+    macro_rules! seqs {
+        ($($tr:ident :: $method:ident),*) => {$(
+            impl<F: FnMut(&str, &str, f64)> ser::$tr for Seq<'_, F> {
+                type Ok = ();
+                type Error = Never;
+                fn $method<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Never> {
+                    self.entry(v)
+                }
+                fn end(self) -> Result<(), Never> {
+                    Ok(())
+                }
+            }
+        )*};
+    }
+
+    seqs!(
+        SerializeSeq::serialize_element,
+        SerializeTuple::serialize_element,
+        SerializeTupleStruct::serialize_field,
+        SerializeTupleVariant::serialize_field
+    );
 }
 
 /// Records every numeric field of `params` outside its plausible range in `v` (whose scope
 /// must be the parameters' root), skipping the fields `v` has already failed.
 pub(crate) fn check(params: &Params, v: &mut Validator) {
-    for (path, value) in numeric_leaves(params) {
-        if v.failed(&path) {
-            continue;
-        }
-        match range_of(&path) {
-            Some(range) if !range.contains(value) => v.fail(&path, show(value), range.reason()),
-            Some(_) => {}
-            // A field without a row: the tests below catch it before it ships.
-            None => v.fail(
-                &path,
-                value,
-                "has no plausible range (env-core/src/plausible.rs)",
-            ),
-        }
-    }
+    for_each_leaf(params, |path, generic, value| match row(path, generic) {
+        Some(range) if range.contains(value) => {}
+        _ if v.failed(path) => {}
+        Some(range) => v.fail(path, show(value), range.reason()),
+        // A field without a row: the tests below catch it before it ships.
+        None => v.fail(
+            path,
+            value,
+            "has no plausible range (env-core/src/plausible.rs)",
+        ),
+    });
 }
 
 /// Records in `v` a randomisation range `[lo, hi]` of option `name` that sets the parameter
