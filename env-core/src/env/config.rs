@@ -55,6 +55,40 @@ pub const MAX_THREADS: usize = 256;
 /// Largest number of fixed plants (each is validated and kept in memory).
 pub const MAX_FIXED_PLANTS: usize = 100_000;
 
+/// Most entries of any list in a JSON configuration (e.g. `randomization.gears`,
+/// `fixed_plants`, a table's points): longer ones are refused before they are deserialised
+/// (their validation would take seconds).
+pub const MAX_CONFIG_LIST: usize = 4096;
+
+/// Refuses the first list in the JSON options `v` longer than [`MAX_CONFIG_LIST`], naming its
+/// path from `root` (e.g. `config.randomization.gears`; `""` for none) and its length.
+pub fn check_list_lengths(v: &serde_json::Value, root: &str) -> Result<()> {
+    fn long_list(v: &serde_json::Value, path: &str) -> Option<(String, usize)> {
+        let join = |k: &str| match path {
+            "" => k.to_string(),
+            _ => format!("{path}.{k}"),
+        };
+        match v {
+            serde_json::Value::Array(a) if a.len() > MAX_CONFIG_LIST => {
+                Some((path.into(), a.len()))
+            }
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| long_list(x, &format!("{path}[{i}]"))),
+            serde_json::Value::Object(o) => o.iter().find_map(|(k, x)| long_list(x, &join(k))),
+            _ => None,
+        }
+    }
+    match long_list(v, root) {
+        Some((path, len)) => Err(Error::input(
+            path,
+            format!("has {len} entries, more than the {MAX_CONFIG_LIST} allowed"),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Every option of the environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -278,8 +312,10 @@ impl EnvConfig {
 /// ([`EnvConfig::for_task`]; an object without `task` is returned unchanged, and its missing
 /// fields then take [`EnvConfig::default`]'s values): objects are merged field by field, any
 /// other value replaces the preset's. The fronts parse their options through this, so that
-/// every one of them gets the same task presets.
+/// every one of them gets the same task presets and the same list bound
+/// ([`check_list_lengths`], checked first).
 pub fn with_task_preset(options: serde_json::Value) -> Result<serde_json::Value> {
+    check_list_lengths(&options, "")?;
     let Some(task) = options.get("task") else {
         return Ok(options);
     };
@@ -303,5 +339,44 @@ fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
             }
         }
         (slot, v) => *slot = v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_lists_are_refused_before_deserialising_naming_the_list() {
+        let gears = vec![2; MAX_CONFIG_LIST + 1];
+        let text = serde_json::json!({"task": "upshift", "randomization": {"gears": gears}});
+        let e = EnvConfig::from_json(&text.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`randomization.gears`") && e.contains("4097 entries"),
+            "{e}"
+        );
+        let x = vec![0.0; MAX_CONFIG_LIST + 1];
+        let text = serde_json::json!({"fixed_plants": [{}, {"plate": {"cushion": {"x": x}}}]});
+        let e = EnvConfig::from_json(&text.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`fixed_plants[1].plate.cushion.x`"), "{e}");
+        let ok = serde_json::json!({"randomization": {"gears": vec![2; MAX_CONFIG_LIST]}});
+        assert!(check_list_lengths(&ok, "config").is_ok());
+    }
+
+    #[test]
+    fn randomised_gears_are_bounded_and_repeats_validated_once() {
+        let mut c = EnvConfig::default();
+        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS + 1]);
+        let e = c.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("randomization.gears") && e.contains("at most 64"),
+            "{e}"
+        );
+        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS]);
+        c.validate().unwrap();
     }
 }
