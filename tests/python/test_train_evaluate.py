@@ -61,7 +61,11 @@ def test_evaluate_writes_tables_and_plots(tmp_path):
     # has at least 3 plants (the randomised one).
     extra = {"normalised_score", "cost_ci95"}
     assert len([r for r in rows if r["metric"] not in extra]) == 2 * 2 * (1 + len(evaluate.METRICS))
-    assert len([r for r in rows if r["metric"] == "normalised_score"]) == 2 * 2
+    # A score for both policies of every set on which the ramp is not within
+    # SCORE_MIN_GAP of backstepping (here the nominal plant; on the randomised set of this
+    # small draw the two anchors are too close for a scale).
+    scored = [r for r in rows if r["metric"] == "normalised_score"]
+    assert len(scored) in (2, 2 * 2) and {r["policy"] for r in scored} == {"backstepping", "ramp"}
     assert {(r["set"], r["policy"]) for r in rows if r["metric"] == "cost_ci95"} == {
         ("randomised plants", "backstepping"), ("randomised plants", "ramp")}
     episodes = list(csv.DictReader(open(out / "episodes.csv")))
