@@ -29,12 +29,16 @@ from . import _native, _options
 
 #: The tuned settings of each baseline: ``name: (low, high, log)``.
 SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
+    # Backstepping's timings reach far enough that its tuned ramp is not cut short (a ramp
+    # bound of 1 s held it on the upshift and the launch). Slip control's space is the one its
+    # shipped files were tuned in: a wider one (gains down to 0.1, bands to 12 rad/s) found
+    # worse settings in the same 200 trials (upshift training J 2.83 against 2.76).
     "backstepping": {
-        "approach_time": (0.02, 0.5, False),
-        "ramp_time": (0.08, 1.0, False),
+        "approach_time": (0.005, 0.8, False),
+        "ramp_time": (0.08, 2.0, False),
         "k_x": (10.0, 160.0, True),
         "k_v": (30.0, 480.0, True),
-        "k_p": (80.0, 1200.0, True),
+        "k_p": (80.0, 3000.0, True),
     },
     "slip_control": {
         "approach_time": (0.02, 0.4, False),
@@ -48,12 +52,12 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
         "slip_band": (0.3, 6.0, True),
     },
     "pi": {
-        "approach_time": (0.02, 0.5, False),
-        "ramp_time": (0.08, 1.0, False),
+        "approach_time": (0.005, 0.8, False),
+        "ramp_time": (0.08, 2.0, False),
         "k_p": (20.0, 800.0, True),
         "k_i": (100.0, 8000.0, True),
     },
-    "ramp": {"duration": (0.1, 1.5, False)},
+    "ramp": {"duration": (0.1, 2.0, False)},
 }
 #: The paper's settings where they differ from the defaults per task (``BacksteppingConfig::for_task``).
 PAPER = {("backstepping", "launch"): {"approach_time": 0.35, "ramp_time": 0.7}}
@@ -199,7 +203,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``tune``."""
     p.add_argument("baseline", choices=list(SPACES))
     p.add_argument("--task", required=True, choices=TASKS)
-    p.add_argument("--trials", type=int, default=120, help="objective evaluations (CMA-ES budget)")
+    p.add_argument("--trials", type=int, default=200, help="objective evaluations (CMA-ES budget; the shipped files')")
     p.add_argument("--seed", type=int, default=0, help="seed of the training plants and of CMA-ES")
-    p.add_argument("--plants", type=int, default=24, help="training plants")
+    p.add_argument("--plants", type=int, default=64, help="training plants (the shipped files')")
     p.add_argument("--out", default=None, help="root of the tuned files (default: the package's tuned/)")
