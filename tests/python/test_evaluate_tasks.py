@@ -84,3 +84,19 @@ def test_families_are_reported_separately(tmp_path):
     md = (out / "results.md").read_text()
     assert "### family: kiss_point_start" in md and "### family: heavy_vehicle" in md
     assert len(evaluate.FAMILIES) == 7
+
+
+def test_seed_table_compares_the_other_tuned_baselines_with_the_best():
+    # slip control (tuned) beats backstepping (tuned) by 0.5 on every plant: it is the best, and
+    # backstepping's paired difference to it is +0.5 exactly (every resample the same).
+    eps = []
+    for k, b in enumerate([3.0, 4.0, 5.0, 6.0]):
+        eps.append({"policy": "backstepping (tuned)", "scenario": f"p{k}", "randomized": True, "cost": b})
+        eps.append({"policy": "slip_control (tuned)", "scenario": f"p{k}", "randomized": True, "cost": b - 0.5})
+        eps.append({"policy": "ramp (paper)", "scenario": f"p{k}", "randomized": True, "cost": b + 3})
+    table = evaluate.seed_table(eps, {})
+    assert "against slip_control (tuned)" in table
+    row = [r for r in table.splitlines() if r.startswith("| backstepping (tuned) |")][0].split("|")
+    assert row[2].strip() == "4.5"
+    assert row[3].strip().startswith("0.5 [0.5, 0.5]")
+    assert "configuration" not in table  # no seed groups

@@ -291,7 +291,8 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
     """Markdown: per training configuration (``groups``: run label → configuration) with at
     least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
     Student-t 95 % interval, and the paired difference (plant by plant, the seeds' mean) to the
-    best tuned classical baseline with a paired bootstrap 95 % interval. Empty without groups."""
+    best tuned classical baseline with a paired bootstrap 95 % interval; then every other tuned
+    classical baseline's paired difference to the best. Empty when there is neither."""
     randomised = [e for e in episodes if e["randomized"] and not e.get("family")]
     by_policy: dict[str, dict[str, float]] = {}
     for e in randomised:
@@ -302,20 +303,33 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
     for name, group in groups.items():
         members.setdefault(group, []).append(name)
     members = {g: m for g, m in members.items() if len(m) >= 2}
-    if not members or not tuned:
+    if not tuned:
         return ""
     best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
+    others = [n for n in tuned if n != best and n.endswith("(tuned)")]
     plants = sorted(by_policy[best])
-    if len(plants) < 2:
+    if (not members and not others) or len(plants) < 2:
         return ""  # a paired interval over plants needs two plants at least (e.g. --limit 1)
-    lines = [f"Mean J over seeds (Student-t 95 % CI) and paired difference to {best} (plants resampled, "
-             "paired bootstrap 95 % CI; negative = better than it).\n",
-             f"| configuration | seeds | mean J [95 % CI] | ΔJ vs {best} [95 % CI] |", "|---|---|---|---|"]
-    for group, names in sorted(members.items()):
-        per_seed = [float(np.mean([by_policy[n][p] for p in plants])) for n in names]
-        over_seeds = [float(np.mean([by_policy[n][p] for n in names])) for p in plants]
-        diff = stats.paired_difference(over_seeds, [by_policy[best][p] for p in plants], seed=0)
-        lines.append(f"| {group} | {len(names)} | {stats.mean_ci(per_seed)} | {diff} |")
+    reference = [by_policy[best][p] for p in plants]
+    lines = []
+    if members:
+        lines += [f"Mean J over seeds (Student-t 95 % CI) and paired difference to {best} (plants resampled, "
+                  "paired bootstrap 95 % CI; negative = better than it).\n",
+                  f"| configuration | seeds | mean J [95 % CI] | ΔJ vs {best} [95 % CI] |", "|---|---|---|---|"]
+        for group, names in sorted(members.items()):
+            per_seed = [float(np.mean([by_policy[n][p] for p in plants])) for n in names]
+            over_seeds = [float(np.mean([by_policy[n][p] for n in names])) for p in plants]
+            diff = stats.paired_difference(over_seeds, reference, seed=0)
+            lines.append(f"| {group} | {len(names)} | {stats.mean_ci(per_seed)} | {diff} |")
+    if others:
+        lines += (["\n"] if lines else []) + [
+            f"The other tuned classical baselines against {best} (mean J over the plants, paired "
+            "bootstrap 95 % CI of the difference; negative = better than it).\n",
+            f"| baseline | mean J | ΔJ vs {best} [95 % CI] |", "|---|---|---|"]
+        for name in others:
+            costs = [by_policy[name][p] for p in plants]
+            diff = stats.paired_difference(costs, reference, seed=0)
+            lines.append(f"| {name} | {np.mean(costs):.4g} | {diff} |")
     return "\n".join(lines) + "\n"
 
 
