@@ -41,3 +41,16 @@ def test_bad_settings_are_named():
         clutch_env.ClutchEnv(task="upshift", action_mode="residual", residual_settings={"ramp_time": -1.0})
     with pytest.raises(ValueError, match="baseline"):
         tune.tune("bang_bang", "upshift", 4, 0, 1)
+
+
+@pytest.mark.parametrize("task", tune.TASKS)
+@pytest.mark.parametrize("baseline", ["backstepping", "slip_control"])
+def test_shipped_tuned_files_are_current(task, baseline):
+    # The recorded training cost is what the file's settings give on its training plants today:
+    # a plant, cost or controller change that leaves the file stale fails here (rerun the
+    # `tune` command the file's record names).
+    record = tune.load_tuned(task, baseline)
+    t = record["training"]
+    got = tune.objective(baseline, task, record["settings"], t["plants"], t["seed"])
+    assert got == pytest.approx(t["mean_cost"], rel=1e-9), f"stale: python -m clutch_env tune {baseline} --task {task}"
+    assert t["mean_cost"] <= t["paper_mean_cost"]
