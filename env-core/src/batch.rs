@@ -180,7 +180,7 @@ impl Batch {
         })?;
         let mut extra = currents.to_vec();
         self.for_each_mut(&mut extra, |_, model, state, &mut i_c| {
-            model.step(state, i_c)
+            model.step(state, i_c);
         });
         Ok(())
     }

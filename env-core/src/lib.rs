@@ -47,5 +47,5 @@ pub use env::{
 pub use error::{Error, Result};
 pub use metrics::EngagementMetrics;
 pub use params::Params;
-pub use plant::{PlantModel, PlantState};
+pub use plant::{ChainStep, PlantModel, PlantState};
 pub use randomization::Randomization;

@@ -26,7 +26,7 @@
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
 use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
-use nalgebra::{DMatrix, Matrix2, Matrix5};
+use nalgebra::{DMatrix, Matrix5};
 use serde::{Deserialize, Serialize};
 
 /// Modal states of the line \[Pa and m³/s\]; entries past the mode count stay 0.
@@ -156,12 +156,13 @@ impl LineModel {
 
     /// Discretises for sub-step `h` \[s\]: exact for `p_2` held and `q_1` linear over the step.
     pub fn discretise(&self, h: f64) -> LineStep {
+        let zeros = [0.0; MAX_LINE_MODES];
         let mut step = LineStep {
             modes: self.modes,
-            phi: [[0.0; 4]; MAX_LINE_MODES],
-            gamma: [[0.0; 4]; MAX_LINE_MODES],
-            ramp: [[0.0; 2]; MAX_LINE_MODES],
-            hold: [[0.0; 2]; MAX_LINE_MODES],
+            phi: [zeros; 4],
+            gamma: [zeros; 4],
+            ramp: [zeros; 2],
+            hold: [zeros; 2],
             inlet_gain: 0.0,
             feedthrough: self.feedthrough,
         };
@@ -180,13 +181,18 @@ impl LineModel {
             aug[(2, 4)] = 1.0 / h;
             let e = (aug * h).exp();
             // Back to physical units: x = S⁻¹ x̃ with S = diag(1, Z_0); inputs u = T⁻¹ ũ.
-            let phi = Matrix2::new(e[(0, 0)], e[(0, 1)] * z0, e[(1, 0)] / z0, e[(1, 1)]);
-            let gam = Matrix2::new(e[(0, 2)] * z0, e[(0, 3)], e[(1, 2)], e[(1, 3)] / z0);
-            step.phi[i] = [phi[(0, 0)], phi[(0, 1)], phi[(1, 0)], phi[(1, 1)]];
-            step.gamma[i] = [gam[(0, 0)], gam[(0, 1)], gam[(1, 0)], gam[(1, 1)]];
-            step.ramp[i] = [e[(0, 4)] * z0, e[(1, 4)]];
-            step.hold[i] = [gam[(0, 0)] - step.ramp[i][0], gam[(1, 0)] - step.ramp[i][1]];
-            step.inlet_gain += step.ramp[i][0];
+            let phi = [e[(0, 0)], e[(0, 1)] * z0, e[(1, 0)] / z0, e[(1, 1)]];
+            let gam = [e[(0, 2)] * z0, e[(0, 3)], e[(1, 2)], e[(1, 3)] / z0];
+            let ramp = [e[(0, 4)] * z0, e[(1, 4)]];
+            for k in 0..4 {
+                step.phi[k][i] = phi[k];
+                step.gamma[k][i] = gam[k];
+            }
+            step.ramp[0][i] = ramp[0];
+            step.ramp[1][i] = ramp[1];
+            step.hold[0][i] = gam[0] - ramp[0];
+            step.hold[1][i] = gam[2] - ramp[1];
+            step.inlet_gain += ramp[0];
         }
         step.inlet_gain += self.feedthrough[0][0];
         step
@@ -194,18 +200,24 @@ impl LineModel {
 }
 
 /// The line discretised exactly for one sub-step.
+///
+/// The coefficients are stored by kind across the modes (`[kind][mode]`), zero beyond the
+/// line's mode count, so that the step runs over all `MAX_LINE_MODES` entries with a constant
+/// trip count and the compiler steps several modes per vector instruction. The unused modes
+/// stay exactly zero (zero coefficients, zero start) and the sums add their zeros after the
+/// used modes, so the results are those of a loop over the used modes only.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineStep {
     modes: usize,
-    /// Per mode `e^{A_i h}` row-major `[pp, pq, qp, qq]`.
-    phi: [[f64; 4]; MAX_LINE_MODES],
-    /// Per mode `∫e^{A_i τ}dτ·B_i` row-major `[p←q_1, p←p_2, q←q_1, q←p_2]`: held inputs.
-    gamma: [[f64; 4]; MAX_LINE_MODES],
-    /// Per mode `∫e^{A_i (h−τ)}·B_i·τ/h dτ` of the `q_1` column `[p←q_1, q←q_1]`: the share
+    /// `e^{A_i h}` by entry `[pp, pq, qp, qq]`, per mode.
+    phi: [[f64; MAX_LINE_MODES]; 4],
+    /// `∫e^{A_i τ}dτ·B_i` by entry `[p←q_1, p←p_2, q←q_1, q←p_2]`, per mode: held inputs.
+    gamma: [[f64; MAX_LINE_MODES]; 4],
+    /// `∫e^{A_i (h−τ)}·B_i·τ/h dτ` of the `q_1` column `[p←q_1, q←q_1]`, per mode: the share
     /// of the end-of-step `q_1` when it varies linearly over the step.
-    ramp: [[f64; 2]; MAX_LINE_MODES],
+    ramp: [[f64; MAX_LINE_MODES]; 2],
     /// `gamma − ramp` of the `q_1` column: the share of the start-of-step `q_1`.
-    hold: [[f64; 2]; MAX_LINE_MODES],
+    hold: [[f64; MAX_LINE_MODES]; 2],
     /// `∂p_1(h)/∂q_1(h)` [Pa s/m³]: how the end-of-step inlet pressure responds to the
     /// end-of-step inlet flow.
     inlet_gain: f64,
@@ -228,17 +240,17 @@ impl LineStep {
     /// linearly from `q_1_start` to the unknown end value `q_1`: `p_1 = free + gain·q_1`.
     #[inline]
     pub fn predict(&self, s: &LineState, p_2: f64, q_1_start: f64) -> LinePrediction {
+        let [f_pp, f_pq, f_qp, f_qq] = &self.phi;
+        let (g_p, g_q) = (&self.gamma[1], &self.gamma[3]);
+        let [k_p, k_q] = &self.hold;
         let mut free = LineState::default();
-        let mut p_sum = 0.0;
-        for i in 0..self.modes {
-            let (f, g, k) = (&self.phi[i], &self.gamma[i], &self.hold[i]);
-            free.p[i] = f[0] * s.p[i] + f[1] * s.q[i] + g[1] * p_2 + k[0] * q_1_start;
-            free.q[i] = f[2] * s.p[i] + f[3] * s.q[i] + g[3] * p_2 + k[1] * q_1_start;
-            p_sum += free.p[i];
+        for i in 0..MAX_LINE_MODES {
+            free.p[i] = f_pp[i] * s.p[i] + f_pq[i] * s.q[i] + g_p[i] * p_2 + k_p[i] * q_1_start;
+            free.q[i] = f_qp[i] * s.p[i] + f_qq[i] * s.q[i] + g_q[i] * p_2 + k_q[i] * q_1_start;
         }
         LinePrediction {
             free,
-            inlet_pressure_free: p_sum + self.feedthrough[0][1] * p_2,
+            inlet_pressure_free: sum_in_order(&free.p) + self.feedthrough[0][1] * p_2,
             inlet_gain: self.inlet_gain,
         }
     }
@@ -247,26 +259,31 @@ impl LineStep {
     /// `(p_1, q_2)`.
     #[inline]
     pub fn finish(&self, pred: &LinePrediction, q_1: f64, s: &mut LineState) -> (f64, f64) {
-        let mut q_sum = 0.0;
-        for i in 0..self.modes {
-            s.p[i] = pred.free.p[i] + self.ramp[i][0] * q_1;
-            s.q[i] = pred.free.q[i] + self.ramp[i][1] * q_1;
-            q_sum += s.q[i];
+        let [r_p, r_q] = &self.ramp;
+        for i in 0..MAX_LINE_MODES {
+            s.p[i] = pred.free.p[i] + r_p[i] * q_1;
+            s.q[i] = pred.free.q[i] + r_q[i] * q_1;
         }
         let p_1 = pred.inlet_pressure_free + pred.inlet_gain * q_1;
-        (p_1, q_sum + self.feedthrough[1][0] * q_1)
+        (p_1, sum_in_order(&s.q) + self.feedthrough[1][0] * q_1)
     }
 
     /// Outputs `(p_1, q_2)` of a state under inputs `(q_1, p_2)`.
     pub fn outputs(&self, s: &LineState, q_1: f64, p_2: f64) -> (f64, f64) {
         let f = self.feedthrough;
-        let p: f64 = s.p[..self.modes].iter().sum();
-        let q: f64 = s.q[..self.modes].iter().sum();
+        let (p, q) = (sum_in_order(&s.p), sum_in_order(&s.q));
         (
             p + f[0][0] * q_1 + f[0][1] * p_2,
             q + f[1][0] * q_1 + f[1][1] * p_2,
         )
     }
+}
+
+/// `x[0] + x[1] + …` from the first mode on (the order of a scalar loop; a vectorised sum
+/// would round differently): the unused modes add exact zeros at the end.
+#[inline(always)]
+fn sum_in_order(x: &[f64; MAX_LINE_MODES]) -> f64 {
+    x.iter().fold(0.0, |sum, &v| sum + v)
 }
 
 #[cfg(test)]

@@ -749,12 +749,22 @@ pub struct NumericsParams {
     /// Default 2.5e-5: the largest round divisor of 1 ms at which halving the step changes
     /// every Fig. 6 signal by < 0.1 % of its range (measured 0.067 %, see `plant.rs`).
     pub max_substep: f64,
+    /// Settling tolerance of the actuation chain \[-\], relative to each chain variable's
+    /// observation scale (`PlantState::VARIABLES`; e.g. 1 bar for pressures, 1 mm for
+    /// positions). When the first sub-step of a period moves none of the chain's states
+    /// (solenoid to plate) by more than this, the chain is settled: it is held for the rest of
+    /// the period and only the driveline and engine are stepped (the chain does not depend on
+    /// them). 0 steps the chain in every sub-step. Default 1e-12: the held chain then departs
+    /// from the stepped one by at most `(n − 1)·1e-12` scales per period (measured effect in
+    /// `tests/settled_chain.rs`).
+    pub settle_tolerance: f64,
 }
 
 impl Default for NumericsParams {
     fn default() -> Self {
         Self {
             max_substep: 2.5e-5,
+            settle_tolerance: 1e-12,
         }
     }
 }
@@ -1156,6 +1166,7 @@ impl Params {
         });
         v.scope("numerics", |v| {
             v.finite("max_substep", self.numerics.max_substep);
+            v.non_negative("settle_tolerance", self.numerics.settle_tolerance);
         });
         // Every number within its physically plausible range (one table), except the fields
         // already reported above.

@@ -36,6 +36,12 @@
 //! displacement-consistent chamber (the water hammer when the bearing hits its stop), and
 //! handing the plate the Belleville force of the bearing's new position.
 //!
+//! Settled chain: the actuation chain (solenoid to plate) does not depend on the driveline, so
+//! when a period's first sub-step moves none of its values by more than
+//! `numerics.settle_tolerance` times the value's observation scale, the chain is held for the
+//! rest of the period and only the driveline and engine are stepped ([`ChainStep::Held`]);
+//! decided from the period's start state alone, so independent of thread count and layout.
+//!
 //! Values below 1e-150 are flushed to zero after each period ([`PlantModel::step`]):
 //! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
 
@@ -279,6 +285,67 @@ pub struct PlantModel {
     control_period: f64,
     substep: f64,
     substeps: usize,
+    settle: Option<SettleTolerance>,
+}
+
+/// Whether a period stepped the actuation chain in every sub-step or held it after the first
+/// (see [`NumericsParams::settle_tolerance`](crate::params::NumericsParams::settle_tolerance)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChainStep {
+    /// Stepped in every sub-step.
+    Stepped,
+    /// Settled: stepped in the first sub-step only, then held.
+    Held,
+}
+
+/// Largest change over one sub-step of each actuation-chain value at which the chain counts as
+/// settled: `numerics.settle_tolerance` times the value's observation scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SettleTolerance {
+    f_m: f64,
+    spool_x: f64,
+    spool_v: f64,
+    flow: f64,
+    pressure: f64,
+    bearing_x: f64,
+    bearing_v: f64,
+    f_b: f64,
+    plate_x: f64,
+    plate_v: f64,
+    line_p: f64,
+    line_q: f64,
+}
+
+impl SettleTolerance {
+    /// `None` for a zero tolerance (the chain is stepped in every sub-step).
+    fn new(relative: f64) -> Option<Self> {
+        if relative <= 0.0 {
+            return None;
+        }
+        let scale = |name: &str| {
+            PlantState::VARIABLES
+                .iter()
+                .find(|v| v.name == name)
+                .and_then(|v| v.observed)
+                .map_or(1.0, |(_, scale)| scale)
+        };
+        let mode_scale = |i: usize| LINE_MODE_UNITS[i].3;
+        // `q_1`/`q_2` and `p_1`/`p_2` share their scales.
+        Some(Self {
+            f_m: relative * scale("f_m"),
+            spool_x: relative * scale("x_v"),
+            spool_v: relative * scale("v_v"),
+            flow: relative * scale("q_1"),
+            pressure: relative * scale("p_1"),
+            bearing_x: relative * scale("x_c1"),
+            bearing_v: relative * scale("v_c1"),
+            f_b: relative * scale("f_b"),
+            plate_x: relative * scale("x_c2"),
+            plate_v: relative * scale("v_c2"),
+            line_p: relative * mode_scale(0),
+            line_q: relative * mode_scale(1),
+        })
+    }
 }
 
 impl PlantModel {
@@ -317,6 +384,7 @@ impl PlantModel {
             control_period,
             substep: h,
             substeps,
+            settle: SettleTolerance::new(params.numerics.settle_tolerance),
             params,
         }
     }
@@ -517,20 +585,24 @@ impl PlantModel {
 
     /// Advances `s` by one control period with the coil current `i_c` \[A\] held (clipped to
     /// the range). `i_c` must be finite; the batch checks this before stepping.
-    pub fn step(&self, s: &mut PlantState, i_c: f64) {
-        self.step_with(s, i_c, None);
+    pub fn step(&self, s: &mut PlantState, i_c: f64) -> ChainStep {
+        self.step_with(s, i_c, None)
     }
 
     /// [`PlantModel::step`] with an engine torque request \[N m\] that replaces the TCU's
     /// (the `coordinated` action); ignored by the held engine. `engine_request` must be finite.
-    pub fn step_with(&self, s: &mut PlantState, i_c: f64, engine_request: Option<f64>) {
+    pub fn step_with(
+        &self,
+        s: &mut PlantState,
+        i_c: f64,
+        engine_request: Option<f64>,
+    ) -> ChainStep {
         let i_c = self.clip_current(i_c);
-        let h = self.substep;
         let mut w = Work::from_state(s, self);
         // The lining's fade at the surface temperature of the period's start.
         let faded = self.friction.faded(s.temp_surface);
         let friction = faded.as_ref().unwrap_or(&self.friction);
-        if self.engine.is_map() {
+        let chain = if self.engine.is_map() {
             // The ECU and the TCU run once per period, on the state at its start.
             let mut tcu = TcuState {
                 lock_time: s.tcu_lock_time,
@@ -548,14 +620,10 @@ impl PlantModel {
                 .control(&mut w.engine, request, s.omega_e, self.control_period);
             w.tcu = tcu;
             w.t_req = request;
-            for _ in 0..self.substeps {
-                self.advance::<true>(&mut w, i_c, h, friction);
-            }
+            self.period::<true>(&mut w, i_c, friction)
         } else {
-            for _ in 0..self.substeps {
-                self.advance::<false>(&mut w, i_c, h, friction);
-            }
-        }
+            self.period::<false>(&mut w, i_c, friction)
+        };
         w.flush_tiny();
         // The lining heat, once per period, fed by the friction energy the driveline booked.
         let mut heat = ThermalState {
@@ -570,6 +638,35 @@ impl PlantModel {
         s.temp_surface = heat.surface;
         s.temp_body = heat.body;
         s.heat_convected = heat_convected;
+        chain
+    }
+
+    /// The sub-steps of one period. The actuation chain (solenoid to plate) does not depend on
+    /// the driveline, so when the first sub-step leaves it settled (every chain value moved by
+    /// less than its [`SettleTolerance`]) it is held for the rest of the period and only the
+    /// driveline and the engine are stepped, with the clamp load of the held plate.
+    #[inline(always)]
+    fn period<const MAP: bool>(&self, w: &mut Work, i_c: f64, friction: &Friction) -> ChainStep {
+        let h = self.substep;
+        let before = *w;
+        self.advance::<MAP>(w, i_c, h, friction);
+        let settled = self.substeps > 1
+            && self
+                .settle
+                .as_ref()
+                .is_some_and(|tol| w.chain_settled(&before, tol));
+        if settled {
+            let n_c = self.plate.clamp_load(w.plate.x);
+            for _ in 1..self.substeps {
+                self.advance_driveline::<MAP>(w, n_c, h, friction);
+            }
+            ChainStep::Held
+        } else {
+            for _ in 1..self.substeps {
+                self.advance::<MAP>(w, i_c, h, friction);
+            }
+            ChainStep::Stepped
+        }
     }
 
     /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
@@ -617,6 +714,32 @@ impl PlantModel {
         self.line_and_orifice(w);
         w.spool = self.valve.kick_spool(w.spool, w.f_m, w.p_1, h2);
         w.f_m = self.solenoid.step(w.f_m, i_c);
+        if MAP {
+            self.engine.step(&mut w.engine);
+        }
+    }
+
+    /// [`PlantModel::advance`] with the actuation chain held at clamp load `n_c` \[N\]: the
+    /// driveline and engine steps of a sub-step, in the same order.
+    #[inline(always)]
+    fn advance_driveline<const MAP: bool>(
+        &self,
+        w: &mut Work,
+        n_c: f64,
+        h: f64,
+        friction: &Friction,
+    ) {
+        let t_e = if MAP {
+            self.engine.step(&mut w.engine)
+        } else {
+            self.params.scenario.engine_torque
+        };
+        let h2 = 0.5 * h;
+        w.omega_w_start = w.dl.omega_w;
+        self.driveline
+            .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
+        self.driveline
+            .step_adjoint(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         if MAP {
             self.engine.step(&mut w.engine);
         }
@@ -688,6 +811,37 @@ impl Work {
             },
             t_req: s.t_req,
         }
+    }
+
+    /// Whether no actuation-chain value moved from `before` by more than its tolerance.
+    #[inline(always)]
+    fn chain_settled(&self, before: &Work, tol: &SettleTolerance) -> bool {
+        let still = |a: f64, b: f64, t: f64| (a - b).abs() <= t;
+        let line = self
+            .line
+            .p
+            .iter()
+            .zip(&before.line.p)
+            .all(|(&a, &b)| still(a, b, tol.line_p))
+            && self
+                .line
+                .q
+                .iter()
+                .zip(&before.line.q)
+                .all(|(&a, &b)| still(a, b, tol.line_q));
+        still(self.f_m, before.f_m, tol.f_m)
+            && still(self.spool.x, before.spool.x, tol.spool_x)
+            && still(self.spool.v, before.spool.v, tol.spool_v)
+            && still(self.q_1, before.q_1, tol.flow)
+            && still(self.q_2, before.q_2, tol.flow)
+            && still(self.p_1, before.p_1, tol.pressure)
+            && still(self.p_2, before.p_2, tol.pressure)
+            && still(self.bearing.x, before.bearing.x, tol.bearing_x)
+            && still(self.bearing.v, before.bearing.v, tol.bearing_v)
+            && still(self.bearing.f_b, before.bearing.f_b, tol.f_b)
+            && still(self.plate.x, before.plate.x, tol.plate_x)
+            && still(self.plate.v, before.plate.v, tol.plate_v)
+            && line
     }
 
     /// Sets values below 1e-150 in magnitude to zero: decaying hydraulic states would
