@@ -18,7 +18,9 @@ const PERIOD: f64 = 1e-3;
 fn run(params: Params, current: &dyn Fn(f64) -> f64, periods: usize) -> (Vec<Vec<f64>>, Vec<bool>) {
     let model = PlantModel::new(params, PERIOD).unwrap();
     let mut s = model.initial_state();
-    let mut out = vec![Vec::with_capacity(periods); PlantState::LEN];
+    let mut out: Vec<Vec<f64>> = (0..PlantState::LEN)
+        .map(|_| Vec::with_capacity(periods))
+        .collect();
     let mut held = Vec::with_capacity(periods);
     for k in 0..periods {
         held.push(model.step(&mut s, current((k as f64 + 0.5) * PERIOD)) == ChainStep::Held);
