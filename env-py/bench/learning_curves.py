@@ -21,17 +21,29 @@ import matplotlib.pyplot as plt  # noqa: E402
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator  # noqa: E402
 
 
+TAG = "rollout/ep_rew_mean"
+
+
 def curve(run: Path) -> tuple[list[int], list[float]]:
-    """(steps, mean training cost) of one run, from its newest event file."""
-    files = sorted(run.glob("tb/**/events.out.tfevents.*"))
-    if not files:
-        return [], []
-    acc = EventAccumulator(str(files[-1]))
-    acc.Reload()
-    if "rollout/ep_rew_mean" not in acc.Tags()["scalars"]:
-        return [], []
-    events = acc.Scalars("rollout/ep_rew_mean")
-    return [e.step for e in events], [-e.value for e in events]
+    """(steps, mean training cost) of one run, from all its event files.
+
+    A resumed run writes a new event file (a new ``tb/<algo>_<k>`` directory) that continues the
+    step count, so the files are read in the order of their first event's wall time and a step
+    logged twice keeps its later value.
+    """
+    logs = []
+    for f in run.glob("tb/**/events.out.tfevents.*"):
+        acc = EventAccumulator(str(f))
+        acc.Reload()
+        if TAG in acc.Tags()["scalars"]:
+            events = acc.Scalars(TAG)
+            if events:
+                logs.append((min(e.wall_time for e in events), str(f), events))
+    points: dict[int, float] = {}
+    for _, _, events in sorted(logs, key=lambda log: log[:2]):
+        points.update((e.step, -e.value) for e in events)
+    steps = sorted(points)
+    return steps, [points[s] for s in steps]
 
 
 def main() -> None:
