@@ -9,7 +9,7 @@ use env_core::{Batch, Params};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-const SIZES: [usize; 5] = [1, 16, 256, 1024, 4096];
+const SIZES: [usize; 6] = [1, 16, 64, 256, 1024, 4096];
 const THREADS: [usize; 2] = [1, 2];
 const PERIOD: f64 = 1e-3;
 /// 0.5 A puts the spool on its dump side: from the default (open) start the chamber drains,
