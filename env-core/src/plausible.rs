@@ -584,8 +584,12 @@ pub fn state_range(name: &str, p: &Params) -> Option<(f64, f64, &'static str)> {
     })
 }
 
+/// The range of a line mode beyond `line.modes`: the plant keeps those entries at zero.
+const UNUSED_MODE: (f64, f64, &str) = (0.0, 0.0, "(a mode beyond line.modes)");
+
 /// Checks a plant state as a new one would be (a restored snapshot): every value finite and
-/// within [`state_range`], the line's modal states within the same pressure and flow bounds.
+/// within [`state_range`], the line's modal states within the same pressure and flow bounds
+/// (exactly zero beyond `line.modes`).
 /// The error names the variable (`x_v`, `line_p[2]`) and says its range.
 pub fn check_state(s: &PlantState, p: &Params) -> Result<()> {
     let out = |name: &str, value: f64, (lo, hi, why): (f64, f64, &str)| {
@@ -610,10 +614,20 @@ pub fn check_state(s: &PlantState, p: &Params) -> Result<()> {
             (name, range)
         } else if k < scalars + crate::params::MAX_LINE_MODES {
             let i = k - scalars;
-            (format!("line_p[{i}]"), (-1e7, pressure_max, "Pa"))
+            let range = if i < p.line.modes {
+                (-1e7, pressure_max, "Pa")
+            } else {
+                UNUSED_MODE
+            };
+            (format!("line_p[{i}]"), range)
         } else {
             let i = k - scalars - crate::params::MAX_LINE_MODES;
-            (format!("line_q[{i}]"), (-1.0, 1.0, "m³/s"))
+            let range = if i < p.line.modes {
+                (-1.0, 1.0, "m³/s")
+            } else {
+                UNUSED_MODE
+            };
+            (format!("line_q[{i}]"), range)
         };
         // NaN fails the comparison too.
         if !(range.0..=range.1).contains(&value) {
@@ -763,6 +777,8 @@ mod tests {
             (|s| s.temp_surface = 5000.0, "temp_surface"),
             (|s| s.omega_w = -2e4, "omega_w"),
             (|s| s.line.p[3] = 1e300, "line_p[3]"),
+            // The default line has 6 modes: entries 6 and 7 must stay zero.
+            (|s| s.line.q[7] = 1e-9, "line_q[7]"),
             (|s| s.t = -1.0, "`t`"),
         ] {
             let mut bad = s;
