@@ -57,8 +57,13 @@ def test_render_without_mode_warns():
 
 
 def test_frames_are_fast_and_render_fps_is_simulated_time():
-    """A frame of a long episode costs at most 20 ms (only the lines are redrawn), and a
-    video of one frame per step plays at the simulation's speed."""
+    """A frame of a long episode costs at most 20 ms of CPU (only the lines are redrawn), and a
+    video of one frame per step plays at the simulation's speed.
+
+    The cost is this thread's CPU time, not wall time: on a loaded machine the wall time of a
+    frame includes the waits for a core (a median of 26 ms was seen with a busy loop and a
+    build beside the suite), which says nothing about the drawing.
+    """
     import time
 
     env = clutch_env.ClutchEnv(render_mode="rgb_array", action_mode="residual")
@@ -67,11 +72,11 @@ def test_frames_are_fast_and_render_fps_is_simulated_time():
     frames, costs = [], []
     for _ in range(600):
         env.step([0.0])
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         frames.append(env.render())
-        costs.append(time.perf_counter() - t0)
+        costs.append(time.thread_time() - t0)
     assert frames[-1].shape == frames[0].shape and not np.array_equal(frames[-1], frames[100])
-    # Median: robust to a loaded machine; the first frames draw the background.
+    # Median: robust to outliers; the first frames draw the background.
     assert np.median(costs[10:]) < 0.020, np.median(costs[10:])
     env.close()
     assert clutch_env.ClutchEnv(action_repeat=5).metadata["render_fps"] == 200
