@@ -677,11 +677,7 @@ impl PlantModel {
     #[inline(always)]
     fn advance<const MAP: bool>(&self, w: &mut Work, i_c: f64, h: f64, friction: &Friction) {
         let p_0 = self.params.valve.tank_pressure;
-        let t_e = if MAP {
-            self.engine.step(&mut w.engine)
-        } else {
-            self.params.scenario.engine_torque
-        };
+        let t_e = self.first_engine_half::<MAP>(w);
         let h2 = 0.5 * h;
         w.omega_w_start = w.dl.omega_w;
         // Signal order.
@@ -719,6 +715,17 @@ impl PlantModel {
         }
     }
 
+    /// The engine over the first half sub-step: the delivered torque at the sub-step's midpoint
+    /// (map engine), or the held torque.
+    #[inline(always)]
+    fn first_engine_half<const MAP: bool>(&self, w: &mut Work) -> f64 {
+        if MAP {
+            self.engine.step(&mut w.engine)
+        } else {
+            self.params.scenario.engine_torque
+        }
+    }
+
     /// [`PlantModel::advance`] with the actuation chain held at clamp load `n_c` \[N\]: the
     /// driveline and engine steps of a sub-step, in the same order.
     #[inline(always)]
@@ -729,11 +736,7 @@ impl PlantModel {
         h: f64,
         friction: &Friction,
     ) {
-        let t_e = if MAP {
-            self.engine.step(&mut w.engine)
-        } else {
-            self.params.scenario.engine_torque
-        };
+        let t_e = self.first_engine_half::<MAP>(w);
         let h2 = 0.5 * h;
         w.omega_w_start = w.dl.omega_w;
         self.driveline
