@@ -53,6 +53,8 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
            "--max-minutes", str(args.max_minutes), "--torch-threads", "1",
            "--env-options", json.dumps(options),
            "--out", str(out), "--no-progress-bar"]
+    if args.hyperparams is not None:
+        cmd += ["--hyperparams", str(args.hyperparams)]
     if (out / "model.zip").exists() or any(out.glob("checkpoints/*.zip")):
         cmd.append("--resume")
     return cmd
@@ -69,6 +71,8 @@ def main() -> None:
     p.add_argument("--parallel", type=int, default=2)
     p.add_argument("--base", default="backstepping",
                    help="base controller of the *_tuned agents (its shipped tuned settings)")
+    p.add_argument("--hyperparams", type=Path, default=None,
+                   help="YAML file of every run (default: the shipped clutch_env/hyperparams)")
     p.add_argument("--root", type=Path, default=Path("runs/study"))
     args = p.parse_args()
     if not 1 <= args.parallel <= 8:

@@ -100,3 +100,31 @@ def test_seed_table_compares_the_other_tuned_baselines_with_the_best():
     assert row[2].strip() == "4.5"
     assert row[3].strip().startswith("0.5 [0.5, 0.5]")
     assert "configuration" not in table  # no seed groups
+
+
+def _run(algo="ppo", mode="residual", **changes):
+    from clutch_env.train import load_hyperparams
+
+    hp = load_hyperparams(algo, mode)
+    for key in ("n_envs", "n_timesteps", "env_options"):
+        hp.pop(key)
+    hp.update(policy="MlpPolicy", normalize=True)
+    kwargs = {"net_arch": [64, 64], "log_std_init": -1.5 if mode == "residual" else -1.0}
+    if algo == "sac":
+        kwargs = {"net_arch": [64, 64], "log_std_init": -2.0, "use_sde": False}  # SAC adds use_sde
+    kwargs.update(changes.pop("policy_kwargs", {}))
+    hp.update(changes)
+    hp["policy_kwargs"] = str(kwargs)
+    return {"algo": algo, "mode": mode, "env_options": {}, "hyperparams": hp}
+
+
+def test_runs_of_other_hyperparameters_are_their_own_configuration():
+    assert evaluate.run_group(_run()) == "ppo-residual"
+    assert evaluate.run_group(_run("sac")) == "sac-residual"
+    assert evaluate.run_group(_run(mode="direct")) == "ppo-direct"
+    quiet = _run(policy_kwargs={"log_std_init": -3.5})
+    assert evaluate.run_group(quiet) == "ppo-residual [log_std_init=-3.5]"
+    quiet["env_options"] = {"residual_controller": "slip_control", "residual_settings": {"k_slip": 1.0}}
+    assert evaluate.run_group(quiet) == "ppo-residual over slip_control (tuned) [log_std_init=-3.5]"
+    assert evaluate.run_group(_run(learning_rate=1e-4, ent_coef=0.01)) == \
+        "ppo-residual [ent_coef=0.01, learning_rate=0.0001]"

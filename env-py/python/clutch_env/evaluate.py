@@ -9,12 +9,14 @@ Policies: the native baselines of ``clutch_env.BASELINES`` (``backstepping``, ``
 residual mode with a zero action), or a training run directory / ``model.zip`` written by ``train`` (its
 ``run.json`` gives the environment options it was trained with).
 
-**Composite engagement cost** (lower is better), per successful episode:
-``J = t_eng/0.5 s + E/10 kJ + j_rms/30 m/s³ + shuffle/2 %`` (each term ≈ 1 for the
-baselines on the nominal plant, so that none dominates by its unit).
+**Engagement cost** ``J`` (lower is better): the core's one cost of every tool (the episode
+summary's ``cost``, docs/MODEL.md §3.5): slip time, jerk above the 10 m/s³ comfort bound
+(peak and RMS), lurch, shuffle, coil-current variation, non-monotone clamp-load travel,
+limiter time and a charge for a failed engagement, so that no episode is dropped.
 **Failed engagement**: an episode that does not end in a held, settled lock-up: stall,
-over-pressure, non-finite state, or no lock-up within the time limit. Failures have no cost;
-they are counted, and a policy ranks first by failures, then by mean cost.
+over-pressure, non-finite state, or no lock-up within the time limit.
+Runs of one training configuration (algorithm, action mode, base controller and every
+hyperparameter that differs from the shipped entry: :func:`run_group`) are grouped as seeds.
 
 Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate per
 policy and set), ``episodes.csv`` (every episode), ``nominal_trajectories.png`` (clamp load,
@@ -157,11 +159,7 @@ class Policy:
 
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
-        self.group = f"{run['algo']}-{run['mode']}"
-        if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
-            # Residual over a base with other settings (the tuned ones): another configuration.
-            base = run["env_options"].get("residual_controller", "backstepping")
-            self.group += f" over {base} (tuned)"
+        self.group = run_group(run)
         self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
@@ -285,6 +283,49 @@ def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]
     if j[ramp] - best < SCORE_MIN_GAP * abs(best):
         return {}
     return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
+
+
+def run_group(run: dict[str, Any]) -> str:
+    """The training configuration of a run (``run.json``), whose seeds form one group:
+    ``algo-mode``, the base controller when it has other settings than the paper's (the tuned
+    ones), and ``[key=value, ...]`` of every hyperparameter that differs from the shipped entry
+    of the algorithm and mode (``clutch_env/hyperparams``), so that runs of other
+    hyperparameters are never pooled with the shipped ones."""
+    group = f"{run['algo']}-{run['mode']}"
+    if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
+        base = run["env_options"].get("residual_controller", "backstepping")
+        group += f" over {base} (tuned)"
+    changes = hyperparameter_changes(run)
+    return f"{group} [{', '.join(changes)}]" if changes else group
+
+
+def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
+    """``key=value`` of each hyperparameter of ``run`` (``run.json``) that differs from the
+    shipped entry of its algorithm and mode (``policy_kwargs`` compared key by key)."""
+    import ast
+
+    from .train import _parse_policy_kwargs, load_hyperparams
+
+    shipped = load_hyperparams(run["algo"], run["mode"])
+    for key in ("n_envs", "n_timesteps", "env_options"):
+        shipped.pop(key, None)
+    shipped.setdefault("policy", "MlpPolicy")
+    shipped.setdefault("normalize", True)
+    used = dict(run.get("hyperparams", {}))
+
+    def policy_kwargs(value: Any) -> dict[str, Any]:
+        if isinstance(value, str):
+            value = ast.literal_eval(value) if not value.startswith("dict(") else _parse_policy_kwargs(value)
+        value = dict(value or {})
+        value.pop("use_sde", None)  # SB3's SAC copies its own use_sde into the policy's kwargs
+        return value
+
+    kw_shipped = policy_kwargs(shipped.pop("policy_kwargs", None))
+    kw_used = policy_kwargs(used.pop("policy_kwargs", None))
+    changes = [f"{k}={used.get(k)}" for k in sorted(set(shipped) | set(used)) if shipped.get(k) != used.get(k)]
+    changes += [f"{k}={kw_used.get(k)}" for k in sorted(set(kw_shipped) | set(kw_used))
+                if kw_shipped.get(k) != kw_used.get(k)]
+    return changes
 
 
 def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
