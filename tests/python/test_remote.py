@@ -42,13 +42,14 @@ OPTIONS = dict(
 # -- servers -----------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def server_binary() -> str:
-    """The server binary: ``$CLUTCH_ZENOH_SERVER``, or the release build of every target of
-    the workspace: the build of ``make rust-test``, so a no-op after it. (``--bins`` alone
-    resolves the dependencies' features without the dev-dependencies, which rebuilds Zenoh
-    and every crate it shares with them: 10-20 minutes of CI on two cores.)"""
+    """The server binary: ``$CLUTCH_ZENOH_SERVER``, or the release build of the workspace's
+    binaries and tests: a part of the build of ``make rust-test`` (same units, same features;
+    checked with cargo's ``--unit-graph``), so a no-op after it. ``--bins`` alone resolves the
+    dependencies' features without the dev-dependencies, which rebuilds Zenoh and every crate
+    it shares with them: 10-20 minutes of CI on two cores."""
     if os.environ.get("CLUTCH_ZENOH_SERVER"):
         return os.environ["CLUTCH_ZENOH_SERVER"]
-    cmd = ["cargo", "build", "--release", "--workspace", "--all-targets"]
+    cmd = ["cargo", "build", "--release", "--workspace", "--bins", "--tests"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=3600)
     if done.returncode != 0:
         pytest.fail(f"{' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
