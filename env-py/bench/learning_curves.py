@@ -3,8 +3,9 @@
 Reads the TensorBoard logs that ``python -m clutch_env train`` writes (``rollout/ep_rew_mean``:
 with the default reward an episode's return is exactly ``−J``, so minus it is the mean
 engagement cost of the training episodes of the last 100 episodes, on the training
-randomisation) of every run ``<root>/<task>/<agent>/seed<k>``, one panel per task, one line per
-seed, one colour per agent:
+randomisation) of every run ``<root>/<task>/<agent>/seed<k>`` of each ``--root``, one panel per
+task, one line per seed, one colour per root and agent (labelled ``root: agent`` when there are
+several roots):
 
     python env-py/bench/learning_curves.py --root runs/study --out env-py/results/study/learning_curves.png
 """
@@ -48,20 +49,28 @@ def curve(run: Path) -> tuple[list[int], list[float]]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--root", type=Path, default=Path("runs/study"))
+    p.add_argument("--root", type=Path, nargs="+", default=[Path("runs/study")])
     p.add_argument("--out", type=Path, default=Path("learning_curves.png"))
     args = p.parse_args()
-    tasks = sorted(d.name for d in args.root.iterdir() if d.is_dir())
-    if not tasks:
-        raise SystemExit(f"--root: {args.root} holds no task directories")
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
-        agents = sorted(d.name for d in (args.root / task).iterdir() if d.is_dir())
-        for k, agent in enumerate(agents):
-            for j, run in enumerate(sorted((args.root / task / agent).glob("seed*"))):
+    # (label, directory of the seeds) per root and agent, by task.
+    series: dict[str, list[tuple[str, Path]]] = {}
+    for root in args.root:
+        if not root.is_dir():
+            raise SystemExit(f"--root: {root} is not a directory")
+        for task_dir in sorted(d for d in root.iterdir() if d.is_dir()):
+            for agent in sorted(d for d in task_dir.iterdir() if d.is_dir()):
+                label = f"{root.name}: {agent.name}" if len(args.root) > 1 else agent.name
+                series.setdefault(task_dir.name, []).append((label, agent))
+    if not series:
+        raise SystemExit(f"--root: {' '.join(map(str, args.root))} hold no task directories")
+    labels = sorted({label for runs in series.values() for label, _ in runs})
+    fig, axes = plt.subplots(1, len(series), figsize=(5 * len(series), 3.6), squeeze=False)
+    for ax, task in zip(axes[0], sorted(series)):
+        for label, agent in series[task]:
+            for j, run in enumerate(sorted(agent.glob("seed*"))):
                 steps, cost = curve(run)
-                ax.plot(steps, cost, color=f"C{k}", alpha=0.8, lw=1,
-                        label=agent if j == 0 else None)
+                ax.plot(steps, cost, color=f"C{labels.index(label)}", alpha=0.8, lw=1,
+                        label=label if j == 0 else None)
         ax.set_title(task)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("training episodes' mean cost J")

@@ -42,3 +42,17 @@ def test_a_resumed_run_gives_one_curve_over_both_event_files(tmp_path):
 def test_a_run_without_logs_has_an_empty_curve(tmp_path):
     pytest.importorskip("tensorboard")
     assert _module().curve(tmp_path) == ([], [])
+
+
+def test_several_roots_draw_one_figure_and_a_missing_root_is_named(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("tensorboard")
+    curves = _module()
+    _log(tmp_path / "a" / "upshift" / "ppo_residual_tuned" / "seed0" / "tb" / "PPO_1", [(0, -5.0), (100, -4.0)])
+    _log(tmp_path / "b" / "launch" / "sac_residual_tuned" / "seed0" / "tb" / "SAC_1", [(0, -9.0), (50, -8.0)])
+    out = tmp_path / "curves.png"
+    monkeypatch.setattr("sys.argv", ["x", "--root", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)])
+    curves.main()
+    assert out.stat().st_size > 0 and "wrote" in capsys.readouterr().out
+    monkeypatch.setattr("sys.argv", ["x", "--root", str(tmp_path / "missing"), "--out", str(out)])
+    with pytest.raises(SystemExit, match="missing is not a directory"):
+        curves.main()
