@@ -25,6 +25,7 @@ SETTINGS = {
     "gauss-3": ({}, {"log_std_init": -3.0}),
     "gauss-3.5": ({}, {"log_std_init": -3.5}),  # bench/hyperparams/ppo_quiet.yml
     "gauss-4": ({}, {"log_std_init": -4.0}),
+    "gauss-5": ({}, {"log_std_init": -5.0}),  # bench/hyperparams/ppo_quiet_launch.yml
     "sde-3": ({"use_sde": True, "sde_sample_freq": -1}, {"log_std_init": -3.0}),
     "sde-4": ({"use_sde": True, "sde_sample_freq": -1}, {"log_std_init": -4.0}),
     "sde-5": ({"use_sde": True, "sde_sample_freq": -1}, {"log_std_init": -5.0}),

@@ -1,7 +1,8 @@
 # SAC of the shipped residual entry (clutch_env/hyperparams/sac.yml) with a quiet target:
 # the entropy coefficient is still learned, but towards a target entropy of -3 nats instead of
-# SB3's -dim(action) = -1, i.e. a Gaussian standard deviation of about 0.03 of the action range
-# (11 mA at the residual scale of 0.375 A, as bench/hyperparams/ppo_quiet.yml) instead of 0.09.
+# SB3's -dim(action) = -1. A Gaussian's entropy is ln(sigma) + 1.42, so the target is a noise of
+# sigma = 0.012 of the action range (4.5 mA at the residual scale of 0.375 A; between the
+# quiet PPO settings of the gearshifts and the launch) instead of 0.09.
 # (SB3's SAC uses `log_std_init` only with gSDE; its noise is set by the entropy target.)
 residual:
   n_envs: 4
