@@ -17,6 +17,7 @@ pub mod settings;
 pub mod slip_control;
 pub mod trajectory;
 
+use env_core::params::Task;
 use env_core::{ControllerFactory, EnvConfig, Error, Result, VecEnv};
 
 /// Names of the baselines.
@@ -54,14 +55,31 @@ pub fn factory_with(
         "slip_control" => Ok(Box::new(slip_control::SlipControlFactory::new(
             settings, field,
         )?)),
-        other => Err(Error::input(
-            "controller",
-            format!(
-                "unknown baseline `{other}` (known: {})",
-                BASELINES.join(", ")
-            ),
-        )),
+        other => Err(unknown_baseline(other)),
     }
+}
+
+/// The settings baseline `name` runs with on `task` when it is given none (its settings
+/// struct's defaults for the task: the paper's settings of the benchmark), as a JSON object.
+pub fn default_settings(name: &str, task: Task) -> Result<serde_json::Value> {
+    let value = match name {
+        "backstepping" => serde_json::to_value(backstepping::BacksteppingConfig::for_task(task)),
+        "ramp" => serde_json::to_value(ramp::RampConfig::default()),
+        "pi" => serde_json::to_value(pi::PiConfig::default()),
+        "slip_control" => serde_json::to_value(slip_control::SlipControlConfig::default()),
+        other => return Err(unknown_baseline(other)),
+    };
+    Ok(value.expect("settings serialise"))
+}
+
+fn unknown_baseline(name: &str) -> Error {
+    Error::input(
+        "controller",
+        format!(
+            "unknown baseline `{name}` (known: {})",
+            BASELINES.join(", ")
+        ),
+    )
 }
 
 /// `num_envs` environments of `config`, with the residual baseline `config.residual_controller`.

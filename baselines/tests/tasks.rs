@@ -60,3 +60,19 @@ fn clamping_at_once_stalls_the_engine_on_launch() {
     );
     assert_eq!(summary.failure, Some(Failure::Stall), "{summary:?}");
 }
+
+#[test]
+fn default_settings_are_the_settings_structs_defaults_for_the_task() {
+    use baselines::backstepping::BacksteppingConfig;
+    let launch = baselines::default_settings("backstepping", Task::Launch).unwrap();
+    assert_eq!(launch["approach_time"], 0.35);
+    assert_eq!(launch["ramp_time"], 0.7);
+    let upshift = baselines::default_settings("backstepping", Task::Upshift).unwrap();
+    let parsed: BacksteppingConfig = serde_json::from_value(upshift).unwrap();
+    assert_eq!(parsed, BacksteppingConfig::default());
+    for name in baselines::BASELINES {
+        assert!(baselines::default_settings(name, Task::Downshift).unwrap().is_object());
+    }
+    let err = baselines::default_settings("bang_bang", Task::Upshift).unwrap_err();
+    assert!(err.to_string().contains("unknown baseline `bang_bang`"), "{err}");
+}

@@ -149,6 +149,15 @@ fn task_randomization_json(py: Python<'_>, task: &str) -> PyResult<String> {
     Ok(serde_json::to_string(&env_core::Randomization::for_task(task)).expect("serialises"))
 }
 
+/// The settings a baseline runs with on a task when it is given none (the paper's), as JSON
+/// (`baselines::default_settings`).
+#[pyfunction]
+fn baseline_settings_json(py: Python<'_>, name: &str, task: &str) -> PyResult<String> {
+    let task = env_core::names::parse_name("task", task).py_result(py)?;
+    let settings = baselines::default_settings(name, task).py_result(py)?;
+    Ok(settings.to_string())
+}
+
 /// The observation entries of an observation set (`sensors` or `full`):
 /// `(name, unit, scale, low, high)`.
 #[pyfunction]
@@ -176,8 +185,8 @@ mod _native {
     use super::policy::Policy;
     #[pymodule_export]
     use super::{
-        bench_native, default_config_json, nominal_randomization_json, observation_signals,
-        simulate, task_randomization_json,
+        baseline_settings_json, bench_native, default_config_json, nominal_randomization_json,
+        observation_signals, simulate, task_randomization_json,
     };
     use pyo3::prelude::*;
 

@@ -54,3 +54,18 @@ def test_shipped_tuned_files_are_current(task, baseline):
     got = tune.objective(baseline, task, record["settings"], t["plants"], t["seed"])
     assert got == pytest.approx(t["mean_cost"], rel=1e-9), f"stale: python -m clutch_env tune {baseline} --task {task}"
     assert t["mean_cost"] <= t["paper_mean_cost"]
+
+
+def test_paper_settings_are_the_cores_defaults_for_the_task():
+    # One home: the settings structs' defaults (BacksteppingConfig::for_task waits longer and
+    # ramps slower on the launch), read from the core, never repeated in Python.
+    assert tune.paper_settings("backstepping", "upshift") == {
+        "approach_time": 0.12, "ramp_time": 0.3, "k_x": 40.0, "k_v": 120.0, "k_p": 300.0}
+    launch = tune.paper_settings("backstepping", "launch")
+    assert (launch["approach_time"], launch["ramp_time"]) == (0.35, 0.7)
+    for baseline, space in tune.SPACES.items():
+        assert set(tune.paper_settings(baseline, "downshift")) == set(space)
+    with pytest.raises(ValueError, match="unknown baseline `bang_bang`"):
+        tune.paper_settings("bang_bang", "upshift")
+    with pytest.raises(ValueError, match="task"):
+        tune.paper_settings("pi", "reverse")

@@ -59,17 +59,6 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     },
     "ramp": {"duration": (0.1, 2.0, False)},
 }
-#: The paper's settings where they differ from the defaults per task (``BacksteppingConfig::for_task``).
-PAPER = {("backstepping", "launch"): {"approach_time": 0.35, "ramp_time": 0.7}}
-#: Defaults of the tuned settings (the settings structs' defaults).
-DEFAULTS = {
-    "backstepping": {"approach_time": 0.12, "ramp_time": 0.3, "k_x": 40.0, "k_v": 120.0, "k_p": 300.0},
-    "slip_control": {"approach_time": 0.1, "sync_time": 0.3, "k_slip": 15.0, "k_int": 50.0,
-                     "torque_observer_bandwidth": 40.0, "load_filter_time": 0.015, "close_time": 0.1,
-                     "slip_band": 2.0},
-    "pi": {"approach_time": 0.12, "ramp_time": 0.3, "k_p": 150.0, "k_i": 1500.0},
-    "ramp": {"duration": 0.5},
-}
 TASKS = ("upshift", "downshift", "launch")
 #: Control periods per step while tuning: the baseline, metrics and termination still run
 #: every period (the residual action is 0), so the costs are those of ``action_repeat = 1``.
@@ -77,8 +66,10 @@ _REPEAT = 10
 
 
 def paper_settings(baseline: str, task: str) -> dict[str, float]:
-    """The paper's (default) settings of ``baseline`` for ``task``."""
-    return {**DEFAULTS[baseline], **PAPER.get((baseline, task), {})}
+    """The paper's settings of ``baseline`` for ``task`` that the tuner changes (:data:`SPACES`):
+    the core's defaults of the baseline on the task (``baselines::default_settings``)."""
+    defaults = json.loads(_native.baseline_settings_json(baseline, task))
+    return {name: defaults[name] for name in SPACES[baseline]}
 
 
 def training_options(task: str, baseline: str, settings: dict[str, Any] | None) -> dict[str, Any]:
