@@ -71,8 +71,13 @@ fn default_settings_are_the_settings_structs_defaults_for_the_task() {
     let parsed: BacksteppingConfig = serde_json::from_value(upshift).unwrap();
     assert_eq!(parsed, BacksteppingConfig::default());
     for name in baselines::BASELINES {
-        assert!(baselines::default_settings(name, Task::Downshift).unwrap().is_object());
+        assert!(baselines::default_settings(name, Task::Downshift)
+            .unwrap()
+            .is_object());
     }
     let err = baselines::default_settings("bang_bang", Task::Upshift).unwrap_err();
-    assert!(err.to_string().contains("unknown baseline `bang_bang`"), "{err}");
+    assert!(
+        err.to_string().contains("unknown baseline `bang_bang`"),
+        "{err}"
+    );
 }
