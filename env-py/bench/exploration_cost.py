@@ -78,16 +78,14 @@ def main() -> None:
 
     torch.set_num_threads(1)
     options = env_options(args.task, args.base)
-    rows = []
-    for i, name in enumerate(["base"] + args.settings):
+    for name in ["base"] + args.settings:
         venv = VecNormalize(ClutchVecEnv(16, seed=args.seed, **options), gamma=0.995)
         kwargs, policy_kwargs = SETTINGS.get(name, ({}, {}))
         model = PPO("MlpPolicy", venv, seed=args.seed, n_steps=128, verbose=0, **kwargs,
                     policy_kwargs={"net_arch": [64, 64], **policy_kwargs})
         costs = rollout_costs(model, venv, args.episodes, name == "base", kwargs.get("use_sde", False))
-        rows.append({"setting": name, "mean_cost": float(costs.mean()),
-                     "median_cost": float(np.median(costs)), "episodes": len(costs)})
-        print(json.dumps(rows[-1]), flush=True)
+        print(json.dumps({"setting": name, "mean_cost": float(costs.mean()),
+                          "median_cost": float(np.median(costs)), "episodes": len(costs)}), flush=True)
         venv.close()
 
 
