@@ -14,55 +14,86 @@
 //! the bearing, see `plant.rs`). No cavitation model: `p_2` is clamped at the tank pressure
 //! `p_0`.
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::{ActuatorParams, FluidParams};
 use crate::table::TablePair;
 
 /// Bearing position, velocity and the Belleville force it feels (build it with
 /// [`Actuator::bearing`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BearingState {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BearingState<T = f64> {
     /// `x_c1` \[m\], positive opening.
-    pub x: f64,
+    pub x: T,
     /// `v_c1` \[m/s\].
-    pub v: f64,
+    pub v: T,
     /// `f_b` \[N\], Belleville force on the bearing (within `[f_bc, f_be]`).
-    pub f_b: f64,
+    pub f_b: T,
     /// `(f_be, f_bc)` at `x`: the look-up that the next step starts from.
-    band: (f64, f64),
+    band: (T, T),
+}
+gather_fields!(BearingState { x, v, f_b, band });
+
+impl<T: Real> BearingState<T> {
+    /// `self` in the lanes of `mask`, `otherwise` in the others.
+    #[inline(always)]
+    pub(crate) fn select_where(self, mask: T::Mask, otherwise: Self) -> Self {
+        let pick = |a: T, b: T| T::select(mask, a, b);
+        Self {
+            x: pick(self.x, otherwise.x),
+            v: pick(self.v, otherwise.v),
+            f_b: pick(self.f_b, otherwise.f_b),
+            band: (
+                pick(self.band.0, otherwise.band.0),
+                pick(self.band.1, otherwise.band.1),
+            ),
+        }
+    }
 }
 
-/// The actuator with its derived constants.
+/// The actuator with its derived constants, of one env (`T = f64`) or of a lane group.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Actuator {
-    p: ActuatorParams,
+pub struct Actuator<T: Real = f64> {
+    /// `V_0` \[m³\], chamber volume at `x_c1 = 0`.
+    dead_volume: T,
+    /// `A_c` \[m²\].
+    piston_area: T,
+    /// `m_c1` \[kg\].
+    bearing_mass: T,
+    /// `b_c1` \[N s/m\].
+    bearing_damping: T,
+    /// `x_c1,max` \[m\].
+    bearing_travel: T,
     /// `β` \[Pa\].
-    bulk_modulus: f64,
-    /// Engage and disengage curves on one grid.
-    belleville: TablePair,
+    bulk_modulus: T,
     /// `1/m_c1` \[1/kg\].
-    inv_mass: f64,
+    inv_mass: T,
+    /// Engage and disengage curves on one grid.
+    belleville: T::Each<TablePair>,
 }
+gather_fields!(Actuator {
+    dead_volume,
+    piston_area,
+    bearing_mass,
+    bearing_damping,
+    bearing_travel,
+    bulk_modulus,
+    inv_mass;
+    belleville
+});
 
 impl Actuator {
     /// Derived constants.
     pub fn new(p: &ActuatorParams, fluid: &FluidParams) -> Self {
         Self {
-            p: p.clone(),
+            dead_volume: p.dead_volume,
+            piston_area: p.piston_area,
+            bearing_mass: p.bearing_mass,
+            bearing_damping: p.bearing_damping,
+            bearing_travel: p.bearing_travel,
             bulk_modulus: fluid.chamber_bulk(),
-            belleville: TablePair::new(&p.belleville_engage, &p.belleville_disengage),
             inv_mass: 1.0 / p.bearing_mass,
+            belleville: TablePair::new(&p.belleville_engage, &p.belleville_disengage),
         }
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &ActuatorParams {
-        &self.p
-    }
-
-    /// `(f_be, f_bc)` \[N\] at bearing position `x` \[m\].
-    #[inline]
-    pub fn belleville(&self, x: f64) -> (f64, f64) {
-        self.belleville.eval(x)
     }
 
     /// Mean Belleville curve `(f_be + f_bc)/2` \[N\] (control model, docs/MODEL.md eq. 18).
@@ -71,25 +102,38 @@ impl Actuator {
         0.5 * (e + c)
     }
 
+    /// `A_c` \[m²\].
+    pub fn piston_area(&self) -> f64 {
+        self.piston_area
+    }
+}
+
+impl<T: Real> Actuator<T> {
+    /// `(f_be, f_bc)` \[N\] at bearing position `x` \[m\].
+    #[inline(always)]
+    pub fn belleville(&self, x: T) -> (T, T) {
+        T::each2(&self.belleville, x, TablePair::eval)
+    }
+
     /// Chamber volume `V_0 + A_c·x_c1` \[m³\].
-    #[inline]
-    pub fn volume(&self, x: f64) -> f64 {
-        self.p.dead_volume + self.p.piston_area * x
+    #[inline(always)]
+    pub fn volume(&self, x: T) -> T {
+        self.dead_volume + self.piston_area * x
     }
 
     /// Explicit step of the chamber pressure over `h` \[s\] with the line flow `q_2` \[m³/s\]
     /// and the piston displacement `dx` \[m\] of the step, at bearing position `x` \[m\];
     /// clamped at `p_0` (no cavitation). The displacement (not a velocity) lets the plant
     /// charge the chamber exactly the volume the piston swept, stops included.
-    #[inline]
-    pub fn step_chamber(&self, p_2: f64, q_2: f64, x: f64, dx: f64, h: f64, p_0: f64) -> f64 {
-        let dp = self.bulk_modulus / self.volume(x) * (h * q_2 - self.p.piston_area * dx);
+    #[inline(always)]
+    pub fn step_chamber(&self, p_2: T, q_2: T, x: T, dx: T, h: T, p_0: T) -> T {
+        let dp = self.bulk_modulus / self.volume(x) * (h * q_2 - self.piston_area * dx);
         (p_2 + dp).max(p_0)
     }
 
     /// The bearing at `x` \[m\] with velocity `v` \[m/s\] and Belleville force `f_b` \[N\].
-    #[inline]
-    pub fn bearing(&self, x: f64, v: f64, f_b: f64) -> BearingState {
+    #[inline(always)]
+    pub fn bearing(&self, x: T, v: T, f_b: T) -> BearingState<T> {
         BearingState {
             x,
             v,
@@ -98,80 +142,98 @@ impl Actuator {
         }
     }
 
+    /// The band at `x`, or `band` where the bearing has not moved from `x_old` (the look-up
+    /// is skipped when no lane moved).
+    #[inline(always)]
+    fn band_at(&self, x: T, x_old: T, band: (T, T)) -> (T, T) {
+        let still = x.eq(x_old);
+        if T::all(still) {
+            return band;
+        }
+        let (e, c) = self.belleville(x);
+        (T::select(still, band.0, e), T::select(still, band.1, c))
+    }
+
     /// One sub-step of the bearing under chamber pressure `p_2` \[Pa\] (Moreau time-stepping of
     /// the hysteresis band, implicit damping, inelastic stops at 0 and `x_c1,max`): velocity,
     /// then position. `f_b` is the force at the new position.
-    #[inline]
-    pub fn step_bearing(&self, s: BearingState, p_2: f64, h: f64) -> BearingState {
+    #[inline(always)]
+    pub fn step_bearing(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
         let (f_h, v) = self.kick(s.v, s.band, p_2, h, true);
-        if v == 0.0 {
-            // Held in the band (or at rest against a stop): the force that holds it.
-            let f_b = 0.5 * (s.band.0 + s.band.1) + f_h;
-            return BearingState { v, f_b, ..s };
+        // Held inside the band: no motion, the force that holds it.
+        let stuck = v.eq(T::splat(0.0));
+        let f_b_stuck = T::splat(0.5) * (s.band.0 + s.band.1) + f_h;
+        let (x, v_moved) = self.drift(s.x, v, h);
+        let band = self.band_at(x, s.x, s.band);
+        let f_b = T::select(f_h.gt(T::splat(0.0)), band.0, band.1);
+        BearingState {
+            x: T::select(stuck, s.x, x),
+            v: T::select(stuck, v, v_moved),
+            f_b: T::select(stuck, f_b_stuck, f_b),
+            band: (
+                T::select(stuck, s.band.0, band.0),
+                T::select(stuck, s.band.1, band.1),
+            ),
         }
-        let (x, v) = self.drift(s.x, v, h);
-        // Sliding: the band edge at the new position, so that the plate sees the force of
-        // the end of the step (of the middle of the full sub-step in the plant's scheme).
-        let band = if x == s.x { s.band } else { self.belleville(x) };
-        let f_b = if f_h > 0.0 { band.0 } else { band.1 };
-        BearingState { x, v, f_b, band }
     }
 
     /// The adjoint of [`Actuator::step_bearing`]: position first with the old velocity
     /// (stops applied), then the Moreau velocity update at the new position, damping explicit
     /// (the two halves together treat it by the trapezoidal rule).
-    #[inline]
-    pub fn step_bearing_adjoint(&self, s: BearingState, p_2: f64, h: f64) -> BearingState {
+    #[inline(always)]
+    pub fn step_bearing_adjoint(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
+        let zero = T::splat(0.0);
         let (x, v) = self.drift(s.x, s.v, h);
-        let band = if x == s.x { s.band } else { self.belleville(x) };
-        let (f_h, mut v) = self.kick(v, band, p_2, h, false);
-        // A stop holds the bearing: no velocity into it.
-        if (x <= 0.0 && v < 0.0) || (x >= self.p.bearing_travel && v > 0.0) {
-            v = 0.0;
+        let band = self.band_at(x, s.x, s.band);
+        let (f_h, v) = self.kick(v, band, p_2, h, false);
+        let into_stop = (x.le(zero) & v.lt(zero)) | (x.ge(self.bearing_travel) & v.gt(zero));
+        let f_b = T::splat(0.5) * (band.0 + band.1) + f_h;
+        BearingState {
+            x,
+            v: T::select(into_stop, zero, v),
+            f_b,
+            band,
         }
-        let f_b = 0.5 * (band.0 + band.1) + f_h;
-        BearingState { x, v, f_b, band }
     }
 
     /// Moreau velocity update over `h` \[s\] with the band `(f_be, f_bc)`: `(f_h, v)`. If a
     /// hysteresis force inside the band can stop the bearing, it stops exactly; else the band
     /// edge acts against the motion.
     #[inline(always)]
-    fn kick(&self, v: f64, band: (f64, f64), p_2: f64, h: f64, implicit: bool) -> (f64, f64) {
-        let p = &self.p;
-        let (mean, half_band) = (0.5 * (band.0 + band.1), 0.5 * (band.0 - band.1));
-        // Momentum the bearing would have with no hysteresis force: the hysteresis force
-        // that would stop it exactly is `impulse / h`.
-        let explicit_damping = if implicit { 0.0 } else { p.bearing_damping * v };
-        let impulse = p.bearing_mass * v + h * (p.piston_area * p_2 - mean - explicit_damping);
-        if impulse.abs() <= h * half_band {
-            return (impulse / h, 0.0);
-        }
+    fn kick(&self, v: T, band: (T, T), p_2: T, h: T, implicit: bool) -> (T, T) {
+        let half = T::splat(0.5);
+        let (mean, half_band) = (half * (band.0 + band.1), half * (band.0 - band.1));
+        let explicit_damping = if implicit {
+            T::splat(0.0)
+        } else {
+            self.bearing_damping * v
+        };
+        let impulse =
+            self.bearing_mass * v + h * (self.piston_area * p_2 - mean - explicit_damping);
+        let held = impulse.abs().le(h * half_band);
         let f_h = half_band.copysign(impulse);
         let v = if implicit {
-            (impulse - h * f_h) / (p.bearing_mass + h * p.bearing_damping)
+            (impulse - h * f_h) / (self.bearing_mass + h * self.bearing_damping)
         } else {
             (impulse - h * f_h) * self.inv_mass
         };
-        (f_h, v)
+        (
+            T::select(held, impulse / h, f_h),
+            T::select(held, T::splat(0.0), v),
+        )
     }
 
     /// Position over `h` \[s\] at velocity `v`, inelastic stops at 0 and `x_c1,max`.
     #[inline(always)]
-    fn drift(&self, x: f64, v: f64, h: f64) -> (f64, f64) {
+    fn drift(&self, x: T, v: T, h: T) -> (T, T) {
+        let zero = T::splat(0.0);
         let x = x + h * v;
-        if x < 0.0 {
-            (0.0, v.max(0.0))
-        } else if x > self.p.bearing_travel {
-            (self.p.bearing_travel, v.min(0.0))
-        } else {
-            (x, v)
-        }
-    }
-
-    /// `A_c` \[m²\].
-    pub fn piston_area(&self) -> f64 {
-        self.p.piston_area
+        let below = x.lt(zero);
+        let above = x.gt(self.bearing_travel);
+        (
+            T::select(below, zero, T::select(above, self.bearing_travel, x)),
+            T::select(below, v.max(zero), T::select(above, v.min(zero), v)),
+        )
     }
 }
 

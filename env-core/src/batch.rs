@@ -10,16 +10,21 @@
 
 use crate::error::{check_entries, Error, Result};
 use crate::params::Params;
-use crate::plant::{PlantModel, PlantState};
+use crate::plant::{ChainStep, LaneGroup, PlantModel, PlantState};
+use crate::simd::LANES;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Envs per parallel task.
+/// Envs per parallel task: whole lane groups.
 pub const CHUNK: usize = 16;
+const _: () = assert!(CHUNK % LANES == 0, "a chunk holds whole lane groups");
 
 /// N plants with their states.
 pub struct Batch {
     models: Vec<PlantModel>,
+    /// The lane group of envs `LANES·g .. LANES·(g + 1)`, built when first stepped and again
+    /// when one of its models is replaced; `None` if the models cannot share their sub-steps.
+    groups: Vec<Option<LaneGroup<LANES>>>,
     values: Vec<f64>,
     control_period: f64,
     pool: Option<rayon::ThreadPool>,
@@ -96,6 +101,7 @@ impl Batch {
         };
         let n = models.len();
         let mut batch = Self {
+            groups: vec![None; n / LANES],
             models,
             values: vec![0.0; n * PlantState::LEN],
             control_period,
@@ -179,8 +185,8 @@ impl Batch {
             format!("the batch has {n} envs")
         })?;
         let mut extra = currents.to_vec();
-        self.for_each_mut(&mut extra, |_, model, state, &mut i_c| {
-            model.step(state, i_c);
+        self.for_each_chunk(&mut extra, |chunk, currents| {
+            chunk.step_plants(|_| true, |j| (currents[j], None), |_, _, _, _| {});
         });
         Ok(())
     }
@@ -195,9 +201,26 @@ impl Batch {
         extra: &mut [T],
         f: impl Fn(usize, &mut PlantModel, &mut PlantState, &mut T) + Sync,
     ) {
+        self.for_each_chunk(extra, |chunk, extra| {
+            for (j, e) in extra.iter_mut().enumerate() {
+                let mut s = chunk.state(j);
+                f(chunk.first + j, &mut chunk.models[j], &mut s, e);
+                chunk.set_state(j, &s);
+            }
+        });
+    }
+
+    /// Runs `f(chunk, extra[chunk's envs])` for every chunk of [`CHUNK`] envs, in parallel.
+    ///
+    /// This is the hook through which controllers and environment logic run inside the batch
+    /// step at native speed, with the plants stepped in lanes ([`Chunk::step_plants`]).
+    pub fn for_each_chunk<T: Send>(
+        &mut self,
+        extra: &mut [T],
+        f: impl Fn(&mut Chunk<'_>, &mut [T]) + Sync,
+    ) {
         assert_eq!(extra.len(), self.len(), "one extra entry per env");
         let n = self.len();
-        let models = &mut self.models;
         // Split every column into chunks, then regroup: chunk c gets its slice of each column.
         let n_chunks = n.div_ceil(CHUNK);
         let mut views: Vec<Vec<&mut [f64]>> = (0..n_chunks)
@@ -208,28 +231,23 @@ impl Batch {
                 views[c].push(piece);
             }
         }
-        type Work<'a, T> = (
-            usize,
-            ((Vec<&'a mut [f64]>, &'a mut [T]), &'a mut [PlantModel]),
-        );
-        let run_chunk = |(c, ((mut view, extra), models)): Work<'_, T>| {
-            for (j, (e, model)) in extra.iter_mut().zip(models.iter_mut()).enumerate() {
-                let mut s = PlantState::read(|k| view[k][j]);
-                f(c * CHUNK + j, model, &mut s, e);
-                s.write(|k, v| view[k][j] = v);
-            }
-        };
-        let work = views
+        let mut groups = self.groups.chunks_mut(CHUNK / LANES);
+        let chunks: Vec<_> = views
             .into_iter()
+            .zip(self.models.chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (view, models))| Chunk {
+                first: c * CHUNK,
+                view,
+                models,
+                groups: groups.next().unwrap_or_default(),
+            })
             .zip(extra.chunks_mut(CHUNK))
-            .zip(models.chunks_mut(CHUNK))
-            .enumerate();
+            .collect();
+        let run = |(mut chunk, extra): (Chunk<'_>, &mut [T])| f(&mut chunk, extra);
         match &self.pool {
-            Some(pool) if n > CHUNK => {
-                let work: Vec<_> = work.collect();
-                pool.install(|| work.into_par_iter().for_each(run_chunk));
-            }
-            _ => work.for_each(run_chunk),
+            Some(pool) if n > CHUNK => pool.install(|| chunks.into_par_iter().for_each(run)),
+            _ => chunks.into_iter().for_each(run),
         }
     }
 
@@ -289,5 +307,91 @@ impl BatchSnapshot {
             what: "batch snapshot".into(),
             message: e.to_string(),
         })
+    }
+}
+
+/// The envs of one chunk of a batch: their models, states and lane groups.
+pub struct Chunk<'a> {
+    /// Index of the chunk's first env in the batch.
+    pub first: usize,
+    /// The chunk's slice of every state column.
+    view: Vec<&'a mut [f64]>,
+    /// The chunk's models (a closure may replace one, e.g. to reset with new parameters).
+    pub models: &'a mut [PlantModel],
+    /// The chunk's lane groups (whole groups only; the remainder of the batch has none).
+    groups: &'a mut [Option<LaneGroup<LANES>>],
+}
+
+impl Chunk<'_> {
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.models.len()
+    }
+
+    /// Whether the chunk is empty (never).
+    pub fn is_empty(&self) -> bool {
+        self.models.is_empty()
+    }
+
+    /// State of the chunk's env `j`.
+    pub fn state(&self, j: usize) -> PlantState {
+        PlantState::read(|k| self.view[k][j])
+    }
+
+    /// Overwrites the state of the chunk's env `j`.
+    pub fn set_state(&mut self, j: usize, s: &PlantState) {
+        s.write(|k, v| self.view[k][j] = v);
+    }
+
+    /// Steps one control period every env `j` with `active(j)`, under `input(j)` = (coil
+    /// current \[A\], engine request \[N m\] or `None`: see [`PlantModel::step_with`]), then
+    /// calls `after(j, model, state, chain)` for it. Whole lane groups of active envs are
+    /// stepped in lanes, the others one by one; the results are the same bit for bit.
+    pub fn step_plants(
+        &mut self,
+        active: impl Fn(usize) -> bool,
+        input: impl Fn(usize) -> (f64, Option<f64>),
+        mut after: impl FnMut(usize, &PlantModel, &PlantState, ChainStep),
+    ) {
+        let mut stepped = 0;
+        for g in 0..self.groups.len() {
+            let base = g * LANES;
+            if !(base..base + LANES).all(&active) {
+                continue;
+            }
+            let models: [&PlantModel; LANES] = std::array::from_fn(|l| &self.models[base + l]);
+            let group = &mut self.groups[g];
+            if !group.as_ref().is_some_and(|gr| gr.is_of(models)) {
+                *group = LaneGroup::new(models);
+            }
+            let Some(group) = group.as_ref() else {
+                continue;
+            };
+            let mut states: [PlantState; LANES] =
+                std::array::from_fn(|l| PlantState::read(|k| self.view[k][base + l]));
+            let inputs: [(f64, Option<f64>); LANES] = std::array::from_fn(|l| input(base + l));
+            let chains = group.step(
+                models,
+                &mut states,
+                inputs.map(|i| i.0),
+                inputs.map(|i| i.1),
+            );
+            for l in 0..LANES {
+                states[l].write(|k, v| self.view[k][base + l] = v);
+                after(base + l, models[l], &states[l], chains[l]);
+            }
+            stepped |= 1 << g;
+        }
+        for j in 0..self.len() {
+            let in_group = j / LANES < self.groups.len() && stepped & (1 << (j / LANES)) != 0;
+            if in_group || !active(j) {
+                continue;
+            }
+            let mut s = self.state(j);
+            let (i_c, request) = input(j);
+            let chain = self.models[j].step_with(&mut s, i_c, request);
+            self.set_state(j, &s);
+            after(j, &self.models[j], &s, chain);
+        }
     }
 }

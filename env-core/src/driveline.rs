@@ -17,64 +17,80 @@
 //! shaft, ≈ 450 rad/s) spans ≈ 560 default sub-steps.
 
 use crate::friction::Friction;
+use crate::lanes::{gather_fields, Real};
 use crate::params::{Params, GRAVITY};
 use serde::{Deserialize, Serialize};
 
 /// Speeds \[rad/s\] and twists \[rad\] of the driveline.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct DrivelineState {
+pub struct DrivelineState<T = f64> {
     /// `ω_e`, engine / flywheel.
-    pub omega_e: f64,
+    pub omega_e: T,
     /// `ω_c2`, clutch disc.
-    pub omega_c2: f64,
+    pub omega_c2: T,
     /// `ω_g`, gearbox input.
-    pub omega_g: f64,
+    pub omega_g: T,
     /// `ω_w`, wheel.
-    pub omega_w: f64,
+    pub omega_w: T,
     /// `θ_cg`, main-shaft twist.
-    pub theta_cg: f64,
+    pub theta_cg: T,
     /// `θ_gw`, drive-shaft twist (at the wheel).
-    pub theta_gw: f64,
+    pub theta_gw: T,
 }
+gather_fields!(DrivelineState {
+    omega_e,
+    omega_c2,
+    omega_g,
+    omega_w,
+    theta_cg,
+    theta_gw,
+});
 
 /// Energy flows integrated over the simulation \[J\] (for the energy balance and the metrics).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct EnergyLedger {
+pub struct EnergyLedger<T = f64> {
     /// `∫ T_e·ω_e dt`, engine work.
-    pub engine_work: f64,
+    pub engine_work: T,
     /// `∫ T_c·ω_rel dt`, dissipated in the clutch.
-    pub friction_loss: f64,
+    pub friction_loss: T,
     /// `∫` viscous losses of the shafts and the gearbox.
-    pub damping_loss: f64,
+    pub damping_loss: T,
     /// `∫ T_r·ω_w dt`, work against the road load.
-    pub road_work: f64,
+    pub road_work: T,
 }
+gather_fields!(EnergyLedger {
+    engine_work,
+    friction_loss,
+    damping_loss,
+    road_work,
+});
 
-/// The driveline with its derived constants.
+/// The driveline with its derived constants, of one env (`T = f64`) or of a lane group.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Driveline {
-    j_e: f64,
-    j_c2: f64,
-    j_g: f64,
-    j_w: f64,
+pub struct Driveline<T = f64> {
+    j_e: T,
+    j_c2: T,
+    j_g: T,
+    j_w: T,
     /// Reciprocals of the inertias and of `r_g` (the step multiplies; divisions are slow).
-    inv_j_e: f64,
-    inv_j_c2: f64,
-    inv_j_g: f64,
-    inv_j_w: f64,
-    inv_ratio: f64,
-    b_g: f64,
-    k_cg: f64,
-    b_cg: f64,
-    k_gw: f64,
-    b_gw: f64,
+    inv_j_e: T,
+    inv_j_c2: T,
+    inv_j_g: T,
+    inv_j_w: T,
+    inv_ratio: T,
+    b_g: T,
+    k_cg: T,
+    b_cg: T,
+    k_gw: T,
+    b_gw: T,
     /// `r_g` \[-\].
-    ratio: f64,
-    tyre_radius: f64,
-    rolling_force: f64,
-    grade_force: f64,
-    drag_coefficient: f64,
+    ratio: T,
+    tyre_radius: T,
+    rolling_force: T,
+    grade_force: T,
+    drag_coefficient: T,
 }
+gather_fields!(Driveline { j_e, j_c2, j_g, j_w, inv_j_e, inv_j_c2, inv_j_g, inv_j_w, inv_ratio, b_g, k_cg, b_cg, k_gw, b_gw, ratio, tyre_radius, rolling_force, grade_force, drag_coefficient });
 
 impl Driveline {
     /// Derived constants for the scenario's gear.
@@ -109,22 +125,6 @@ impl Driveline {
         self.ratio
     }
 
-    /// Road load torque `T_r` \[N m\] at wheel speed `ω_w`.
-    #[inline]
-    pub fn road_torque(&self, omega_w: f64) -> f64 {
-        let v = self.tyre_radius * omega_w;
-        let rolling = self.rolling_force * (v / 0.1).clamp(-1.0, 1.0);
-        self.tyre_radius * (rolling + self.grade_force + self.drag_coefficient * v * v.abs())
-    }
-
-    /// Main-shaft and drive-shaft torques `(T_cg, T_gw)` \[N m\].
-    #[inline]
-    pub fn shaft_torques(&self, s: &DrivelineState) -> (f64, f64) {
-        let t_cg = self.k_cg * s.theta_cg + self.b_cg * (s.omega_c2 - s.omega_g);
-        let t_gw = self.k_gw * s.theta_gw + self.b_gw * (s.omega_g * self.inv_ratio - s.omega_w);
-        (t_cg, t_gw)
-    }
-
     /// Kinetic energy of all inertias plus elastic energy of both shafts \[J\].
     pub fn mechanical_energy(&self, s: &DrivelineState) -> f64 {
         0.5 * (self.j_e * s.omega_e * s.omega_e
@@ -154,18 +154,37 @@ impl Driveline {
         }
     }
 
+}
+
+impl<T: Real> Driveline<T> {
+    /// Road load torque `T_r` \[N m\] at wheel speed `ω_w`.
+    #[inline(always)]
+    pub fn road_torque(&self, omega_w: T) -> T {
+        let v = self.tyre_radius * omega_w;
+        let rolling = self.rolling_force * (v / T::splat(0.1)).clamp(T::splat(-1.0), T::splat(1.0));
+        self.tyre_radius * (rolling + self.grade_force + self.drag_coefficient * v * v.abs())
+    }
+
+    /// Main-shaft and drive-shaft torques `(T_cg, T_gw)` \[N m\].
+    #[inline(always)]
+    pub fn shaft_torques(&self, s: &DrivelineState<T>) -> (T, T) {
+        let t_cg = self.k_cg * s.theta_cg + self.b_cg * (s.omega_c2 - s.omega_g);
+        let t_gw = self.k_gw * s.theta_gw + self.b_gw * (s.omega_g * self.inv_ratio - s.omega_w);
+        (t_cg, t_gw)
+    }
+
     /// One sub-step of `h` \[s\] with engine torque `T_e` \[N m\] and clamp load `n_c` \[N\]:
     /// speeds (clutch torque implicit), then twists with the new speeds; returns `T_c` \[N m\].
-    #[inline]
+    #[inline(always)]
     pub fn step(
         &self,
-        s: &mut DrivelineState,
-        engine_torque: f64,
-        n_c: f64,
-        friction: &Friction,
-        h: f64,
-        ledger: &mut EnergyLedger,
-    ) -> f64 {
+        s: &mut DrivelineState<T>,
+        engine_torque: T,
+        n_c: T,
+        friction: &Friction<T>,
+        h: T,
+        ledger: &mut EnergyLedger<T>,
+    ) -> T {
         let old = *s;
         let (t_c, t_r) = self.kick(s, engine_torque, n_c, friction, h);
         self.drift(s, h);
@@ -176,16 +195,16 @@ impl Driveline {
     /// The adjoint of [`Driveline::step`]: twists with the old speeds, then speeds under the
     /// torques of the new twists (clutch torque implicit; returned). `step` over `h/2`
     /// followed by `step_adjoint` over `h/2` is one Störmer-Verlet step (second order).
-    #[inline]
+    #[inline(always)]
     pub fn step_adjoint(
         &self,
-        s: &mut DrivelineState,
-        engine_torque: f64,
-        n_c: f64,
-        friction: &Friction,
-        h: f64,
-        ledger: &mut EnergyLedger,
-    ) -> f64 {
+        s: &mut DrivelineState<T>,
+        engine_torque: T,
+        n_c: T,
+        friction: &Friction<T>,
+        h: T,
+        ledger: &mut EnergyLedger<T>,
+    ) -> T {
         let old = *s;
         self.drift(s, h);
         let (t_c, t_r) = self.kick(s, engine_torque, n_c, friction, h);
@@ -198,12 +217,12 @@ impl Driveline {
     #[inline(always)]
     fn kick(
         &self,
-        s: &mut DrivelineState,
-        engine_torque: f64,
-        n_c: f64,
-        friction: &Friction,
-        h: f64,
-    ) -> (f64, f64) {
+        s: &mut DrivelineState<T>,
+        engine_torque: T,
+        n_c: T,
+        friction: &Friction<T>,
+        h: T,
+    ) -> (T, T) {
         let (t_cg, t_gw) = self.shaft_torques(s);
         let t_r = self.road_torque(s.omega_w);
         // Flywheel and disc without friction, then the implicit friction solve on their slip.
@@ -220,7 +239,7 @@ impl Driveline {
 
     /// Twists over `h` with the current speeds.
     #[inline(always)]
-    fn drift(&self, s: &mut DrivelineState, h: f64) {
+    fn drift(&self, s: &mut DrivelineState<T>, h: T) {
         s.theta_cg += h * (s.omega_c2 - s.omega_g);
         s.theta_gw += h * (s.omega_g * self.inv_ratio - s.omega_w);
     }
@@ -232,14 +251,14 @@ impl Driveline {
     #[inline(always)]
     fn book(
         &self,
-        old: &DrivelineState,
-        new: &DrivelineState,
-        engine_torque: f64,
-        (t_c, t_r): (f64, f64),
-        h: f64,
-        ledger: &mut EnergyLedger,
+        old: &DrivelineState<T>,
+        new: &DrivelineState<T>,
+        engine_torque: T,
+        (t_c, t_r): (T, T),
+        h: T,
+        ledger: &mut EnergyLedger<T>,
     ) {
-        let mean = |a: f64, b: f64| 0.5 * (a + b);
+        let mean = |a: T, b: T| T::splat(0.5) * (a + b);
         let slip = mean(old.omega_e - old.omega_c2, new.omega_e - new.omega_c2);
         let d_cg = mean(old.omega_c2 - old.omega_g, new.omega_c2 - new.omega_g);
         let d_gw = mean(

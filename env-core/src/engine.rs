@@ -13,25 +13,27 @@
 //!
 //! With [`EngineModel::Held`] the delivered torque is `scenario.engine_torque` throughout.
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::{EngineModel, Params};
 use crate::table::Table;
 
 /// The engine's evolving values (stored in [`crate::PlantState`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct EngineState {
+pub struct EngineState<T: Real = f64> {
     /// `T_e` \[N m\], delivered torque.
-    pub delivered: f64,
+    pub delivered: T,
     /// `T_air` \[N m\], air-path torque (the lagged command).
-    pub air: f64,
+    pub air: T,
     /// `T_cmd` \[N m\], the command of the present period.
-    pub command: f64,
+    pub command: T,
     /// Fuel cut by the rev limiter.
-    pub fuel_cut: bool,
+    pub fuel_cut: T::Mask,
     /// Integral part of the idle governor \[N m\].
-    pub governor: f64,
+    pub governor: T,
     /// `T_f` \[N m\], the drag of the present period.
-    pub drag: f64,
+    pub drag: T,
 }
+gather_fields!(EngineState { delivered, air, command, fuel_cut, governor, drag });
 
 /// The engine with its derived constants.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,9 +43,8 @@ pub struct Engine {
     full_load: Table,
     drag_constant: f64,
     drag_slope: f64,
-    /// `1 − exp(−(h/2)/τ)` for rising and falling commands.
-    alpha_up: f64,
-    alpha_down: f64,
+    /// The torque response.
+    lag: TorqueLag,
     cut_speed: f64,
     restore_speed: f64,
     idle_speed: f64,
@@ -62,8 +63,10 @@ impl Engine {
             full_load: e.full_load.clone(),
             drag_constant: e.drag_constant,
             drag_slope: e.drag_slope,
-            alpha_up: -(-h2 / e.rise_time_constant).exp_m1(),
-            alpha_down: -(-h2 / e.fall_time_constant).exp_m1(),
+            lag: TorqueLag {
+                alpha_up: -(-h2 / e.rise_time_constant).exp_m1(),
+                alpha_down: -(-h2 / e.fall_time_constant).exp_m1(),
+            },
             cut_speed: e.limiter_cut_speed,
             restore_speed: e.limiter_restore_speed,
             idle_speed: e.idle_speed,
@@ -123,13 +126,33 @@ impl Engine {
     /// The torque response over a half sub-step; returns the delivered torque \[N m\].
     #[inline]
     pub fn step(&self, s: &mut EngineState) -> f64 {
-        let alpha = if s.command > s.air {
-            self.alpha_up
-        } else {
-            self.alpha_down
-        };
+        self.lag.step(s)
+    }
+
+    /// The torque response, of one env or of a lane group (see [`TorqueLag`]).
+    pub fn lag(&self) -> &TorqueLag {
+        &self.lag
+    }
+}
+
+/// The torque response of the air path: a first-order lag, exact for the held command, with
+/// its own rate for rising and falling commands (one env, `T = f64`, or a lane group).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueLag<T = f64> {
+    /// `1 − exp(−(h/2)/τ_up)` for a rising command.
+    alpha_up: T,
+    /// `1 − exp(−(h/2)/τ_down)` for a falling command.
+    alpha_down: T,
+}
+gather_fields!(TorqueLag { alpha_up, alpha_down });
+
+impl<T: Real> TorqueLag<T> {
+    /// The torque response over a half sub-step; returns the delivered torque \[N m\].
+    #[inline(always)]
+    pub fn step(&self, s: &mut EngineState<T>) -> T {
+        let alpha = T::select(s.command.gt(s.air), self.alpha_up, self.alpha_down);
         s.air += alpha * (s.command - s.air);
-        s.delivered = if s.fuel_cut { -s.drag } else { s.air };
+        s.delivered = T::select(s.fuel_cut, -s.drag, s.air);
         s.delivered
     }
 }

@@ -13,28 +13,80 @@
 //! [`MIN_FADED_MU`]; the plant takes the surface temperature at the start of each control period
 //! ([`Friction::faded`]), so the law stays a function of the slip within the period.
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::{FrictionParams, MIN_FADED_MU};
 
-/// The clutch friction law.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Friction {
-    p: FrictionParams,
-    /// `R·μ(ω_0)/ω_0` \[m s\]: stick-band slope per newton of clamp load.
-    band_slope_per_load: f64,
-    /// Fade taken off `μ` \[-\] (≤ 0; 0 for a cool lining).
-    mu_offset: f64,
-    /// Floor of the faded `μ` \[-\]: 0 without fade (so `μ` is untouched), else [`MIN_FADED_MU`].
-    mu_floor: f64,
+/// `μ(ω_rel)` \[-\] of the lining (docs/MODEL.md eq. 16): the cubic in the sliding speed
+/// `v = min(R·|ω_rel|, v_max)` with the extra slope `s`, scaled by `s_μ`. The one home of the
+/// law ([`FrictionParams::mu`] and [`Friction::mu`] evaluate it).
+#[inline(always)]
+pub(crate) fn mu_curve<T: Real>(
+    radius: T,
+    max_sliding_speed: T,
+    [c1, c2, c3, c4]: [T; 4],
+    scale: T,
+    slope: T,
+    omega_rel: T,
+) -> T {
+    let v = (radius * omega_rel.abs()).min(max_sliding_speed);
+    scale * ((((c4 * v + c3) * v + c2 + slope) * v) + c1)
 }
+
+/// The clutch friction law, of one env (`T = f64`) or of a lane group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Friction<T: Real = f64> {
+    /// `R` \[m\], effective friction radius.
+    radius: T,
+    /// `v_max` \[m/s\], sliding speed above which `μ` is held.
+    max_sliding_speed: T,
+    /// `c_1 … c_4` of the cubic `μ(v)`.
+    coefficients: [T; 4],
+    /// `s_μ` \[-\], scale of `μ`.
+    scale: T,
+    /// Extra slope of `μ(v)` \[s/m\].
+    slope: T,
+    /// `ω_0` \[rad/s\], half-width of the stick band.
+    stick_speed: T,
+    /// The paper's cap `min(|T_e|, R·μ·n_c)` on the slip torque.
+    paper_torque_cap: T::Mask,
+    /// `R·μ(ω_0)/ω_0` \[m s\]: stick-band slope per newton of clamp load.
+    band_slope_per_load: T,
+    /// Fade taken off `μ` \[-\] (≤ 0; 0 for a cool lining).
+    mu_offset: T,
+    /// Floor of the faded `μ` \[-\]: 0 without fade (so `μ` is untouched), else [`MIN_FADED_MU`].
+    mu_floor: T,
+    /// The parameters.
+    params: T::Each<FrictionParams>,
+}
+gather_fields!(Friction {
+    radius,
+    max_sliding_speed,
+    coefficients,
+    scale,
+    slope,
+    stick_speed,
+    paper_torque_cap,
+    band_slope_per_load,
+    mu_offset,
+    mu_floor;
+    params
+});
 
 impl Friction {
     /// The law with its parameters.
     pub fn new(p: &FrictionParams) -> Self {
         Self {
+            radius: p.radius,
+            max_sliding_speed: p.max_sliding_speed,
+            coefficients: p.coefficients,
+            scale: p.scale,
+            slope: p.slope,
+            stick_speed: p.stick_speed,
+            paper_torque_cap: p.paper_torque_cap,
             band_slope_per_load: p.radius * p.mu(p.stick_speed) / p.stick_speed,
-            p: p.clone(),
             mu_offset: 0.0,
             mu_floor: 0.0,
+            params: p.clone(),
         }
     }
 
@@ -42,82 +94,90 @@ impl Friction {
     /// not fade there (the law is `self`).
     #[inline]
     pub fn faded(&self, surface_temperature: f64) -> Option<Friction> {
-        let fade = self.p.fade(surface_temperature);
+        let fade = self.params.fade(surface_temperature);
         if fade <= 0.0 {
             return None;
         }
         let mut f = self.clone();
         f.mu_offset = -fade;
         f.mu_floor = MIN_FADED_MU;
-        f.band_slope_per_load = f.p.radius * f.mu(f.p.stick_speed) / f.p.stick_speed;
+        f.band_slope_per_load = f.radius * f.mu(f.stick_speed) / f.stick_speed;
         Some(f)
-    }
-
-    /// `μ(ω_rel)` \[-\] with the fade.
-    #[inline]
-    pub fn mu(&self, omega_rel: f64) -> f64 {
-        (self.p.mu(omega_rel) + self.mu_offset).max(self.mu_floor)
     }
 
     /// The parameters.
     pub fn params(&self) -> &FrictionParams {
-        &self.p
+        &self.params
+    }
+}
+
+impl<T: Real> Friction<T> {
+    /// `μ(ω_rel)` \[-\] with the fade.
+    #[inline(always)]
+    pub fn mu(&self, omega_rel: T) -> T {
+        let law = mu_curve(
+            self.radius,
+            self.max_sliding_speed,
+            self.coefficients,
+            self.scale,
+            self.slope,
+            omega_rel,
+        );
+        (law + self.mu_offset).max(self.mu_floor)
     }
 
     /// Largest torque magnitude \[N m\] in slip at `|ω_rel|`, clamp load `n_c` \[N\].
-    #[inline]
-    pub fn slip_capacity(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
-        let coulomb = self.p.radius * self.mu(omega_rel) * n_c;
-        if self.p.paper_torque_cap {
-            coulomb.min(engine_torque.abs())
-        } else {
-            coulomb
-        }
+    #[inline(always)]
+    pub fn slip_capacity(&self, omega_rel: T, n_c: T, engine_torque: T) -> T {
+        let coulomb = self.radius * self.mu(omega_rel) * n_c;
+        T::select(
+            self.paper_torque_cap,
+            coulomb.min(engine_torque.abs()),
+            coulomb,
+        )
     }
 
     /// Explicit law `T_c(ω_rel)` \[N m\].
-    pub fn torque(&self, omega_rel: f64, n_c: f64, engine_torque: f64) -> f64 {
-        let w0 = self.p.stick_speed;
-        if omega_rel.abs() >= w0 {
-            self.slip_capacity(omega_rel, n_c, engine_torque)
-                .copysign(omega_rel)
-        } else {
-            self.slip_capacity(w0, n_c, engine_torque) / w0 * omega_rel
-        }
+    #[inline(always)]
+    pub fn torque(&self, omega_rel: T, n_c: T, engine_torque: T) -> T {
+        let w0 = self.stick_speed;
+        let slipping = omega_rel.abs().ge(w0);
+        let slip = self
+            .slip_capacity(omega_rel, n_c, engine_torque)
+            .copysign(omega_rel);
+        let band = self.slip_capacity(w0, n_c, engine_torque) / w0 * omega_rel;
+        T::select(slipping, slip, band)
     }
 
     /// Solves `ω⁺ = ω* − g·T_c(ω⁺)` for the clutch torque \[N m\], where `ω*` is the slip
     /// speed the step would reach without friction and `g = h·(1/J_e + 1/J_c2)`.
-    #[inline]
-    pub fn solve(&self, omega_free: f64, g: f64, n_c: f64, engine_torque: f64) -> f64 {
-        let w0 = self.p.stick_speed;
+    #[inline(always)]
+    pub fn solve(&self, omega_free: T, g: T, n_c: T, engine_torque: T) -> T {
+        let w0 = self.stick_speed;
         let coulomb_slope = self.band_slope_per_load * n_c;
-        let slope = if self.p.paper_torque_cap {
-            coulomb_slope.min(engine_torque.abs() / w0)
-        } else {
-            coulomb_slope
-        };
+        let slope = T::select(
+            self.paper_torque_cap,
+            coulomb_slope.min(engine_torque.abs() / w0),
+            coulomb_slope,
+        );
         // Stuck if the band law alone stops the slip inside the band: |ω*|/(1 + g·s) < ω_0
         // (tested without the division, which only the stuck case needs).
-        let damped = 1.0 + g * slope;
-        if omega_free.abs() < w0 * damped {
-            return slope * omega_free / damped;
+        let damped = T::splat(1.0) + g * slope;
+        let stuck = omega_free.abs().lt(w0 * damped);
+        let band = slope * omega_free / damped;
+        if T::all(stuck) {
+            return band;
         }
         // The root lies outside the band with the sign of ω*: friction may bring the slip down
         // to the band edge within this step, never across it (the torque that reaches the edge
-        // is `excess/g`; comparing `g·T` with `excess` keeps the division to that rare case).
-        // μ is taken at the slip predicted with μ(ω*): one fixed-point pass, error O(h²).
+        // is `excess/g`). μ is taken at the slip predicted with μ(ω*): one fixed-point pass,
+        // error O(h²).
         let excess = omega_free.abs() - w0;
-        let capped = |capacity: f64| {
-            if g * capacity < excess {
-                capacity
-            } else {
-                excess / g
-            }
-        };
+        let capped = |capacity: T| T::select((g * capacity).lt(excess), capacity, excess / g);
         let first = capped(self.slip_capacity(omega_free, n_c, engine_torque));
         let predicted = omega_free.abs() - g * first;
-        capped(self.slip_capacity(predicted, n_c, engine_torque)).copysign(omega_free)
+        let slipping = capped(self.slip_capacity(predicted, n_c, engine_torque)).copysign(omega_free);
+        T::select(stuck, band, slipping)
     }
 }
 

@@ -25,18 +25,20 @@
 //! computed with `nalgebra` once per plant. In the scaled states `(p_i, Z_0·q_i)` each block is
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
 use nalgebra::{DMatrix, Matrix5};
 use serde::{Deserialize, Serialize};
 
 /// Modal states of the line \[Pa and m³/s\]; entries past the mode count stay 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct LineState {
+pub struct LineState<T = f64> {
     /// Modal pressures `p_i` \[Pa\].
-    pub p: [f64; MAX_LINE_MODES],
+    pub p: [T; MAX_LINE_MODES],
     /// Modal flows `q_i` \[m³/s\].
-    pub q: [f64; MAX_LINE_MODES],
+    pub q: [T; MAX_LINE_MODES],
 }
+gather_fields!(LineState { p, q });
 
 /// The continuous modal model of one line.
 #[derive(Debug, Clone, PartialEq)]
@@ -158,7 +160,6 @@ impl LineModel {
     pub fn discretise(&self, h: f64) -> LineStep {
         let zeros = [0.0; MAX_LINE_MODES];
         let mut step = LineStep {
-            modes: self.modes,
             phi: [zeros; 4],
             gamma: [zeros; 4],
             ramp: [zeros; 2],
@@ -207,43 +208,44 @@ impl LineModel {
 /// stay exactly zero (zero coefficients, zero start) and the sums add their zeros after the
 /// used modes, so the results are those of a loop over the used modes only.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LineStep {
-    modes: usize,
+pub struct LineStep<T = f64> {
     /// `e^{A_i h}` by entry `[pp, pq, qp, qq]`, per mode.
-    phi: [[f64; MAX_LINE_MODES]; 4],
+    phi: [[T; MAX_LINE_MODES]; 4],
     /// `∫e^{A_i τ}dτ·B_i` by entry `[p←q_1, p←p_2, q←q_1, q←p_2]`, per mode: held inputs.
-    gamma: [[f64; MAX_LINE_MODES]; 4],
+    gamma: [[T; MAX_LINE_MODES]; 4],
     /// `∫e^{A_i (h−τ)}·B_i·τ/h dτ` of the `q_1` column `[p←q_1, q←q_1]`, per mode: the share
     /// of the end-of-step `q_1` when it varies linearly over the step.
-    ramp: [[f64; MAX_LINE_MODES]; 2],
+    ramp: [[T; MAX_LINE_MODES]; 2],
     /// `gamma − ramp` of the `q_1` column: the share of the start-of-step `q_1`.
-    hold: [[f64; MAX_LINE_MODES]; 2],
+    hold: [[T; MAX_LINE_MODES]; 2],
     /// `∂p_1(h)/∂q_1(h)` [Pa s/m³]: how the end-of-step inlet pressure responds to the
     /// end-of-step inlet flow.
-    inlet_gain: f64,
-    feedthrough: [[f64; 2]; 2],
+    inlet_gain: T,
+    /// The direct terms `[[p_1←q_1, p_1←p_2], [q_2←q_1, q_2←p_2]]`.
+    feedthrough: [[T; 2]; 2],
 }
+gather_fields!(LineStep { phi, gamma, ramp, hold, inlet_gain, feedthrough });
 
 /// The line's response over one sub-step before the inlet flow is known.
 #[derive(Debug, Clone, Copy)]
-pub struct LinePrediction {
+pub struct LinePrediction<T = f64> {
     /// Modal states with `q_1` falling from its start value to 0 over the step.
-    pub free: LineState,
+    pub free: LineState<T>,
     /// End-of-step `p_1` \[Pa\] with the end-of-step `q_1 = 0`.
-    pub inlet_pressure_free: f64,
+    pub inlet_pressure_free: T,
     /// `∂p_1/∂q_1` \[Pa s/m³\].
-    pub inlet_gain: f64,
+    pub inlet_gain: T,
 }
 
-impl LineStep {
+impl<T: Real> LineStep<T> {
     /// Response over the step with the outlet pressure `p_2` held and the inlet flow varying
     /// linearly from `q_1_start` to the unknown end value `q_1`: `p_1 = free + gain·q_1`.
-    #[inline]
-    pub fn predict(&self, s: &LineState, p_2: f64, q_1_start: f64) -> LinePrediction {
+    #[inline(always)]
+    pub fn predict(&self, s: &LineState<T>, p_2: T, q_1_start: T) -> LinePrediction<T> {
         let [f_pp, f_pq, f_qp, f_qq] = &self.phi;
         let (g_p, g_q) = (&self.gamma[1], &self.gamma[3]);
         let [k_p, k_q] = &self.hold;
-        let mut free = LineState::default();
+        let mut free = LineState::<T>::default();
         for i in 0..MAX_LINE_MODES {
             free.p[i] = f_pp[i] * s.p[i] + f_pq[i] * s.q[i] + g_p[i] * p_2 + k_p[i] * q_1_start;
             free.q[i] = f_qp[i] * s.p[i] + f_qq[i] * s.q[i] + g_q[i] * p_2 + k_q[i] * q_1_start;
@@ -257,8 +259,8 @@ impl LineStep {
 
     /// Completes the step with the end-of-step inlet flow `q_1`: new states, returns
     /// `(p_1, q_2)`.
-    #[inline]
-    pub fn finish(&self, pred: &LinePrediction, q_1: f64, s: &mut LineState) -> (f64, f64) {
+    #[inline(always)]
+    pub fn finish(&self, pred: &LinePrediction<T>, q_1: T, s: &mut LineState<T>) -> (T, T) {
         let [r_p, r_q] = &self.ramp;
         for i in 0..MAX_LINE_MODES {
             s.p[i] = pred.free.p[i] + r_p[i] * q_1;
@@ -269,7 +271,7 @@ impl LineStep {
     }
 
     /// Outputs `(p_1, q_2)` of a state under inputs `(q_1, p_2)`.
-    pub fn outputs(&self, s: &LineState, q_1: f64, p_2: f64) -> (f64, f64) {
+    pub fn outputs(&self, s: &LineState<T>, q_1: T, p_2: T) -> (T, T) {
         let f = self.feedthrough;
         let (p, q) = (sum_in_order(&s.p), sum_in_order(&s.q));
         (
@@ -282,8 +284,8 @@ impl LineStep {
 /// `x[0] + x[1] + …` from the first mode on (the order of a scalar loop; a vectorised sum
 /// would round differently): the unused modes add exact zeros at the end.
 #[inline(always)]
-fn sum_in_order(x: &[f64; MAX_LINE_MODES]) -> f64 {
-    x.iter().fold(0.0, |sum, &v| sum + v)
+fn sum_in_order<T: Real>(x: &[T; MAX_LINE_MODES]) -> T {
+    x.iter().fold(T::splat(0.0), |sum, &v| sum + v)
 }
 
 #[cfg(test)]

@@ -427,9 +427,14 @@ impl FrictionParams {
     /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` \[rad/s\].
     #[inline]
     pub fn mu(&self, omega_rel: f64) -> f64 {
-        let v = (self.radius * omega_rel.abs()).min(self.max_sliding_speed);
-        let [c1, c2, c3, c4] = self.coefficients;
-        self.scale * ((((c4 * v + c3) * v + c2 + self.slope) * v) + c1)
+        crate::friction::mu_curve(
+            self.radius,
+            self.max_sliding_speed,
+            self.coefficients,
+            self.scale,
+            self.slope,
+            omega_rel,
+        )
     }
 
     /// Fade `s_μ·k_fade·max(0, T_s − T_fade)` \[-\]: what the surface temperature `T_s` \[°C\]

@@ -46,8 +46,10 @@
 //! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
 
 use crate::actuator::{Actuator, BearingState};
+use crate::lanes::{gather_fields, Gather, LaneMask, Lanes, Real};
+use std::sync::atomic::{AtomicU64, Ordering};
 use crate::driveline::{Driveline, DrivelineState, EnergyLedger};
-use crate::engine::{Engine, EngineState};
+use crate::engine::{Engine, EngineState, TorqueLag};
 use crate::error::{Error, Result};
 use crate::friction::Friction;
 use crate::line::{LineModel, LineState, LineStep};
@@ -268,25 +270,61 @@ impl PlantState {
 }
 
 /// One plant: its parameters and everything derived from them for a given control period.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct PlantModel {
     params: Params,
-    solenoid: Solenoid,
-    valve: Valve,
+    /// The parts stepped in every sub-step.
+    sub: SubStep,
     line_model: LineModel,
-    line: LineStep,
-    actuator: Actuator,
-    plate: Plate,
     friction: Friction,
-    driveline: Driveline,
     engine: Engine,
     tcu: Tcu,
     thermal: Thermal,
     control_period: f64,
-    substep: f64,
     substeps: usize,
     settle: Option<SettleTolerance>,
+    /// Tells apart models built separately (a lane group caches its models' parts, see
+    /// [`LaneGroup`]); clones share it, being the same model.
+    id: u64,
 }
+
+/// Equal parameters and control period: everything else derives from them.
+impl PartialEq for PlantModel {
+    fn eq(&self, other: &Self) -> bool {
+        self.params == other.params && self.control_period == other.control_period
+    }
+}
+
+/// The parts of a plant stepped in every sub-step, with the sub-step's constants: of one env
+/// (`T = f64`) or of a lane group ([`Lanes`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubStep<T: Real = f64> {
+    solenoid: Solenoid<T>,
+    valve: Valve<T>,
+    line: LineStep<T>,
+    actuator: Actuator<T>,
+    plate: Plate<T>,
+    driveline: Driveline<T>,
+    torque_lag: TorqueLag<T>,
+    /// `p_0` \[Pa\], the chamber's floor.
+    tank_pressure: T,
+    /// `T_e` \[N m\] of the held engine (`scenario.engine_torque`).
+    held_torque: T,
+    /// `h` \[s\].
+    substep: T,
+}
+gather_fields!(SubStep {
+    solenoid,
+    valve,
+    line,
+    actuator,
+    plate,
+    driveline,
+    torque_lag,
+    tank_pressure,
+    held_torque,
+    substep,
+});
 
 /// Whether a period stepped the actuation chain in every sub-step or held it after the first
 /// (see [`NumericsParams::settle_tolerance`](crate::params::NumericsParams::settle_tolerance)).
@@ -298,23 +336,47 @@ pub enum ChainStep {
     Held,
 }
 
+impl ChainStep {
+    fn from_held(held: bool) -> Self {
+        if held {
+            ChainStep::Held
+        } else {
+            ChainStep::Stepped
+        }
+    }
+}
+
 /// Largest change over one sub-step of each actuation-chain value at which the chain counts as
 /// settled: `numerics.settle_tolerance` times the value's observation scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct SettleTolerance {
-    f_m: f64,
-    spool_x: f64,
-    spool_v: f64,
-    flow: f64,
-    pressure: f64,
-    bearing_x: f64,
-    bearing_v: f64,
-    f_b: f64,
-    plate_x: f64,
-    plate_v: f64,
-    line_p: f64,
-    line_q: f64,
+struct SettleTolerance<T = f64> {
+    f_m: T,
+    spool_x: T,
+    spool_v: T,
+    flow: T,
+    pressure: T,
+    bearing_x: T,
+    bearing_v: T,
+    f_b: T,
+    plate_x: T,
+    plate_v: T,
+    line_p: T,
+    line_q: T,
 }
+gather_fields!(SettleTolerance {
+    f_m,
+    spool_x,
+    spool_v,
+    flow,
+    pressure,
+    bearing_x,
+    bearing_v,
+    f_b,
+    plate_x,
+    plate_v,
+    line_p,
+    line_q,
+});
 
 impl SettleTolerance {
     /// `None` for a zero tolerance (the chain is stepped in every sub-step).
@@ -369,22 +431,30 @@ impl PlantModel {
             .max(1.0) as usize;
         let h = control_period / substeps as f64;
         let line_model = LineModel::new(&params.fluid, &params.line);
+        let engine = Engine::new(&params, 0.5 * h);
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
         Self {
-            solenoid: Solenoid::new(&params.solenoid, 0.5 * h),
-            valve: Valve::new(&params.valve, &params.fluid),
-            line: line_model.discretise(0.5 * h),
+            sub: SubStep {
+                solenoid: Solenoid::new(&params.solenoid, 0.5 * h),
+                valve: Valve::new(&params.valve, &params.fluid),
+                line: line_model.discretise(0.5 * h),
+                actuator: Actuator::new(&params.actuator, &params.fluid),
+                plate: Plate::new(&params.plate, params.actuator.lever_ratio),
+                driveline: Driveline::new(&params),
+                torque_lag: engine.lag().clone(),
+                tank_pressure: params.valve.tank_pressure,
+                held_torque: params.scenario.engine_torque,
+                substep: h,
+            },
             line_model,
-            actuator: Actuator::new(&params.actuator, &params.fluid),
-            plate: Plate::new(&params.plate, params.actuator.lever_ratio),
             friction: Friction::new(&params.friction),
-            driveline: Driveline::new(&params),
-            engine: Engine::new(&params, 0.5 * h),
+            engine,
             tcu: Tcu::new(&params),
             thermal: Thermal::new(&params.thermal, control_period),
             control_period,
-            substep: h,
             substeps,
             settle: SettleTolerance::new(params.numerics.settle_tolerance),
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             params,
         }
     }
@@ -399,11 +469,11 @@ impl PlantModel {
     }
     /// Sub-step `h` \[s\].
     pub fn substep(&self) -> f64 {
-        self.substep
+        self.sub.substep
     }
     /// The valve.
     pub fn valve(&self) -> &Valve {
-        &self.valve
+        &self.sub.valve
     }
     /// The line's continuous model.
     pub fn line_model(&self) -> &LineModel {
@@ -411,11 +481,11 @@ impl PlantModel {
     }
     /// The actuator.
     pub fn actuator(&self) -> &Actuator {
-        &self.actuator
+        &self.sub.actuator
     }
     /// The plate.
     pub fn plate(&self) -> &Plate {
-        &self.plate
+        &self.sub.plate
     }
     /// The friction law.
     pub fn friction(&self) -> &Friction {
@@ -423,7 +493,7 @@ impl PlantModel {
     }
     /// The driveline.
     pub fn driveline(&self) -> &Driveline {
-        &self.driveline
+        &self.sub.driveline
     }
     /// The engine.
     pub fn engine(&self) -> &Engine {
@@ -454,7 +524,7 @@ impl PlantModel {
                 p.solenoid.current_min,
                 0.0,
                 p.valve.tank_pressure,
-                self.actuator.belleville(0.0).1,
+                self.sub.actuator.belleville(0.0).1,
             ),
             InitialActuator::Open => {
                 let x = p.actuator.bearing_travel;
@@ -462,15 +532,15 @@ impl PlantModel {
                     p.solenoid.current_max,
                     x,
                     p.valve.supply_pressure,
-                    self.actuator.belleville(x).0,
+                    self.sub.actuator.belleville(x).0,
                 )
             }
             InitialActuator::KissPoint => {
                 // Approached from open (moving −x), the bearing rests on the disengage curve
                 // where the plate just touches: c_r·f_bc(x) = f_cu(x_kiss), first crossing.
-                let f_b = self.plate.cushion(p.plate.contact_position()) / p.actuator.lever_ratio;
+                let f_b = self.sub.plate.cushion(p.plate.contact_position()) / p.actuator.lever_ratio;
                 let x = first_crossing(
-                    |x| self.actuator.belleville(x).1,
+                    |x| self.sub.actuator.belleville(x).1,
                     f_b,
                     p.actuator.bearing_travel,
                 );
@@ -487,13 +557,13 @@ impl PlantModel {
         };
         let f_m = p.solenoid.force_constant * i_c;
         let x_v = self
-            .valve
+            .sub.valve
             .static_position(f_m)
             .clamp(-p.valve.stroke, p.valve.stroke);
-        let x_c2 = self.plate.equilibrium(f_b);
+        let x_c2 = self.sub.plate.equilibrium(f_b);
         let (omega_e, omega_c2) = p.initial_speeds();
-        let dl = self.driveline.coasting(omega_e, omega_c2);
-        let n_c = self.plate.clamp_load(x_c2);
+        let dl = self.sub.driveline.coasting(omega_e, omega_c2);
+        let n_c = self.sub.plate.clamp_load(x_c2);
         let heat = self.thermal.initial();
         let friction = self.friction.faded(heat.surface);
         let friction = friction.as_ref().unwrap_or(&self.friction);
@@ -597,88 +667,144 @@ impl PlantModel {
         i_c: f64,
         engine_request: Option<f64>,
     ) -> ChainStep {
-        let i_c = self.clip_current(i_c);
-        let mut w = Work::from_state(s, self);
-        // The lining's fade at the surface temperature of the period's start.
-        let faded = self.friction.faded(s.temp_surface);
-        let friction = faded.as_ref().unwrap_or(&self.friction);
-        let chain = if self.engine.is_map() {
-            // The ECU and the TCU run once per period, on the state at its start.
-            let mut tcu = TcuState {
-                lock_time: s.tcu_lock_time,
-                since_lock: s.tcu_since_lock,
-                ramp_from: s.tcu_ramp_from,
-            };
+        let mut start = self.begin_period(s, i_c, engine_request);
+        let friction = start.friction.as_ref().unwrap_or(&self.friction);
+        let held = if self.engine.is_map() {
+            self.sub.period::<true>(&mut start.work, start.i_c, friction, self.substeps, self.settle.as_ref())
+        } else {
+            self.sub.period::<false>(&mut start.work, start.i_c, friction, self.substeps, self.settle.as_ref())
+        };
+        self.end_period(s, start);
+        ChainStep::from_held(held)
+    }
+
+    /// What a period starts from: the clipped current, the values the sub-steps evolve, the
+    /// lining's fade at the surface temperature of the period's start, and (map engine) the
+    /// ECU and TCU run once on the state at the period's start.
+    fn begin_period(&self, s: &PlantState, i_c: f64, engine_request: Option<f64>) -> PeriodStart {
+        let mut work = Work::from_state(s, self);
+        let mut tcu = TcuState {
+            lock_time: s.tcu_lock_time,
+            since_lock: s.tcu_since_lock,
+            ramp_from: s.tcu_ramp_from,
+        };
+        let mut t_req = s.t_req;
+        if self.engine.is_map() {
             let tcu_request = self.tcu.request(
                 &mut tcu,
                 &self.tcu_input(s),
                 &self.engine,
                 self.control_period,
             );
-            let request = engine_request.unwrap_or(tcu_request);
+            t_req = engine_request.unwrap_or(tcu_request);
             self.engine
-                .control(&mut w.engine, request, s.omega_e, self.control_period);
-            w.tcu = tcu;
-            w.t_req = request;
-            self.period::<true>(&mut w, i_c, friction)
-        } else {
-            self.period::<false>(&mut w, i_c, friction)
-        };
-        w.flush_tiny();
-        // The lining heat, once per period, fed by the friction energy the driveline booked.
+                .control(&mut work.engine, t_req, s.omega_e, self.control_period);
+        }
+        PeriodStart {
+            i_c: self.clip_current(i_c),
+            work,
+            friction: self.friction.faded(s.temp_surface),
+            tcu,
+            t_req,
+        }
+    }
+
+    /// Completes the period of `start` (its work stepped): the lining heat, once per period,
+    /// fed by the friction energy the driveline booked, and the end state.
+    fn end_period(&self, s: &mut PlantState, start: PeriodStart) {
+        let PeriodStart {
+            i_c,
+            mut work,
+            friction,
+            tcu,
+            t_req,
+        } = start;
+        work.flush_tiny();
+        let friction = friction.as_ref().unwrap_or(&self.friction);
         let mut heat = ThermalState {
             surface: s.temp_surface,
             body: s.temp_body,
         };
         let convected = self
             .thermal
-            .step(&mut heat, w.ledger.friction_loss - s.friction_loss);
+            .step(&mut heat, work.ledger.friction_loss - s.friction_loss);
         let heat_convected = s.heat_convected + convected;
-        *s = w.into_state(s.t + self.control_period, i_c, self, friction);
+        *s = work.into_state(s.t + self.control_period, i_c, self, friction, tcu, t_req);
         s.temp_surface = heat.surface;
         s.temp_body = heat.body;
         s.heat_convected = heat_convected;
-        chain
     }
+}
 
-    /// The sub-steps of one period. The actuation chain (solenoid to plate) does not depend on
-    /// the driveline, so when the first sub-step leaves it settled (every chain value moved by
-    /// less than its [`SettleTolerance`]) it is held for the rest of the period and only the
-    /// driveline and the engine are stepped, with the clamp load of the held plate.
+/// The start of one env's control period (see [`PlantModel::begin_period`]).
+struct PeriodStart {
+    i_c: f64,
+    work: Work<f64>,
+    /// The faded law, or `None` where the lining does not fade (the model's law).
+    friction: Option<Friction>,
+    tcu: TcuState,
+    t_req: f64,
+}
+
+impl<T: Real> SubStep<T> {
+    /// The sub-steps of one period; returns where the chain was held. The actuation chain
+    /// (solenoid to plate) does not depend on the driveline, so where the first sub-step
+    /// leaves it settled (every chain value moved by less than its [`SettleTolerance`]) it
+    /// is held for the rest of the period and only the driveline and the engine are stepped,
+    /// with the clamp load of the held plate. In a lane group where only some lanes settled,
+    /// every lane is stepped and the settled ones are put back (the driveline sees the held
+    /// clamp load): each lane gets what it would get alone.
     #[inline(always)]
-    fn period<const MAP: bool>(&self, w: &mut Work, i_c: f64, friction: &Friction) -> ChainStep {
-        let h = self.substep;
+    fn period<const MAP: bool>(
+        &self,
+        w: &mut Work<T>,
+        i_c: T,
+        friction: &Friction<T>,
+        substeps: usize,
+        settle: Option<&SettleTolerance<T>>,
+    ) -> T::Mask {
         let before = *w;
-        self.advance::<MAP>(w, i_c, h, friction);
-        let settled = self.substeps > 1
-            && self
-                .settle
-                .as_ref()
-                .is_some_and(|tol| w.chain_settled(&before, tol));
-        if settled {
+        self.advance::<MAP>(w, i_c, friction, None);
+        let held = match settle {
+            Some(tol) if substeps > 1 => w.chain_settled(&before, tol),
+            _ => T::Mask::default(),
+        };
+        if T::all(held) {
             let n_c = self.plate.clamp_load(w.plate.x);
-            for _ in 1..self.substeps {
-                self.advance_driveline::<MAP>(w, n_c, h, friction);
+            for _ in 1..substeps {
+                self.advance_driveline::<MAP>(w, n_c, friction);
             }
-            ChainStep::Held
+        } else if T::any(held) {
+            let n_c = self.plate.clamp_load(w.plate.x);
+            for _ in 1..substeps {
+                let chain = *w;
+                self.advance::<MAP>(w, i_c, friction, Some((held, n_c)));
+                w.hold_chain(held, &chain);
+            }
         } else {
-            for _ in 1..self.substeps {
-                self.advance::<MAP>(w, i_c, h, friction);
+            for _ in 1..substeps {
+                self.advance::<MAP>(w, i_c, friction, None);
             }
-            ChainStep::Stepped
         }
+        held
     }
 
     /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
     /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`.
     /// `MAP`: the map engine's torque response runs over each half step, and its delivered
     /// torque at the sub-step's midpoint drives both driveline halves; otherwise the torque is
-    /// held.
+    /// held. `held`: the lanes whose chain is held, and their clamp load.
     #[inline(always)]
-    fn advance<const MAP: bool>(&self, w: &mut Work, i_c: f64, h: f64, friction: &Friction) {
-        let p_0 = self.params.valve.tank_pressure;
+    fn advance<const MAP: bool>(
+        &self,
+        w: &mut Work<T>,
+        i_c: T,
+        friction: &Friction<T>,
+        held: Option<(T::Mask, T)>,
+    ) {
+        let p_0 = self.tank_pressure;
         let t_e = self.first_engine_half::<MAP>(w);
-        let h2 = 0.5 * h;
+        let h2 = T::splat(0.5) * self.substep;
         w.omega_w_start = w.dl.omega_w;
         // Signal order.
         w.f_m = self.solenoid.step(w.f_m, i_c);
@@ -692,7 +818,10 @@ impl PlantModel {
             .step_chamber(w.p_2, w.q_2, x_c1, swept, h2, p_0);
         w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h2);
         w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
-        let n_c = self.plate.clamp_load(w.plate.x);
+        let mut n_c = self.plate.clamp_load(w.plate.x);
+        if let Some((held, n_c_held)) = held {
+            n_c = T::select(held, n_c_held, n_c);
+        }
         self.driveline
             .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         // Reverse order, adjoint steps.
@@ -711,47 +840,41 @@ impl PlantModel {
         w.spool = self.valve.kick_spool(w.spool, w.f_m, w.p_1, h2);
         w.f_m = self.solenoid.step(w.f_m, i_c);
         if MAP {
-            self.engine.step(&mut w.engine);
+            self.torque_lag.step(&mut w.engine);
         }
     }
 
     /// The engine over the first half sub-step: the delivered torque at the sub-step's midpoint
     /// (map engine), or the held torque.
     #[inline(always)]
-    fn first_engine_half<const MAP: bool>(&self, w: &mut Work) -> f64 {
+    fn first_engine_half<const MAP: bool>(&self, w: &mut Work<T>) -> T {
         if MAP {
-            self.engine.step(&mut w.engine)
+            self.torque_lag.step(&mut w.engine)
         } else {
-            self.params.scenario.engine_torque
+            self.held_torque
         }
     }
 
-    /// [`PlantModel::advance`] with the actuation chain held at clamp load `n_c` \[N\]: the
+    /// [`SubStep::advance`] with the actuation chain held at clamp load `n_c` \[N\]: the
     /// driveline and engine steps of a sub-step, in the same order.
     #[inline(always)]
-    fn advance_driveline<const MAP: bool>(
-        &self,
-        w: &mut Work,
-        n_c: f64,
-        h: f64,
-        friction: &Friction,
-    ) {
+    fn advance_driveline<const MAP: bool>(&self, w: &mut Work<T>, n_c: T, friction: &Friction<T>) {
         let t_e = self.first_engine_half::<MAP>(w);
-        let h2 = 0.5 * h;
+        let h2 = T::splat(0.5) * self.substep;
         w.omega_w_start = w.dl.omega_w;
         self.driveline
             .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         self.driveline
             .step_adjoint(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         if MAP {
-            self.engine.step(&mut w.engine);
+            self.torque_lag.step(&mut w.engine);
         }
     }
 
     /// The line over `h/2` with the valve's inlet flow solved implicitly against it (linear
     /// in time from its previous value).
     #[inline(always)]
-    fn line_and_orifice(&self, w: &mut Work) {
+    fn line_and_orifice(&self, w: &mut Work<T>) {
         let pred = self.line.predict(&w.line, w.p_2, w.q_1);
         w.q_1 =
             self.valve
@@ -760,25 +883,84 @@ impl PlantModel {
     }
 }
 
-/// The evolving values of one plant inside a control period.
-#[derive(Debug, Clone, Copy)]
-struct Work {
-    f_m: f64,
-    spool: SpoolState,
-    line: LineState,
-    p_1: f64,
-    p_2: f64,
-    q_1: f64,
-    q_2: f64,
-    bearing: BearingState,
-    plate: PlateState,
-    dl: DrivelineState,
-    ledger: EnergyLedger,
+/// The evolving values of one plant (`T = f64`) or of a lane group inside a control period.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Work<T: Real = f64> {
+    f_m: T,
+    spool: SpoolState<T>,
+    line: LineState<T>,
+    p_1: T,
+    p_2: T,
+    q_1: T,
+    q_2: T,
+    bearing: BearingState<T>,
+    plate: PlateState<T>,
+    dl: DrivelineState<T>,
+    ledger: EnergyLedger<T>,
     /// `ω_w` at the start of the last sub-step \[rad/s\].
-    omega_w_start: f64,
-    engine: EngineState,
-    tcu: TcuState,
-    t_req: f64,
+    omega_w_start: T,
+    engine: EngineState<T>,
+}
+gather_fields!(Work {
+    f_m,
+    spool,
+    line,
+    p_1,
+    p_2,
+    q_1,
+    q_2,
+    bearing,
+    plate,
+    dl,
+    ledger,
+    omega_w_start,
+    engine,
+});
+
+impl<T: Real> Work<T> {
+    /// Where no actuation-chain value moved from `before` by more than its tolerance.
+    #[inline(always)]
+    fn chain_settled(&self, before: &Self, tol: &SettleTolerance<T>) -> T::Mask {
+        let still = |a: T, b: T, t: T| (a - b).abs().le(t);
+        let mut settled = still(self.f_m, before.f_m, tol.f_m)
+            & still(self.spool.x, before.spool.x, tol.spool_x)
+            & still(self.spool.v, before.spool.v, tol.spool_v)
+            & still(self.q_1, before.q_1, tol.flow)
+            & still(self.q_2, before.q_2, tol.flow)
+            & still(self.p_1, before.p_1, tol.pressure)
+            & still(self.p_2, before.p_2, tol.pressure)
+            & still(self.bearing.x, before.bearing.x, tol.bearing_x)
+            & still(self.bearing.v, before.bearing.v, tol.bearing_v)
+            & still(self.bearing.f_b, before.bearing.f_b, tol.f_b)
+            & still(self.plate.x, before.plate.x, tol.plate_x)
+            & still(self.plate.v, before.plate.v, tol.plate_v);
+        for i in 0..MAX_LINE_MODES {
+            settled = settled
+                & still(self.line.p[i], before.line.p[i], tol.line_p)
+                & still(self.line.q[i], before.line.q[i], tol.line_q);
+        }
+        settled
+    }
+
+    /// Puts the actuation chain of the `held` lanes back to `chain`'s.
+    #[inline(always)]
+    fn hold_chain(&mut self, held: T::Mask, chain: &Self) {
+        let keep = |now: &mut T, then: T| *now = T::select(held, then, *now);
+        keep(&mut self.f_m, chain.f_m);
+        keep(&mut self.spool.x, chain.spool.x);
+        keep(&mut self.spool.v, chain.spool.v);
+        for i in 0..MAX_LINE_MODES {
+            keep(&mut self.line.p[i], chain.line.p[i]);
+            keep(&mut self.line.q[i], chain.line.q[i]);
+        }
+        keep(&mut self.p_1, chain.p_1);
+        keep(&mut self.p_2, chain.p_2);
+        keep(&mut self.q_1, chain.q_1);
+        keep(&mut self.q_2, chain.q_2);
+        self.bearing = chain.bearing.select_where(held, self.bearing);
+        keep(&mut self.plate.x, chain.plate.x);
+        keep(&mut self.plate.v, chain.plate.v);
+    }
 }
 
 impl Work {
@@ -791,7 +973,7 @@ impl Work {
             p_2: s.p_2,
             q_1: s.q_1,
             q_2: s.q_2,
-            bearing: model.actuator.bearing(s.x_c1, s.v_c1, s.f_b),
+            bearing: model.sub.actuator.bearing(s.x_c1, s.v_c1, s.f_b),
             plate: PlateState {
                 x: s.x_c2,
                 v: s.v_c2,
@@ -807,44 +989,7 @@ impl Work {
                 governor: s.governor,
                 drag: model.engine.drag(s.omega_e),
             },
-            tcu: TcuState {
-                lock_time: s.tcu_lock_time,
-                since_lock: s.tcu_since_lock,
-                ramp_from: s.tcu_ramp_from,
-            },
-            t_req: s.t_req,
         }
-    }
-
-    /// Whether no actuation-chain value moved from `before` by more than its tolerance.
-    #[inline(always)]
-    fn chain_settled(&self, before: &Work, tol: &SettleTolerance) -> bool {
-        let still = |a: f64, b: f64, t: f64| (a - b).abs() <= t;
-        let line = self
-            .line
-            .p
-            .iter()
-            .zip(&before.line.p)
-            .all(|(&a, &b)| still(a, b, tol.line_p))
-            && self
-                .line
-                .q
-                .iter()
-                .zip(&before.line.q)
-                .all(|(&a, &b)| still(a, b, tol.line_q));
-        still(self.f_m, before.f_m, tol.f_m)
-            && still(self.spool.x, before.spool.x, tol.spool_x)
-            && still(self.spool.v, before.spool.v, tol.spool_v)
-            && still(self.q_1, before.q_1, tol.flow)
-            && still(self.q_2, before.q_2, tol.flow)
-            && still(self.p_1, before.p_1, tol.pressure)
-            && still(self.p_2, before.p_2, tol.pressure)
-            && still(self.bearing.x, before.bearing.x, tol.bearing_x)
-            && still(self.bearing.v, before.bearing.v, tol.bearing_v)
-            && still(self.bearing.f_b, before.bearing.f_b, tol.f_b)
-            && still(self.plate.x, before.plate.x, tol.plate_x)
-            && still(self.plate.v, before.plate.v, tol.plate_v)
-            && line
     }
 
     /// Sets values below 1e-150 in magnitude to zero: decaying hydraulic states would
@@ -876,14 +1021,22 @@ impl Work {
 
     /// The state at the end of the period; the outputs of the last sub-step (clamp load,
     /// clutch torque, wheel acceleration) are evaluated here, once.
-    fn into_state(self, t: f64, i_c: f64, model: &PlantModel, friction: &Friction) -> PlantState {
+    fn into_state(
+        self,
+        t: f64,
+        i_c: f64,
+        model: &PlantModel,
+        friction: &Friction,
+        tcu: TcuState,
+        t_req: f64,
+    ) -> PlantState {
         let dl = self.dl;
-        let n_c = model.plate.clamp_load(self.plate.x);
+        let n_c = model.sub.plate.clamp_load(self.plate.x);
         // The clutch torque of the end state: the law is continuous, and its implicit solution
         // in the stick band is the band law at the end-of-step slip.
         let slip = dl.omega_e - dl.omega_c2;
         let (t_e, t_req, t_air) = if model.engine.is_map() {
-            (self.engine.delivered, self.t_req, self.engine.air)
+            (self.engine.delivered, t_req, self.engine.air)
         } else {
             let t = model.engine.held_torque();
             (t, t, t)
@@ -913,7 +1066,7 @@ impl Work {
             omega_w: dl.omega_w,
             theta_cg: dl.theta_cg,
             theta_gw: dl.theta_gw,
-            wheel_accel: (dl.omega_w - self.omega_w_start) / model.substep,
+            wheel_accel: (dl.omega_w - self.omega_w_start) / model.sub.substep,
             engine_work: self.ledger.engine_work,
             friction_loss: self.ledger.friction_loss,
             damping_loss: self.ledger.damping_loss,
@@ -924,13 +1077,99 @@ impl Work {
             t_air,
             fuel_cut: if self.engine.fuel_cut { 1.0 } else { 0.0 },
             governor: self.engine.governor,
-            tcu_lock_time: self.tcu.lock_time,
-            tcu_since_lock: self.tcu.since_lock,
-            tcu_ramp_from: self.tcu.ramp_from,
+            tcu_lock_time: tcu.lock_time,
+            tcu_since_lock: tcu.since_lock,
+            tcu_ramp_from: tcu.ramp_from,
             // Set by the caller.
             temp_surface: 0.0,
             temp_body: 0.0,
             heat_convected: 0.0,
+        }
+    }
+}
+
+/// Parts of `W` plants (one per lane) whose periods can be stepped together: the same number
+/// of sub-steps, engine model and settling rule. Built from the models and kept by the batch
+/// until one of them is replaced.
+#[derive(Debug, Clone)]
+pub(crate) struct LaneGroup<const W: usize> {
+    sub: SubStep<Lanes<W>>,
+    settle: Option<SettleTolerance<Lanes<W>>>,
+    substeps: usize,
+    map: bool,
+    ids: [u64; W],
+}
+
+impl<const W: usize> LaneGroup<W> {
+    /// The group of `models`, or `None` if they cannot share their sub-steps.
+    pub(crate) fn new(models: [&PlantModel; W]) -> Option<Self> {
+        let first = models[0];
+        let alike = models.iter().all(|m| {
+            m.substeps == first.substeps
+                && m.engine.is_map() == first.engine.is_map()
+                && m.settle.is_some() == first.settle.is_some()
+        });
+        if !alike {
+            return None;
+        }
+        let settle = first
+            .settle
+            .is_some()
+            .then(|| SettleTolerance::gather(models.map(|m| m.settle.as_ref().expect("alike"))));
+        Some(Self {
+            sub: SubStep::gather(models.map(|m| &m.sub)),
+            settle,
+            substeps: first.substeps,
+            map: first.engine.is_map(),
+            ids: models.map(|m| m.id),
+        })
+    }
+
+    /// Whether the group was built from exactly these models.
+    pub(crate) fn is_of(&self, models: [&PlantModel; W]) -> bool {
+        models.iter().zip(&self.ids).all(|(m, &id)| m.id == id)
+    }
+
+    /// [`PlantModel::step_with`] of lane `l`'s model on `states[l]` for every lane, the
+    /// sub-steps in lanes. The models must be the group's ([`LaneGroup::is_of`]).
+    pub(crate) fn step(
+        &self,
+        models: [&PlantModel; W],
+        states: &mut [PlantState; W],
+        currents: [f64; W],
+        engine_requests: [Option<f64>; W],
+    ) -> [ChainStep; W] {
+        let starts: [PeriodStart; W] = std::array::from_fn(|l| {
+            models[l].begin_period(&states[l], currents[l], engine_requests[l])
+        });
+        let mut work = Work::gather(starts.each_ref().map(|p| &p.work));
+        let i_c = Lanes::from_fn(|l| starts[l].i_c);
+        let friction = Friction::gather(std::array::from_fn(|l| {
+            starts[l].friction.as_ref().unwrap_or(&models[l].friction)
+        }));
+        let held = crate::simd::period(self, &mut work, i_c, &friction);
+        for (l, mut start) in starts.into_iter().enumerate() {
+            start.work = Work::scatter(&work, l);
+            models[l].end_period(&mut states[l], start);
+        }
+        std::array::from_fn(|l| ChainStep::from_held(held.0[l]))
+    }
+
+    /// The sub-steps of the group's period (see [`SubStep::period`]); `#[inline(always)]` so
+    /// that it is compiled for the instruction set of its caller (`crate::simd`).
+    #[inline(always)]
+    pub(crate) fn period(
+        &self,
+        work: &mut Work<Lanes<W>>,
+        i_c: Lanes<W>,
+        friction: &Friction<Lanes<W>>,
+    ) -> LaneMask<W> {
+        if self.map {
+            self.sub
+                .period::<true>(work, i_c, friction, self.substeps, self.settle.as_ref())
+        } else {
+            self.sub
+                .period::<false>(work, i_c, friction, self.substeps, self.settle.as_ref())
         }
     }
 }

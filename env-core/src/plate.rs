@@ -14,6 +14,7 @@
 //! sub-steps) steps it without ringing; the lift stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
 //! plate never reaches (the load there, `k_2`, is three times the cushion preload).
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::PlateParams;
 use crate::table::Table;
 
@@ -22,74 +23,69 @@ use crate::table::Table;
 pub const CONTACT_DAMPING_RAMP: f64 = 20e-6;
 
 /// Plate position and velocity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlateState {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlateState<T = f64> {
     /// `x_c2` \[m\], 0 = fully clamped, positive lifting.
-    pub x: f64,
+    pub x: T,
     /// `v_c2` \[m/s\].
-    pub v: f64,
+    pub v: T,
 }
+gather_fields!(PlateState { x, v });
 
-/// The plate with its derived constants.
+/// The plate with its derived constants, of one env (`T = f64`) or of a lane group.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Plate {
-    p: PlateParams,
-    lever_ratio: f64,
-    /// `1/m_c2` \[1/kg\].
-    inv_mass: f64,
-    /// `b_cu / CONTACT_DAMPING_RAMP` \[N s/m²\].
-    contact_damping_slope: f64,
+pub struct Plate<T: Real = f64> {
+    /// `m_c2` \[kg\].
+    mass: T,
+    /// `b_c2` \[N s/m\].
+    damping: T,
+    /// Lift stop \[m\].
+    lift_stop: T,
+    /// `k_1` \[N/m\], lining stiffness.
+    lining_stiffness: T,
     /// `x_kiss + offset` \[m\], where the contact starts (wear, `kiss_point_offset`).
-    kiss: f64,
+    kiss: T,
+    /// `c_r` \[-\], lever ratio bearing to plate.
+    lever_ratio: T,
+    /// `1/m_c2` \[1/kg\].
+    inv_mass: T,
+    /// `b_cu / CONTACT_DAMPING_RAMP` \[N s/m²\].
+    contact_damping_slope: T,
+    /// `f_cu(x_c2)` \[N\], the cushion spring.
+    cushion: T::Each<Table>,
 }
+gather_fields!(Plate {
+    mass,
+    damping,
+    lift_stop,
+    lining_stiffness,
+    kiss,
+    lever_ratio,
+    inv_mass,
+    contact_damping_slope;
+    cushion
+});
 
 impl Plate {
     /// Derived constants; `lever_ratio` is `c_r`.
     pub fn new(p: &PlateParams, lever_ratio: f64) -> Self {
         Self {
-            p: p.clone(),
+            mass: p.mass,
+            damping: p.damping,
+            lift_stop: p.lift_stop,
+            lining_stiffness: p.lining_stiffness,
+            kiss: p.contact_position(),
             lever_ratio,
             inv_mass: 1.0 / p.mass,
             contact_damping_slope: p.contact_damping / CONTACT_DAMPING_RAMP,
-            kiss: p.contact_position(),
+            cushion: p.cushion.clone(),
         }
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &PlateParams {
-        &self.p
-    }
-
-    /// Clamp load `n_c(x_c2)` \[N\].
-    #[inline]
-    pub fn clamp_load(&self, x: f64) -> f64 {
-        if x < self.kiss {
-            self.p.lining_stiffness * (self.kiss - x)
-        } else {
-            0.0
-        }
-    }
-
-    /// Cushion spring `f_cu(x_c2)` \[N\].
-    #[inline]
-    pub fn cushion(&self, x: f64) -> f64 {
-        self.cushion_table().eval(x)
-    }
-
-    fn cushion_table(&self) -> &Table {
-        &self.p.cushion
-    }
-
-    /// Net static force on the plate \[N\] for bearing force `f_b` (positive lifts).
-    #[inline]
-    pub fn net_force(&self, x: f64, f_b: f64) -> f64 {
-        self.lever_ratio * f_b - self.cushion(x) + self.clamp_load(x)
     }
 
     /// Static plate position for bearing force `f_b` \[N\] (bisection; the net force falls
     /// monotonically in `x_c2` by consistency check 3), clamped at the lift stop.
     pub fn equilibrium(&self, f_b: f64) -> f64 {
-        let stop = self.p.lift_stop;
+        let stop = self.lift_stop;
         if self.net_force(stop, f_b) >= 0.0 {
             return stop;
         }
@@ -104,46 +100,70 @@ impl Plate {
         }
         0.5 * (lo + hi)
     }
+}
 
-    /// Damping \[N s/m\] at position `x`: `b_c2`, plus the contact damping while in contact
-    /// (`b_cu` beyond [`CONTACT_DAMPING_RAMP`] of penetration, linear below).
-    #[inline]
-    pub fn damping(&self, x: f64) -> f64 {
-        let depth = (self.kiss - x).clamp(0.0, CONTACT_DAMPING_RAMP);
-        self.p.damping + self.contact_damping_slope * depth
+impl<T: Real> Plate<T> {
+    /// Clamp load `n_c` \[N\] at plate position `x` \[m\] (eq. 13).
+    #[inline(always)]
+    pub fn clamp_load(&self, x: T) -> T {
+        T::select(
+            x.lt(self.kiss),
+            self.lining_stiffness * (self.kiss - x),
+            T::splat(0.0),
+        )
     }
 
-    /// Semi-implicit Euler step (the first half of Störmer-Verlet) over `h` \[s\] under bearing
-    /// force `f_b` \[N\].
-    #[inline]
-    pub fn step(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
-        let p = &self.p;
+    /// Cushion spring force `f_cu(x)` \[N\].
+    #[inline(always)]
+    pub fn cushion(&self, x: T) -> T {
+        T::each(&self.cushion, x, Table::eval)
+    }
+
+    /// Net force on the plate without damping \[N\] (positive lifting).
+    #[inline(always)]
+    pub fn net_force(&self, x: T, f_b: T) -> T {
+        self.lever_ratio * f_b - self.cushion(x) + self.clamp_load(x)
+    }
+
+    /// Damping \[N s/m\] at `x`: `b_c2` plus the contact damping, rising over
+    /// [`CONTACT_DAMPING_RAMP`] of penetration.
+    #[inline(always)]
+    pub fn damping(&self, x: T) -> T {
+        let depth = (self.kiss - x).clamp(T::splat(0.0), T::splat(CONTACT_DAMPING_RAMP));
+        self.damping + self.contact_damping_slope * depth
+    }
+
+    /// The inelastic lift stop: the position held at it, no velocity into it.
+    #[inline(always)]
+    fn stop(&self, x: T, v: T) -> PlateState<T> {
+        let above = x.gt(self.lift_stop);
+        PlateState {
+            x: T::select(above, self.lift_stop, x),
+            v: T::select(above, v.min(T::splat(0.0)), v),
+        }
+    }
+
+    /// Semi-implicit Euler step over `h` \[s\] under Belleville force `f_b` \[N\]: velocity
+    /// (damping implicit), then position; inelastic lift stop.
+    #[inline(always)]
+    pub fn step(&self, s: PlateState<T>, f_b: T, h: T) -> PlateState<T> {
         let force = self.net_force(s.x, f_b);
-        let mut v = (p.mass * s.v + h * force) / (p.mass + h * self.damping(s.x));
-        let mut x = s.x + h * v;
-        if x > p.lift_stop {
-            x = p.lift_stop;
-            v = v.min(0.0);
-        }
-        PlateState { x, v }
+        let v = (self.mass * s.v + h * force) / (self.mass + h * self.damping(s.x));
+        self.stop(s.x + h * v, v)
     }
 
-    /// The adjoint of [`Plate::step`]: position first with the old velocity (lift stop
-    /// applied), then the velocity under the force at the new position, damping explicit.
-    #[inline]
-    pub fn step_adjoint(&self, s: PlateState, f_b: f64, h: f64) -> PlateState {
-        let p = &self.p;
-        let mut v = s.v;
-        let mut x = s.x + h * v;
-        if x > p.lift_stop {
-            x = p.lift_stop;
-            v = v.min(0.0);
+    /// The adjoint of [`Plate::step`]: position with the old velocity, then the velocity
+    /// under the force at the new position (damping explicit).
+    #[inline(always)]
+    pub fn step_adjoint(&self, s: PlateState<T>, f_b: T, h: T) -> PlateState<T> {
+        let PlateState { x, v } = self.stop(s.x + h * s.v, s.v);
+        let v = v + h * (self.net_force(x, f_b) - self.damping(x) * v) * self.inv_mass;
+        // The stop holds the plate.
+        let at_stop = x.ge(self.lift_stop);
+        PlateState {
+            x,
+            v: T::select(at_stop, v.min(T::splat(0.0)), v),
         }
-        v += h * (self.net_force(x, f_b) - self.damping(x) * v) * self.inv_mass;
-        if x >= p.lift_stop {
-            v = v.min(0.0); // the stop holds the plate
-        }
-        PlateState { x, v }
     }
 }
 

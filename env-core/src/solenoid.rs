@@ -2,16 +2,18 @@
 //!
 //! Linear and first order: stepped exactly with the current held over the sub-step.
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::SolenoidParams;
 
-/// The solenoid discretised for one sub-step.
+/// The solenoid discretised for one sub-step, of one env (`T = f64`) or of a lane group.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Solenoid {
+pub struct Solenoid<T = f64> {
     /// `K_fc` \[N/A\].
-    pub force_constant: f64,
+    pub force_constant: T,
     /// `exp(−h/τ_c)` for the sub-step `h`.
-    decay: f64,
+    decay: T,
 }
+gather_fields!(Solenoid { force_constant, decay });
 
 impl Solenoid {
     /// Discretises for sub-step `h` \[s\].
@@ -21,10 +23,12 @@ impl Solenoid {
             decay: (-h / p.time_constant).exp(),
         }
     }
+}
 
+impl<T: Real> Solenoid<T> {
     /// Exact step of `f_m` \[N\] under a constant current `i_c` \[A\].
-    #[inline]
-    pub fn step(&self, f_m: f64, i_c: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&self, f_m: T, i_c: T) -> T {
         let target = self.force_constant * i_c;
         target + (f_m - target) * self.decay
     }

@@ -11,30 +11,76 @@
 //! slope at 0). Coupled to the stiff line inlet it is solved implicitly: see
 //! [`Valve::inlet_flow_implicit`].
 
+use crate::lanes::{gather_fields, Real};
 use crate::params::{FluidParams, ValveParams};
 
 /// Spool position and velocity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SpoolState {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpoolState<T = f64> {
     /// `x_v` \[m\], positive towards the fill side.
-    pub x: f64,
+    pub x: T,
     /// `ẋ_v` \[m/s\].
-    pub v: f64,
+    pub v: T,
 }
+gather_fields!(SpoolState { x, v });
 
-/// The valve with its derived constants.
+/// The valve with its derived constants, of one env (`T = f64`) or of a lane group.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Valve {
-    p: ValveParams,
+pub struct Valve<T = f64> {
+    /// `k_x` \[m²/m\], port area per unit of spool travel past the overlap.
+    area_gradient: T,
+    /// Overlap of the fill port \[m\].
+    fill_overlap: T,
+    /// Overlap of the dump port \[m\] (negative: towards −x).
+    dump_overlap: T,
+    /// Largest port area \[m²\].
+    port_area_max: T,
+    /// Flow-force coefficient \[N/(m²·Pa)\].
+    flow_force_coefficient: T,
+    /// `p_s` \[Pa\].
+    supply_pressure: T,
+    /// `p_0` \[Pa\].
+    tank_pressure: T,
+    /// `Δp_tr` \[Pa\].
+    laminar_pressure: T,
+    /// `k_v` \[N/m\].
+    spring_rate: T,
+    /// `F_0` \[N\].
+    preload: T,
+    /// `m_v` \[kg\].
+    spool_mass: T,
+    /// `b_v` \[N s/m\].
+    damping: T,
+    /// `x_v,max` \[m\].
+    stroke: T,
     /// `C_d·sqrt(2/ρ)` [m^1.5/kg^0.5]: orifice flow per unit area and unit `sqrt(Pa)`.
-    flow_gain: f64,
+    flow_gain: T,
     /// `1/sqrt(Δp_tr)`.
-    inv_sqrt_laminar: f64,
+    inv_sqrt_laminar: T,
     /// `sqrt(Δp_tr)` \[sqrt(Pa)\].
-    sqrt_laminar: f64,
+    sqrt_laminar: T,
     /// `1/m_v` \[1/kg\].
-    inv_spool_mass: f64,
+    inv_spool_mass: T,
 }
+gather_fields!(Valve {
+    area_gradient,
+    fill_overlap,
+    dump_overlap,
+    port_area_max,
+    flow_force_coefficient,
+    supply_pressure,
+    tank_pressure,
+    laminar_pressure,
+    spring_rate,
+    preload,
+    spool_mass,
+    damping,
+    stroke,
+    flow_gain,
+    inv_sqrt_laminar,
+    sqrt_laminar,
+    inv_spool_mass,
+});
 
 /// Regularised square-root law `φ(Δp)` [sqrt(Pa)]: `sgn·sqrt|Δp|` above `Δp_tr`, linear below.
 #[inline]
@@ -51,26 +97,37 @@ pub fn regularised_sqrt(dp: f64, laminar_pressure: f64) -> f64 {
 ///
 /// The right side falls in `q` and the left rises, so the root is unique; each branch of `φ`
 /// gives it in closed form (the turbulent branch is a quadratic, written without cancellation).
-#[inline]
-pub fn solve_orifice(k: f64, d: f64, z: f64, laminar_pressure: f64, sqrt_laminar: f64) -> f64 {
-    if k <= 0.0 {
-        return 0.0;
-    }
+/// Both branches are computed and the one that holds is selected (lanes).
+#[inline(always)]
+pub fn solve_orifice<T: Real>(k: T, d: T, z: T, laminar_pressure: T, sqrt_laminar: T) -> T {
+    let zero = T::splat(0.0);
     let q_lam = k * d / (sqrt_laminar + k * z);
-    if (d - z * q_lam).abs() <= laminar_pressure {
-        return q_lam;
-    }
+    let laminar = (d - z * q_lam).abs().le(laminar_pressure);
     let k2 = k * k;
     let ad = d.abs();
-    let q = 2.0 * k2 * ad / (k2 * z + (k2 * k2 * z * z + 4.0 * k2 * ad).sqrt());
-    d.signum() * q
+    let q = T::splat(2.0) * k2 * ad
+        / (k2 * z + (k2 * k2 * z * z + T::splat(4.0) * k2 * ad).sqrt());
+    let q_turb = d.signum() * q;
+    T::select(k.le(zero), zero, T::select(laminar, q_lam, q_turb))
 }
 
 impl Valve {
     /// Derived constants.
     pub fn new(p: &ValveParams, fluid: &FluidParams) -> Self {
         Self {
-            p: p.clone(),
+            area_gradient: p.area_gradient,
+            fill_overlap: p.fill_overlap,
+            dump_overlap: p.dump_overlap,
+            port_area_max: p.port_area_max,
+            flow_force_coefficient: p.flow_force_coefficient,
+            supply_pressure: p.supply_pressure,
+            tank_pressure: p.tank_pressure,
+            laminar_pressure: p.laminar_pressure,
+            spring_rate: p.spring_rate,
+            preload: p.preload,
+            spool_mass: p.spool_mass,
+            damping: p.damping,
+            stroke: p.stroke,
             flow_gain: p.discharge_coefficient * (2.0 / fluid.density).sqrt(),
             inv_sqrt_laminar: 1.0 / p.laminar_pressure.sqrt(),
             sqrt_laminar: p.laminar_pressure.sqrt(),
@@ -78,106 +135,18 @@ impl Valve {
         }
     }
 
-    /// The parameters.
-    pub fn params(&self) -> &ValveParams {
-        &self.p
-    }
-
-    /// Open areas `(A_f, A_d)` \[m²\] of the fill and dump ports at spool position `x_v`.
-    #[inline]
-    pub fn areas(&self, x_v: f64) -> (f64, f64) {
-        let p = &self.p;
-        let fill = (p.area_gradient * (x_v - p.fill_overlap)).clamp(0.0, p.port_area_max);
-        let dump = (p.area_gradient * (p.dump_overlap - x_v)).clamp(0.0, p.port_area_max);
-        (fill, dump)
-    }
-
-    /// Flow force `f_flow` \[N\] on the spool; it acts to close the open port.
-    #[inline]
-    pub fn flow_force(&self, x_v: f64, p_1: f64) -> f64 {
-        let (fill, dump) = self.areas(x_v);
-        let c = self.p.flow_force_coefficient;
-        c * fill * (self.p.supply_pressure - p_1) - c * dump * (p_1 - self.p.tank_pressure)
-    }
-
     /// Orifice flow `q_1` \[m³/s\] into the line at inlet pressure `p_1` (explicit form of eq. 7).
     pub fn inlet_flow(&self, x_v: f64, p_1: f64) -> f64 {
         let (fill, dump) = self.areas(x_v);
-        let tr = self.p.laminar_pressure;
+        let tr = self.laminar_pressure;
         self.flow_gain
-            * (fill * regularised_sqrt(self.p.supply_pressure - p_1, tr)
-                - dump * regularised_sqrt(p_1 - self.p.tank_pressure, tr))
-    }
-
-    /// Orifice flow `q_1` when the inlet pressure responds to it as `p_1 = p_free + z·q_1`
-    /// (the line over one sub-step): implicit, so the stiff orifice-line loop cannot ring.
-    #[inline(always)]
-    pub fn inlet_flow_implicit(&self, x_v: f64, p_free: f64, z: f64) -> f64 {
-        let (fill, dump) = self.areas(x_v);
-        let (port, source) = if fill > 0.0 {
-            (fill, self.p.supply_pressure)
-        } else if dump > 0.0 {
-            (dump, self.p.tank_pressure)
-        } else {
-            return 0.0;
-        };
-        let (tr, sqrt_tr) = (self.p.laminar_pressure, self.sqrt_laminar);
-        solve_orifice(self.flow_gain * port, source - p_free, z, tr, sqrt_tr)
-    }
-
-    /// Semi-implicit Euler step (the first half of Störmer-Verlet) of the spool over `h` \[s\]
-    /// under magnet force `f_m` \[N\] and inlet pressure `p_1` \[Pa\], with inelastic end stops
-    /// at `±x_v,max`.
-    #[inline]
-    pub fn step_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {
-        let p = &self.p;
-        let force = f_m - p.spring_rate * s.x - p.preload - self.flow_force(s.x, p_1);
-        let mut v = (p.spool_mass * s.v + h * force) / (p.spool_mass + h * p.damping);
-        let mut x = s.x + h * v;
-        if x > p.stroke {
-            x = p.stroke;
-            v = v.min(0.0);
-        } else if x < -p.stroke {
-            x = -p.stroke;
-            v = v.max(0.0);
-        }
-        SpoolState { x, v }
-    }
-
-    /// Position over `h` \[s\] with the velocity held, inelastic end stops. This followed by
-    /// [`Valve::kick_spool`] is the adjoint of [`Valve::step_spool`]: `step_spool` over `h/2`
-    /// then the two over `h/2` is the Störmer-Verlet step of the spool.
-    #[inline]
-    pub fn drift_spool(&self, s: SpoolState, h: f64) -> SpoolState {
-        let stroke = self.p.stroke;
-        let (mut x, mut v) = (s.x + h * s.v, s.v);
-        if x > stroke {
-            x = stroke;
-            v = v.min(0.0);
-        } else if x < -stroke {
-            x = -stroke;
-            v = v.max(0.0);
-        }
-        SpoolState { x, v }
-    }
-
-    /// Velocity over `h` \[s\] under the force at the current position, damping explicit; a
-    /// stop holds the spool (no velocity into it).
-    #[inline]
-    pub fn kick_spool(&self, s: SpoolState, f_m: f64, p_1: f64, h: f64) -> SpoolState {
-        let p = &self.p;
-        let (x, v) = (s.x, s.v);
-        let force = f_m - p.spring_rate * x - p.preload - self.flow_force(x, p_1) - p.damping * v;
-        let mut v = v + h * force * self.inv_spool_mass;
-        if (x >= p.stroke && v > 0.0) || (x <= -p.stroke && v < 0.0) {
-            v = 0.0;
-        }
-        SpoolState { x, v }
+            * (fill * regularised_sqrt(self.supply_pressure - p_1, tr)
+                - dump * regularised_sqrt(p_1 - self.tank_pressure, tr))
     }
 
     /// Static spool position (control model, docs/MODEL.md eq. 17): `(K_fc·i_c − F_0)/k_v`.
     pub fn static_position(&self, magnet_force: f64) -> f64 {
-        (magnet_force - self.p.preload) / self.p.spring_rate
+        (magnet_force - self.preload) / self.spring_rate
     }
 
     /// `1/sqrt(Δp_tr)`, the laminar slope factor of [`regularised_sqrt`].
@@ -188,6 +157,85 @@ impl Valve {
     /// `C_d·sqrt(2/ρ)`.
     pub fn flow_gain(&self) -> f64 {
         self.flow_gain
+    }
+}
+
+impl<T: Real> Valve<T> {
+    /// Open areas `(A_f, A_d)` \[m²\] of the fill and dump ports at spool position `x_v`.
+    #[inline(always)]
+    pub fn areas(&self, x_v: T) -> (T, T) {
+        let zero = T::splat(0.0);
+        let fill = (self.area_gradient * (x_v - self.fill_overlap)).clamp(zero, self.port_area_max);
+        let dump = (self.area_gradient * (self.dump_overlap - x_v)).clamp(zero, self.port_area_max);
+        (fill, dump)
+    }
+
+    /// Flow force `f_flow` \[N\] on the spool; it acts to close the open port.
+    #[inline(always)]
+    pub fn flow_force(&self, x_v: T, p_1: T) -> T {
+        let (fill, dump) = self.areas(x_v);
+        let c = self.flow_force_coefficient;
+        c * fill * (self.supply_pressure - p_1) - c * dump * (p_1 - self.tank_pressure)
+    }
+
+    /// Orifice flow `q_1` when the inlet pressure responds to it as `p_1 = p_free + z·q_1`
+    /// (the line over one sub-step): implicit, so the stiff orifice-line loop cannot ring.
+    #[inline(always)]
+    pub fn inlet_flow_implicit(&self, x_v: T, p_free: T, z: T) -> T {
+        let zero = T::splat(0.0);
+        let (fill, dump) = self.areas(x_v);
+        let filling = fill.gt(zero);
+        let port = T::select(filling, fill, dump);
+        let source = T::select(filling, self.supply_pressure, self.tank_pressure);
+        let (tr, sqrt_tr) = (self.laminar_pressure, self.sqrt_laminar);
+        let q = solve_orifice(self.flow_gain * port, source - p_free, z, tr, sqrt_tr);
+        T::select(filling | dump.gt(zero), q, zero)
+    }
+
+    /// Inelastic end stops at `±x_v,max`: the position held at the stop, no velocity into it.
+    #[inline(always)]
+    fn stops(&self, x: T, v: T) -> SpoolState<T> {
+        let zero = T::splat(0.0);
+        let above = x.gt(self.stroke);
+        let below = x.lt(-self.stroke);
+        SpoolState {
+            x: T::select(above, self.stroke, T::select(below, -self.stroke, x)),
+            v: T::select(above, v.min(zero), T::select(below, v.max(zero), v)),
+        }
+    }
+
+    /// Semi-implicit Euler step (the first half of Störmer-Verlet) of the spool over `h` \[s\]
+    /// under magnet force `f_m` \[N\] and inlet pressure `p_1` \[Pa\], with inelastic end stops
+    /// at `±x_v,max`.
+    #[inline(always)]
+    pub fn step_spool(&self, s: SpoolState<T>, f_m: T, p_1: T, h: T) -> SpoolState<T> {
+        let force = f_m - self.spring_rate * s.x - self.preload - self.flow_force(s.x, p_1);
+        let v = (self.spool_mass * s.v + h * force) / (self.spool_mass + h * self.damping);
+        self.stops(s.x + h * v, v)
+    }
+
+    /// Position over `h` \[s\] with the velocity held, inelastic end stops. This followed by
+    /// [`Valve::kick_spool`] is the adjoint of [`Valve::step_spool`]: `step_spool` over `h/2`
+    /// then the two over `h/2` is the Störmer-Verlet step of the spool.
+    #[inline(always)]
+    pub fn drift_spool(&self, s: SpoolState<T>, h: T) -> SpoolState<T> {
+        self.stops(s.x + h * s.v, s.v)
+    }
+
+    /// Velocity over `h` \[s\] under the force at the current position, damping explicit; a
+    /// stop holds the spool (no velocity into it).
+    #[inline(always)]
+    pub fn kick_spool(&self, s: SpoolState<T>, f_m: T, p_1: T, h: T) -> SpoolState<T> {
+        let zero = T::splat(0.0);
+        let (x, v) = (s.x, s.v);
+        let force = f_m - self.spring_rate * x - self.preload - self.flow_force(x, p_1)
+            - self.damping * v;
+        let v = v + h * force * self.inv_spool_mass;
+        let into_stop = (x.ge(self.stroke) & v.gt(zero)) | (x.le(-self.stroke) & v.lt(zero));
+        SpoolState {
+            x,
+            v: T::select(into_stop, zero, v),
+        }
     }
 }
 
@@ -227,7 +275,7 @@ mod tests {
         // Flow force pushes towards the centre on both sides.
         assert!(v.flow_force(0.3e-3, 20e5) > 0.0);
         assert!(v.flow_force(-0.3e-3, 20e5) < 0.0);
-        let p = v.params();
+        let p = ValveParams::default();
         assert!((v.static_position(0.0) + p.preload / p.spring_rate).abs() < 1e-15);
     }
 

@@ -1,0 +1,533 @@
+//! Numbers of one env (`f64`) or of a group of envs stepped by the same instructions
+//! ([`Lanes`]).
+//!
+//! The plant's sub-step is written once, generic over [`Real`], and runs either for one env
+//! or for `W` envs at a time, one env per lane. Every operation of [`Lanes`] is the `f64`
+//! operation applied to each lane in the same order (IEEE 754 add, multiply, divide, square
+//! root, min/max, sign), and nothing is fused or reassociated, so a lane's result is bit for
+//! bit the result of the same env stepped alone: the results do not depend on the lane
+//! width, the grouping of envs or the thread count. A branch of the plant becomes a
+//! [`Real::select`]: both sides are computed and a mask picks one per lane. Per-env objects
+//! that are not numbers (a table of the Belleville force, the cushion spring) are held once
+//! per lane ([`Real::Each`]) and evaluated lane by lane.
+//!
+//! The lanes are plain arrays; the compiler turns their per-lane loops into vector
+//! instructions (checked in the generated code, BENCHMARKS.md), for the widest instruction
+//! set the CPU offers when the caller is compiled for it (see `crate::batch`).
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
+
+/// A number of one env (`f64`) or of `W` envs at a time ([`Lanes`]).
+pub trait Real:
+    Copy
+    + Debug
+    + Default
+    + PartialEq
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    /// One truth value per env.
+    type Mask: Copy + Debug + Default + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    /// One `X` per env (a table, for example).
+    type Each<X: Clone + Debug + PartialEq>: Clone + Debug + PartialEq;
+
+    /// The same value in every lane.
+    fn splat(v: f64) -> Self;
+    /// `f64::max` per lane.
+    fn max(self, other: Self) -> Self;
+    /// `f64::min` per lane.
+    fn min(self, other: Self) -> Self;
+    /// `f64::abs` per lane.
+    fn abs(self) -> Self;
+    /// `f64::sqrt` per lane.
+    fn sqrt(self) -> Self;
+    /// `f64::signum` per lane.
+    fn signum(self) -> Self;
+    /// `f64::copysign` per lane.
+    fn copysign(self, sign: Self) -> Self;
+    /// `lo` below `lo`, `hi` above `hi`, else the value (NaN stays NaN), per lane.
+    fn clamp(self, lo: Self, hi: Self) -> Self;
+    /// `self < other` per lane.
+    fn lt(self, other: Self) -> Self::Mask;
+    /// `self <= other` per lane.
+    fn le(self, other: Self) -> Self::Mask;
+    /// `self > other` per lane.
+    fn gt(self, other: Self) -> Self::Mask;
+    /// `self >= other` per lane.
+    fn ge(self, other: Self) -> Self::Mask;
+    /// `self == other` per lane.
+    fn eq(self, other: Self) -> Self::Mask;
+    /// `if mask { a } else { b }` per lane.
+    fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether the mask holds in any lane.
+    fn any(mask: Self::Mask) -> bool;
+    /// Whether the mask holds in every lane.
+    fn all(mask: Self::Mask) -> bool;
+    /// `f(each, x)` per lane, with the lane's own object.
+    fn each<X: Clone + Debug + PartialEq>(
+        each: &Self::Each<X>,
+        x: Self,
+        f: impl Fn(&X, f64) -> f64,
+    ) -> Self;
+    /// `f(each, x)` per lane for a function of two results.
+    fn each2<X: Clone + Debug + PartialEq>(
+        each: &Self::Each<X>,
+        x: Self,
+        f: impl Fn(&X, f64) -> (f64, f64),
+    ) -> (Self, Self);
+}
+
+/// [`Real::clamp`] of one value: `f64::clamp` without its check of the bounds (the plant's
+/// bounds are ordered by validation).
+#[inline(always)]
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    let mut x = x;
+    if x < lo {
+        x = lo;
+    }
+    if x > hi {
+        x = hi;
+    }
+    x
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    type Each<X: Clone + Debug + PartialEq> = X;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        f64::min(self, other)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        f64::signum(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        clamp(self, lo, hi)
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn le(self, other: Self) -> bool {
+        self <= other
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn ge(self, other: Self) -> bool {
+        self >= other
+    }
+    #[inline(always)]
+    fn eq(self, other: Self) -> bool {
+        self == other
+    }
+    #[inline(always)]
+    fn select(mask: bool, a: Self, b: Self) -> Self {
+        if mask {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn any(mask: bool) -> bool {
+        mask
+    }
+    #[inline(always)]
+    fn all(mask: bool) -> bool {
+        mask
+    }
+    #[inline(always)]
+    fn each<X: Clone + Debug + PartialEq>(each: &X, x: Self, f: impl Fn(&X, f64) -> f64) -> Self {
+        f(each, x)
+    }
+    #[inline(always)]
+    fn each2<X: Clone + Debug + PartialEq>(
+        each: &X,
+        x: Self,
+        f: impl Fn(&X, f64) -> (f64, f64),
+    ) -> (Self, Self) {
+        f(each, x)
+    }
+}
+
+/// `W` envs' values of one quantity, one per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lanes<const W: usize>(pub [f64; W]);
+
+/// `W` envs' truth values, one per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LaneMask<const W: usize>(pub [bool; W]);
+
+impl<const W: usize> Default for Lanes<W> {
+    #[inline(always)]
+    fn default() -> Self {
+        Self([0.0; W])
+    }
+}
+
+impl<const W: usize> Default for LaneMask<W> {
+    #[inline(always)]
+    fn default() -> Self {
+        Self([false; W])
+    }
+}
+
+impl<const W: usize> Lanes<W> {
+    /// `f(lane)` in each lane.
+    #[inline(always)]
+    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Self(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self::from_fn(|l| f(self.0[l]))
+    }
+    #[inline(always)]
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self::from_fn(|l| f(self.0[l], other.0[l]))
+    }
+    #[inline(always)]
+    fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask<W> {
+        LaneMask(std::array::from_fn(|l| f(self.0[l], other.0[l])))
+    }
+}
+
+macro_rules! lane_op {
+    ($op:ident, $method:ident, $assign:ident, $assign_method:ident) => {
+        impl<const W: usize> $op for Lanes<W> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, other: Self) -> Self {
+                self.zip(other, |a, b| $op::$method(a, b))
+            }
+        }
+        impl<const W: usize> $assign for Lanes<W> {
+            #[inline(always)]
+            fn $assign_method(&mut self, other: Self) {
+                *self = $op::$method(*self, other);
+            }
+        }
+    };
+}
+lane_op!(Add, add, AddAssign, add_assign);
+lane_op!(Sub, sub, SubAssign, sub_assign);
+lane_op!(Mul, mul, MulAssign, mul_assign);
+
+impl<const W: usize> Div for Lanes<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, other: Self) -> Self {
+        self.zip(other, |a, b| a / b)
+    }
+}
+
+impl<const W: usize> Neg for Lanes<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|a| -a)
+    }
+}
+
+impl<const W: usize> BitAnd for LaneMask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, other: Self) -> Self {
+        Self(std::array::from_fn(|l| self.0[l] & other.0[l]))
+    }
+}
+
+impl<const W: usize> BitOr for LaneMask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, other: Self) -> Self {
+        Self(std::array::from_fn(|l| self.0[l] | other.0[l]))
+    }
+}
+
+impl<const W: usize> Not for LaneMask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Self(std::array::from_fn(|l| !self.0[l]))
+    }
+}
+
+impl<const W: usize> Real for Lanes<W> {
+    type Mask = LaneMask<W>;
+    type Each<X: Clone + Debug + PartialEq> = [X; W];
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Self([v; W])
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.zip(other, f64::max)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.zip(other, f64::min)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        self.map(f64::signum)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        self.zip(sign, f64::copysign)
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        Self::from_fn(|l| clamp(self.0[l], lo.0[l], hi.0[l]))
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> LaneMask<W> {
+        self.test(other, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn le(self, other: Self) -> LaneMask<W> {
+        self.test(other, |a, b| a <= b)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> LaneMask<W> {
+        self.test(other, |a, b| a > b)
+    }
+    #[inline(always)]
+    fn ge(self, other: Self) -> LaneMask<W> {
+        self.test(other, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn eq(self, other: Self) -> LaneMask<W> {
+        self.test(other, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn select(mask: LaneMask<W>, a: Self, b: Self) -> Self {
+        Self::from_fn(|l| if mask.0[l] { a.0[l] } else { b.0[l] })
+    }
+    #[inline(always)]
+    fn any(mask: LaneMask<W>) -> bool {
+        mask.0.iter().any(|&m| m)
+    }
+    #[inline(always)]
+    fn all(mask: LaneMask<W>) -> bool {
+        mask.0.iter().all(|&m| m)
+    }
+    #[inline(always)]
+    fn each<X: Clone + Debug + PartialEq>(
+        each: &[X; W],
+        x: Self,
+        f: impl Fn(&X, f64) -> f64,
+    ) -> Self {
+        Self::from_fn(|l| f(&each[l], x.0[l]))
+    }
+    #[inline(always)]
+    fn each2<X: Clone + Debug + PartialEq>(
+        each: &[X; W],
+        x: Self,
+        f: impl Fn(&X, f64) -> (f64, f64),
+    ) -> (Self, Self) {
+        let pairs: [(f64, f64); W] = std::array::from_fn(|l| f(&each[l], x.0[l]));
+        (
+            Self::from_fn(|l| pairs[l].0),
+            Self::from_fn(|l| pairs[l].1),
+        )
+    }
+}
+
+/// Values of one env that gather into the lanes of `W` envs and scatter back.
+pub trait Gather: Sized {
+    /// The same value for `W` envs.
+    type Lanes<const W: usize>;
+    /// Lane `l` holds `each[l]`.
+    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W>;
+    /// The value of lane `l`.
+    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self;
+}
+
+impl Gather for f64 {
+    type Lanes<const W: usize> = Lanes<W>;
+    #[inline(always)]
+    fn gather<const W: usize>(each: [&Self; W]) -> Lanes<W> {
+        Lanes::from_fn(|l| *each[l])
+    }
+    #[inline(always)]
+    fn scatter<const W: usize>(lanes: &Lanes<W>, l: usize) -> Self {
+        lanes.0[l]
+    }
+}
+
+impl Gather for bool {
+    type Lanes<const W: usize> = LaneMask<W>;
+    #[inline(always)]
+    fn gather<const W: usize>(each: [&Self; W]) -> LaneMask<W> {
+        LaneMask(std::array::from_fn(|l| *each[l]))
+    }
+    #[inline(always)]
+    fn scatter<const W: usize>(lanes: &LaneMask<W>, l: usize) -> Self {
+        lanes.0[l]
+    }
+}
+
+impl<X: Gather, const M: usize> Gather for [X; M] {
+    type Lanes<const W: usize> = [X::Lanes<W>; M];
+    #[inline(always)]
+    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
+        std::array::from_fn(|i| X::gather(each.map(|e| &e[i])))
+    }
+    #[inline(always)]
+    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
+        std::array::from_fn(|i| X::scatter(&lanes[i], l))
+    }
+}
+
+impl<A: Gather, B: Gather> Gather for (A, B) {
+    type Lanes<const W: usize> = (A::Lanes<W>, B::Lanes<W>);
+    #[inline(always)]
+    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
+        (A::gather(each.map(|e| &e.0)), B::gather(each.map(|e| &e.1)))
+    }
+    #[inline(always)]
+    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
+        (A::scatter(&lanes.0, l), B::scatter(&lanes.1, l))
+    }
+}
+
+/// Implements [`Gather`] for a struct generic over its number type: `$name<f64>` gathers into
+/// `$name<Lanes<W>>` field by field. Fields listed after `;` are per-env objects
+/// ([`Real::Each`]): cloned into an array of `W`, and `scatter` clones lane `l`'s.
+macro_rules! gather_fields {
+    ($name:ident { $($field:ident),* $(,)? $(; $($each:ident),* $(,)?)? }) => {
+        impl $crate::lanes::Gather for $name<f64> {
+            type Lanes<const W: usize> = $name<$crate::lanes::Lanes<W>>;
+            #[inline(always)]
+            fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
+                $name {
+                    $( $field: $crate::lanes::Gather::gather(each.map(|e| &e.$field)), )*
+                    $($( $each: each.map(|e| e.$each.clone()), )*)?
+                }
+            }
+            #[inline(always)]
+            fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
+                $name {
+                    $( $field: $crate::lanes::Gather::scatter(&lanes.$field, l), )*
+                    $($( $each: lanes.$each[l].clone(), )*)?
+                }
+            }
+        }
+    };
+}
+pub(crate) use gather_fields;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every operation of the lanes gives, in each lane, the bits of the one-env operation,
+    /// including at the edges (signed zeros, infinities, NaN).
+    #[test]
+    fn lanes_compute_what_one_env_computes() {
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.25,
+            1e-300,
+            -7e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            3.0,
+            1e-3,
+            -1e5,
+        ];
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        for shift in 0..values.len() {
+            let a = Lanes::<4>::from_fn(|l| values[(l + shift) % values.len()]);
+            let b = Lanes::<4>::from_fn(|l| values[(3 * l + 2 * shift + 1) % values.len()]);
+            let c = Lanes::<4>::from_fn(|l| values[(5 * l + shift + 4) % values.len()]);
+            let pairs: [(Lanes<4>, fn(f64, f64) -> f64); 9] = [
+                (a + b, |x, y| x + y),
+                (a - b, |x, y| x - y),
+                (a * b, |x, y| x * y),
+                (a / b, |x, y| x / y),
+                (Real::max(a, b), |x, y| Real::max(x, y)),
+                (Real::min(a, b), |x, y| Real::min(x, y)),
+                (Real::copysign(a, b), |x, y| Real::copysign(x, y)),
+                (Real::select(a.lt(b), a, b), |x, y| Real::select(x < y, x, y)),
+                (Real::select(a.ge(b) | a.eq(c), b, a), |_, _| 0.0),
+            ];
+            for (k, (lanes, one)) in pairs.iter().enumerate().take(8) {
+                for l in 0..4 {
+                    assert!(same(lanes.0[l], one(a.0[l], b.0[l])), "op {k} lane {l}");
+                }
+            }
+            let last = pairs[8].0;
+            for l in 0..4 {
+                let one = if a.0[l] >= b.0[l] || a.0[l] == c.0[l] { b.0[l] } else { a.0[l] };
+                assert!(same(last.0[l], one), "mask lane {l}");
+                assert!(same(a.abs().0[l], a.0[l].abs()));
+                assert!(same(a.sqrt().0[l], a.0[l].sqrt()));
+                assert!(same(a.signum().0[l], a.0[l].signum()));
+                let (lo, hi) = (b.0[l].min(c.0[l]), b.0[l].max(c.0[l]));
+                let clamped = a.clamp(Lanes::splat(lo), Lanes::splat(hi));
+                assert!(same(clamped.0[l], Real::clamp(a.0[l], lo, hi)));
+                assert!(same((-a).0[l], -a.0[l]));
+            }
+        }
+    }
+
+    #[test]
+    fn gather_and_scatter_are_inverse() {
+        let each = [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]];
+        let lanes = <[f64; 2]>::gather([&each[0], &each[1], &each[2]]);
+        assert_eq!(lanes[1].0, [2.0, 4.0, 6.0]);
+        for (l, e) in each.iter().enumerate() {
+            assert_eq!(<[f64; 2]>::scatter(&lanes, l), *e);
+        }
+        let mask = LaneMask([true, false, true]);
+        assert!(Lanes::<3>::any(mask) && !Lanes::<3>::all(mask) && Lanes::<3>::all(!!mask | !mask));
+    }
+}
