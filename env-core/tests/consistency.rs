@@ -47,7 +47,7 @@ fn no_pressure_clamps_with_enough_capacity() {
     let end = states.last().unwrap();
     let x_c1_max = states.iter().map(|s| s.x_c1.abs()).fold(0.0, f64::max);
     let p_2_max = states.iter().map(|s| s.p_2).fold(0.0, f64::max);
-    let kiss = m.plate().params().kiss_travel;
+    let kiss = m.params().plate.kiss_travel;
     let f = m.friction().params();
     // μ over the slip range of the scenarios (up to 200 rad/s): its minimum, at zero slip for
     // the default rising μ(v).
@@ -96,7 +96,7 @@ fn no_pressure_clamps_with_enough_capacity() {
 fn supply_pressure_opens_fully() {
     let m = model(InitialActuator::Closed);
     let a = m.actuator();
-    let ap = a.params();
+    let ap = &m.params().actuator;
     let p_s = m.params().valve.supply_pressure;
     let peak = ap
         .belleville_engage
@@ -106,7 +106,7 @@ fn supply_pressure_opens_fully() {
         .fold(f64::NEG_INFINITY, f64::max);
     let push = ap.piston_area * p_s;
     let (f_be, f_bc) = a.belleville(ap.bearing_travel);
-    let kiss = m.plate().params().kiss_travel;
+    let kiss = m.params().plate.kiss_travel;
     let f_cu = m.plate().cushion(kiss);
     let c_r = ap.lever_ratio;
     println!(
@@ -154,7 +154,7 @@ fn supply_pressure_opens_fully() {
 fn unique_plate_equilibrium() {
     let m = model(InitialActuator::Closed);
     let plate = m.plate();
-    let pp = plate.params();
+    let pp = &m.params().plate;
     let cushion = &pp.cushion;
     for w in cushion.y.windows(2) {
         assert!(w[1] > w[0], "cushion table not strictly increasing: {w:?}");
@@ -166,8 +166,8 @@ fn unique_plate_equilibrium() {
         pp.k2()
     );
     let peak = m
-        .actuator()
         .params()
+        .actuator
         .belleville_engage
         .y
         .iter()
@@ -223,7 +223,7 @@ fn unique_plate_equilibrium() {
 #[test]
 fn belleville_has_falling_part_past_peak() {
     let m = model(InitialActuator::Closed);
-    let ap = m.actuator().params();
+    let ap = &m.params().actuator;
     for (name, t) in [
         ("belleville_engage", &ap.belleville_engage),
         ("belleville_disengage", &ap.belleville_disengage),

@@ -16,8 +16,8 @@ fn model() -> PlantModel {
 }
 
 fn belleville_peak(m: &PlantModel) -> f64 {
-    m.actuator()
-        .params()
+    m.params()
+        .actuator
         .belleville_engage
         .y
         .iter()
