@@ -172,6 +172,7 @@ impl VecEnv {
                     dim,
                 ),
                 controller,
+                progress: Default::default(),
             })
             .collect();
         let mut env = Self {
@@ -314,10 +315,41 @@ impl VecEnv {
             signals: &self.signals,
             full_index: &self.full_index,
         };
-        self.batch
-            .for_each_mut(&mut self.slots, |_, model, state, slot| {
-                slot.step(&ctx, model, state)
-            });
+        let repeat = self.config.action_repeat;
+        self.batch.for_each_chunk(&mut self.slots, |chunk, slots| {
+            // Which envs run periods in this step, and which are still in their step.
+            let mut stepping = vec![false; slots.len()];
+            for (j, slot) in slots.iter_mut().enumerate() {
+                let mut state = chunk.state(j);
+                stepping[j] = slot.begin_step(&ctx, &mut chunk.models[j], &mut state);
+                chunk.set_state(j, &state);
+            }
+            let mut running = stepping.clone();
+            let mut inputs = vec![(0.0, None); slots.len()];
+            for _ in 0..repeat {
+                if !running.contains(&true) {
+                    break;
+                }
+                for (j, slot) in slots.iter_mut().enumerate() {
+                    if running[j] {
+                        inputs[j] = slot.control(&ctx, &chunk.models[j], &chunk.state(j));
+                    }
+                }
+                let active = running.clone();
+                chunk.step_plants(
+                    |j| active[j],
+                    |j| inputs[j],
+                    |j, model, state, _| running[j] = slots[j].after_period(&ctx, model, state),
+                );
+            }
+            for (j, slot) in slots.iter_mut().enumerate() {
+                if stepping[j] {
+                    let mut state = chunk.state(j);
+                    slot.finish_step(&ctx, &mut chunk.models[j], &mut state);
+                    chunk.set_state(j, &state);
+                }
+            }
+        });
         self.gather();
         Ok(())
     }

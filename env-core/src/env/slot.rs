@@ -5,7 +5,7 @@
 use super::action::ActionMap;
 use super::config::{ActionMode, AutoReset, EnvConfig};
 use super::outputs::{EpisodeSummary, StepRow};
-use super::reward::StepEnd;
+use super::reward::{Failure, StepEnd};
 use super::sensors::{self, Sensors};
 use crate::controller::{ControlInput, Controller};
 use crate::metrics::{CostWeights, MetricsAccumulator, Sample};
@@ -50,6 +50,18 @@ pub(crate) struct Slot {
     pub index: usize,
     pub state: SlotState,
     pub controller: Option<Box<dyn Controller>>,
+    /// The step in progress.
+    pub progress: Progress,
+}
+
+/// What the periods of the step in progress found so far.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Progress {
+    /// The coil current of the last period \[A\].
+    current: f64,
+    failure: Option<Failure>,
+    success: bool,
+    finite: bool,
 }
 
 /// Read-only context shared by every env during a step.
@@ -123,73 +135,118 @@ impl Slot {
         write_obs(ctx, state, &st.sensors, &mut st.obs);
     }
 
-    /// One environment step: `action_repeat` control periods with the action held.
-    pub fn step(&mut self, ctx: &Context<'_>, model: &mut PlantModel, state: &mut PlantState) {
-        let c = ctx.config;
+    /// Starts one environment step, `action_repeat` control periods with the action held.
+    /// The vector runs, per env, this, then [`Slot::control`], the plant's period and
+    /// [`Slot::after_period`] for each period (until it returns `false`), then
+    /// [`Slot::finish_step`]; in between it steps the plants of its envs together, in lanes.
+    ///
+    /// An env whose episode has ended is reset instead (next-step autoreset;
+    /// `Disabled` never gets here, the vector refused the step). Returns whether the step runs
+    /// periods.
+    pub fn begin_step(
+        &mut self,
+        ctx: &Context<'_>,
+        model: &mut PlantModel,
+        state: &mut PlantState,
+    ) -> bool {
         if self.state.done {
-            // NEXT_STEP autoreset (Disabled never gets here: the vector refused the step).
             self.reset(ctx, model, state);
             self.state.last.reset_in_step = true;
-            return;
+            return false;
         }
-        let map = ActionMap::new(c, &model.params().solenoid);
+        self.progress = Progress::default();
+        true
+    }
+
+    /// The coil current \[A\] of the next control period and the engine request \[N m\] of a
+    /// coordinated action: the action is held for `action_repeat` periods; the baseline of the
+    /// residual mode runs every period.
+    pub fn control(
+        &mut self,
+        ctx: &Context<'_>,
+        model: &PlantModel,
+        state: &PlantState,
+    ) -> (f64, Option<f64>) {
+        let c = ctx.config;
         let st = &mut self.state;
-        let (mut failure, mut success, mut finite) = (None, false, true);
-        // The action is held for `action_repeat` control periods; the baseline of the
-        // residual mode, the metrics and the sensors still run every period.
-        for _ in 0..c.action_repeat {
-            let base = match self.controller.as_mut() {
-                Some(ctrl) => {
-                    let full = (c.observation == ObservationSet::Full).then_some(&*state);
-                    let base = ctrl.current(&ControlInput {
-                        sensors: &st.sensors,
-                        state: full,
-                    });
-                    st.last.base_current = Some(base);
-                    st.last.base_clamp_load = ctrl.desired_clamp_load();
-                    base
-                }
-                None => f64::NAN,
-            };
-            let current = map.current(st.action, base);
-            if c.action_mode == ActionMode::Coordinated {
-                let pedal = ActionMap::pedal(st.engine_action);
-                let request = model.engine().demand_torque(pedal, state.omega_e);
-                model.step_with(state, current, Some(request));
-            } else {
-                model.step(state, current);
+        let base = match self.controller.as_mut() {
+            Some(ctrl) => {
+                let full = (c.observation == ObservationSet::Full).then_some(state);
+                let base = ctrl.current(&ControlInput {
+                    sensors: &st.sensors,
+                    state: full,
+                });
+                st.last.base_current = Some(base);
+                st.last.base_clamp_load = ctrl.desired_clamp_load();
+                base
             }
-            finite = state.is_finite();
-            let sample = Sample {
-                t: state.t,
-                slip: state.omega_e - state.omega_c2,
-                omega_e: state.omega_e,
-                omega_w: state.omega_w,
-                accel: accel_of(model, state),
-                friction_energy: state.friction_loss,
-                clamp_load: state.n_c,
-                clamp_load_ref: self
-                    .controller
-                    .as_ref()
-                    .and_then(|k| k.desired_clamp_load()),
-                above_limiter: state.omega_e > model.params().engine.limiter_cut_speed,
-                current,
-            };
-            let jerk = if finite {
-                st.metrics.push(&sample)
-            } else {
-                0.0
-            };
-            st.last.jerk = jerk;
-            failure = c.limits.failure(state, finite);
-            success = failure.is_none() && st.metrics.settled();
-            if finite {
-                st.sensors = c.sensors.measure(state, &mut st.rng, &mut st.history);
-            }
-            if success || failure.is_some() || state.t >= c.time_limit - 1e-9 {
-                break;
-            }
+            None => f64::NAN,
+        };
+        let current = ActionMap::new(c, &model.params().solenoid).current(st.action, base);
+        self.progress.current = current;
+        let request = (c.action_mode == ActionMode::Coordinated).then(|| {
+            let pedal = ActionMap::pedal(st.engine_action);
+            model.engine().demand_torque(pedal, state.omega_e)
+        });
+        (current, request)
+    }
+
+    /// After a control period: the metrics and the sensors, failure and success. Returns
+    /// whether the step goes on to another period.
+    pub fn after_period(
+        &mut self,
+        ctx: &Context<'_>,
+        model: &PlantModel,
+        state: &PlantState,
+    ) -> bool {
+        let c = ctx.config;
+        let st = &mut self.state;
+        let pr = &mut self.progress;
+        pr.finite = state.is_finite();
+        let sample = Sample {
+            t: state.t,
+            slip: state.omega_e - state.omega_c2,
+            omega_e: state.omega_e,
+            omega_w: state.omega_w,
+            accel: accel_of(model, state),
+            friction_energy: state.friction_loss,
+            clamp_load: state.n_c,
+            clamp_load_ref: self
+                .controller
+                .as_ref()
+                .and_then(|k| k.desired_clamp_load()),
+            above_limiter: state.omega_e > model.params().engine.limiter_cut_speed,
+            current: pr.current,
+        };
+        let jerk = if pr.finite {
+            st.metrics.push(&sample)
+        } else {
+            0.0
+        };
+        st.last.jerk = jerk;
+        pr.failure = c.limits.failure(state, pr.finite);
+        pr.success = pr.failure.is_none() && st.metrics.settled();
+        if pr.finite {
+            st.sensors = c.sensors.measure(state, &mut st.rng, &mut st.history);
         }
+        !(pr.success || pr.failure.is_some() || state.t >= c.time_limit - 1e-9)
+    }
+
+    /// Ends a step that ran periods: reward, flags, observation, summary and autoreset.
+    pub fn finish_step(
+        &mut self,
+        ctx: &Context<'_>,
+        model: &mut PlantModel,
+        state: &mut PlantState,
+    ) {
+        let c = ctx.config;
+        let st = &mut self.state;
+        let Progress {
+            failure,
+            success,
+            finite,
+            ..
+        } = self.progress;
         st.length += 1;
         let terminated = success || failure.is_some();
         let truncated = !terminated && state.t >= c.time_limit - 1e-9;
