@@ -230,7 +230,7 @@ impl ControlModel {
     /// Flows below `blend` \[m³/s\] cross the dead zone linearly between its edges (a hard
     /// dead-zone inverse would jump across it at every sign change of `q_1`).
     pub fn invert_orifice(&self, q_1: f64, p_1: f64, blend: f64) -> f64 {
-        let v = self.valve.params();
+        let v = &self.params.valve;
         let centre = 0.5 * (v.fill_overlap + v.dump_overlap);
         if q_1.abs() < blend {
             let edge = if q_1 >= 0.0 {
@@ -257,7 +257,7 @@ impl ControlModel {
     /// Static spool (eq. 17) with the flow force: the current \[A\] that holds the spool at
     /// `x_v` \[m\] with inlet pressure `p_1` \[Pa\].
     pub fn current_for_spool(&self, x_v: f64, p_1: f64) -> f64 {
-        let v = self.valve.params();
+        let v = &self.params.valve;
         (v.spring_rate * x_v + v.preload + self.valve.flow_force(x_v, p_1))
             / self.params.solenoid.force_constant
     }

@@ -5,8 +5,11 @@
 //! one slice ([`Batch::column`]). Each env keeps its own [`PlantModel`] (own parameters), so a
 //! batch can hold N different randomised plants. Stepping runs over chunks of
 //! [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or serially for a
-//! single thread or a small batch. Every env's step depends only on its own model and state,
-//! so results are bit-identical whatever the thread count.
+//! single thread or a small batch. Within a chunk, each group of four consecutive envs whose
+//! plants share their number of sub-steps, engine model and settling rule is stepped in
+//! lanes (one env per lane, [`crate::lanes`]); the others one by one. Every env's step depends
+//! only on its own model and state, and a lane computes what the env alone computes, so
+//! results are bit-identical whatever the thread count, batch size or grouping.
 
 use crate::error::{check_entries, Error, Result};
 use crate::params::Params;

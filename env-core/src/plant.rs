@@ -42,6 +42,11 @@
 //! rest of the period and only the driveline and engine are stepped ([`ChainStep::Held`]);
 //! decided from the period's start state alone, so independent of thread count and layout.
 //!
+//! Lanes: the sub-step ([`SubStep`]) is generic over [`Real`], so one source steps one env
+//! (`f64`) or a group of envs in lanes ([`Lanes`], see [`crate::lanes`]); each lane's result
+//! is bit for bit the env's alone. The batch steps whole groups in lanes (`LaneGroup`), the
+//! rest one by one.
+//!
 //! Values below 1e-150 are flushed to zero after each period ([`PlantModel::step`]):
 //! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
 

@@ -7,8 +7,10 @@
 //! action and short episodes (so that autoresets with fresh draws happen inside the run),
 //! for the default task (held engine) and for `upshift` (map engine and TCU).
 //!
-//! This is the guarantee a faster batch (lanes, chunking, multi-rate stepping: issue 15)
-//! has to keep.
+//! The vector steps its plants in groups of four lanes (`env_core::lanes`), the rest one by
+//! one: N = 1 steps alone, N = 7 one group and a remainder of three, N = 33 eight groups and
+//! one, N = 64 sixteen groups; the stream offsets put an env in another lane or in the
+//! remainder. `lanes.rs` checks a group whose lanes settle at different periods.
 
 use env_core::params::Task;
 use env_core::spec::ObservationSet;
