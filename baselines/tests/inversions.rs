@@ -88,6 +88,7 @@ fn pipeline_inverse_matches_the_line_at_low_frequency() {
 fn orifice_inverse_passes_the_requested_flow() {
     let m = model();
     let v = m.valve();
+    let pv = Params::default().valve;
     for &(q, p_1) in &[
         (3e-5, 20e5),
         (1e-6, 40e5),
@@ -98,8 +99,8 @@ fn orifice_inverse_passes_the_requested_flow() {
         let x = m.invert_orifice(q, p_1, 0.0);
         let forward = v.inlet_flow(x, p_1);
         // Either the flow is met, or the port is fully open (the drop cannot carry it).
-        let full = (x.abs() - v.params().stroke).abs() < 1e-12
-            || (v.areas(x).0.max(v.areas(x).1) - v.params().port_area_max).abs() < 1e-15;
+        let full = (x.abs() - pv.stroke).abs() < 1e-12
+            || (v.areas(x).0.max(v.areas(x).1) - pv.port_area_max).abs() < 1e-15;
         assert!(
             (forward - q).abs() < 1e-9 * q.abs().max(1e-9) || full,
             "q = {q}, p_1 = {p_1}: {forward}"
@@ -108,7 +109,6 @@ fn orifice_inverse_passes_the_requested_flow() {
     // Static spool: the returned current holds the spool where asked (spring + flow force).
     for &(x, p_1) in &[(-0.3e-3, 20e5), (0.25e-3, 30e5), (0.0, 10e5)] {
         let i = m.current_for_spool(x, p_1);
-        let pv = v.params();
         let force = Params::default().solenoid.force_constant * i;
         let residual = force - pv.spring_rate * x - pv.preload - v.flow_force(x, p_1);
         assert!(residual.abs() < 1e-9, "x = {x}: residual {residual}");

@@ -90,7 +90,27 @@ pub struct Driveline<T = f64> {
     grade_force: T,
     drag_coefficient: T,
 }
-gather_fields!(Driveline { j_e, j_c2, j_g, j_w, inv_j_e, inv_j_c2, inv_j_g, inv_j_w, inv_ratio, b_g, k_cg, b_cg, k_gw, b_gw, ratio, tyre_radius, rolling_force, grade_force, drag_coefficient });
+gather_fields!(Driveline {
+    j_e,
+    j_c2,
+    j_g,
+    j_w,
+    inv_j_e,
+    inv_j_c2,
+    inv_j_g,
+    inv_j_w,
+    inv_ratio,
+    b_g,
+    k_cg,
+    b_cg,
+    k_gw,
+    b_gw,
+    ratio,
+    tyre_radius,
+    rolling_force,
+    grade_force,
+    drag_coefficient
+});
 
 impl Driveline {
     /// Derived constants for the scenario's gear.
@@ -153,7 +173,6 @@ impl Driveline {
             theta_gw: t_gw / self.k_gw,
         }
     }
-
 }
 
 impl<T: Real> Driveline<T> {

@@ -33,7 +33,14 @@ pub struct EngineState<T: Real = f64> {
     /// `T_f` \[N m\], the drag of the present period.
     pub drag: T,
 }
-gather_fields!(EngineState { delivered, air, command, fuel_cut, governor, drag });
+gather_fields!(EngineState {
+    delivered,
+    air,
+    command,
+    fuel_cut,
+    governor,
+    drag
+});
 
 /// The engine with its derived constants.
 #[derive(Debug, Clone, PartialEq)]
@@ -144,7 +151,10 @@ pub struct TorqueLag<T = f64> {
     /// `1 − exp(−(h/2)/τ_down)` for a falling command.
     alpha_down: T,
 }
-gather_fields!(TorqueLag { alpha_up, alpha_down });
+gather_fields!(TorqueLag {
+    alpha_up,
+    alpha_down
+});
 
 impl<T: Real> TorqueLag<T> {
     /// The torque response over a half sub-step; returns the delivered torque \[N m\].

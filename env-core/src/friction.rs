@@ -176,7 +176,8 @@ impl<T: Real> Friction<T> {
         let capped = |capacity: T| T::select((g * capacity).lt(excess), capacity, excess / g);
         let first = capped(self.slip_capacity(omega_free, n_c, engine_torque));
         let predicted = omega_free.abs() - g * first;
-        let slipping = capped(self.slip_capacity(predicted, n_c, engine_torque)).copysign(omega_free);
+        let slipping =
+            capped(self.slip_capacity(predicted, n_c, engine_torque)).copysign(omega_free);
         T::select(stuck, band, slipping)
     }
 }

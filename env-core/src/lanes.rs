@@ -34,7 +34,12 @@ pub trait Real:
     + MulAssign
 {
     /// One truth value per env.
-    type Mask: Copy + Debug + Default + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    type Mask: Copy
+        + Debug
+        + Default
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
     /// One `X` per env (a table, for example).
     type Each<X: Clone + Debug + PartialEq>: Clone + Debug + PartialEq;
 
@@ -370,10 +375,7 @@ impl<const W: usize> Real for Lanes<W> {
         f: impl Fn(&X, f64) -> (f64, f64),
     ) -> (Self, Self) {
         let pairs: [(f64, f64); W] = std::array::from_fn(|l| f(&each[l], x.0[l]));
-        (
-            Self::from_fn(|l| pairs[l].0),
-            Self::from_fn(|l| pairs[l].1),
-        )
+        (Self::from_fn(|l| pairs[l].0), Self::from_fn(|l| pairs[l].1))
     }
 }
 
@@ -488,7 +490,8 @@ mod tests {
             let a = Lanes::<4>::from_fn(|l| values[(l + shift) % values.len()]);
             let b = Lanes::<4>::from_fn(|l| values[(3 * l + 2 * shift + 1) % values.len()]);
             let c = Lanes::<4>::from_fn(|l| values[(5 * l + shift + 4) % values.len()]);
-            let pairs: [(Lanes<4>, fn(f64, f64) -> f64); 9] = [
+            type Case = (Lanes<4>, fn(f64, f64) -> f64);
+            let cases: [Case; 8] = [
                 (a + b, |x, y| x + y),
                 (a - b, |x, y| x - y),
                 (a * b, |x, y| x * y),
@@ -496,17 +499,22 @@ mod tests {
                 (Real::max(a, b), |x, y| Real::max(x, y)),
                 (Real::min(a, b), |x, y| Real::min(x, y)),
                 (Real::copysign(a, b), |x, y| Real::copysign(x, y)),
-                (Real::select(a.lt(b), a, b), |x, y| Real::select(x < y, x, y)),
-                (Real::select(a.ge(b) | a.eq(c), b, a), |_, _| 0.0),
+                (Real::select(a.lt(b), a, b), |x, y| {
+                    Real::select(x < y, x, y)
+                }),
             ];
-            for (k, (lanes, one)) in pairs.iter().enumerate().take(8) {
+            for (k, (lanes, one)) in cases.iter().enumerate() {
                 for l in 0..4 {
                     assert!(same(lanes.0[l], one(a.0[l], b.0[l])), "op {k} lane {l}");
                 }
             }
-            let last = pairs[8].0;
+            let last = Real::select(a.ge(b) | a.eq(c), b, a);
             for l in 0..4 {
-                let one = if a.0[l] >= b.0[l] || a.0[l] == c.0[l] { b.0[l] } else { a.0[l] };
+                let one = if a.0[l] >= b.0[l] || a.0[l] == c.0[l] {
+                    b.0[l]
+                } else {
+                    a.0[l]
+                };
                 assert!(same(last.0[l], one), "mask lane {l}");
                 assert!(same(a.abs().0[l], a.0[l].abs()));
                 assert!(same(a.sqrt().0[l], a.0[l].sqrt()));

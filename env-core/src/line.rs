@@ -224,7 +224,14 @@ pub struct LineStep<T = f64> {
     /// The direct terms `[[p_1←q_1, p_1←p_2], [q_2←q_1, q_2←p_2]]`.
     feedthrough: [[T; 2]; 2],
 }
-gather_fields!(LineStep { phi, gamma, ramp, hold, inlet_gain, feedthrough });
+gather_fields!(LineStep {
+    phi,
+    gamma,
+    ramp,
+    hold,
+    inlet_gain,
+    feedthrough
+});
 
 /// The line's response over one sub-step before the inlet flow is known.
 #[derive(Debug, Clone, Copy)]

@@ -51,12 +51,11 @@
 //! decaying hydraulic states would otherwise sink into subnormal numbers, ≈ 20× slower.
 
 use crate::actuator::{Actuator, BearingState};
-use crate::lanes::{gather_fields, Gather, LaneMask, Lanes, Real};
-use std::sync::atomic::{AtomicU64, Ordering};
 use crate::driveline::{Driveline, DrivelineState, EnergyLedger};
 use crate::engine::{Engine, EngineState, TorqueLag};
 use crate::error::{Error, Result};
 use crate::friction::Friction;
+use crate::lanes::{gather_fields, Gather, LaneMask, Lanes, Real};
 use crate::line::{LineModel, LineState, LineStep};
 use crate::params::{EngineModel, InitialActuator, Params, Task, MAX_LINE_MODES};
 use crate::plate::{Plate, PlateState};
@@ -65,6 +64,7 @@ use crate::tcu::{Tcu, TcuInput, TcuState};
 use crate::thermal::{Thermal, ThermalState};
 use crate::valve::{SpoolState, Valve};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 macro_rules! plant_state {
     ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident, )*) => {
@@ -543,7 +543,8 @@ impl PlantModel {
             InitialActuator::KissPoint => {
                 // Approached from open (moving −x), the bearing rests on the disengage curve
                 // where the plate just touches: c_r·f_bc(x) = f_cu(x_kiss), first crossing.
-                let f_b = self.sub.plate.cushion(p.plate.contact_position()) / p.actuator.lever_ratio;
+                let f_b =
+                    self.sub.plate.cushion(p.plate.contact_position()) / p.actuator.lever_ratio;
                 let x = first_crossing(
                     |x| self.sub.actuator.belleville(x).1,
                     f_b,
@@ -562,7 +563,8 @@ impl PlantModel {
         };
         let f_m = p.solenoid.force_constant * i_c;
         let x_v = self
-            .sub.valve
+            .sub
+            .valve
             .static_position(f_m)
             .clamp(-p.valve.stroke, p.valve.stroke);
         let x_c2 = self.sub.plate.equilibrium(f_b);
@@ -675,9 +677,21 @@ impl PlantModel {
         let mut start = self.begin_period(s, i_c, engine_request);
         let friction = start.friction.as_ref().unwrap_or(&self.friction);
         let held = if self.engine.is_map() {
-            self.sub.period::<true>(&mut start.work, start.i_c, friction, self.substeps, self.settle.as_ref())
+            self.sub.period::<true>(
+                &mut start.work,
+                start.i_c,
+                friction,
+                self.substeps,
+                self.settle.as_ref(),
+            )
         } else {
-            self.sub.period::<false>(&mut start.work, start.i_c, friction, self.substeps, self.settle.as_ref())
+            self.sub.period::<false>(
+                &mut start.work,
+                start.i_c,
+                friction,
+                self.substeps,
+                self.settle.as_ref(),
+            )
         };
         self.end_period(s, start);
         ChainStep::from_held(held)

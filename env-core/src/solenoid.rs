@@ -13,7 +13,10 @@ pub struct Solenoid<T = f64> {
     /// `exp(−h/τ_c)` for the sub-step `h`.
     decay: T,
 }
-gather_fields!(Solenoid { force_constant, decay });
+gather_fields!(Solenoid {
+    force_constant,
+    decay
+});
 
 impl Solenoid {
     /// Discretises for sub-step `h` \[s\].

@@ -105,8 +105,7 @@ pub fn solve_orifice<T: Real>(k: T, d: T, z: T, laminar_pressure: T, sqrt_lamina
     let laminar = (d - z * q_lam).abs().le(laminar_pressure);
     let k2 = k * k;
     let ad = d.abs();
-    let q = T::splat(2.0) * k2 * ad
-        / (k2 * z + (k2 * k2 * z * z + T::splat(4.0) * k2 * ad).sqrt());
+    let q = T::splat(2.0) * k2 * ad / (k2 * z + (k2 * k2 * z * z + T::splat(4.0) * k2 * ad).sqrt());
     let q_turb = d.signum() * q;
     T::select(k.le(zero), zero, T::select(laminar, q_lam, q_turb))
 }
@@ -228,8 +227,8 @@ impl<T: Real> Valve<T> {
     pub fn kick_spool(&self, s: SpoolState<T>, f_m: T, p_1: T, h: T) -> SpoolState<T> {
         let zero = T::splat(0.0);
         let (x, v) = (s.x, s.v);
-        let force = f_m - self.spring_rate * x - self.preload - self.flow_force(x, p_1)
-            - self.damping * v;
+        let force =
+            f_m - self.spring_rate * x - self.preload - self.flow_force(x, p_1) - self.damping * v;
         let v = v + h * force * self.inv_spool_mass;
         let into_stop = (x.ge(self.stroke) & v.gt(zero)) | (x.le(-self.stroke) & v.lt(zero));
         SpoolState {
