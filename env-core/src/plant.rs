@@ -676,23 +676,14 @@ impl PlantModel {
     ) -> ChainStep {
         let mut start = self.begin_period(s, i_c, engine_request);
         let friction = start.friction.as_ref().unwrap_or(&self.friction);
-        let held = if self.engine.is_map() {
-            self.sub.period::<true>(
-                &mut start.work,
-                start.i_c,
-                friction,
-                self.substeps,
-                self.settle.as_ref(),
-            )
-        } else {
-            self.sub.period::<false>(
-                &mut start.work,
-                start.i_c,
-                friction,
-                self.substeps,
-                self.settle.as_ref(),
-            )
-        };
+        let held = self.sub.period_of(
+            self.engine.is_map(),
+            &mut start.work,
+            start.i_c,
+            friction,
+            self.substeps,
+            self.settle.as_ref(),
+        );
         self.end_period(s, start);
         ChainStep::from_held(held)
     }
@@ -766,6 +757,24 @@ struct PeriodStart {
 }
 
 impl<T: Real> SubStep<T> {
+    /// [`SubStep::period`] for the map engine (`map`) or the held one.
+    #[inline(always)]
+    fn period_of(
+        &self,
+        map: bool,
+        w: &mut Work<T>,
+        i_c: T,
+        friction: &Friction<T>,
+        substeps: usize,
+        settle: Option<&SettleTolerance<T>>,
+    ) -> T::Mask {
+        if map {
+            self.period::<true>(w, i_c, friction, substeps, settle)
+        } else {
+            self.period::<false>(w, i_c, friction, substeps, settle)
+        }
+    }
+
     /// The sub-steps of one period; returns where the chain was held. The actuation chain
     /// (solenoid to plate) does not depend on the driveline, so where the first sub-step
     /// leaves it settled (every chain value moved by less than its [`SettleTolerance`]) it
@@ -1183,13 +1192,14 @@ impl<const W: usize> LaneGroup<W> {
         i_c: Lanes<W>,
         friction: &Friction<Lanes<W>>,
     ) -> LaneMask<W> {
-        if self.map {
-            self.sub
-                .period::<true>(work, i_c, friction, self.substeps, self.settle.as_ref())
-        } else {
-            self.sub
-                .period::<false>(work, i_c, friction, self.substeps, self.settle.as_ref())
-        }
+        self.sub.period_of(
+            self.map,
+            work,
+            i_c,
+            friction,
+            self.substeps,
+            self.settle.as_ref(),
+        )
     }
 }
 
