@@ -196,9 +196,8 @@ impl Batch {
 
     /// Runs `f(i, model, state, extra[i])` for every env and stores the states back, in
     /// parallel over chunks (`f` may replace the model, e.g. to reset with new parameters).
-    ///
-    /// This is the hook through which controllers and environment logic run inside the batch
-    /// step at native speed.
+    /// One env at a time: for logic that does not step the plant (the vector's resets); a
+    /// step that should run in lanes goes through [`Batch::for_each_chunk`].
     pub fn for_each_mut<T: Send>(
         &mut self,
         extra: &mut [T],
