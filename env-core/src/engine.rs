@@ -6,7 +6,7 @@
 //!   [`crate::tcu`], or the agent's) and the idle governor `T_gov`, a PI loop on
 //!   `ω_idle − ω_e` with output and integral limited to `[0, T_gov,max]` (anti-windup); the rev
 //!   limiter cuts the fuel above `ω_cut` and restores it below `ω_restore` (hysteresis);
-//! - the torque response ([`Engine::step`], every half sub-step): the air-path torque `T_air`
+//! - the torque response ([`TorqueLag::step`], every half sub-step): the air-path torque `T_air`
 //!   follows `T_cmd` as a first-order lag, exact for the held command, with time constant
 //!   `τ_up` when the command is above it and `τ_down` when below; the delivered torque is
 //!   `T_air`, or `−T_f` while the fuel is cut (a fuel cut acts within one combustion).
@@ -130,13 +130,7 @@ impl Engine {
         s.command = (request + gov).clamp(-s.drag, self.max_torque(omega_e).max(-s.drag));
     }
 
-    /// The torque response over a half sub-step; returns the delivered torque \[N m\].
-    #[inline]
-    pub fn step(&self, s: &mut EngineState) -> f64 {
-        self.lag.step(s)
-    }
-
-    /// The torque response, of one env or of a lane group (see [`TorqueLag`]).
+    /// The torque response (the plant steps a copy of it in every half sub-step).
     pub fn lag(&self) -> &TorqueLag {
         &self.lag
     }

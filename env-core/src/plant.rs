@@ -448,7 +448,7 @@ impl PlantModel {
                 driveline: Driveline::new(&params),
                 torque_lag: engine.lag().clone(),
                 tank_pressure: params.valve.tank_pressure,
-                held_torque: params.scenario.engine_torque,
+                held_torque: engine.held_torque(),
                 substep: h,
             },
             line_model,
