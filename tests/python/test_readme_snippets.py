@@ -92,15 +92,11 @@ def test_shell_command(readme, line, cmd, tmp_path):
     cmd = cmd.replace(".venv/bin/python", sys.executable)
     args = shlex.split(cmd)
     if args[:3] == ["cargo", "run", "--release"]:
-        # The release binary `make` built (cargo run would wait for cargo's lock).
-        binary = args[args.index("--bin") + 1]
-        path = os.path.join(ROOT, "target", "release", binary)
-        if not os.path.exists(path):
-            pytest.fail(f"{readme}:{line}: `{cmd}`: no binary {binary} in the release build")
+        # Run as written: every build of the workspace has one feature set (workspace-hack/),
+        # so `cargo run` reuses the build of `make test` instead of rebuilding env-core.
         rest = args[args.index("--") + 1:] if "--" in args else []
-        if binary == "clutch-zenoh-server" and "--help" not in rest:
+        if args[args.index("--bin") + 1] == "clutch-zenoh-server" and "--help" not in rest:
             pytest.skip("a server runs until stopped (tests/python/test_remote.py runs it)")
-        args = [path, *rest]
     for flag in ("--out", "--params", "--profile"):
         if flag in args:
             k = args.index(flag) + 1
@@ -131,6 +127,11 @@ def test_shell_command(readme, line, cmd, tmp_path):
         args = [a for a in args if not a.startswith("runs/") or os.path.exists(os.path.join(tmp_path, a))]
     out = subprocess.run(args, cwd=ROOT, env=_env(tmp_path), capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, f"{readme}:{line}: `{cmd}` failed:\n{out.stderr[-3000:]}"
+    if args[:2] == ["cargo", "run"]:
+        # After `make test`'s build (or `pip install ./env-py`'s), env-core is never rebuilt.
+        assert "Compiling env-core" not in out.stderr, (
+            f"{readme}:{line}: `{cmd}` rebuilt env-core: a dependency's features differ from "
+            f"the other builds' (add them to workspace-hack/Cargo.toml), or the build is stale")
 
 
 PYTHON = [b for b in _blocks("python")]
