@@ -112,7 +112,7 @@ impl<T: Real> Actuator<T> {
     /// `(f_be, f_bc)` \[N\] at bearing position `x` \[m\].
     #[inline(always)]
     pub fn belleville(&self, x: T) -> (T, T) {
-        T::each2(&self.belleville, x, TablePair::eval)
+        T::lookup_pair(&self.belleville, x)
     }
 
     /// Chamber volume `V_0 + A_c·x_c1` \[m³\].

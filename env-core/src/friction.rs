@@ -13,7 +13,7 @@
 //! [`MIN_FADED_MU`]; the plant takes the surface temperature at the start of each control period
 //! ([`Friction::faded`]), so the law stays a function of the slip within the period.
 
-use crate::lanes::{gather_fields, Real};
+use crate::lanes::{gather_fields, Real, SameBits};
 use crate::params::{FrictionParams, MIN_FADED_MU};
 
 /// `μ(ω_rel)` \[-\] of the lining (docs/MODEL.md eq. 16): the cubic in the sliding speed
@@ -58,6 +58,9 @@ pub struct Friction<T: Real = f64> {
     /// The parameters.
     params: T::Each<FrictionParams>,
 }
+/// The law's parameters are read per env (the fade at a period's start), never in lanes.
+impl SameBits for FrictionParams {}
+
 gather_fields!(Friction {
     radius,
     max_sliding_speed,

@@ -9,12 +9,15 @@
 //! width, the grouping of envs or the thread count. A branch of the plant becomes a
 //! [`Real::select`]: both sides are computed and a mask picks one per lane. Per-env objects
 //! that are not numbers (a table of the Belleville force, the cushion spring) are held once
-//! per lane ([`Real::Each`]) and evaluated lane by lane.
+//! per lane ([`Real::Each`]) and evaluated lane by lane, or, where every lane holds the same
+//! table, for all lanes at once ([`Real::lookup`]: the segment search per lane, the interpolation
+//! in lanes, the same operations as one env's look-up).
 //!
 //! The lanes are plain arrays; the compiler turns their per-lane loops into vector
 //! instructions (checked in the generated code, BENCHMARKS.md), for the widest instruction
 //! set the CPU offers when the caller is compiled for it (see `crate::batch`).
 
+use crate::table::{Table, TablePair};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
@@ -41,7 +44,7 @@ pub trait Real:
         + BitOr<Output = Self::Mask>
         + Not<Output = Self::Mask>;
     /// One `X` per env (a table, for example).
-    type Each<X: Clone + Debug + PartialEq>: Clone + Debug + PartialEq;
+    type Each<X: Clone + Debug + PartialEq + SameBits>: Clone + Debug + PartialEq;
 
     /// The same value in every lane.
     fn splat(v: f64) -> Self;
@@ -76,17 +79,21 @@ pub trait Real:
     /// Whether the mask holds in every lane.
     fn all(mask: Self::Mask) -> bool;
     /// `f(each, x)` per lane, with the lane's own object.
-    fn each<X: Clone + Debug + PartialEq>(
+    fn each<X: Clone + Debug + PartialEq + SameBits>(
         each: &Self::Each<X>,
         x: Self,
         f: impl Fn(&X, f64) -> f64,
     ) -> Self;
     /// `f(each, x)` per lane for a function of two results.
-    fn each2<X: Clone + Debug + PartialEq>(
+    fn each2<X: Clone + Debug + PartialEq + SameBits>(
         each: &Self::Each<X>,
         x: Self,
         f: impl Fn(&X, f64) -> (f64, f64),
     ) -> (Self, Self);
+    /// [`Table::eval`] per lane with the lane's own table.
+    fn lookup(tables: &Self::Each<Table>, x: Self) -> Self;
+    /// [`TablePair::eval`] per lane with the lane's own pair.
+    fn lookup_pair(tables: &Self::Each<TablePair>, x: Self) -> (Self, Self);
 }
 
 /// [`Real::clamp`] of one value: `f64::clamp` without its check of the bounds (the plant's
@@ -105,7 +112,7 @@ fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
 
 impl Real for f64 {
     type Mask = bool;
-    type Each<X: Clone + Debug + PartialEq> = X;
+    type Each<X: Clone + Debug + PartialEq + SameBits> = X;
 
     #[inline(always)]
     fn splat(v: f64) -> Self {
@@ -176,16 +183,28 @@ impl Real for f64 {
         mask
     }
     #[inline(always)]
-    fn each<X: Clone + Debug + PartialEq>(each: &X, x: Self, f: impl Fn(&X, f64) -> f64) -> Self {
+    fn each<X: Clone + Debug + PartialEq + SameBits>(
+        each: &X,
+        x: Self,
+        f: impl Fn(&X, f64) -> f64,
+    ) -> Self {
         f(each, x)
     }
     #[inline(always)]
-    fn each2<X: Clone + Debug + PartialEq>(
+    fn each2<X: Clone + Debug + PartialEq + SameBits>(
         each: &X,
         x: Self,
         f: impl Fn(&X, f64) -> (f64, f64),
     ) -> (Self, Self) {
         f(each, x)
+    }
+    #[inline(always)]
+    fn lookup(table: &Table, x: Self) -> Self {
+        table.eval(x)
+    }
+    #[inline(always)]
+    fn lookup_pair(pair: &TablePair, x: Self) -> (Self, Self) {
+        pair.eval(x)
     }
 }
 
@@ -193,9 +212,61 @@ impl Real for f64 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lanes<const W: usize>(pub [f64; W]);
 
-/// `W` envs' truth values, one per lane.
+/// `W` envs' objects of one kind (a table, say), one per lane, and whether they are all the
+/// same (then a look-up can run for every lane at once).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerLane<X, const W: usize> {
+    items: [X; W],
+    shared: bool,
+}
+
+/// Whether two per-env objects are the same bit for bit (`-0.0` and `0.0` differ): then lanes
+/// holding them may share one look-up and still compute what each env computes alone.
+pub trait SameBits {
+    /// `false` unless the type says how to tell (its lanes then never share).
+    fn same_bits(&self, _other: &Self) -> bool {
+        false
+    }
+}
+
+impl<X: SameBits, const W: usize> PerLane<X, W> {
+    /// Lane `l` holds `items[l]`.
+    pub fn new(items: [X; W]) -> Self {
+        let shared = items.iter().all(|x| x.same_bits(&items[0]));
+        Self { items, shared }
+    }
+
+    /// Lane `l`'s object.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> &X {
+        &self.items[l]
+    }
+
+    /// The object of every lane, where they are all the same.
+    #[inline(always)]
+    fn shared(&self) -> Option<&X> {
+        self.shared.then(|| &self.items[0])
+    }
+}
+
+/// `W` envs' truth values, one per lane, each all bits set (true) or none: the form of a
+/// vector compare's result, so that a select is a blend and `&`, `|`, `!` are bit operations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct LaneMask<const W: usize>(pub [bool; W]);
+pub struct LaneMask<const W: usize>([u64; W]);
+
+impl<const W: usize> LaneMask<W> {
+    /// `f(lane)` in each lane.
+    #[inline(always)]
+    pub fn from_fn(mut f: impl FnMut(usize) -> bool) -> Self {
+        Self(std::array::from_fn(|l| u64::from(f(l)).wrapping_neg()))
+    }
+
+    /// Lane `l`'s truth value.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> bool {
+        self.0[l] != 0
+    }
+}
 
 impl<const W: usize> Default for Lanes<W> {
     #[inline(always)]
@@ -207,7 +278,7 @@ impl<const W: usize> Default for Lanes<W> {
 impl<const W: usize> Default for LaneMask<W> {
     #[inline(always)]
     fn default() -> Self {
-        Self([false; W])
+        Self([0; W])
     }
 }
 
@@ -227,7 +298,7 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask<W> {
-        LaneMask(std::array::from_fn(|l| f(self.0[l], other.0[l])))
+        LaneMask::from_fn(|l| f(self.0[l], other.0[l]))
     }
 }
 
@@ -294,7 +365,7 @@ impl<const W: usize> Not for LaneMask<W> {
 
 impl<const W: usize> Real for Lanes<W> {
     type Mask = LaneMask<W>;
-    type Each<X: Clone + Debug + PartialEq> = [X; W];
+    type Each<X: Clone + Debug + PartialEq + SameBits> = PerLane<X, W>;
 
     #[inline(always)]
     fn splat(v: f64) -> Self {
@@ -350,32 +421,50 @@ impl<const W: usize> Real for Lanes<W> {
     }
     #[inline(always)]
     fn select(mask: LaneMask<W>, a: Self, b: Self) -> Self {
-        Self::from_fn(|l| if mask.0[l] { a.0[l] } else { b.0[l] })
+        // The bits of `a` where the mask is set, of `b` elsewhere: exactly one of them.
+        Self::from_fn(|l| {
+            let m = mask.0[l];
+            f64::from_bits((a.0[l].to_bits() & m) | (b.0[l].to_bits() & !m))
+        })
     }
     #[inline(always)]
     fn any(mask: LaneMask<W>) -> bool {
-        mask.0.iter().any(|&m| m)
+        mask.0.iter().fold(0, |any, &m| any | m) != 0
     }
     #[inline(always)]
     fn all(mask: LaneMask<W>) -> bool {
-        mask.0.iter().all(|&m| m)
+        mask.0.iter().fold(u64::MAX, |all, &m| all & m) != 0
     }
     #[inline(always)]
-    fn each<X: Clone + Debug + PartialEq>(
-        each: &[X; W],
+    fn each<X: Clone + Debug + PartialEq + SameBits>(
+        each: &PerLane<X, W>,
         x: Self,
         f: impl Fn(&X, f64) -> f64,
     ) -> Self {
-        Self::from_fn(|l| f(&each[l], x.0[l]))
+        Self::from_fn(|l| f(each.lane(l), x.0[l]))
     }
     #[inline(always)]
-    fn each2<X: Clone + Debug + PartialEq>(
-        each: &[X; W],
+    fn each2<X: Clone + Debug + PartialEq + SameBits>(
+        each: &PerLane<X, W>,
         x: Self,
         f: impl Fn(&X, f64) -> (f64, f64),
     ) -> (Self, Self) {
-        let pairs: [(f64, f64); W] = std::array::from_fn(|l| f(&each[l], x.0[l]));
+        let pairs: [(f64, f64); W] = std::array::from_fn(|l| f(each.lane(l), x.0[l]));
         (Self::from_fn(|l| pairs[l].0), Self::from_fn(|l| pairs[l].1))
+    }
+    #[inline(always)]
+    fn lookup(tables: &PerLane<Table, W>, x: Self) -> Self {
+        match tables.shared() {
+            Some(table) => table.eval_lanes(x),
+            None => Self::each(tables, x, Table::eval),
+        }
+    }
+    #[inline(always)]
+    fn lookup_pair(pairs: &PerLane<TablePair, W>, x: Self) -> (Self, Self) {
+        match pairs.shared() {
+            Some(pair) => pair.eval_lanes(x),
+            None => Self::each2(pairs, x, TablePair::eval),
+        }
     }
 }
 
@@ -405,11 +494,11 @@ impl Gather for bool {
     type Lanes<const W: usize> = LaneMask<W>;
     #[inline(always)]
     fn gather<const W: usize>(each: [&Self; W]) -> LaneMask<W> {
-        LaneMask(std::array::from_fn(|l| *each[l]))
+        LaneMask::from_fn(|l| *each[l])
     }
     #[inline(always)]
     fn scatter<const W: usize>(lanes: &LaneMask<W>, l: usize) -> Self {
-        lanes.0[l]
+        lanes.lane(l)
     }
 }
 
@@ -439,7 +528,7 @@ impl<A: Gather, B: Gather> Gather for (A, B) {
 
 /// Implements [`Gather`] for a struct generic over its number type: `$name<f64>` gathers into
 /// `$name<Lanes<W>>` field by field. Fields listed after `;` are per-env objects
-/// ([`Real::Each`]): cloned into an array of `W`, and `scatter` clones lane `l`'s.
+/// ([`Real::Each`]): cloned into a [`PerLane`], and `scatter` clones lane `l`'s.
 macro_rules! gather_fields {
     ($name:ident { $($field:ident),* $(,)? $(; $($each:ident),* $(,)?)? }) => {
         impl $crate::lanes::Gather for $name<f64> {
@@ -448,14 +537,14 @@ macro_rules! gather_fields {
             fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
                 $name {
                     $( $field: $crate::lanes::Gather::gather(each.map(|e| &e.$field)), )*
-                    $($( $each: each.map(|e| e.$each.clone()), )*)?
+                    $($( $each: $crate::lanes::PerLane::new(each.map(|e| e.$each.clone())), )*)?
                 }
             }
             #[inline(always)]
             fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
                 $name {
                     $( $field: $crate::lanes::Gather::scatter(&lanes.$field, l), )*
-                    $($( $each: lanes.$each[l].clone(), )*)?
+                    $($( $each: lanes.$each.lane(l).clone(), )*)?
                 }
             }
         }
@@ -535,7 +624,8 @@ mod tests {
         for (l, e) in each.iter().enumerate() {
             assert_eq!(<[f64; 2]>::scatter(&lanes, l), *e);
         }
-        let mask = LaneMask([true, false, true]);
+        let mask = LaneMask::<3>::from_fn(|l| l != 1);
+        assert!(mask.lane(0) && !mask.lane(1) && mask.lane(2));
         assert!(Lanes::<3>::any(mask) && !Lanes::<3>::all(mask) && Lanes::<3>::all(!!mask | !mask));
     }
 }

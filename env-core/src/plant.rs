@@ -1180,7 +1180,7 @@ impl<const W: usize> LaneGroup<W> {
             start.work = Work::scatter(&work, l);
             models[l].end_period(&mut states[l], start);
         }
-        std::array::from_fn(|l| ChainStep::from_held(held.0[l]))
+        std::array::from_fn(|l| ChainStep::from_held(held.lane(l)))
     }
 
     /// The sub-steps of the group's period (see [`SubStep::period`]); `#[inline(always)]` so

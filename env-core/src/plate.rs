@@ -116,7 +116,7 @@ impl<T: Real> Plate<T> {
     /// Cushion spring force `f_cu(x)` \[N\].
     #[inline(always)]
     pub fn cushion(&self, x: T) -> T {
-        T::each(&self.cushion, x, Table::eval)
+        T::lookup(&self.cushion, x)
     }
 
     /// Net force on the plate without damping \[N\] (positive lifting).

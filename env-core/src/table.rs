@@ -6,6 +6,7 @@
 //! allows the non-monotonic Belleville curve without spurious wiggles that a spline would add.
 
 use crate::error::Validator;
+use crate::lanes::{Lanes, Real, SameBits};
 use serde::{Deserialize, Serialize};
 
 /// A curve `y(x)` given at strictly increasing breakpoints `x`.
@@ -82,6 +83,16 @@ impl Table {
         let k = self.segment(x);
         let t = (x - self.x[k]) / (self.x[k + 1] - self.x[k]);
         self.y[k] + t * (self.y[k + 1] - self.y[k])
+    }
+
+    /// [`Table::eval`] of `W` envs at once (the lanes of a group that shares this table): the
+    /// same operations per lane, the interpolation in lanes.
+    #[inline(always)]
+    pub(crate) fn eval_lanes<const W: usize>(&self, x: Lanes<W>) -> Lanes<W> {
+        let k = segments(&self.x, x);
+        let t = fraction(&self.x, &k, x);
+        let (y0, y1) = (gather(&self.y, &k, 0), gather(&self.y, &k, 1));
+        ends(&self.x, x, (&self.y, y0 + t * (y1 - y0)))
     }
 
     /// Slope `dy/dx` of the segment holding `x` (0 beyond the ends).
@@ -163,11 +174,111 @@ impl TablePair {
             self.b[k] + t * (self.b[k + 1] - self.b[k]),
         )
     }
+
+    /// [`TablePair::eval`] of `W` envs at once (the lanes of a group that shares this pair).
+    #[inline(always)]
+    pub(crate) fn eval_lanes<const W: usize>(&self, x: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
+        let n = self.x.len();
+        let k = match self.uniform {
+            Some((x0, inv_dx)) => {
+                let mut k = [0; W];
+                for (k, &x) in k.iter_mut().zip(&x.0) {
+                    *k = (((x - x0) * inv_dx) as usize).min(n - 2);
+                }
+                k
+            }
+            None => segments(&self.x, x),
+        };
+        let t = fraction(&self.x, &k, x);
+        let (a0, a1) = (gather(&self.a, &k, 0), gather(&self.a, &k, 1));
+        let (b0, b1) = (gather(&self.b, &k, 0), gather(&self.b, &k, 1));
+        (
+            ends(&self.x, x, (&self.a, a0 + t * (a1 - a0))),
+            ends(&self.x, x, (&self.b, b0 + t * (b1 - b0))),
+        )
+    }
+}
+
+/// The same values bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits())
+}
+
+impl SameBits for Table {
+    fn same_bits(&self, other: &Self) -> bool {
+        same_bits(&self.x, &other.x) && same_bits(&self.y, &other.y)
+    }
+}
+
+impl SameBits for TablePair {
+    fn same_bits(&self, other: &Self) -> bool {
+        // The grid's spacing follows from the grid.
+        same_bits(&self.x, &other.x) && same_bits(&self.a, &other.a) && same_bits(&self.b, &other.b)
+    }
+}
+
+/// Tables up to this many breakpoints find a lane's segment by counting the breakpoints at or
+/// below `x` (compares in lanes) rather than by a binary search per lane.
+const COUNTED_SEARCH_MAX: usize = 32;
+
+/// [`Table::segment`] of each lane: `#{x_i ≤ x}` (what `partition_point` finds in a strictly
+/// increasing grid; 0 for NaN), clamped to the first/last segment.
+#[inline(always)]
+fn segments<const W: usize>(grid: &[f64], x: Lanes<W>) -> [usize; W] {
+    let n = grid.len();
+    let mut k = [0; W];
+    if n <= COUNTED_SEARCH_MAX {
+        for &xi in grid {
+            for (k, &x) in k.iter_mut().zip(&x.0) {
+                *k += usize::from(xi <= x);
+            }
+        }
+    } else {
+        for (k, &x) in k.iter_mut().zip(&x.0) {
+            *k = grid.partition_point(|&xi| xi <= x);
+        }
+    }
+    for k in &mut k {
+        *k = (*k).clamp(1, n - 1) - 1;
+    }
+    k
+}
+
+/// `v[k_l + next]` in lane `l` (plain loops: `array::from_fn` over indices is not inlined).
+#[inline(always)]
+fn gather<const W: usize>(v: &[f64], k: &[usize; W], next: usize) -> Lanes<W> {
+    let mut out = [0.0; W];
+    for (out, &k) in out.iter_mut().zip(k) {
+        *out = v[k + next];
+    }
+    Lanes(out)
+}
+
+/// `(x − x_k)/(x_{k+1} − x_k)` per lane, for segments `k`.
+#[inline(always)]
+fn fraction<const W: usize>(grid: &[f64], k: &[usize; W], x: Lanes<W>) -> Lanes<W> {
+    let (x0, x1) = (gather(grid, k, 0), gather(grid, k, 1));
+    (x - x0) / (x1 - x0)
+}
+
+/// The first value at or below the first breakpoint, the last at or above the last, else
+/// `inside` (the order of the scalar look-up's tests).
+#[inline(always)]
+fn ends<const W: usize>(grid: &[f64], x: Lanes<W>, (y, inside): (&[f64], Lanes<W>)) -> Lanes<W> {
+    let n = grid.len();
+    let below = x.le(Lanes::splat(grid[0]));
+    let above = x.ge(Lanes::splat(grid[n - 1]));
+    Lanes::select(
+        below,
+        Lanes::splat(y[0]),
+        Lanes::select(above, Lanes::splat(y[n - 1]), inside),
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::PerLane;
 
     #[test]
     fn interpolates_and_clamps() {
@@ -206,6 +317,59 @@ mod tests {
                 "{v}"
             );
         }
+    }
+
+    /// The look-up of a lane group that shares a table gives each lane the bits of the one-env
+    /// look-up: ends, breakpoints, between them, NaN, signed zeros, infinities; uniform and
+    /// uneven grids, short (counted) and long (binary search) ones.
+    #[test]
+    fn lanes_look_up_what_one_env_looks_up() {
+        let uneven = Table::new(
+            vec![-1e-3, 0.0, 0.4e-3, 2e-3, 2.1e-3],
+            vec![5.0, -0.0, 3.0, 7.5, 1.0],
+        );
+        let uniform: Vec<f64> = (0..19).map(|i| i as f64 * 0.5e-3).collect();
+        let uniform = Table::new(
+            uniform.clone(),
+            uniform.iter().map(|v| (v * 900.0).cos()).collect(),
+        );
+        let long: Vec<f64> = (0..50).map(|i| (i as f64).powf(1.3) * 1e-4).collect();
+        let long = Table::new(long.clone(), long.iter().map(|v| v * v).collect());
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+        ];
+        for t in [&uneven, &uniform, &long] {
+            xs.extend(&t.x);
+            xs.extend(t.x.iter().map(|x| x + 1e-19));
+            xs.extend(t.x.windows(2).map(|w| 0.3 * w[0] + 0.7 * w[1]));
+        }
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        for t in [&uneven, &uniform, &long] {
+            let pair = TablePair::new(t, &t.scaled(0.85));
+            for x in xs.chunks(4).filter(|c| c.len() == 4) {
+                let lanes = Lanes::<4>::from_fn(|l| x[l]);
+                let one = t.eval_lanes(lanes);
+                let (a, b) = pair.eval_lanes(lanes);
+                for (l, &x) in x.iter().enumerate() {
+                    assert!(same(one.0[l], t.eval(x)), "table at {x}");
+                    let (ea, eb) = pair.eval(x);
+                    assert!(same(a.0[l], ea) && same(b.0[l], eb), "pair at {x}");
+                }
+            }
+        }
+        // Tables that differ in a zero's sign only are not shared: each lane keeps its bits.
+        let minus = Table::new(vec![0.0, 1.0], vec![-0.0, 1.0]);
+        let plus = Table::new(vec![0.0, 1.0], vec![0.0, 1.0]);
+        let tables = PerLane::new([minus.clone(), plus.clone(), minus, plus]);
+        let y = <Lanes<4> as Real>::lookup(&tables, Lanes::splat(-1.0));
+        let bits = (-0.0f64).to_bits();
+        assert_eq!(y.0.map(f64::to_bits), [bits, 0, bits, 0]);
     }
 
     #[test]
