@@ -91,7 +91,7 @@ impl Table {
     pub(crate) fn eval_lanes<const W: usize>(&self, x: Lanes<W>) -> Lanes<W> {
         let k = segments(&self.x, x);
         let t = fraction(&self.x, &k, x);
-        let (y0, y1) = (gather(&self.y, &k, 0), gather(&self.y, &k, 1));
+        let (y0, y1) = gather(&self.y, &k);
         ends(&self.x, x, (&self.y, y0 + t * (y1 - y0)))
     }
 
@@ -181,17 +181,23 @@ impl TablePair {
         let n = self.x.len();
         let k = match self.uniform {
             Some((x0, inv_dx)) => {
+                // `(((x − x_0)/Δx) as usize).min(n − 2)` of the scalar look-up: clamped in
+                // lanes first (NaN and below to 0), so that the conversion is a plain one.
+                let at = (x - Lanes::splat(x0)) * Lanes::splat(inv_dx);
+                let at = Real::min(
+                    Real::max(at, Lanes::splat(0.0)),
+                    Lanes::splat((n - 2) as f64),
+                );
                 let mut k = [0; W];
-                for (k, &x) in k.iter_mut().zip(&x.0) {
-                    *k = (((x - x0) * inv_dx) as usize).min(n - 2);
+                for (k, &at) in k.iter_mut().zip(&at.0) {
+                    *k = at as i64 as usize;
                 }
                 k
             }
             None => segments(&self.x, x),
         };
         let t = fraction(&self.x, &k, x);
-        let (a0, a1) = (gather(&self.a, &k, 0), gather(&self.a, &k, 1));
-        let (b0, b1) = (gather(&self.b, &k, 0), gather(&self.b, &k, 1));
+        let ((a0, a1), (b0, b1)) = (gather(&self.a, &k), gather(&self.b, &k));
         (
             ends(&self.x, x, (&self.a, a0 + t * (a1 - a0))),
             ends(&self.x, x, (&self.b, b0 + t * (b1 - b0))),
@@ -244,20 +250,21 @@ fn segments<const W: usize>(grid: &[f64], x: Lanes<W>) -> [usize; W] {
     k
 }
 
-/// `v[k_l + next]` in lane `l` (plain loops: `array::from_fn` over indices is not inlined).
+/// `(v[k_l], v[k_l + 1])` in lane `l`, for segments `k_l` (plain loops: `array::from_fn`
+/// over indices is not inlined).
 #[inline(always)]
-fn gather<const W: usize>(v: &[f64], k: &[usize; W], next: usize) -> Lanes<W> {
-    let mut out = [0.0; W];
-    for (out, &k) in out.iter_mut().zip(k) {
-        *out = v[k + next];
+fn gather<const W: usize>(v: &[f64], k: &[usize; W]) -> (Lanes<W>, Lanes<W>) {
+    let (mut lo, mut hi) = ([0.0; W], [0.0; W]);
+    for (l, &k) in k.iter().enumerate() {
+        (lo[l], hi[l]) = (v[k], v[k + 1]);
     }
-    Lanes(out)
+    (Lanes(lo), Lanes(hi))
 }
 
 /// `(x − x_k)/(x_{k+1} − x_k)` per lane, for segments `k`.
 #[inline(always)]
 fn fraction<const W: usize>(grid: &[f64], k: &[usize; W], x: Lanes<W>) -> Lanes<W> {
-    let (x0, x1) = (gather(grid, k, 0), gather(grid, k, 1));
+    let (x0, x1) = gather(grid, k);
     (x - x0) / (x1 - x0)
 }
 
