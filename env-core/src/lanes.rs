@@ -78,18 +78,6 @@ pub trait Real:
     fn any(mask: Self::Mask) -> bool;
     /// Whether the mask holds in every lane.
     fn all(mask: Self::Mask) -> bool;
-    /// `f(each, x)` per lane, with the lane's own object.
-    fn each<X: Clone + Debug + PartialEq + SameBits>(
-        each: &Self::Each<X>,
-        x: Self,
-        f: impl Fn(&X, f64) -> f64,
-    ) -> Self;
-    /// `f(each, x)` per lane for a function of two results.
-    fn each2<X: Clone + Debug + PartialEq + SameBits>(
-        each: &Self::Each<X>,
-        x: Self,
-        f: impl Fn(&X, f64) -> (f64, f64),
-    ) -> (Self, Self);
     /// [`Table::eval`] per lane with the lane's own table.
     fn lookup(tables: &Self::Each<Table>, x: Self) -> Self;
     /// [`TablePair::eval`] per lane with the lane's own pair.
@@ -181,22 +169,6 @@ impl Real for f64 {
     #[inline(always)]
     fn all(mask: bool) -> bool {
         mask
-    }
-    #[inline(always)]
-    fn each<X: Clone + Debug + PartialEq + SameBits>(
-        each: &X,
-        x: Self,
-        f: impl Fn(&X, f64) -> f64,
-    ) -> Self {
-        f(each, x)
-    }
-    #[inline(always)]
-    fn each2<X: Clone + Debug + PartialEq + SameBits>(
-        each: &X,
-        x: Self,
-        f: impl Fn(&X, f64) -> (f64, f64),
-    ) -> (Self, Self) {
-        f(each, x)
     }
     #[inline(always)]
     fn lookup(table: &Table, x: Self) -> Self {
@@ -436,34 +408,20 @@ impl<const W: usize> Real for Lanes<W> {
         mask.0.iter().fold(u64::MAX, |all, &m| all & m) != 0
     }
     #[inline(always)]
-    fn each<X: Clone + Debug + PartialEq + SameBits>(
-        each: &PerLane<X, W>,
-        x: Self,
-        f: impl Fn(&X, f64) -> f64,
-    ) -> Self {
-        Self::from_fn(|l| f(each.lane(l), x.0[l]))
-    }
-    #[inline(always)]
-    fn each2<X: Clone + Debug + PartialEq + SameBits>(
-        each: &PerLane<X, W>,
-        x: Self,
-        f: impl Fn(&X, f64) -> (f64, f64),
-    ) -> (Self, Self) {
-        let pairs: [(f64, f64); W] = std::array::from_fn(|l| f(each.lane(l), x.0[l]));
-        (Self::from_fn(|l| pairs[l].0), Self::from_fn(|l| pairs[l].1))
-    }
-    #[inline(always)]
     fn lookup(tables: &PerLane<Table, W>, x: Self) -> Self {
         match tables.shared() {
             Some(table) => table.eval_lanes(x),
-            None => Self::each(tables, x, Table::eval),
+            None => Self::from_fn(|l| tables.lane(l).eval(x.0[l])),
         }
     }
     #[inline(always)]
     fn lookup_pair(pairs: &PerLane<TablePair, W>, x: Self) -> (Self, Self) {
         match pairs.shared() {
             Some(pair) => pair.eval_lanes(x),
-            None => Self::each2(pairs, x, TablePair::eval),
+            None => {
+                let each: [(f64, f64); W] = std::array::from_fn(|l| pairs.lane(l).eval(x.0[l]));
+                (Self::from_fn(|l| each[l].0), Self::from_fn(|l| each[l].1))
+            }
         }
     }
 }
