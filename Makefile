@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` (main job) and `make test` (every test).
-# Both install what they need: the Python venv in .venv (pip's cache lives outside the clone),
+# Both install what they need: the Python venv in .venv (uv's cache lives outside the clone),
 # the release build of the workspace and the `clutch_env` package in the venv.
 
 PY      ?= python3
@@ -13,17 +13,21 @@ OUT     := out
 build:
 	$(CARGO) build --release --workspace --bins
 
+# uv installs the requirements (parallel downloads, a cache that keeps the wheels: ≈ 50 s on a
+# fresh machine and ≈ 10 s from its cache, against ≈ 3 min for pip, BENCHMARKS.md "The suite's
+# time"); the venv keeps pip for the package's own build below and for users.
 $(VENV)/.stamp: tests/requirements.txt
 	$(PY) -m venv $(VENV)
-	$(VPY) -m pip install --quiet --upgrade pip
-	$(VPY) -m pip install --quiet -r tests/requirements.txt
+	$(VPY) -m pip install --quiet --upgrade pip uv
+	$(VENV)/bin/uv pip install --quiet --python $(VPY) -r tests/requirements.txt
 	touch $@
 
 venv: $(VENV)/.stamp
 
 # The package is built from source by pip (maturin backend) on every run: never a stale build.
+# The venv's maturin builds it (no isolated build env to download and install each time).
 install: venv
-	$(VPY) -m pip install --quiet ./env-py
+	$(VPY) -m pip install --quiet --no-build-isolation ./env-py
 
 demo: build install
 	mkdir -p $(OUT)

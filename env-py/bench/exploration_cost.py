@@ -33,13 +33,14 @@ SETTINGS = {
 
 
 def env_options(task: str, base: str) -> dict:
-    from clutch_env.tune import load_tuned
+    """The options of the study's residual-over-tuned runs (``study.py``): the shipped
+    ``train --mode residual`` entry's options on ``task``, over ``base``'s tuned settings."""
+    from clutch_env.train import load_hyperparams
+    from clutch_env.tune import over_tuned
 
-    record = load_tuned(task, base)
-    if record is None:
-        raise SystemExit(f"no tuned settings of {base} for {task}")
-    return {"task": task, "randomization": "task", "threads": 1, "action_mode": "residual",
-            "action_repeat": 5, "residual_controller": base, "residual_settings": record["settings"]}
+    options = dict(load_hyperparams("ppo", "residual")["env_options"])
+    options.update(task=task, randomization="task", threads=1, **over_tuned(task, base))
+    return options
 
 
 def rollout_costs(model, venv, episodes: int, base: bool, sde: bool) -> np.ndarray:

@@ -42,12 +42,9 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
     options = {"task": task, "randomization": "task", "threads": 1}
     if over_tuned:
         # The residual action corrects the base controller with its shipped tuned settings.
-        from clutch_env.tune import load_tuned
+        from clutch_env.tune import over_tuned as tuned_base
 
-        record = load_tuned(task, args.base)
-        if record is None:
-            raise SystemExit(f"{agent}: no tuned settings of {args.base} for {task}")
-        options.update(residual_controller=args.base, residual_settings=record["settings"])
+        options.update(tuned_base(task, args.base))
     cmd = [sys.executable, "-m", "clutch_env", "train", "--algo", algo, "--mode", mode,
            "--seed", str(seed), "--total-steps", str(args.steps),
            "--max-minutes", str(args.max_minutes), "--torch-threads", "1",

@@ -26,14 +26,14 @@ def _first(lines: list[str], text: str) -> int:
 
 def test_make_test_installs_the_package_before_any_check_can_fail():
     lines = _dry_run("test")
-    install = _first(lines, "pip install --quiet ./env-py")
+    install = _first(lines, "pip install --quiet --no-build-isolation ./env-py")
     assert install < _first(lines, "cargo fmt") < _first(lines, "cargo clippy")
     assert _first(lines, "cargo clippy") < _first(lines, "cargo test") < _first(lines, "pytest")
 
 
 def test_make_demo_installs_the_package_and_runs_the_gymnasium_front():
     lines = _dry_run("demo")
-    install = _first(lines, "pip install --quiet ./env-py")
+    install = _first(lines, "pip install --quiet --no-build-isolation ./env-py")
     assert install < _first(lines, "-m clutch_env demo")
     assert _first(lines, "clutch-sim engage") < _first(lines, "plot.py")
 

@@ -69,3 +69,12 @@ def test_paper_settings_are_the_cores_defaults_for_the_task():
         tune.paper_settings("bang_bang", "upshift")
     with pytest.raises(ValueError, match="task"):
         tune.paper_settings("pi", "reverse")
+
+
+def test_over_tuned_gives_the_shipped_settings_or_names_what_is_missing(monkeypatch):
+    record = tune.load_tuned("upshift", "slip_control")
+    assert tune.over_tuned("upshift", "slip_control") == {
+        "residual_controller": "slip_control", "residual_settings": record["settings"]}
+    monkeypatch.setattr(tune, "load_tuned", lambda task, baseline: None)
+    with pytest.raises(ValueError, match="residual_controller: no tuned settings of pid for launch"):
+        tune.over_tuned("launch", "pid")

@@ -11,6 +11,7 @@ single env's info is a dict of Python scalars; the vector env's is that dict bat
 from __future__ import annotations
 
 import math
+from itertools import repeat, starmap
 from typing import Any, Mapping
 
 import numpy as np
@@ -112,7 +113,9 @@ def sb3_infos(
     ``terminal_observation``, ``TimeLimit.truncated`` and the ``episode`` record that
     ``Monitor``/``VecMonitor`` write (``t`` = ``elapsed`` seconds); ``{}`` for the others."""
     done = terminated | truncated
-    infos: list[dict[str, Any]] = [{} for _ in range(len(done))]
+    # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
+    # time of a comprehension (≈ 40 against 80 µs at N = 1024, BENCHMARKS.md).
+    infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(done))))
     for i in np.flatnonzero(done):
         d = step_row(info, i)
         d.update(summary_row(info["summary"], i))

@@ -178,6 +178,18 @@ def load_tuned(task: str, baseline: str, root: str | None = None) -> dict[str, A
         return json.load(f)
 
 
+def over_tuned(task: str, baseline: str) -> dict[str, Any]:
+    """The options of a residual action over ``baseline`` with its shipped tuned settings on
+    ``task``; ``InvalidInputError`` if there are none."""
+    record = load_tuned(task, baseline)
+    if record is None:
+        raise _options.invalid_input(
+            "residual_controller",
+            f"no tuned settings of {baseline} for {task} (run python -m clutch_env tune {baseline} --task {task})",
+        )
+    return {"residual_controller": baseline, "residual_settings": record["settings"]}
+
+
 def main(args: argparse.Namespace) -> None:
     record = tune(args.baseline, args.task, args.trials, args.seed, args.plants)
     path = tuned_path(args.task, args.baseline, args.out)
