@@ -128,6 +128,10 @@ pub struct TablePair {
     /// `(x_0, 1/Δx)` when the merged breakpoints are evenly spaced (the default Belleville
     /// grid): the segment is then found by arithmetic instead of a binary search.
     uniform: Option<(f64, f64)>,
+    /// Segment `k`'s ends `[x_k, x_{k+1}, a_k, a_{k+1}, b_k, b_{k+1}]`, the values of `x`, `a`
+    /// and `b` again: a lane's look-up loads one segment (one bounds check, one or two cache
+    /// lines) instead of six entries of three vectors.
+    segments: Vec<[f64; 6]>,
 }
 
 impl TablePair {
@@ -136,19 +140,23 @@ impl TablePair {
         let mut x: Vec<f64> = a.x.iter().chain(&b.x).copied().collect();
         x.sort_by(f64::total_cmp);
         x.dedup();
-        let ya = x.iter().map(|&xi| a.eval(xi)).collect();
-        let yb = x.iter().map(|&xi| b.eval(xi)).collect();
+        let ya: Vec<f64> = x.iter().map(|&xi| a.eval(xi)).collect();
+        let yb: Vec<f64> = x.iter().map(|&xi| b.eval(xi)).collect();
         let dx = (x[x.len() - 1] - x[0]) / (x.len() - 1) as f64;
         let even = x
             .iter()
             .enumerate()
             .all(|(k, &xk)| (xk - (x[0] + k as f64 * dx)).abs() <= 1e-9 * dx);
         let uniform = even.then(|| (x[0], 1.0 / dx));
+        let segments = (0..x.len() - 1)
+            .map(|k| [x[k], x[k + 1], ya[k], ya[k + 1], yb[k], yb[k + 1]])
+            .collect();
         Self {
             x,
             a: ya,
             b: yb,
             uniform,
+            segments,
         }
     }
 
@@ -196,8 +204,8 @@ impl TablePair {
             }
             None => segments(&self.x, x),
         };
-        let t = fraction(&self.x, &k, x);
-        let ((a0, a1), (b0, b1)) = (gather(&self.a, &k), gather(&self.b, &k));
+        let [x0, x1, a0, a1, b0, b1] = gather_segments(&self.segments, &k);
+        let t = (x - x0) / (x1 - x0);
         (
             ends(&self.x, x, (&self.a, a0 + t * (a1 - a0))),
             ends(&self.x, x, (&self.b, b0 + t * (b1 - b0))),
@@ -259,6 +267,22 @@ fn gather<const W: usize>(v: &[f64], k: &[usize; W]) -> (Lanes<W>, Lanes<W>) {
         (lo[l], hi[l]) = (v[k], v[k + 1]);
     }
     (Lanes(lo), Lanes(hi))
+}
+
+/// The `M` values of segment `k_l` in lane `l` (`M` lanes vectors).
+#[inline(always)]
+fn gather_segments<const W: usize, const M: usize>(
+    segments: &[[f64; M]],
+    k: &[usize; W],
+) -> [Lanes<W>; M] {
+    let mut out = [Lanes([0.0; W]); M];
+    for (l, &k) in k.iter().enumerate() {
+        let segment = &segments[k];
+        for (v, &s) in out.iter_mut().zip(segment) {
+            v.0[l] = s;
+        }
+    }
+    out
 }
 
 /// `(x − x_k)/(x_{k+1} − x_k)` per lane, for segments `k`.
