@@ -269,7 +269,7 @@ fn gather<const W: usize>(v: &[f64], k: &[usize; W]) -> (Lanes<W>, Lanes<W>) {
     (Lanes(lo), Lanes(hi))
 }
 
-/// The `M` values of segment `k_l` in lane `l` (`M` lanes vectors).
+/// The `M` values of segment `k_l` in lane `l` (`M` lane vectors).
 #[inline(always)]
 fn gather_segments<const W: usize, const M: usize>(
     segments: &[[f64; M]],

@@ -114,7 +114,7 @@ def sb3_infos(
     ``Monitor``/``VecMonitor`` write (``t`` = ``elapsed`` seconds); ``{}`` for the others."""
     done = terminated | truncated
     # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
-    # time of a comprehension (≈ 40 against 80 µs at N = 1024, BENCHMARKS.md).
+    # time of a comprehension (≈ 44 against 86 µs at N = 1024, BENCHMARKS.md).
     infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(done))))
     for i in np.flatnonzero(done):
         d = step_row(info, i)
