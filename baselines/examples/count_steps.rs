@@ -6,19 +6,21 @@
 //! valgrind --tool=callgrind target/release/examples/count_steps residual 64 400
 //! ```
 //!
-//! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `direct` or `residual`
+//! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `spread` (the same, each env at
+//! its own phase of a 1000-period episode and reset at its end, as in
+//! `env-core/benches/step.rs`), `direct` or `residual`
 //! (`VecEnv::step` with the action −1/3, the paper's held-torque engine), or a task name
 //! (`upshift`, `downshift`, `launch`: the task's preset with the map engine and the TCU, residual
 //! mode, zero action); the difference of two step counts gives the instructions per env-step
 //! without the construction.
 
 use env_core::params::Task;
-use env_core::{ActionMode, Batch, EnvConfig, Params};
+use env_core::{ActionMode, Batch, EnvConfig, Params, PlantModel};
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: count_steps batch|direct|residual|upshift|downshift|launch N STEPS";
+    let usage = "usage: count_steps batch|spread|direct|residual|upshift|downshift|launch N STEPS";
     let (Some(mode), Some(n), Some(steps)) = (
         args.get(1),
         args.get(2).and_then(|a| a.parse::<usize>().ok()),
@@ -32,6 +34,33 @@ fn main() {
             let mut b = Batch::new(vec![Params::default(); n], 1e-3, 1).expect("valid");
             let currents = vec![0.5; n];
             for _ in 0..steps {
+                b.step(black_box(&currents)).expect("finite currents");
+            }
+            println!("{}", b.state(0).x_c1);
+        }
+        "spread" => {
+            const EPISODE: usize = 1000;
+            let model = PlantModel::new(Params::default(), 1e-3).expect("valid");
+            let mut s = model.initial_state();
+            let states: Vec<_> = (0..EPISODE)
+                .map(|_| {
+                    let at = s;
+                    model.step(&mut s, 0.5);
+                    at
+                })
+                .collect();
+            let mut b = Batch::new(vec![Params::default(); n], 1e-3, 1).expect("valid");
+            let phases: Vec<usize> = (0..n).map(|i| i * 617 % EPISODE).collect();
+            for (i, &p) in phases.iter().enumerate() {
+                b.set_state(i, &states[p]);
+            }
+            let currents = vec![0.5; n];
+            for t in 0..steps {
+                for (i, &p) in phases.iter().enumerate() {
+                    if (p + t) % EPISODE == 0 {
+                        b.reset(i);
+                    }
+                }
                 b.step(black_box(&currents)).expect("finite currents");
             }
             println!("{}", b.state(0).x_c1);

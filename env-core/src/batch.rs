@@ -5,11 +5,13 @@
 //! one slice ([`Batch::column`]). Each env keeps its own [`PlantModel`] (own parameters), so a
 //! batch can hold N different randomised plants. Stepping runs over chunks of
 //! [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or serially for a
-//! single thread or a small batch. Within a chunk, each group of four consecutive envs whose
-//! plants share their number of sub-steps, engine model and settling rule is stepped in
-//! lanes (one env per lane, [`crate::lanes`]); the others one by one. Every env's step depends
-//! only on its own model and state, and a lane computes what the env alone computes, so
-//! results are bit-identical whatever the thread count, batch size or grouping.
+//! single thread or a small batch. Within a chunk, the envs are taken four at a time, those
+//! whose chain was held in their last period first (so that settled envs share a group that
+//! skips the chain, [`Chunk::step_plants`]), and each four whose plants share their number of
+//! sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
+//! [`crate::lanes`]); the others one by one. Every env's step depends only on its own model and
+//! state, and a lane computes what the env alone computes, so results are bit-identical
+//! whatever the thread count, batch size or grouping.
 
 use crate::error::{check_entries, Error, Result};
 use crate::params::Params;
@@ -21,13 +23,19 @@ use serde::{Deserialize, Serialize};
 /// Envs per parallel task: whole lane groups.
 pub const CHUNK: usize = 16;
 const _: () = assert!(CHUNK % LANES == 0, "a chunk holds whole lane groups");
+const _: () = assert!(CHUNK <= 32, "a chunk's stepped envs fit in a u32 mask");
 
 /// N plants with their states.
 pub struct Batch {
     models: Vec<PlantModel>,
-    /// The lane group of envs `LANES·g .. LANES·(g + 1)`, built when first stepped and again
-    /// when one of its models is replaced; `None` if the models cannot share their sub-steps.
+    /// Lane group slot `g`: the group of the envs in the `g`-th four of its chunk's order
+    /// (see [`Chunk::step_plants`]), built when first stepped and again when its envs or one
+    /// of their models change; `None` if the models cannot share their sub-steps.
     groups: Vec<Option<LaneGroup<LANES>>>,
+    /// Whether each env's last period held its settled chain ([`ChainStep::Held`]): how the
+    /// chunk orders its envs into lane groups. Not part of the state: it decides which envs
+    /// share instructions, never what they compute.
+    held: Vec<bool>,
     values: Vec<f64>,
     control_period: f64,
     pool: Option<rayon::ThreadPool>,
@@ -105,6 +113,7 @@ impl Batch {
         let n = models.len();
         let mut batch = Self {
             groups: vec![None; n / LANES],
+            held: vec![false; n],
             models,
             values: vec![0.0; n * PlantState::LEN],
             control_period,
@@ -237,12 +246,14 @@ impl Batch {
         let chunks: Vec<_> = views
             .into_iter()
             .zip(self.models.chunks_mut(CHUNK))
+            .zip(self.held.chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, (view, models))| Chunk {
+            .map(|(c, ((view, models), held))| Chunk {
                 first: c * CHUNK,
                 view,
                 models,
                 groups: groups.next().unwrap_or_default(),
+                held,
             })
             .zip(extra.chunks_mut(CHUNK))
             .collect();
@@ -320,8 +331,10 @@ pub struct Chunk<'a> {
     view: Vec<&'a mut [f64]>,
     /// The chunk's models (a closure may replace one, e.g. to reset with new parameters).
     pub models: &'a mut [PlantModel],
-    /// The chunk's lane groups (whole groups only; the remainder of the batch has none).
+    /// The chunk's lane group slots (whole groups only; the remainder of the batch has none).
     groups: &'a mut [Option<LaneGroup<LANES>>],
+    /// The chunk's slice of [`Batch`]'s last-period outcomes.
+    held: &'a mut [bool],
 }
 
 impl Chunk<'_> {
@@ -347,21 +360,32 @@ impl Chunk<'_> {
 
     /// Steps one control period every env `j` with `active(j)`, under `input(j)` = (coil
     /// current \[A\], engine request \[N m\] or `None`: see [`PlantModel::step_with`]), then
-    /// calls `after(j, model, state, chain)` for it. Whole lane groups of active envs are
-    /// stepped in lanes, the others one by one; the results are the same bit for bit.
+    /// calls `after(j, model, state, chain)` for it (not in index order). The active envs are
+    /// stepped in lane groups of four, the rest one by one; the results are the same bit for
+    /// bit whatever the grouping. The envs whose chain was held in their last period are
+    /// grouped first: a group skips the chain's sub-steps only where all four lanes settled
+    /// (`SubStep::period`), so envs in different phases of their episodes (a vector env's
+    /// autoresets) would otherwise seldom share a held period.
     pub fn step_plants(
         &mut self,
         active: impl Fn(usize) -> bool,
         input: impl Fn(usize) -> (f64, Option<f64>),
         mut after: impl FnMut(usize, &PlantModel, &PlantState, ChainStep),
     ) {
-        let mut stepped = 0;
-        for g in 0..self.groups.len() {
-            let base = g * LANES;
-            if !(base..base + LANES).all(&active) {
-                continue;
+        let mut order = [0; CHUNK];
+        let mut count = 0;
+        for held_first in [true, false] {
+            for j in 0..self.len() {
+                if self.held[j] == held_first && active(j) {
+                    order[count] = j;
+                    count += 1;
+                }
             }
-            let models: [&PlantModel; LANES] = std::array::from_fn(|l| &self.models[base + l]);
+        }
+        let mut stepped = 0u32;
+        for (g, members) in order[..count].chunks_exact(LANES).enumerate() {
+            let members: [usize; LANES] = std::array::from_fn(|l| members[l]);
+            let models: [&PlantModel; LANES] = members.map(|j| &self.models[j]);
             let group = &mut self.groups[g];
             if !group.as_ref().is_some_and(|gr| gr.is_of(models)) {
                 *group = LaneGroup::new(models);
@@ -370,30 +394,60 @@ impl Chunk<'_> {
                 continue;
             };
             let mut states: [PlantState; LANES] =
-                std::array::from_fn(|l| PlantState::read(|k| self.view[k][base + l]));
-            let inputs: [(f64, Option<f64>); LANES] = std::array::from_fn(|l| input(base + l));
+                members.map(|j| PlantState::read(|k| self.view[k][j]));
+            let inputs: [(f64, Option<f64>); LANES] = members.map(&input);
             let chains = group.step(
                 models,
                 &mut states,
                 inputs.map(|i| i.0),
                 inputs.map(|i| i.1),
             );
-            for l in 0..LANES {
-                states[l].write(|k, v| self.view[k][base + l] = v);
-                after(base + l, models[l], &states[l], chains[l]);
+            for (l, &j) in members.iter().enumerate() {
+                states[l].write(|k, v| self.view[k][j] = v);
+                self.held[j] = chains[l] == ChainStep::Held;
+                after(j, models[l], &states[l], chains[l]);
+                stepped |= 1 << j;
             }
-            stepped |= 1 << g;
         }
         for j in 0..self.len() {
-            let in_group = j / LANES < self.groups.len() && stepped & (1 << (j / LANES)) != 0;
-            if in_group || !active(j) {
+            if stepped & (1 << j) != 0 || !active(j) {
                 continue;
             }
             let mut s = self.state(j);
             let (i_c, request) = input(j);
             let chain = self.models[j].step_with(&mut s, i_c, request);
             self.set_state(j, &s);
+            self.held[j] = chain == ChainStep::Held;
             after(j, &self.models[j], &s, chain);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn envs_held_in_their_last_period_share_the_first_lane_group() {
+        // The currents in turn: the envs settle at different periods, spread over the
+        // index-aligned fours.
+        let currents: Vec<f64> = (0..16).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
+        let mut batch = Batch::new(vec![Params::default(); 16], 1e-3, 1).unwrap();
+        let mut regrouped = 0;
+        for _ in 0..1500 {
+            let before = batch.held.clone();
+            batch.step(&currents).unwrap();
+            let held: Vec<usize> = (0..16).filter(|&j| before[j]).collect();
+            if held.len() >= 4 {
+                // The first lane group: the first four envs held in their last period.
+                let models: [&PlantModel; 4] = std::array::from_fn(|l| &batch.models[held[l]]);
+                assert!(batch.groups[0].as_ref().is_some_and(|g| g.is_of(models)));
+                regrouped += usize::from(held[..4] != [0, 1, 2, 3]);
+            }
+        }
+        assert!(
+            regrouped > 100,
+            "a regrouped first lane group in {regrouped} periods"
+        );
     }
 }

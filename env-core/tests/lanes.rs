@@ -1,7 +1,8 @@
 //! A lane group steps each of its envs bit for bit as the env steps alone (`PlantModel::step`),
 //! also when its lanes settle at different periods (some held, some stepped in one period:
 //! the group steps every lane and puts the settled ones back), with a different plant in
-//! each lane. `bit_identity.rs` checks the same through the vector env, across thread counts
+//! each lane, and when the batch regroups its envs by their last period (the held ones
+//! together). `bit_identity.rs` checks the same through the vector env, across thread counts
 //! and batch sizes.
 
 use env_core::params::Task;
@@ -14,7 +15,9 @@ fn bits(s: &PlantState) -> Vec<u64> {
     v
 }
 
-fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> usize {
+/// Steps `params` in one batch and each alone under `currents` for `periods`, checks every
+/// state's bits after every period, and returns each period's outcomes (of the envs alone).
+fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> Vec<Vec<ChainStep>> {
     let n = params.len();
     let mut batch = Batch::new(params.clone(), 1e-3, 1).expect("valid parameters");
     let alone: Vec<PlantModel> = params
@@ -22,30 +25,40 @@ fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> usize {
         .map(|p| PlantModel::new(p, 1e-3).expect("valid parameters"))
         .collect();
     let mut states: Vec<PlantState> = alone.iter().map(|m| m.initial_state()).collect();
-    let mut mixed = 0;
+    let mut outcomes = Vec::with_capacity(periods);
     for k in 0..periods {
         batch.step(currents).expect("finite currents");
         let chains: Vec<ChainStep> = (0..n)
             .map(|j| alone[j].step(&mut states[j], currents[j]))
             .collect();
-        if chains.contains(&ChainStep::Held) && chains.contains(&ChainStep::Stepped) {
-            mixed += 1;
-        }
         for (j, s) in states.iter().enumerate() {
             assert!(
                 bits(&batch.state(j)) == bits(s),
                 "env {j} of the group differs from the env alone after period {k}"
             );
         }
+        outcomes.push(chains);
     }
-    mixed
+    outcomes
+}
+
+/// Periods in which some envs were held and others stepped.
+fn mixed(outcomes: &[Vec<ChainStep>]) -> usize {
+    outcomes
+        .iter()
+        .filter(|c| c.contains(&ChainStep::Held) && c.contains(&ChainStep::Stepped))
+        .count()
 }
 
 #[test]
 fn lanes_that_settle_apart_step_as_alone() {
     // Four currents: the clutch closes under 0.5 A and 0 A, stays open under 1.5 A, and
     // hovers under 0.75 A; each lane settles at its own period.
-    let mixed = check(vec![Params::default(); 4], &[0.5, 0.0, 1.5, 0.75], 2000);
+    let mixed = mixed(&check(
+        vec![Params::default(); 4],
+        &[0.5, 0.0, 1.5, 0.75],
+        2000,
+    ));
     assert!(
         mixed >= 100,
         "only {mixed} periods had held and stepped lanes together"
@@ -64,4 +77,27 @@ fn randomised_map_engine_plants_in_lanes_step_as_alone() {
         .collect();
     let currents: Vec<f64> = (0..9).map(|j| 0.1 + 0.15 * j as f64).collect();
     check(params, &currents, 1500);
+}
+
+#[test]
+fn envs_regrouped_by_their_last_period_step_as_alone() {
+    // One chunk of 16 envs, the four currents above in turn: the envs held in a period are
+    // spread over the four index-aligned groups, so the batch regroups them (the held ones
+    // first) and their groups' memberships change from period to period.
+    let currents: Vec<f64> = (0..16).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
+    let outcomes = check(vec![Params::default(); 16], &currents, 2000);
+    // Periods after one in which at least four envs were held, none of the aligned fours
+    // entirely: only a regrouped lane group can hold its chain there.
+    let regrouped = outcomes
+        .windows(2)
+        .filter(|w| {
+            let held: Vec<bool> = w[0].iter().map(|&c| c == ChainStep::Held).collect();
+            let aligned = held.chunks(4).any(|g| g.iter().all(|&h| h));
+            held.iter().filter(|&&h| h).count() >= 4 && !aligned
+        })
+        .count();
+    assert!(
+        regrouped >= 100,
+        "only {regrouped} periods needed a regrouped lane group"
+    );
 }
