@@ -6,16 +6,19 @@
 //! valgrind --tool=callgrind target/release/examples/count_steps residual 64 400
 //! ```
 //!
-//! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `spread` (the same, each env at
-//! its own phase of a 1000-period episode and reset at its end, as in
-//! `env-core/benches/step.rs`), `direct` or `residual`
+//! `count_steps MODE N STEPS`: `batch` (plant only, 0.5 A), `spread` (the `step` bench's
+//! workload, `env-core/benches/spread/mod.rs`: the same, each env at its own phase of a
+//! 1000-period episode and reset at its end), `direct` or `residual`
 //! (`VecEnv::step` with the action −1/3, the paper's held-torque engine), or a task name
 //! (`upshift`, `downshift`, `launch`: the task's preset with the map engine and the TCU, residual
 //! mode, zero action); the difference of two step counts gives the instructions per env-step
 //! without the construction.
 
+#[path = "../../env-core/benches/spread/mod.rs"]
+mod spread;
+
 use env_core::params::Task;
-use env_core::{ActionMode, Batch, EnvConfig, Params, PlantModel};
+use env_core::{ActionMode, Batch, EnvConfig, Params};
 use std::hint::black_box;
 
 fn main() {
@@ -39,31 +42,12 @@ fn main() {
             println!("{}", b.state(0).x_c1);
         }
         "spread" => {
-            const EPISODE: usize = 1000;
-            let model = PlantModel::new(Params::default(), 1e-3).expect("valid");
-            let mut s = model.initial_state();
-            let states: Vec<_> = (0..EPISODE)
-                .map(|_| {
-                    let at = s;
-                    model.step(&mut s, 0.5);
-                    at
-                })
-                .collect();
-            let mut b = Batch::new(vec![Params::default(); n], 1e-3, 1).expect("valid");
-            let phases: Vec<usize> = (0..n).map(|i| i * 617 % EPISODE).collect();
-            for (i, &p) in phases.iter().enumerate() {
-                b.set_state(i, &states[p]);
+            let states = spread::episode_states();
+            let mut workload = spread::Spread::new(n, 1, &states);
+            for _ in 0..steps {
+                workload.step();
             }
-            let currents = vec![0.5; n];
-            for t in 0..steps {
-                for (i, &p) in phases.iter().enumerate() {
-                    if (p + t) % EPISODE == 0 {
-                        b.reset(i);
-                    }
-                }
-                b.step(black_box(&currents)).expect("finite currents");
-            }
-            println!("{}", b.state(0).x_c1);
+            println!("{}", workload.batch().state(0).x_c1);
         }
         "direct" | "residual" => {
             let config = EnvConfig {
