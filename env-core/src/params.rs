@@ -763,6 +763,14 @@ pub struct NumericsParams {
     /// from the stepped one by at most `(n − 1)·1e-12` scales per period (measured effect in
     /// `tests/settled_chain.rs`).
     pub settle_tolerance: f64,
+    /// Largest driveline sub-step `H` \[s\]: the driveline and the engine are stepped with
+    /// `H = k·h`, `k` the largest divisor of the period's sub-step count with `k·h` at most
+    /// this, under the mean clamp load of the `k` actuation-chain sub-steps it spans (the
+    /// chain does not depend on them). A value at or below `max_substep` steps them with the
+    /// chain (`k = 1`, the single-rate scheme). Default 5e-5 (`k = 2` at the default `h`):
+    /// against `k = 1` no Fig. 6 or upshift signal moves by more than 0.035 % of its range;
+    /// 1e-4 (`k = 4`) still converges but moves `T_c` at lock-up by 0.11 % (`plant.rs`).
+    pub max_driveline_substep: f64,
 }
 
 impl Default for NumericsParams {
@@ -770,6 +778,7 @@ impl Default for NumericsParams {
         Self {
             max_substep: 2.5e-5,
             settle_tolerance: 1e-12,
+            max_driveline_substep: 5e-5,
         }
     }
 }
@@ -1172,6 +1181,7 @@ impl Params {
         v.scope("numerics", |v| {
             v.finite("max_substep", self.numerics.max_substep);
             v.non_negative("settle_tolerance", self.numerics.settle_tolerance);
+            v.finite("max_driveline_substep", self.numerics.max_driveline_substep);
         });
         // Every number within its physically plausible range (one table), except the fields
         // already reported above.

@@ -36,6 +36,13 @@
 //! displacement-consistent chamber (the water hammer when the bearing hits its stop), and
 //! handing the plate the Belleville force of the bearing's new position.
 //!
+//! Multi-rate: the driveline and the engine are stepped with `H = k·h` (default `k = 2`,
+//! `numerics.max_driveline_substep`), after the `k` chain sub-steps they span, under the mean of
+//! those sub-steps' clamp loads; the chain does not depend on them, so nothing else passes
+//! between the two, and `k = 1` is the single-rate scheme bit for bit. Against `k = 1` no
+//! signal moves by more than 0.035 % of its range (`tests/convergence.rs`); the step saves 10 %
+//! of the instructions per env-step.
+//!
 //! Settled chain: the actuation chain (solenoid to plate) does not depend on the driveline, so
 //! when a period's first sub-step moves none of its values by more than
 //! `numerics.settle_tolerance` times the value's observation scale, the chain is held for the
@@ -287,6 +294,8 @@ pub struct PlantModel {
     thermal: Thermal,
     control_period: f64,
     substeps: usize,
+    /// `k`, chain sub-steps per driveline sub-step (a divisor of `substeps`).
+    chain_per_driveline: usize,
     settle: Option<SettleTolerance>,
     /// Tells apart models built separately (a lane group caches its models' parts, see
     /// [`LaneGroup`]); clones share it, being the same model.
@@ -315,8 +324,12 @@ pub struct SubStep<T: Real = f64> {
     tank_pressure: T,
     /// `T_e` \[N m\] of the held engine (`scenario.engine_torque`).
     held_torque: T,
-    /// `h` \[s\].
+    /// `h` \[s\], the actuation chain's sub-step.
     substep: T,
+    /// `H = k·h` \[s\], the driveline's and the engine's sub-step.
+    driveline_substep: T,
+    /// `1/k` \[-\]: weight of each chain sub-step's clamp load in the driveline's.
+    chain_weight: T,
 }
 gather_fields!(SubStep {
     solenoid,
@@ -329,6 +342,8 @@ gather_fields!(SubStep {
     tank_pressure,
     held_torque,
     substep,
+    driveline_substep,
+    chain_weight,
 });
 
 /// Whether a period stepped the actuation chain in every sub-step or held it after the first
@@ -435,8 +450,11 @@ impl PlantModel {
             .ceil()
             .max(1.0) as usize;
         let h = control_period / substeps as f64;
+        let chain_per_driveline =
+            chain_per_driveline(substeps, h, params.numerics.max_driveline_substep);
+        let big_h = h * chain_per_driveline as f64;
         let line_model = LineModel::new(&params.fluid, &params.line);
-        let engine = Engine::new(&params, 0.5 * h);
+        let engine = Engine::new(&params, 0.5 * big_h);
         static NEXT_ID: AtomicU64 = AtomicU64::new(0);
         Self {
             sub: SubStep {
@@ -450,6 +468,8 @@ impl PlantModel {
                 tank_pressure: params.valve.tank_pressure,
                 held_torque: engine.held_torque(),
                 substep: h,
+                driveline_substep: big_h,
+                chain_weight: 1.0 / chain_per_driveline as f64,
             },
             line_model,
             friction: Friction::new(&params.friction),
@@ -458,6 +478,7 @@ impl PlantModel {
             thermal: Thermal::new(&params.thermal, control_period),
             control_period,
             substeps,
+            chain_per_driveline,
             settle: SettleTolerance::new(params.numerics.settle_tolerance),
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             params,
@@ -472,9 +493,13 @@ impl PlantModel {
     pub fn control_period(&self) -> f64 {
         self.control_period
     }
-    /// Sub-step `h` \[s\].
+    /// Sub-step `h` \[s\] of the actuation chain.
     pub fn substep(&self) -> f64 {
         self.sub.substep
+    }
+    /// Sub-step `H` \[s\] of the driveline and the engine (a multiple of `h`).
+    pub fn driveline_substep(&self) -> f64 {
+        self.sub.driveline_substep
     }
     /// The valve.
     pub fn valve(&self) -> &Valve {
@@ -682,6 +707,7 @@ impl PlantModel {
             start.i_c,
             friction,
             self.substeps,
+            self.chain_per_driveline,
             self.settle.as_ref(),
         );
         self.end_period(s, start);
@@ -766,22 +792,28 @@ impl<T: Real> SubStep<T> {
         i_c: T,
         friction: &Friction<T>,
         substeps: usize,
+        chain_per_driveline: usize,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
         if map {
-            self.period::<true>(w, i_c, friction, substeps, settle)
+            self.period::<true>(w, i_c, friction, substeps, chain_per_driveline, settle)
         } else {
-            self.period::<false>(w, i_c, friction, substeps, settle)
+            self.period::<false>(w, i_c, friction, substeps, chain_per_driveline, settle)
         }
     }
 
-    /// The sub-steps of one period; returns where the chain was held. The actuation chain
-    /// (solenoid to plate) does not depend on the driveline, so where the first sub-step
-    /// leaves it settled (every chain value moved by less than its [`SettleTolerance`]) it
-    /// is held for the rest of the period and only the driveline and the engine are stepped,
-    /// with the clamp load of the held plate. In a lane group where only some lanes settled,
-    /// every lane is stepped and the settled ones are put back (the driveline sees the held
-    /// clamp load): each lane gets what it would get alone.
+    /// The sub-steps of one period; returns where the chain was held.
+    ///
+    /// Multi-rate: the actuation chain (solenoid to plate) takes `substeps` sub-steps `h`,
+    /// the driveline and the engine `substeps/k` sub-steps `H = k·h`, each under the mean of
+    /// the clamp loads of the `k` chain sub-steps it spans. The chain does not depend on the
+    /// driveline, so nothing else passes between them.
+    ///
+    /// Where the first sub-step leaves the chain settled (every chain value moved by less
+    /// than its [`SettleTolerance`]) it is held for the rest of the period, with the clamp
+    /// load of the held plate. In a lane group where only some lanes settled, every lane's
+    /// chain is stepped and the settled ones are put back: each lane gets what it would get
+    /// alone.
     #[inline(always)]
     fn period<const MAP: bool>(
         &self,
@@ -789,51 +821,63 @@ impl<T: Real> SubStep<T> {
         i_c: T,
         friction: &Friction<T>,
         substeps: usize,
+        k: usize,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
         let before = *w;
-        self.advance::<MAP>(w, i_c, friction, None);
+        let first = self.advance_chain(w, i_c);
         let held = match settle {
             Some(tol) if substeps > 1 => w.chain_settled(&before, tol),
             _ => T::Mask::default(),
         };
+        let n_c_held = self.plate.clamp_load(w.plate.x);
+        // Each driveline sub-step `j` takes the mean of its `k` chain sub-steps' clamp loads
+        // (the first of the period stepped already), summed in the same order on every path,
+        // so that a lane gets the same bits whichever path its group takes.
+        let windows = substeps / k;
         if T::all(held) {
-            let n_c = self.plate.clamp_load(w.plate.x);
-            for _ in 1..substeps {
-                self.advance_driveline::<MAP>(w, n_c, friction);
+            for j in 0..windows {
+                let mut sum = if j == 0 { first } else { n_c_held };
+                for _ in 1..k {
+                    sum = sum + n_c_held;
+                }
+                self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
         } else if T::any(held) {
-            let n_c = self.plate.clamp_load(w.plate.x);
-            for _ in 1..substeps {
-                let chain = *w;
-                self.advance::<MAP>(w, i_c, friction, Some((held, n_c)));
-                w.hold_chain(held, &chain);
+            for j in 0..windows {
+                let mut sum = if j == 0 {
+                    first
+                } else {
+                    self.advance_chain_where(w, i_c, held, n_c_held)
+                };
+                for _ in 1..k {
+                    sum = sum + self.advance_chain_where(w, i_c, held, n_c_held);
+                }
+                self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
         } else {
-            for _ in 1..substeps {
-                self.advance::<MAP>(w, i_c, friction, None);
+            for j in 0..windows {
+                let mut sum = if j == 0 {
+                    first
+                } else {
+                    self.advance_chain(w, i_c)
+                };
+                for _ in 1..k {
+                    sum = sum + self.advance_chain(w, i_c);
+                }
+                self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
         }
         held
     }
 
-    /// One sub-step of length `h` (see the module docs for the scheme): the chain in signal
-    /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`.
-    /// `MAP`: the map engine's torque response runs over each half step, and its delivered
-    /// torque at the sub-step's midpoint drives both driveline halves; otherwise the torque is
-    /// held. `held`: the lanes whose chain is held, and their clamp load.
+    /// One sub-step `h` of the actuation chain (see the module docs for the scheme): in signal
+    /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`. Returns the
+    /// clamp load after the first plate half, the sub-step's midpoint value.
     #[inline(always)]
-    fn advance<const MAP: bool>(
-        &self,
-        w: &mut Work<T>,
-        i_c: T,
-        friction: &Friction<T>,
-        held: Option<(T::Mask, T)>,
-    ) {
+    fn advance_chain(&self, w: &mut Work<T>, i_c: T) -> T {
         let p_0 = self.tank_pressure;
-        let t_e = self.first_engine_half::<MAP>(w);
         let h2 = T::splat(0.5) * self.substep;
-        w.omega_w_start = w.dl.omega_w;
         // Signal order.
         w.f_m = self.solenoid.step(w.f_m, i_c);
         w.spool = self.valve.step_spool(w.spool, w.f_m, w.p_1, h2);
@@ -846,15 +890,8 @@ impl<T: Real> SubStep<T> {
             .step_chamber(w.p_2, w.q_2, x_c1, swept, h2, p_0);
         w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h2);
         w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
-        let mut n_c = self.plate.clamp_load(w.plate.x);
-        if let Some((held, n_c_held)) = held {
-            n_c = T::select(held, n_c_held, n_c);
-        }
-        self.driveline
-            .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
+        let n_c = self.plate.clamp_load(w.plate.x);
         // Reverse order, adjoint steps.
-        self.driveline
-            .step_adjoint(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
         w.plate = self.plate.step_adjoint(w.plate, w.bearing.f_b, h2);
         w.bearing = self.actuator.step_bearing_adjoint(w.bearing, w.p_2, h2);
         let rest = w.bearing.x - x_c1 - swept;
@@ -867,9 +904,17 @@ impl<T: Real> SubStep<T> {
         self.line_and_orifice(w);
         w.spool = self.valve.kick_spool(w.spool, w.f_m, w.p_1, h2);
         w.f_m = self.solenoid.step(w.f_m, i_c);
-        if MAP {
-            self.torque_lag.step(&mut w.engine);
-        }
+        n_c
+    }
+
+    /// [`SubStep::advance_chain`] of the lanes not `held`; the `held` ones keep their chain and
+    /// give clamp load `n_c_held`.
+    #[inline(always)]
+    fn advance_chain_where(&self, w: &mut Work<T>, i_c: T, held: T::Mask, n_c_held: T) -> T {
+        let chain = *w;
+        let n_c = self.advance_chain(w, i_c);
+        w.hold_chain(held, &chain);
+        T::select(held, n_c_held, n_c)
     }
 
     /// The engine over the first half sub-step: the delivered torque at the sub-step's midpoint
@@ -883,12 +928,14 @@ impl<T: Real> SubStep<T> {
         }
     }
 
-    /// [`SubStep::advance`] with the actuation chain held at clamp load `n_c` \[N\]: the
-    /// driveline and engine steps of a sub-step, in the same order.
+    /// One sub-step `H` of the driveline and the engine under clamp load `n_c` \[N\]: the
+    /// driveline's kick-drift over `H/2`, then its adjoint, both under the engine's delivered
+    /// torque at the sub-step's midpoint (`MAP`: the torque response runs over each half step;
+    /// otherwise the torque is held).
     #[inline(always)]
     fn advance_driveline<const MAP: bool>(&self, w: &mut Work<T>, n_c: T, friction: &Friction<T>) {
         let t_e = self.first_engine_half::<MAP>(w);
-        let h2 = T::splat(0.5) * self.substep;
+        let h2 = T::splat(0.5) * self.driveline_substep;
         w.omega_w_start = w.dl.omega_w;
         self.driveline
             .step(&mut w.dl, t_e, n_c, friction, h2, &mut w.ledger);
@@ -1094,7 +1141,7 @@ impl Work {
             omega_w: dl.omega_w,
             theta_cg: dl.theta_cg,
             theta_gw: dl.theta_gw,
-            wheel_accel: (dl.omega_w - self.omega_w_start) / model.sub.substep,
+            wheel_accel: (dl.omega_w - self.omega_w_start) / model.sub.driveline_substep,
             engine_work: self.ledger.engine_work,
             friction_loss: self.ledger.friction_loss,
             damping_loss: self.ledger.damping_loss,
@@ -1124,6 +1171,7 @@ pub(crate) struct LaneGroup<const W: usize> {
     sub: SubStep<Lanes<W>>,
     settle: Option<SettleTolerance<Lanes<W>>>,
     substeps: usize,
+    chain_per_driveline: usize,
     map: bool,
     ids: [u64; W],
 }
@@ -1134,6 +1182,7 @@ impl<const W: usize> LaneGroup<W> {
         let first = models[0];
         let alike = models.iter().all(|m| {
             m.substeps == first.substeps
+                && m.chain_per_driveline == first.chain_per_driveline
                 && m.engine.is_map() == first.engine.is_map()
                 && m.settle.is_some() == first.settle.is_some()
         });
@@ -1148,6 +1197,7 @@ impl<const W: usize> LaneGroup<W> {
             sub: SubStep::gather(models.map(|m| &m.sub)),
             settle,
             substeps: first.substeps,
+            chain_per_driveline: first.chain_per_driveline,
             map: first.engine.is_map(),
             ids: models.map(|m| m.id),
         })
@@ -1198,9 +1248,22 @@ impl<const W: usize> LaneGroup<W> {
             i_c,
             friction,
             self.substeps,
+            self.chain_per_driveline,
             self.settle.as_ref(),
         )
     }
+}
+
+/// `k`: the largest divisor of `substeps` with `k·h ≤ max_driveline_substep` (at least 1), so
+/// that the period holds a whole number of driveline sub-steps `H = k·h`.
+fn chain_per_driveline(substeps: usize, h: f64, max_driveline_substep: f64) -> usize {
+    // A relative margin, so that `max_driveline_substep = 4·max_substep` gives `k = 4` despite
+    // the rounding of `h = period/substeps`.
+    let most = (max_driveline_substep * (1.0 + 1e-9) / h).floor().max(1.0);
+    (1..=substeps)
+        .rev()
+        .find(|&k| substeps % k == 0 && k as f64 <= most)
+        .unwrap_or(1)
 }
 
 /// Smallest `x` in `[0, x_max]` where the continuous `f(x)` first reaches `target`

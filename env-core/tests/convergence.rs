@@ -3,7 +3,9 @@
 //!
 //! The same profile is run with the default sub-step `h`, with `h/2` and with `h/16`. For every
 //! CSV signal the largest deviation over the trajectory, relative to the signal's range in the
-//! finest run, must stay below 0.1 % (h vs h/2) and below 0.5 % (h vs h/16).
+//! finest run, must stay below 0.1 % (h vs h/2) and below 0.5 % (h vs h/16). The driveline's
+//! sub-step `H` is divided with `h`; a third test bounds what the multi-rate step (`H = 2·h`)
+//! changes against the single-rate one (`H = h`).
 
 use env_core::params::InitialActuator;
 use env_core::profile::{simulate_open_loop, CurrentProfile};
@@ -42,8 +44,14 @@ const PERIOD: f64 = 1e-3;
 /// One trajectory: `[signal][period]`.
 fn run(substep_divisor: f64) -> Vec<Vec<f64>> {
     let mut p = Params::default();
-    p.scenario.initial_actuator = InitialActuator::Closed;
     p.numerics.max_substep /= substep_divisor;
+    p.numerics.max_driveline_substep /= substep_divisor;
+    run_with(p)
+}
+
+/// The Fig. 6 profile from a closed clutch with `p`'s numerics.
+fn run_with(mut p: Params) -> Vec<Vec<f64>> {
+    p.scenario.initial_actuator = InitialActuator::Closed;
     let profile = CurrentProfile::builtin("fig6").unwrap();
     let states = simulate_open_loop(p, &profile, PERIOD, profile.duration()).unwrap();
     let index: Vec<usize> = SIGNALS
@@ -155,6 +163,7 @@ fn map_engine_and_tcu_converge_in_the_substep() {
         let mut p = Params::for_task(env_core::params::Task::Upshift);
         p.scenario.initial_actuator = InitialActuator::Closed;
         p.numerics.max_substep /= divisor;
+        p.numerics.max_driveline_substep /= divisor;
         let profile = CurrentProfile::builtin("fig6").unwrap();
         let states = simulate_open_loop(p, &profile, PERIOD, profile.duration()).unwrap();
         let mut values = vec![0.0; PlantState::LEN];
@@ -180,6 +189,41 @@ fn map_engine_and_tcu_converge_in_the_substep() {
             assert!(a < 1e-3 && b < 5e-3, "{name}: {a} {b}");
         } else {
             println!("{name:>10} constant");
+        }
+    }
+}
+
+/// The default multi-rate step (driveline and engine at `H = 2·h` under the chain's mean clamp load)
+/// against the single-rate one (`H = h`): every signal within the h vs h/2 bound, on the
+/// Fig. 6 profile and on the upshift's map engine and TCU.
+#[test]
+fn the_multirate_driveline_keeps_every_signal_within_the_bound() {
+    for task in [
+        env_core::params::Task::Engagement,
+        env_core::params::Task::Upshift,
+    ] {
+        let multi = Params::for_task(task);
+        let h = multi.numerics.max_substep;
+        let ratio = multi.numerics.max_driveline_substep / h;
+        assert!((ratio - 2.0).abs() < 1e-9, "default H/h = {ratio}");
+        let mut single = multi.clone();
+        single.numerics.max_driveline_substep = h;
+        let (a, b) = (run_with(multi), run_with(single));
+        for (k, e) in relative_errors(&a, &b, &b).into_iter().enumerate() {
+            if let Some((e, at)) = e {
+                println!(
+                    "{task:?} {:>12} H = 2h vs H = h {:.4} % at {:.3} s",
+                    SIGNALS[k],
+                    100.0 * e,
+                    at as f64 * PERIOD
+                );
+                assert!(
+                    e < 1e-3,
+                    "{task:?} {}: {:.4} % (limit 0.1 %)",
+                    SIGNALS[k],
+                    100.0 * e
+                );
+            }
         }
     }
 }

@@ -2,7 +2,8 @@
 //! also when its lanes settle at different periods (some held, some stepped in one period:
 //! the group steps every lane and puts the settled ones back), with a different plant in
 //! each lane, and when the batch regroups its envs by their last period (the held ones
-//! together). `bit_identity.rs` checks the same through the vector env, across thread counts
+//! together), and when the envs of a batch have different driveline sub-steps (they cannot
+//! share a group). `bit_identity.rs` checks the same through the vector env, across thread counts
 //! and batch sizes.
 
 use env_core::params::Task;
@@ -100,4 +101,33 @@ fn envs_regrouped_by_their_last_period_step_as_alone() {
         regrouped >= 100,
         "only {regrouped} periods needed a regrouped lane group"
     );
+}
+
+#[test]
+fn envs_with_different_driveline_substeps_step_as_alone() {
+    // k = 1, 2, 4, 5 chain sub-steps per driveline sub-step, twice each and interleaved: the
+    // lane groups may only join envs of the same k.
+    let params: Vec<Params> = [2.5e-5, 5e-5, 1e-4, 1.25e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-4]
+        .iter()
+        .map(|&h| {
+            let mut p = Params::default();
+            p.numerics.max_driveline_substep = h;
+            p
+        })
+        .collect();
+    let ks: Vec<f64> = params
+        .iter()
+        .map(|p| {
+            PlantModel::new(p.clone(), 1e-3)
+                .unwrap()
+                .driveline_substep()
+                / 2.5e-5
+        })
+        .collect();
+    assert_eq!(
+        ks.iter().map(|k| k.round() as usize).collect::<Vec<_>>(),
+        [1, 2, 4, 5, 4, 2, 1, 5]
+    );
+    let currents: Vec<f64> = (0..8).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
+    check(params, &currents, 1500);
 }

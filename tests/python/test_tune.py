@@ -24,6 +24,15 @@ def test_same_seed_same_result_and_never_worse_than_the_paper(tmp_path):
     # The file's settings give the file's objective.
     got = tune.objective("backstepping", "downshift", record["settings"], 2, 3)
     assert got == pytest.approx(t["mean_cost"], rel=1e-12)
+    # Re-evaluating keeps the settings, recomputes the costs (the same plant: the same costs)
+    # and keeps the previous ones; without a file it names what is missing.
+    cli.main(["tune", "backstepping", "--task", "downshift", "--reevaluate", "--out", str(tmp_path / "a")])
+    again = json.loads((tmp_path / "a" / "downshift" / "backstepping.json").read_text())
+    assert again["settings"] == record["settings"] and again["budget"] == record["budget"]
+    assert again["training"] == pytest.approx(t, rel=1e-12)
+    assert again["reevaluated"]["previous"] == {k: t[k] for k in ("mean_cost", "paper_mean_cost")}
+    with pytest.raises(clutch_env.InvalidInputError, match="reevaluate: no tuned file"):
+        cli.main(["tune", "pi", "--task", "launch", "--reevaluate", "--out", str(tmp_path / "none")])
 
 
 def test_the_objective_is_the_evaluation_cost():

@@ -190,9 +190,36 @@ def over_tuned(task: str, baseline: str) -> dict[str, Any]:
     return {"residual_controller": baseline, "residual_settings": record["settings"]}
 
 
+def reevaluate(record: dict[str, Any]) -> dict[str, Any]:
+    """``record`` with its training costs recomputed for its settings on its plants, after a
+    change to the plant that is below the tuning's resolution (e.g. the integrator): the
+    settings stay those CMA-ES found, so that what was built on them (the study's residual
+    policies) still fits; the record says so."""
+    baseline, task, t = record["baseline"], record["task"], record["training"]
+    costs = {
+        "mean_cost": objective(baseline, task, record["settings"], t["plants"], t["seed"]),
+        "paper_mean_cost": objective(baseline, task, paper_settings(baseline, task), t["plants"], t["seed"]),
+    }
+    return {
+        **record,
+        "training": {**t, **costs},
+        "reevaluated": {
+            "note": "training costs recomputed by `tune --reevaluate` after a plant change; "
+                    "the settings are the CMA-ES result of the earlier plant",
+            "previous": {k: t[k] for k in costs},
+        },
+    }
+
+
 def main(args: argparse.Namespace) -> None:
-    record = tune(args.baseline, args.task, args.trials, args.seed, args.plants)
     path = tuned_path(args.task, args.baseline, args.out)
+    if args.reevaluate:
+        old = load_tuned(args.task, args.baseline, args.out)
+        if old is None:
+            raise _options.invalid_input("reevaluate", f"no tuned file at {path} to re-evaluate")
+        record = reevaluate(old)
+    else:
+        record = tune(args.baseline, args.task, args.trials, args.seed, args.plants)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
         json.dump(record, f, indent=2, sort_keys=True)
@@ -210,3 +237,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the training plants and of CMA-ES")
     p.add_argument("--plants", type=int, default=64, help="training plants (the shipped files')")
     p.add_argument("--out", default=None, help="root of the tuned files (default: the package's tuned/)")
+    p.add_argument("--reevaluate", action="store_true",
+                   help="keep the file's settings and recompute its training costs (after a plant change)")
