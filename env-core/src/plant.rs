@@ -293,9 +293,7 @@ pub struct PlantModel {
     tcu: Tcu,
     thermal: Thermal,
     control_period: f64,
-    substeps: usize,
-    /// `k`, chain sub-steps per driveline sub-step (a divisor of `substeps`).
-    chain_per_driveline: usize,
+    substeps: Substeps,
     settle: Option<SettleTolerance>,
     /// Tells apart models built separately (a lane group caches its models' parts, see
     /// [`LaneGroup`]); clones share it, being the same model.
@@ -450,9 +448,8 @@ impl PlantModel {
             .ceil()
             .max(1.0) as usize;
         let h = control_period / substeps as f64;
-        let chain_per_driveline =
-            chain_per_driveline(substeps, h, params.numerics.max_driveline_substep);
-        let big_h = h * chain_per_driveline as f64;
+        let substeps = Substeps::new(substeps, h, params.numerics.max_driveline_substep);
+        let big_h = h * substeps.per_driveline as f64;
         let line_model = LineModel::new(&params.fluid, &params.line);
         let engine = Engine::new(&params, 0.5 * big_h);
         static NEXT_ID: AtomicU64 = AtomicU64::new(0);
@@ -469,7 +466,7 @@ impl PlantModel {
                 held_torque: engine.held_torque(),
                 substep: h,
                 driveline_substep: big_h,
-                chain_weight: 1.0 / chain_per_driveline as f64,
+                chain_weight: 1.0 / substeps.per_driveline as f64,
             },
             line_model,
             friction: Friction::new(&params.friction),
@@ -478,7 +475,6 @@ impl PlantModel {
             thermal: Thermal::new(&params.thermal, control_period),
             control_period,
             substeps,
-            chain_per_driveline,
             settle: SettleTolerance::new(params.numerics.settle_tolerance),
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             params,
@@ -707,7 +703,6 @@ impl PlantModel {
             start.i_c,
             friction,
             self.substeps,
-            self.chain_per_driveline,
             self.settle.as_ref(),
         );
         self.end_period(s, start);
@@ -791,21 +786,20 @@ impl<T: Real> SubStep<T> {
         w: &mut Work<T>,
         i_c: T,
         friction: &Friction<T>,
-        substeps: usize,
-        chain_per_driveline: usize,
+        substeps: Substeps,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
         if map {
-            self.period::<true>(w, i_c, friction, substeps, chain_per_driveline, settle)
+            self.period::<true>(w, i_c, friction, substeps, settle)
         } else {
-            self.period::<false>(w, i_c, friction, substeps, chain_per_driveline, settle)
+            self.period::<false>(w, i_c, friction, substeps, settle)
         }
     }
 
     /// The sub-steps of one period; returns where the chain was held.
     ///
-    /// Multi-rate: the actuation chain (solenoid to plate) takes `substeps` sub-steps `h`,
-    /// the driveline and the engine `substeps/k` sub-steps `H = k·h`, each under the mean of
+    /// Multi-rate: the actuation chain (solenoid to plate) takes `n` sub-steps `h`, the
+    /// driveline and the engine `n/k` sub-steps `H = k·h` ([`Substeps`]), each under the mean of
     /// the clamp loads of the `k` chain sub-steps it spans. The chain does not depend on the
     /// driveline, so nothing else passes between them.
     ///
@@ -820,26 +814,28 @@ impl<T: Real> SubStep<T> {
         w: &mut Work<T>,
         i_c: T,
         friction: &Friction<T>,
-        substeps: usize,
-        k: usize,
+        substeps: Substeps,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
         let before = *w;
         let first = self.advance_chain(w, i_c);
         let held = match settle {
-            Some(tol) if substeps > 1 => w.chain_settled(&before, tol),
+            Some(tol) if substeps.chain > 1 => w.chain_settled(&before, tol),
             _ => T::Mask::default(),
         };
         let n_c_held = self.plate.clamp_load(w.plate.x);
         // Each driveline sub-step `j` takes the mean of its `k` chain sub-steps' clamp loads
         // (the first of the period stepped already), summed in the same order on every path,
         // so that a lane gets the same bits whichever path its group takes.
-        let windows = substeps / k;
+        let (k, windows) = (
+            substeps.per_driveline,
+            substeps.chain / substeps.per_driveline,
+        );
         if T::all(held) {
             for j in 0..windows {
                 let mut sum = if j == 0 { first } else { n_c_held };
                 for _ in 1..k {
-                    sum = sum + n_c_held;
+                    sum += n_c_held;
                 }
                 self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
@@ -851,7 +847,7 @@ impl<T: Real> SubStep<T> {
                     self.advance_chain_where(w, i_c, held, n_c_held)
                 };
                 for _ in 1..k {
-                    sum = sum + self.advance_chain_where(w, i_c, held, n_c_held);
+                    sum += self.advance_chain_where(w, i_c, held, n_c_held);
                 }
                 self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
@@ -863,7 +859,7 @@ impl<T: Real> SubStep<T> {
                     self.advance_chain(w, i_c)
                 };
                 for _ in 1..k {
-                    sum = sum + self.advance_chain(w, i_c);
+                    sum += self.advance_chain(w, i_c);
                 }
                 self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
@@ -1170,8 +1166,7 @@ impl Work {
 pub(crate) struct LaneGroup<const W: usize> {
     sub: SubStep<Lanes<W>>,
     settle: Option<SettleTolerance<Lanes<W>>>,
-    substeps: usize,
-    chain_per_driveline: usize,
+    substeps: Substeps,
     map: bool,
     ids: [u64; W],
 }
@@ -1182,7 +1177,6 @@ impl<const W: usize> LaneGroup<W> {
         let first = models[0];
         let alike = models.iter().all(|m| {
             m.substeps == first.substeps
-                && m.chain_per_driveline == first.chain_per_driveline
                 && m.engine.is_map() == first.engine.is_map()
                 && m.settle.is_some() == first.settle.is_some()
         });
@@ -1197,7 +1191,6 @@ impl<const W: usize> LaneGroup<W> {
             sub: SubStep::gather(models.map(|m| &m.sub)),
             settle,
             substeps: first.substeps,
-            chain_per_driveline: first.chain_per_driveline,
             map: first.engine.is_map(),
             ids: models.map(|m| m.id),
         })
@@ -1248,22 +1241,38 @@ impl<const W: usize> LaneGroup<W> {
             i_c,
             friction,
             self.substeps,
-            self.chain_per_driveline,
             self.settle.as_ref(),
         )
     }
 }
 
-/// `k`: the largest divisor of `substeps` with `k·h ≤ max_driveline_substep` (at least 1), so
-/// that the period holds a whole number of driveline sub-steps `H = k·h`.
-fn chain_per_driveline(substeps: usize, h: f64, max_driveline_substep: f64) -> usize {
-    // A relative margin, so that `max_driveline_substep = 4·max_substep` gives `k = 4` despite
-    // the rounding of `h = period/substeps`.
-    let most = (max_driveline_substep * (1.0 + 1e-9) / h).floor().max(1.0);
-    (1..=substeps)
-        .rev()
-        .find(|&k| substeps % k == 0 && k as f64 <= most)
-        .unwrap_or(1)
+/// Sub-steps per control period: `n` of the actuation chain (`h = T/n`) and `k` chain
+/// sub-steps per driveline sub-step (`H = k·h`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Substeps {
+    /// `n`.
+    chain: usize,
+    /// `k`, a divisor of `n`.
+    per_driveline: usize,
+}
+
+impl Substeps {
+    /// `n` chain sub-steps of `h` \[s\]; `k` the largest divisor of `n` with
+    /// `k·h ≤ max_driveline_substep` (at least 1), so that the period holds a whole number of
+    /// driveline sub-steps.
+    fn new(n: usize, h: f64, max_driveline_substep: f64) -> Self {
+        // A relative margin, so that `max_driveline_substep = 2·max_substep` gives `k = 2`
+        // despite the rounding of `h = T/n`.
+        let most = (max_driveline_substep * (1.0 + 1e-9) / h).floor().max(1.0);
+        let per_driveline = (1..=n)
+            .rev()
+            .find(|&k| n % k == 0 && k as f64 <= most)
+            .unwrap_or(1);
+        Self {
+            chain: n,
+            per_driveline,
+        }
+    }
 }
 
 /// Smallest `x` in `[0, x_max]` where the continuous `f(x)` first reaches `target`
@@ -1288,4 +1297,41 @@ fn first_crossing(f: impl Fn(f64) -> f64, target: f64, x_max: f64) -> f64 {
         lo = x;
     }
     x_max
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_driveline_substep_is_the_largest_divisor_within_its_bound() {
+        let k = |n: usize, max: f64| Substeps::new(n, 1e-3 / n as f64, max).per_driveline;
+        // 40 × 25 µs: 2·h and 4·h despite the rounding of h; 1.1·(4·h) still 4 (5 ∤ 40 → 5).
+        assert_eq!(k(40, 5e-5), 2);
+        assert_eq!(k(40, 1e-4), 4);
+        assert_eq!(k(40, 1.1e-4), 4);
+        assert_eq!(k(40, 1.25e-4), 5);
+        // At or below h: the single-rate scheme.
+        assert_eq!(k(40, 2.5e-5), 1);
+        assert_eq!(k(40, 1e-7), 1);
+        // The period holds whole driveline sub-steps: 30 sub-steps take 3 for 4; a prime, 1.
+        assert_eq!(k(30, 4.0 * 1e-3 / 30.0), 3);
+        assert_eq!(k(7, 1e-3), 7);
+        assert_eq!(k(7, 6.0 * 1e-3 / 7.0), 1);
+        // One sub-step per period.
+        assert_eq!(k(1, 1.0), 1);
+    }
+
+    #[test]
+    fn the_model_steps_the_driveline_at_its_substep() {
+        let m = PlantModel::new(Params::default(), 1e-3).unwrap();
+        assert_eq!(
+            m.substeps,
+            Substeps {
+                chain: 40,
+                per_driveline: 2
+            }
+        );
+        assert!((m.driveline_substep() - 2.0 * m.substep()).abs() < 1e-18);
+    }
 }
