@@ -211,7 +211,7 @@ plant_state! {
     theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)), Core,
     /// `θ_gw` \[rad\], drive-shaft twist.
     theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)), Core,
-    /// `ω̇_w` \[rad/s²\], wheel acceleration over the last sub-step.
+    /// `ω̇_w` \[rad/s²\], wheel acceleration over the last driveline sub-step `H`.
     wheel_accel => "wheel_accel", "rad/s²", None, Core,
     /// `∫T_e·ω_e dt` \[J\].
     engine_work => "engine_work", "J", None, Core,
