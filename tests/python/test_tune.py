@@ -87,3 +87,7 @@ def test_over_tuned_gives_the_shipped_settings_or_names_what_is_missing(monkeypa
     monkeypatch.setattr(tune, "load_tuned", lambda task, baseline: None)
     with pytest.raises(ValueError, match="residual_controller: no tuned settings of pid for launch"):
         tune.over_tuned("launch", "pid")
+    # The evaluation's policy spec asks through the same function and is named as the field.
+    from clutch_env import evaluate
+    with pytest.raises(clutch_env.InvalidInputError, match="policies: pi:tuned: no tuned settings of pi for launch"):
+        evaluate.Policy("pi:tuned", "launch")

@@ -144,11 +144,7 @@ class Policy:
             if self.tuned:
                 if task is None:
                     raise _options.invalid_input("policies", f"{spec}: tuned settings need --task")
-                record = tune.load_tuned(task, base)
-                if record is None:
-                    raise _options.invalid_input("policies", f"{spec}: no tuned settings for {task} "
-                                                 f"(run python -m clutch_env tune {base} --task {task})")
-                self.options["residual_settings"] = record["settings"]
+                self.options["residual_settings"] = tune.tuned_settings(task, base, "policies", f"{spec}: ")
                 self.name = f"{base} (tuned)"
             return
         run_dir = spec if os.path.isdir(spec) else os.path.dirname(spec)

@@ -178,16 +178,22 @@ def load_tuned(task: str, baseline: str, root: str | None = None) -> dict[str, A
         return json.load(f)
 
 
-def over_tuned(task: str, baseline: str) -> dict[str, Any]:
-    """The options of a residual action over ``baseline`` with its shipped tuned settings on
-    ``task``; ``InvalidInputError`` if there are none."""
+def tuned_settings(task: str, baseline: str, field: str = "residual_controller", context: str = "") -> dict[str, Any]:
+    """The shipped tuned settings of ``baseline`` on ``task``; ``InvalidInputError`` naming
+    ``field`` (the caller's input that asked for them, after ``context``) if there are none."""
     record = load_tuned(task, baseline)
     if record is None:
         raise _options.invalid_input(
-            "residual_controller",
-            f"no tuned settings of {baseline} for {task} (run python -m clutch_env tune {baseline} --task {task})",
+            field,
+            f"{context}no tuned settings of {baseline} for {task} (run python -m clutch_env tune {baseline} --task {task})",
         )
-    return {"residual_controller": baseline, "residual_settings": record["settings"]}
+    return record["settings"]
+
+
+def over_tuned(task: str, baseline: str) -> dict[str, Any]:
+    """The options of a residual action over ``baseline`` with its shipped tuned settings on
+    ``task``; ``InvalidInputError`` if there are none."""
+    return {"residual_controller": baseline, "residual_settings": tuned_settings(task, baseline)}
 
 
 def reevaluate(record: dict[str, Any]) -> dict[str, Any]:
