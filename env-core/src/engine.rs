@@ -6,10 +6,11 @@
 //!   [`crate::tcu`], or the agent's) and the idle governor `T_gov`, a PI loop on
 //!   `ω_idle − ω_e` with output and integral limited to `[0, T_gov,max]` (anti-windup); the rev
 //!   limiter cuts the fuel above `ω_cut` and restores it below `ω_restore` (hysteresis);
-//! - the torque response ([`TorqueLag::step`], every half sub-step): the air-path torque `T_air`
-//!   follows `T_cmd` as a first-order lag, exact for the held command, with time constant
-//!   `τ_up` when the command is above it and `τ_down` when below; the delivered torque is
-//!   `T_air`, or `−T_f` while the fuel is cut (a fuel cut acts within one combustion).
+//! - the torque response ([`TorqueLag::step`], every half driveline sub-step `H/2`): the
+//!   air-path torque `T_air` follows `T_cmd` as a first-order lag, exact for the held command,
+//!   with time constant `τ_up` when the command is above it and `τ_down` when below; the
+//!   delivered torque is `T_air`, or `−T_f` while the fuel is cut (a fuel cut acts within one
+//!   combustion).
 //!
 //! With [`EngineModel::Held`] the delivered torque is `scenario.engine_torque` throughout.
 
@@ -61,7 +62,7 @@ pub struct Engine {
 }
 
 impl Engine {
-    /// The engine of `p`, stepped every half sub-step `h2` \[s\].
+    /// The engine of `p`, stepped every half driveline sub-step `h2 = H/2` \[s\].
     pub fn new(p: &Params, h2: f64) -> Self {
         let e = &p.engine;
         Self {
@@ -130,7 +131,7 @@ impl Engine {
         s.command = (request + gov).clamp(-s.drag, self.max_torque(omega_e).max(-s.drag));
     }
 
-    /// The torque response (the plant steps a copy of it in every half sub-step).
+    /// The torque response (the plant steps a copy of it in every half driveline sub-step).
     pub fn lag(&self) -> &TorqueLag {
         &self.lag
     }
@@ -151,7 +152,7 @@ gather_fields!(TorqueLag {
 });
 
 impl<T: Real> TorqueLag<T> {
-    /// The torque response over a half sub-step; returns the delivered torque \[N m\].
+    /// The torque response over a half driveline sub-step; returns the delivered torque \[N m\].
     #[inline(always)]
     pub fn step(&self, s: &mut EngineState<T>) -> T {
         let alpha = T::select(s.command.gt(s.air), self.alpha_up, self.alpha_down);
