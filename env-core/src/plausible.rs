@@ -698,12 +698,14 @@ mod tests {
         p.valve.spool_mass = 1e6;
         p.driveline.gear_ratios[1] = 500.0;
         p.actuator.belleville_engage.y[3] = 1e9;
+        p.numerics.max_driveline_substep = 0.5;
         let e = p.validate().unwrap_err().to_string();
         for needle in [
             "valve.supply_pressure = 1e300: must lie in [100000, 50000000] Pa (default 45e5",
             "valve.spool_mass = 1e6: must lie in [0.001, 0.1] kg (default 8e-3",
             "driveline.gear_ratios[1] = 500: must lie in [0.2, 20] (default",
             "actuator.belleville_engage.y[3] = 1e9: must lie in",
+            "numerics.max_driveline_substep = 0.5: must lie in",
         ] {
             assert!(e.contains(needle), "missing {needle:?} in {e}");
         }
