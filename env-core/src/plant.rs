@@ -826,7 +826,9 @@ impl<T: Real> SubStep<T> {
         let n_c_held = self.plate.clamp_load(w.plate.x);
         // Each driveline sub-step `j` takes the mean of its `k` chain sub-steps' clamp loads
         // (the first of the period stepped already), summed in the same order on every path,
-        // so that a lane gets the same bits whichever path its group takes.
+        // so that a lane gets the same bits whichever path its group takes. Three loops, not
+        // one loop over a closure that picks the path: that form is not inlined into the lane
+        // period and cost 65 % more instructions per env-step (callgrind, `count_steps`).
         let (k, windows) = (
             substeps.per_driveline,
             substeps.chain / substeps.per_driveline,
