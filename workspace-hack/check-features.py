@@ -15,7 +15,7 @@ import subprocess
 REFERENCE = ["test", "--release", "--workspace", "--all-targets", "--no-run"]
 COMMANDS = {
     "make build": ["build", "--release", "--workspace", "--bins"],
-    "cargo run --bin clutch-sim": ["build", "--release", "--bin", "clutch-sim"],
+    "cargo run -p baselines --bin clutch-sim": ["build", "--release", "-p", "baselines", "--bin", "clutch-sim"],
     "cargo run -p zenoh-bridge": ["build", "--release", "-p", "zenoh-bridge", "--bin", "clutch-zenoh-server"],
     "pip install ./env-py": ["build", "--release", "-p", "env-py", "--lib", "--features", "extension-module"],
 }
