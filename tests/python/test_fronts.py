@@ -67,6 +67,49 @@ def test_actions_array_shapes_follow_the_action_dimension():
         _options.actions_array([1.0, 2.0], 2, 2, single=False)
 
 
+def test_actions_array_fast_path_is_the_general_path():
+    """float32 C-contiguous arrays of the exact shape skip the general checks: same result."""
+    a = np.arange(6, dtype=np.float32).reshape(3, 2)
+    fast = _options.actions_array(a, 3, 2, single=False)
+    assert fast.dtype == np.float32 and fast.shape == (6,) and np.shares_memory(fast, a)
+    for other in (a.astype(np.float64), np.asfortranarray(a), a.tolist(), a[:, ::-1][:, ::-1]):
+        assert np.array_equal(_options.actions_array(other, 3, 2, single=False), fast)
+    assert _options.actions_array(a[0], 1, 2, single=True).tolist() == [0.0, 1.0]
+    # A wrong shape in float32 still gets the general path's error.
+    with pytest.raises(clutch_env.InvalidInputError, match=r"shape \(2, 3\)"):
+        _options.actions_array(np.zeros((2, 3), np.float32), 3, 2, single=False)
+
+
+def test_step_infos_fast_path_equals_the_masked_path():
+    """The per-step infos of a step with every row and no NaN (the native arrays as they are)
+    equal what ``_put`` builds; NaN, ±inf and partial masks take the general path."""
+    from clutch_env import _infos
+
+    def general(info, mask):
+        out = {}
+        for key in _infos.STEP_KEYS:
+            if key in info:
+                _infos._put(out, key, info[key], mask & ~np.isnan(info[key]), float)
+        return out
+
+    rows = {
+        "finite": np.array([0.5, -2.0, 3.0, 0.0]),
+        "nan": np.array([0.5, np.nan, 3.0, 0.0]),
+        "inf": np.array([np.inf, 1.0, 2.0, 0.0]),
+        "both infs": np.array([np.inf, -np.inf, 2.0, 0.0]),
+    }
+    masks = [np.ones(4, bool), np.array([True, False, True, True]), np.zeros(4, bool)]
+    for values in rows.values():
+        for mask in masks:
+            info = {"jerk": values.copy(), "clamp_load_ref": values[::-1].copy()}
+            fast: dict = {}
+            _infos._add_step(fast, info, mask.copy())
+            assert_same(fast, general(info, mask))
+            # Every `_key` mask is its own array.
+            masks_out = [v for k, v in fast.items() if k.startswith("_")]
+            assert len({id(m) for m in masks_out}) == len(masks_out)
+
+
 # -- spec --------------------------------------------------------------------------------
 def test_spec_reads_the_native_tables():
     native = _native.VecEnv(json.dumps({"observation": "full"}), 2)
@@ -163,3 +206,23 @@ def test_sb3_env_method_reset_follows_the_same_rules(short_options):
     local.reset(seed=[5, 6, 7])
     assert_same(env.env_method("reset", seed=9, indices=[0, 2])[1][0],
                 local.reset(seed=[9, None, 10], options={"reset_mask": np.array([True, False, True])})[0][2])
+
+
+@pytest.mark.parametrize("autoreset", ["next_step", "same_step"])
+def test_a_step_has_a_summary_exactly_when_an_episode_ended(autoreset):
+    """The fronts read "an episode ended" from the info's keys (``_infos.ended``), not from
+    the done masks: the native step must add ``summary`` and ``final_obs`` exactly then."""
+    from clutch_env import _infos
+
+    native = _native.VecEnv(json.dumps({"time_limit": 0.03, "autoreset": autoreset}), 3)
+    native.reset_each([1, 2, 3])
+    ended_steps = 0
+    for k in range(100):
+        # Episodes end at the 30 ms time limit or earlier (a closing clutch): few steps end any.
+        a = np.array([-1.0, 0.3 * (k % 3) - 0.5, 1.0], np.float32)
+        _, _, terminated, truncated, info = native.step(a)
+        done = terminated | truncated
+        assert _infos.ended(info) == bool(done.any()) == ("final_obs" in info), k
+        assert np.array_equal(_infos.done_mask(info, terminated, truncated), done)
+        ended_steps += _infos.ended(info)
+    assert 0 < ended_steps < 100

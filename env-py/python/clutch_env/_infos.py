@@ -55,6 +55,7 @@ _FLOAT = (
 ) + COST_TERMS
 #: Per-step entries (``base_current`` and ``clamp_load_ref`` in residual mode only).
 STEP_KEYS = ("jerk", "base_current", "clamp_load_ref")
+_STEP_MASKS = tuple((key, f"_{key}") for key in STEP_KEYS)
 
 
 def step_row(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -106,16 +107,30 @@ def summary_arrays(rows: Mapping[int, Mapping[str, Any]], num_envs: int) -> dict
     return out
 
 
+def ended(info: dict[str, Any]) -> bool:
+    """Whether an episode ended in the step of ``info``: the native step and the remote
+    client add ``summary`` (and ``final_obs``) exactly then. A dict look-up: cheaper than any
+    NumPy call on the done mask (BENCHMARKS.md, the fronts at N = 64)."""
+    return "summary" in info
+
+
+def done_mask(info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray) -> np.ndarray:
+    """``terminated | truncated``; ``terminated`` itself where no episode ended (all false)."""
+    return terminated | truncated if ended(info) else terminated
+
+
 def sb3_infos(
     info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray, elapsed: float
 ) -> list[dict[str, Any]]:
     """SB3's list of infos: for each ended env its step and summary infos, the
     ``terminal_observation``, ``TimeLimit.truncated`` and the ``episode`` record that
     ``Monitor``/``VecMonitor`` write (``t`` = ``elapsed`` seconds); ``{}`` for the others."""
-    done = terminated | truncated
     # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
     # time of a comprehension (≈ 44 against 86 µs at N = 1024, BENCHMARKS.md).
-    infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(done))))
+    infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(terminated))))
+    if not ended(info):
+        return infos
+    done = terminated | truncated
     for i in np.flatnonzero(done):
         d = step_row(info, i)
         d.update(summary_row(info["summary"], i))
@@ -128,7 +143,7 @@ def sb3_infos(
 
 def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, kind: type) -> None:
     """Adds ``values`` where ``mask`` as ``_add_info`` would (zeros elsewhere, ``_key`` mask)."""
-    if not mask.any():
+    if not np.count_nonzero(mask):
         return
     if kind is str:
         array = np.full(len(mask), None, dtype=object)
@@ -140,10 +155,21 @@ def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, 
 
 
 def _add_step(infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray) -> None:
-    for key in STEP_KEYS:
+    """Adds the per-step entries of the rows in ``mask``, a fresh array the infos may keep."""
+    # Most steps have every row and no NaN: the native (fresh) array is then the entry as is,
+    # which saves most of the front's Python time per step at N = 64 (BENCHMARKS.md). A sum
+    # is NaN where any entry is (or where +inf meets -inf: the general path then).
+    # The first such entry takes `mask` itself (the caller's fresh array), the others copies.
+    every_row = np.count_nonzero(mask) == len(mask)
+    own_mask = True
+    for key, mask_key in _STEP_MASKS:
         if key in info:
             values = info[key]
-            _put(infos, key, values, mask & ~np.isnan(values), float)
+            if every_row and not math.isnan(np.add.reduce(values)):
+                infos[key], infos[mask_key] = values, mask if own_mask else mask.copy()
+                own_mask = False
+            else:
+                _put(infos, key, values, mask & ~np.isnan(values), float)
 
 
 def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np.ndarray) -> None:
@@ -170,18 +196,18 @@ def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dic
     infos: dict[str, Any] = {}
     if not same_step:
         _add_step(infos, info, stepped)
-        if done.any():
+        if ended(info):
             _add_summary(infos, info["summary"], done)
         return infos
     _add_step(infos, info, stepped & ~done)
-    if done.any():
+    if ended(info):
         final_obs = np.full(len(done), None, dtype=object)
         rows = info["final_obs"]
         for i in np.flatnonzero(done):
             final_obs[i] = rows[i]
         infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
         final_info: dict[str, Any] = {}
-        _add_step(final_info, info, done)
+        _add_step(final_info, info, done.copy())
         _add_summary(final_info, info["summary"], done)
         infos["final_info"], infos["_final_info"] = final_info, done.copy()
     return infos

@@ -243,6 +243,14 @@ def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool)
     scalar for a single env). NaN is rejected by the core, which then leaves the env
     untouched.
     """
+    if (
+        type(actions) is np.ndarray
+        and actions.dtype == np.float32
+        and actions.shape == ((action_dim,) if single else (num_envs, action_dim))
+        and actions.flags.c_contiguous
+    ):
+        # What the general path returns for the usual input, at a third of its cost.
+        return actions.reshape(num_envs * action_dim)
     a = np.asarray(actions)
     if a.dtype.kind not in "fiu":
         raise invalid_type("actions", f"dtype {a.dtype} is not a real number type (use float32)")

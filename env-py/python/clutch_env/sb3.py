@@ -100,10 +100,11 @@ class BatchVecEnv(VecEnv):
             raise _options.invalid_input("actions", "step_wait() called without step_async()")
         actions, self._actions = self._actions, None
         obs, rewards, terminated, truncated, info = self._batch.step(actions, True)
-        done = terminated | truncated
+        done = _infos.done_mask(info, terminated, truncated)
         infos = _infos.sb3_infos(info, terminated, truncated, round(time.time() - self._t0, 6))
-        for i in np.flatnonzero(done):
-            self.reset_infos[i] = {}
+        if _infos.ended(info):
+            for i in np.flatnonzero(done):
+                self.reset_infos[i] = {}
         self._restarted(done)
         return obs, rewards, done, infos
 

@@ -76,7 +76,7 @@ class BatchVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("call reset() before step()")
         a = _options.actions_array(actions, self.num_envs, self._action_dim, single=False)
         obs, rewards, terminated, truncated, info = self._batch.step(a)
-        done = terminated | truncated
+        done = _infos.done_mask(info, terminated, truncated)
         same_step = self._mode == AutoresetMode.SAME_STEP
         infos = _infos.vector_infos(info, done, same_step)
         self._restarted(done if same_step else info["reset_in_step"], reset=False)
