@@ -17,7 +17,7 @@
 //! instructions (checked in the generated code, BENCHMARKS.md), for the widest instruction
 //! set the CPU offers when the caller is compiled for it (see `crate::batch`).
 
-use crate::table::{Table, TablePair};
+use crate::table::{one_segment_lanes, Table, TablePair};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
@@ -45,6 +45,9 @@ pub trait Real:
         + Not<Output = Self::Mask>;
     /// One `X` per env (a table, for example).
     type Each<X: Clone + Debug + PartialEq + SameBits>: Clone + Debug + PartialEq;
+
+    /// Envs per value: 1 for `f64`, `W` for [`Lanes<W>`].
+    const WIDTH: usize;
 
     /// The same value in every lane.
     fn splat(v: f64) -> Self;
@@ -99,6 +102,7 @@ fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
 }
 
 impl Real for f64 {
+    const WIDTH: usize = 1;
     type Mask = bool;
     type Each<X: Clone + Debug + PartialEq + SameBits> = X;
 
@@ -336,6 +340,7 @@ impl<const W: usize> Not for LaneMask<W> {
 }
 
 impl<const W: usize> Real for Lanes<W> {
+    const WIDTH: usize = W;
     type Mask = LaneMask<W>;
     type Each<X: Clone + Debug + PartialEq + SameBits> = PerLane<X, W>;
 
@@ -393,10 +398,15 @@ impl<const W: usize> Real for Lanes<W> {
     }
     #[inline(always)]
     fn select(mask: LaneMask<W>, a: Self, b: Self) -> Self {
-        // The bits of `a` where the mask is set, of `b` elsewhere: exactly one of them.
+        // `a` where the mask is set, `b` elsewhere: exactly one of them. Read from the sign
+        // bit (the mask has all bits or none), the form LLVM turns into one blend
+        // (`vblendvpd`) rather than the and/andnot/or of a bitwise select.
         Self::from_fn(|l| {
-            let m = mask.0[l];
-            f64::from_bits((a.0[l].to_bits() & m) | (b.0[l].to_bits() & !m))
+            if (mask.0[l] as i64) < 0 {
+                a.0[l]
+            } else {
+                b.0[l]
+            }
         })
     }
     #[inline(always)]
@@ -411,7 +421,17 @@ impl<const W: usize> Real for Lanes<W> {
     fn lookup(tables: &PerLane<Table, W>, x: Self) -> Self {
         match tables.shared() {
             Some(table) => table.eval_lanes(x),
-            None => Self::from_fn(|l| tables.lane(l).eval(x.0[l])),
+            None => {
+                // Lanes of their own one-segment tables (a randomised cushion spring): in lanes.
+                let ends: [Option<[f64; 4]>; W] =
+                    std::array::from_fn(|l| tables.lane(l).one_segment());
+                if ends.iter().all(Option::is_some) {
+                    let end = |i: usize| Self::from_fn(|l| ends[l].map_or(0.0, |e| e[i]));
+                    one_segment_lanes([end(0), end(1), end(2), end(3)], x)
+                } else {
+                    Self::from_fn(|l| tables.lane(l).eval(x.0[l]))
+                }
+            }
         }
     }
     #[inline(always)]

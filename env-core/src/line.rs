@@ -25,7 +25,7 @@
 //! computed with `nalgebra` once per plant. In the scaled states `(p_i, Z_0·q_i)` each block is
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
-use crate::lanes::{gather_fields, Real};
+use crate::lanes::{gather_fields, Gather, Lanes, Real};
 use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
 use nalgebra::{DMatrix, Matrix5};
 use serde::{Deserialize, Serialize};
@@ -166,6 +166,7 @@ impl LineModel {
             hold: [zeros; 2],
             inlet_gain: 0.0,
             feedthrough: self.feedthrough,
+            modes: self.modes,
         };
         let z0 = self.z0;
         for i in 0..self.modes {
@@ -203,10 +204,13 @@ impl LineModel {
 /// The line discretised exactly for one sub-step.
 ///
 /// The coefficients are stored by kind across the modes (`[kind][mode]`), zero beyond the
-/// line's mode count, so that the step runs over all `MAX_LINE_MODES` entries with a constant
-/// trip count and the compiler steps several modes per vector instruction. The unused modes
-/// stay exactly zero (zero coefficients, zero start) and the sums add their zeros after the
-/// used modes, so the results are those of a loop over the used modes only.
+/// line's mode count. One env (`f64`) steps all `MAX_LINE_MODES` entries, a constant trip
+/// count with which the compiler steps several modes per vector instruction; a lane group,
+/// whose every operation is already a vector of envs, steps only the used modes (the largest
+/// count of its envs), a quarter less work at the default 6 of 8. The unused modes stay
+/// exactly zero (zero coefficients, zeroed in each period's start) and the sums add one zero
+/// after the used modes, which gives the bits of adding all the unused ones (`x + 0` only
+/// turns −0 into +0), so both compute the same.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineStep<T = f64> {
     /// `e^{A_i h}` by entry `[pp, pq, qp, qq]`, per mode.
@@ -223,15 +227,39 @@ pub struct LineStep<T = f64> {
     inlet_gain: T,
     /// The direct terms `[[p_1←q_1, p_1←p_2], [q_2←q_1, q_2←p_2]]`.
     feedthrough: [[T; 2]; 2],
+    /// The number of used modes.
+    modes: usize,
 }
-gather_fields!(LineStep {
-    phi,
-    gamma,
-    ramp,
-    hold,
-    inlet_gain,
-    feedthrough
-});
+/// By hand, not `gather_fields!`: the mode count is one number for the group (its envs'
+/// largest, see [`LineStep`]), not one per lane.
+impl Gather for LineStep {
+    type Lanes<const W: usize> = LineStep<Lanes<W>>;
+    #[inline(always)]
+    fn gather<const W: usize>(each: [&Self; W]) -> LineStep<Lanes<W>> {
+        LineStep {
+            phi: Gather::gather(each.map(|e| &e.phi)),
+            gamma: Gather::gather(each.map(|e| &e.gamma)),
+            ramp: Gather::gather(each.map(|e| &e.ramp)),
+            hold: Gather::gather(each.map(|e| &e.hold)),
+            inlet_gain: Gather::gather(each.map(|e| &e.inlet_gain)),
+            feedthrough: Gather::gather(each.map(|e| &e.feedthrough)),
+            modes: each.iter().map(|e| e.modes).max().unwrap_or(MAX_LINE_MODES),
+        }
+    }
+    #[inline(always)]
+    fn scatter<const W: usize>(lanes: &LineStep<Lanes<W>>, l: usize) -> Self {
+        LineStep {
+            phi: Gather::scatter(&lanes.phi, l),
+            gamma: Gather::scatter(&lanes.gamma, l),
+            ramp: Gather::scatter(&lanes.ramp, l),
+            hold: Gather::scatter(&lanes.hold, l),
+            inlet_gain: Gather::scatter(&lanes.inlet_gain, l),
+            feedthrough: Gather::scatter(&lanes.feedthrough, l),
+            // The group's count: the lane's coefficients beyond its own are zeros.
+            modes: lanes.modes,
+        }
+    }
+}
 
 /// The line's response over one sub-step before the inlet flow is known.
 #[derive(Debug, Clone, Copy)]
@@ -253,13 +281,14 @@ impl<T: Real> LineStep<T> {
         let (g_p, g_q) = (&self.gamma[1], &self.gamma[3]);
         let [k_p, k_q] = &self.hold;
         let mut free = LineState::<T>::default();
-        for i in 0..MAX_LINE_MODES {
+        let used = self.stepped_modes();
+        for i in 0..used {
             free.p[i] = f_pp[i] * s.p[i] + f_pq[i] * s.q[i] + g_p[i] * p_2 + k_p[i] * q_1_start;
             free.q[i] = f_qp[i] * s.p[i] + f_qq[i] * s.q[i] + g_q[i] * p_2 + k_q[i] * q_1_start;
         }
         LinePrediction {
             free,
-            inlet_pressure_free: sum_in_order(&free.p) + self.feedthrough[0][1] * p_2,
+            inlet_pressure_free: sum_in_order(&free.p, used) + self.feedthrough[0][1] * p_2,
             inlet_gain: self.inlet_gain,
         }
     }
@@ -269,18 +298,32 @@ impl<T: Real> LineStep<T> {
     #[inline(always)]
     pub fn finish(&self, pred: &LinePrediction<T>, q_1: T, s: &mut LineState<T>) -> (T, T) {
         let [r_p, r_q] = &self.ramp;
-        for i in 0..MAX_LINE_MODES {
+        let used = self.stepped_modes();
+        for i in 0..used {
             s.p[i] = pred.free.p[i] + r_p[i] * q_1;
             s.q[i] = pred.free.q[i] + r_q[i] * q_1;
         }
         let p_1 = pred.inlet_pressure_free + pred.inlet_gain * q_1;
-        (p_1, sum_in_order(&s.q) + self.feedthrough[1][0] * q_1)
+        (p_1, sum_in_order(&s.q, used) + self.feedthrough[1][0] * q_1)
+    }
+
+    /// The modes a step computes: all of them for one env, the used ones in lanes.
+    #[inline(always)]
+    fn stepped_modes(&self) -> usize {
+        if T::WIDTH == 1 {
+            MAX_LINE_MODES
+        } else {
+            self.modes
+        }
     }
 
     /// Outputs `(p_1, q_2)` of a state under inputs `(q_1, p_2)`.
     pub fn outputs(&self, s: &LineState<T>, q_1: T, p_2: T) -> (T, T) {
         let f = self.feedthrough;
-        let (p, q) = (sum_in_order(&s.p), sum_in_order(&s.q));
+        let (p, q) = (
+            sum_in_order(&s.p, MAX_LINE_MODES),
+            sum_in_order(&s.q, MAX_LINE_MODES),
+        );
         (
             p + f[0][0] * q_1 + f[0][1] * p_2,
             q + f[1][0] * q_1 + f[1][1] * p_2,
@@ -289,10 +332,16 @@ impl<T: Real> LineStep<T> {
 }
 
 /// `x[0] + x[1] + …` from the first mode on (the order of a scalar loop; a vectorised sum
-/// would round differently): the unused modes add exact zeros at the end.
+/// would round differently), over the first `used` entries and then one zero for the rest
+/// (zeros: the bits of adding them all, as `s + 0 + 0 = s + 0`).
 #[inline(always)]
-fn sum_in_order<T: Real>(x: &[T; MAX_LINE_MODES]) -> T {
-    x.iter().fold(T::splat(0.0), |sum, &v| sum + v)
+fn sum_in_order<T: Real>(x: &[T; MAX_LINE_MODES], used: usize) -> T {
+    let sum = x[..used].iter().fold(T::splat(0.0), |sum, &v| sum + v);
+    if used < MAX_LINE_MODES {
+        sum + T::splat(0.0)
+    } else {
+        sum
+    }
 }
 
 #[cfg(test)]

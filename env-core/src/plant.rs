@@ -1038,10 +1038,16 @@ impl<T: Real> Work<T> {
 
 impl Work {
     fn from_state(s: &PlantState, model: &PlantModel) -> Self {
+        // The unused modes start each period at exact zero: a lane group does not step them
+        // (`LineStep`), so whatever a state held there must not reach one env's sums alone.
+        let mut line = s.line;
+        for i in model.line_model.modes..MAX_LINE_MODES {
+            (line.p[i], line.q[i]) = (0.0, 0.0);
+        }
         Self {
             f_m: s.f_m,
             spool: SpoolState { x: s.x_v, v: s.v_v },
-            line: s.line,
+            line,
             p_1: s.p_1,
             p_2: s.p_2,
             q_1: s.q_1,

@@ -89,10 +89,23 @@ impl Table {
     /// same operations per lane, the interpolation in lanes.
     #[inline(always)]
     pub(crate) fn eval_lanes<const W: usize>(&self, x: Lanes<W>) -> Lanes<W> {
+        if let Some(ends) = self.one_segment() {
+            // The default cushion spring: every lane's search would find the one segment.
+            return one_segment_lanes(ends.map(Lanes::splat), x);
+        }
         let k = segments(&self.x, x);
         let t = fraction(&self.x, &k, x);
         let (y0, y1) = gather(&self.y, &k);
         ends(&self.x, x, (&self.y, y0 + t * (y1 - y0)))
+    }
+
+    /// `[x_0, x_1, y_0, y_1]` of a table of one segment (two breakpoints).
+    #[inline(always)]
+    pub(crate) fn one_segment(&self) -> Option<[f64; 4]> {
+        match (&self.x[..], &self.y[..]) {
+            (&[x0, x1], &[y0, y1]) => Some([x0, x1, y0, y1]),
+            _ => None,
+        }
     }
 
     /// Slope `dy/dx` of the segment holding `x` (0 beyond the ends).
@@ -290,6 +303,18 @@ fn gather_segments<const W: usize, const M: usize>(
 fn fraction<const W: usize>(grid: &[f64], k: &[usize; W], x: Lanes<W>) -> Lanes<W> {
     let (x0, x1) = gather(grid, k);
     (x - x0) / (x1 - x0)
+}
+
+/// [`Table::eval`] of one-segment tables `[x_0, x_1, y_0, y_1]` (each lane its own) in lanes:
+/// the same operations in the same order, the end tests as selects.
+#[inline(always)]
+pub(crate) fn one_segment_lanes<const W: usize>(
+    [x0, x1, y0, y1]: [Lanes<W>; 4],
+    x: Lanes<W>,
+) -> Lanes<W> {
+    let t = (x - x0) / (x1 - x0);
+    let inside = y0 + t * (y1 - y0);
+    Lanes::select(x.le(x0), y0, Lanes::select(x.ge(x1), y1, inside))
 }
 
 /// The first value at or below the first breakpoint, the last at or above the last, else

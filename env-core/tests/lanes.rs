@@ -3,7 +3,7 @@
 //! the group steps every lane and puts the settled ones back), with a different plant in
 //! each lane, and when the batch regroups its envs by their last period (the held ones
 //! together), and when the envs of a batch have different driveline sub-steps (they cannot
-//! share a group). `bit_identity.rs` checks the same through the vector env, across thread counts
+//! share a group) or different line mode counts (they can). `bit_identity.rs` checks the same through the vector env, across thread counts
 //! and batch sizes.
 
 use env_core::params::Task;
@@ -130,4 +130,53 @@ fn envs_with_different_driveline_substeps_step_as_alone() {
     );
     let currents: Vec<f64> = (0..8).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
     check(params, &currents, 1500);
+}
+
+#[test]
+fn envs_with_different_line_mode_counts_share_a_group_and_step_as_alone() {
+    // 1, 3, 6 and 8 modes in each four: a group steps the largest count, the others' extra
+    // modes as exact zeros; one env alone steps all eight entries.
+    let params: Vec<Params> = [1, 3, 6, 8, 8, 6, 3, 1]
+        .iter()
+        .map(|&modes| {
+            let mut p = Params::default();
+            p.line.modes = modes;
+            p
+        })
+        .collect();
+    let currents: Vec<f64> = (0..8).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
+    check(params.clone(), &currents, 1500);
+
+    // A state that holds values in unused modes: both the group and the env alone start the
+    // period from zeros there (groups of at most 6 modes never step entries 6 and 7).
+    let params: Vec<Params> = [6, 6, 6, 6, 1, 3, 3, 1]
+        .iter()
+        .map(|&modes| {
+            let mut p = Params::default();
+            p.line.modes = modes;
+            p
+        })
+        .collect();
+    let mut batch = Batch::new(params.clone(), 1e-3, 1).expect("valid parameters");
+    let alone: Vec<PlantModel> = params
+        .into_iter()
+        .map(|p| PlantModel::new(p, 1e-3).expect("valid parameters"))
+        .collect();
+    let mut states: Vec<PlantState> = alone.iter().map(|m| m.initial_state()).collect();
+    for (j, s) in states.iter_mut().enumerate() {
+        s.line.p[7] = 1e5;
+        s.line.q[6] = -1e-6;
+        batch.set_state(j, s);
+    }
+    for k in 0..50 {
+        batch.step(&currents).expect("finite currents");
+        for (j, s) in states.iter_mut().enumerate() {
+            alone[j].step(s, currents[j]);
+            assert!(bits(&batch.state(j)) == bits(s), "env {j}, period {k}");
+        }
+    }
+    assert_eq!(
+        states[2].line.p[7], 0.0,
+        "an unused mode is zero after a period"
+    );
 }
