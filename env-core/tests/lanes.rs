@@ -19,6 +19,16 @@ fn bits(s: &PlantState) -> Vec<u64> {
 /// Steps `params` in one batch and each alone under `currents` for `periods`, checks every
 /// state's bits after every period, and returns each period's outcomes (of the envs alone).
 fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> Vec<Vec<ChainStep>> {
+    check_from(params, |_| {}, currents, periods).0
+}
+
+/// [`check`] from the initial states changed by `start`; also returns the final states.
+fn check_from(
+    params: Vec<Params>,
+    start: impl Fn(&mut PlantState),
+    currents: &[f64],
+    periods: usize,
+) -> (Vec<Vec<ChainStep>>, Vec<PlantState>) {
     let n = params.len();
     let mut batch = Batch::new(params.clone(), 1e-3, 1).expect("valid parameters");
     let alone: Vec<PlantModel> = params
@@ -26,6 +36,10 @@ fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> Vec<Vec<Chain
         .map(|p| PlantModel::new(p, 1e-3).expect("valid parameters"))
         .collect();
     let mut states: Vec<PlantState> = alone.iter().map(|m| m.initial_state()).collect();
+    for (j, s) in states.iter_mut().enumerate() {
+        start(s);
+        batch.set_state(j, s);
+    }
     let mut outcomes = Vec::with_capacity(periods);
     for k in 0..periods {
         batch.step(currents).expect("finite currents");
@@ -40,7 +54,7 @@ fn check(params: Vec<Params>, currents: &[f64], periods: usize) -> Vec<Vec<Chain
         }
         outcomes.push(chains);
     }
-    outcomes
+    (outcomes, states)
 }
 
 /// Periods in which some envs were held and others stepped.
@@ -132,49 +146,34 @@ fn envs_with_different_driveline_substeps_step_as_alone() {
     check(params, &currents, 1500);
 }
 
+/// Default plants with these line mode counts.
+fn with_line_modes(modes: &[usize]) -> Vec<Params> {
+    modes
+        .iter()
+        .map(|&modes| {
+            let mut p = Params::default();
+            p.line.modes = modes;
+            p
+        })
+        .collect()
+}
+
 #[test]
 fn envs_with_different_line_mode_counts_share_a_group_and_step_as_alone() {
     // 1, 3, 6 and 8 modes in each four: a group steps the largest count, the others' extra
     // modes as exact zeros; one env alone steps all eight entries.
-    let params: Vec<Params> = [1, 3, 6, 8, 8, 6, 3, 1]
-        .iter()
-        .map(|&modes| {
-            let mut p = Params::default();
-            p.line.modes = modes;
-            p
-        })
-        .collect();
+    let params = with_line_modes(&[1, 3, 6, 8, 8, 6, 3, 1]);
     let currents: Vec<f64> = (0..8).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
-    check(params.clone(), &currents, 1500);
+    check(params, &currents, 1500);
 
     // A state that holds values in unused modes: both the group and the env alone start the
     // period from zeros there (groups of at most 6 modes never step entries 6 and 7).
-    let params: Vec<Params> = [6, 6, 6, 6, 1, 3, 3, 1]
-        .iter()
-        .map(|&modes| {
-            let mut p = Params::default();
-            p.line.modes = modes;
-            p
-        })
-        .collect();
-    let mut batch = Batch::new(params.clone(), 1e-3, 1).expect("valid parameters");
-    let alone: Vec<PlantModel> = params
-        .into_iter()
-        .map(|p| PlantModel::new(p, 1e-3).expect("valid parameters"))
-        .collect();
-    let mut states: Vec<PlantState> = alone.iter().map(|m| m.initial_state()).collect();
-    for (j, s) in states.iter_mut().enumerate() {
+    let params = with_line_modes(&[6, 6, 6, 6, 1, 3, 3, 1]);
+    let unused = |s: &mut PlantState| {
         s.line.p[7] = 1e5;
         s.line.q[6] = -1e-6;
-        batch.set_state(j, s);
-    }
-    for k in 0..50 {
-        batch.step(&currents).expect("finite currents");
-        for (j, s) in states.iter_mut().enumerate() {
-            alone[j].step(s, currents[j]);
-            assert!(bits(&batch.state(j)) == bits(s), "env {j}, period {k}");
-        }
-    }
+    };
+    let (_, states) = check_from(params, unused, &currents, 50);
     assert_eq!(
         states[2].line.p[7], 0.0,
         "an unused mode is zero after a period"
