@@ -82,7 +82,8 @@ def test_actions_array_fast_path_is_the_general_path():
 
 def test_step_infos_fast_path_equals_the_masked_path():
     """The per-step infos of a step with every row and no NaN (the native arrays as they are)
-    equal what ``_put`` builds; NaN, ±inf and partial masks take the general path."""
+    equal what ``_put`` builds, ±inf and squares that overflow included; a NaN or a partial
+    mask takes the general path."""
     from clutch_env import _infos
 
     def general(info, mask):
@@ -97,6 +98,8 @@ def test_step_infos_fast_path_equals_the_masked_path():
         "nan": np.array([0.5, np.nan, 3.0, 0.0]),
         "inf": np.array([np.inf, 1.0, 2.0, 0.0]),
         "both infs": np.array([np.inf, -np.inf, 2.0, 0.0]),
+        "squares overflow": np.array([1e200, -1e200, 2.0, 0.0]),
+        "nan beside inf": np.array([np.inf, np.nan, -np.inf, 0.0]),
     }
     masks = [np.ones(4, bool), np.array([True, False, True, True]), np.zeros(4, bool)]
     for values in rows.values():

@@ -11,6 +11,7 @@ single env's info is a dict of Python scalars; the vector env's is that dict bat
 from __future__ import annotations
 
 import math
+import time
 from itertools import repeat, starmap
 from typing import Any, Mapping
 
@@ -120,17 +121,19 @@ def done_mask(info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarra
 
 
 def sb3_infos(
-    info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray, elapsed: float
+    info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray, started: float
 ) -> list[dict[str, Any]]:
     """SB3's list of infos: for each ended env its step and summary infos, the
     ``terminal_observation``, ``TimeLimit.truncated`` and the ``episode`` record that
-    ``Monitor``/``VecMonitor`` write (``t`` = ``elapsed`` seconds); ``{}`` for the others."""
+    ``Monitor``/``VecMonitor`` write (``t``: seconds since ``started``, a ``time.time()``,
+    read only when an episode ended); ``{}`` for the others."""
     # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
     # time of a comprehension (≈ 44 against 86 µs at N = 1024, BENCHMARKS.md).
     infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(terminated))))
     if not ended(info):
         return infos
     done = terminated | truncated
+    elapsed = round(time.time() - started, 6)
     for i in np.flatnonzero(done):
         d = step_row(info, i)
         d.update(summary_row(info["summary"], i))
@@ -157,15 +160,16 @@ def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, 
 def _add_step(infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray) -> None:
     """Adds the per-step entries of the rows in ``mask``, a fresh array the infos may keep."""
     # Most steps have every row and no NaN: the native (fresh) array is then the entry as is,
-    # which saves most of the front's Python time per step at N = 64 (BENCHMARKS.md). A sum
-    # is NaN where any entry is (or where +inf meets -inf: the general path then).
-    # The first such entry takes `mask` itself (the caller's fresh array), the others copies.
+    # which saves most of the front's Python time per step at N = 64 (BENCHMARKS.md). The
+    # dot product with itself is NaN exactly where an entry is (a sum of squares: no
+    # inf − inf), and costs a third of a ufunc reduction. The first such entry takes `mask`
+    # itself (the caller's fresh array), the others copies.
     every_row = np.count_nonzero(mask) == len(mask)
     own_mask = True
     for key, mask_key in _STEP_MASKS:
         if key in info:
             values = info[key]
-            if every_row and not math.isnan(np.add.reduce(values)):
+            if every_row and not math.isnan(values.dot(values)):
                 infos[key], infos[mask_key] = values, mask if own_mask else mask.copy()
                 own_mask = False
             else:
