@@ -705,7 +705,7 @@ impl PlantModel {
             self.substeps,
             self.settle.as_ref(),
         );
-        self.end_period(s, start);
+        self.end_period(s, &mut start);
         ChainStep::from_held(held)
     }
 
@@ -742,16 +742,10 @@ impl PlantModel {
 
     /// Completes the period of `start` (its work stepped): the lining heat, once per period,
     /// fed by the friction energy the driveline booked, and the end state.
-    fn end_period(&self, s: &mut PlantState, start: PeriodStart) {
-        let PeriodStart {
-            i_c,
-            mut work,
-            friction,
-            tcu,
-            t_req,
-        } = start;
+    fn end_period(&self, s: &mut PlantState, start: &mut PeriodStart) {
+        let work = &mut start.work;
         work.flush_tiny();
-        let friction = friction.as_ref().unwrap_or(&self.friction);
+        let friction = start.friction.as_ref().unwrap_or(&self.friction);
         let mut heat = ThermalState {
             surface: s.temp_surface,
             body: s.temp_body,
@@ -760,7 +754,8 @@ impl PlantModel {
             .thermal
             .step(&mut heat, work.ledger.friction_loss - s.friction_loss);
         let heat_convected = s.heat_convected + convected;
-        *s = work.into_state(s.t + self.control_period, i_c, self, friction, tcu, t_req);
+        let (i_c, tcu, t_req) = (start.i_c, start.tcu, start.t_req);
+        *s = work.end_state(s.t + self.control_period, i_c, self, friction, tcu, t_req);
         s.temp_surface = heat.surface;
         s.temp_body = heat.body;
         s.heat_convected = heat_convected;
@@ -768,6 +763,7 @@ impl PlantModel {
 }
 
 /// The start of one env's control period (see [`PlantModel::begin_period`]).
+#[derive(Default)]
 struct PeriodStart {
     i_c: f64,
     work: Work<f64>,
@@ -1100,8 +1096,8 @@ impl Work {
 
     /// The state at the end of the period; the outputs of the last sub-step (clamp load,
     /// clutch torque, wheel acceleration) are evaluated here, once.
-    fn into_state(
-        self,
+    fn end_state(
+        &self,
         t: f64,
         i_c: f64,
         model: &PlantModel,
@@ -1218,16 +1214,19 @@ impl<const W: usize> LaneGroup<W> {
         currents: [f64; W],
         engine_requests: [Option<f64>; W],
     ) -> [ChainStep; W] {
-        let starts: [PeriodStart; W] = std::array::from_fn(|l| {
-            models[l].begin_period(&states[l], currents[l], engine_requests[l])
-        });
+        // Filled in place: `array::from_fn` of the starts moved each one ≈ 5 times (callgrind).
+        let mut starts: [PeriodStart; W] = std::array::from_fn(|_| PeriodStart::default());
+        for (l, start) in starts.iter_mut().enumerate() {
+            *start = models[l].begin_period(&states[l], currents[l], engine_requests[l]);
+        }
         let mut work = Work::gather(starts.each_ref().map(|p| &p.work));
         let i_c = Lanes::from_fn(|l| starts[l].i_c);
         let friction = Friction::gather(std::array::from_fn(|l| {
             starts[l].friction.as_ref().unwrap_or(&models[l].friction)
         }));
         let held = crate::simd::period(self, &mut work, i_c, &friction);
-        for (l, mut start) in starts.into_iter().enumerate() {
+        // By reference: a period's start is ≈ 600 bytes, and each move of it was a copy.
+        for (l, start) in starts.iter_mut().enumerate() {
             start.work = Work::scatter(&work, l);
             models[l].end_period(&mut states[l], start);
         }
