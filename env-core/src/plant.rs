@@ -695,7 +695,8 @@ impl PlantModel {
         i_c: f64,
         engine_request: Option<f64>,
     ) -> ChainStep {
-        let mut start = self.begin_period(s, i_c, engine_request);
+        let mut start = PeriodStart::default();
+        self.begin_period(s, i_c, engine_request, &mut start);
         let friction = start.friction.as_ref().unwrap_or(&self.friction);
         let held = self.sub.period_of(
             self.engine.is_map(),
@@ -712,32 +713,38 @@ impl PlantModel {
     /// What a period starts from: the clipped current, the values the sub-steps evolve, the
     /// lining's fade at the surface temperature of the period's start, and (map engine) the
     /// ECU and TCU run once on the state at the period's start.
-    fn begin_period(&self, s: &PlantState, i_c: f64, engine_request: Option<f64>) -> PeriodStart {
-        let mut work = Work::from_state(s, self);
-        let mut tcu = TcuState {
+    fn begin_period(
+        &self,
+        s: &PlantState,
+        i_c: f64,
+        engine_request: Option<f64>,
+        start: &mut PeriodStart,
+    ) {
+        // Written in place: a start is ≈ 600 bytes, and each move of it is a copy.
+        start.work = Work::from_state(s, self);
+        start.tcu = TcuState {
             lock_time: s.tcu_lock_time,
             since_lock: s.tcu_since_lock,
             ramp_from: s.tcu_ramp_from,
         };
-        let mut t_req = s.t_req;
+        start.t_req = s.t_req;
         if self.engine.is_map() {
             let tcu_request = self.tcu.request(
-                &mut tcu,
+                &mut start.tcu,
                 &self.tcu_input(s),
                 &self.engine,
                 self.control_period,
             );
-            t_req = engine_request.unwrap_or(tcu_request);
-            self.engine
-                .control(&mut work.engine, t_req, s.omega_e, self.control_period);
+            start.t_req = engine_request.unwrap_or(tcu_request);
+            self.engine.control(
+                &mut start.work.engine,
+                start.t_req,
+                s.omega_e,
+                self.control_period,
+            );
         }
-        PeriodStart {
-            i_c: self.clip_current(i_c),
-            work,
-            friction: self.friction.faded(s.temp_surface),
-            tcu,
-            t_req,
-        }
+        start.i_c = self.clip_current(i_c);
+        start.friction = self.friction.faded(s.temp_surface);
     }
 
     /// Completes the period of `start` (its work stepped): the lining heat, once per period,
@@ -1217,7 +1224,7 @@ impl<const W: usize> LaneGroup<W> {
         // Filled in place: `array::from_fn` of the starts moved each one ≈ 5 times (callgrind).
         let mut starts: [PeriodStart; W] = std::array::from_fn(|_| PeriodStart::default());
         for (l, start) in starts.iter_mut().enumerate() {
-            *start = models[l].begin_period(&states[l], currents[l], engine_requests[l]);
+            models[l].begin_period(&states[l], currents[l], engine_requests[l], start);
         }
         let mut work = Work::gather(starts.each_ref().map(|p| &p.work));
         let i_c = Lanes::from_fn(|l| starts[l].i_c);
@@ -1225,7 +1232,6 @@ impl<const W: usize> LaneGroup<W> {
             starts[l].friction.as_ref().unwrap_or(&models[l].friction)
         }));
         let held = crate::simd::period(self, &mut work, i_c, &friction);
-        // By reference: a period's start is ≈ 600 bytes, and each move of it was a copy.
         for (l, start) in starts.iter_mut().enumerate() {
             start.work = Work::scatter(&work, l);
             models[l].end_period(&mut states[l], start);
