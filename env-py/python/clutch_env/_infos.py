@@ -121,18 +121,21 @@ def done_mask(info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarra
 
 
 def sb3_infos(
-    info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray, started: float
+    info: dict[str, Any],
+    done: np.ndarray,
+    terminated: np.ndarray,
+    truncated: np.ndarray,
+    started: float,
 ) -> list[dict[str, Any]]:
-    """SB3's list of infos: for each ended env its step and summary infos, the
-    ``terminal_observation``, ``TimeLimit.truncated`` and the ``episode`` record that
-    ``Monitor``/``VecMonitor`` write (``t``: seconds since ``started``, a ``time.time()``,
-    read only when an episode ended); ``{}`` for the others."""
+    """SB3's list of infos (``done``: the step's :func:`done_mask`): for each ended env its
+    step and summary infos, the ``terminal_observation``, ``TimeLimit.truncated`` and the
+    ``episode`` record that ``Monitor``/``VecMonitor`` write (``t``: seconds since
+    ``started``, a ``time.time()``, read only when an episode ended); ``{}`` for the others."""
     # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
     # time of a comprehension (≈ 44 against 86 µs at N = 1024, BENCHMARKS.md).
     infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(terminated))))
     if not ended(info):
         return infos
-    done = terminated | truncated
     elapsed = round(time.time() - started, 6)
     for i in np.flatnonzero(done):
         d = step_row(info, i)

@@ -101,7 +101,7 @@ class BatchVecEnv(VecEnv):
         actions, self._actions = self._actions, None
         obs, rewards, terminated, truncated, info = self._batch.step(actions, True)
         done = _infos.done_mask(info, terminated, truncated)
-        infos = _infos.sb3_infos(info, terminated, truncated, self._t0)
+        infos = _infos.sb3_infos(info, done, terminated, truncated, self._t0)
         if _infos.ended(info):
             for i in np.flatnonzero(done):
                 self.reset_infos[i] = {}
