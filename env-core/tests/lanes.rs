@@ -3,8 +3,8 @@
 //! the group steps every lane and puts the settled ones back), with a different plant in
 //! each lane, and when the batch regroups its envs by their last period (the held ones
 //! together), and when the envs of a batch have different driveline sub-steps (they cannot
-//! share a group) or different line mode counts (they can). `bit_identity.rs` checks the same through the vector env, across thread counts
-//! and batch sizes.
+//! share a group) or different line mode counts (they can). `bit_identity.rs` checks the same
+//! through the vector env, across thread counts and batch sizes.
 
 use env_core::params::Task;
 use env_core::rng::env_rng;
