@@ -104,8 +104,14 @@ fn next_step_autoreset_reports_the_reset_envs() {
     assert!(out.rewards.iter().all(|&r| r == 0.0));
     assert!(out.summaries.iter().all(Option::is_none));
     assert_eq!(e.observations()[0], 0.0);
+    assert!(!out.holds_every_row(out.jerk), "the reset rows have no step");
     e.step(&[1.0, 1.0]).unwrap();
-    assert!(e.outputs().reset_in_step.iter().all(|&r| !r));
+    let out = e.outputs();
+    assert!(out.reset_in_step.iter().all(|&r| !r));
+    assert!(out.holds_every_row(out.jerk));
+    let mut with_none = out.jerk.to_vec();
+    with_none[1] = f64::NAN;
+    assert!(!out.holds_every_row(&with_none), "NaN stands for none");
 }
 
 #[test]

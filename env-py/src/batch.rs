@@ -7,9 +7,9 @@
 use crate::config;
 use crate::error::{BindError, BindResult, IntoPyResult};
 use env_core::{ActionMode, EnvConfig, EpisodeSummary, Seeds, StepOutputs, VecEnv};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -299,22 +299,29 @@ impl PyVecEnv {
         self.observations(py)
     }
 
-    /// Steps every env with its action in `[-1, 1]` (a float32 array of `num_envs` entries;
-    /// values outside are clipped, NaN is rejected and nothing changes).
+    /// Steps every env with its action in `[-1, 1]` (a float32 array of `num_envs ×
+    /// action_dim` entries in any shape, read in C order; values outside are clipped, NaN is
+    /// rejected and nothing changes).
     ///
-    /// Returns `(obs, rewards, terminated, truncated, info)`; `info` holds `jerk` \[m/s³\], in
-    /// `reset_in_step` (the envs autoreset at the start of this step instead of stepping, in
-    /// `next_step` mode), in residual mode `base_current` \[A\] and `clamp_load_ref` (the
-    /// baseline's `n_cd` \[N\], NaN where it has none), and, when an episode ended, `final_obs` and
-    /// `summary` (arrays over all envs, valid in
-    /// the rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
-    /// 3 non_finite). Rewards are float64, or float32 with `float32_rewards` (what SB3
-    /// stores), converted in the one copy out of Rust.
+    /// Returns `(obs, rewards, terminated, truncated, info)`. `info` holds:
+    /// - `jerk` \[m/s³\];
+    /// - `reset_in_step`: the envs autoreset at the start of this step instead of stepping
+    ///   (`next_step` mode);
+    /// - `complete`: the names of the per-step arrays that hold every row (no env was
+    ///   autoreset, no entry is NaN);
+    /// - in residual mode, `base_current` \[A\] and `clamp_load_ref` (the baseline's `n_cd`
+    ///   \[N\], NaN where it has none);
+    /// - when an episode ended, `final_obs` and `summary` (arrays over all envs, valid in the
+    ///   rows of the envs that ended; `failure` codes 0 none, 1 stall, 2 over_pressure,
+    ///   3 non_finite).
+    ///
+    /// Rewards are float64, or float32 with `float32_rewards` (what SB3 stores), converted in
+    /// the one copy out of Rust.
     #[pyo3(signature = (actions, float32_rewards = false))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray1<'py, f32>,
+        actions: PyReadonlyArrayDyn<'py, f32>,
         float32_rewards: bool,
     ) -> PyResult<StepOutput<'py>> {
         // Copied: another Python thread could write the array while the GIL is released.
@@ -334,6 +341,17 @@ impl PyVecEnv {
         let info = PyDict::new(py);
         info.set_item("jerk", PyArray1::from_slice(py, out.jerk))?;
         info.set_item("reset_in_step", PyArray1::from_slice(py, out.reset_in_step))?;
+        let columns = [
+            ("jerk", Some(out.jerk)),
+            ("base_current", out.base_current),
+            ("clamp_load_ref", out.clamp_load_ref),
+        ];
+        let complete: Vec<&str> = columns
+            .into_iter()
+            .filter(|(_, column)| column.is_some_and(|c| out.holds_every_row(c)))
+            .map(|(name, _)| name)
+            .collect();
+        info.set_item("complete", PyTuple::new(py, complete)?)?;
         if let (Some(base), Some(refs)) = (out.base_current, out.clamp_load_ref) {
             info.set_item("base_current", PyArray1::from_slice(py, base))?;
             info.set_item("clamp_load_ref", PyArray1::from_slice(py, refs))?;
@@ -382,6 +400,14 @@ impl PyVecEnv {
             env.restore(&snap)
         })?;
         self.observations(py)
+    }
+
+    /// A list of `num_envs` new empty dicts: stable-baselines3's infos of a step in which no
+    /// episode ended (fresh dicts, since wrappers may write into them), built in one native
+    /// loop at about half the cost of Python's.
+    fn empty_infos<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let n = self.env(py)?.num_envs();
+        PyList::new(py, (0..n).map(|_| PyDict::new(py)))
     }
 
     /// Clamp-load reference of each env's baseline controller \[N\] (NaN without one).

@@ -68,22 +68,32 @@ def test_actions_array_shapes_follow_the_action_dimension():
 
 
 def test_actions_array_fast_path_is_the_general_path():
-    """float32 C-contiguous arrays of the exact shape skip the general checks: same result."""
-    a = np.arange(6, dtype=np.float32).reshape(3, 2)
+    """float32 arrays of the exact shape skip the general checks and go to the native step as
+    they are (any layout: it reads C order); the native step then gets the same actions."""
+    a = np.arange(6, dtype=np.float32).reshape(3, 2) / 8
     fast = _options.actions_array(a, 3, 2, single=False)
-    assert fast.dtype == np.float32 and fast.shape == (6,) and np.shares_memory(fast, a)
+    assert fast is a
     for other in (a.astype(np.float64), np.asfortranarray(a), a.tolist(), a[:, ::-1][:, ::-1]):
-        assert np.array_equal(_options.actions_array(other, 3, 2, single=False), fast)
-    assert _options.actions_array(a[0], 1, 2, single=True).tolist() == [0.0, 1.0]
+        # What the native step reads: the entries in C order.
+        assert np.array_equal(np.ravel(_options.actions_array(other, 3, 2, single=False)), a.ravel())
+    assert np.shares_memory(_options.actions_array(a[0], 1, 2, single=True), a)
     # A wrong shape in float32 still gets the general path's error.
     with pytest.raises(clutch_env.InvalidInputError, match=r"shape \(2, 3\)"):
         _options.actions_array(np.zeros((2, 3), np.float32), 3, 2, single=False)
+    # The native step reads any layout in C order: the same step from each.
+    fortran = np.asfortranarray(np.array([[0.3], [-0.2], [0.9]], np.float32))
+    strided = np.array([[0.3, 7.0], [-0.2, 7.0], [0.9, 7.0]], np.float32)[:, :1]
+    outs = []
+    for actions in (fortran, strided, np.ascontiguousarray(fortran).reshape(3)):
+        env = _native.VecEnv("{}", 3)
+        env.reset(0)
+        outs.append(env.step(_options.actions_array(actions, 3, 1, single=False))[0])
+    assert all(np.array_equal(o, outs[0]) for o in outs)
 
 
 def test_step_infos_fast_path_equals_the_masked_path():
-    """The per-step infos of a step with every row and no NaN (the native arrays as they are)
-    equal what ``_put`` builds, ±inf and squares that overflow included; a NaN or a partial
-    mask takes the general path."""
+    """The per-step infos of a complete step (every row, no NaN: the native arrays as they
+    are) equal what ``_put`` builds, ±inf included; every ``_key`` mask is its own array."""
     from clutch_env import _infos
 
     def general(info, mask):
@@ -95,22 +105,57 @@ def test_step_infos_fast_path_equals_the_masked_path():
 
     rows = {
         "finite": np.array([0.5, -2.0, 3.0, 0.0]),
-        "nan": np.array([0.5, np.nan, 3.0, 0.0]),
         "inf": np.array([np.inf, 1.0, 2.0, 0.0]),
-        "both infs": np.array([np.inf, -np.inf, 2.0, 0.0]),
-        "squares overflow": np.array([1e200, -1e200, 2.0, 0.0]),
-        "nan beside inf": np.array([np.inf, np.nan, -np.inf, 0.0]),
+        "both infs": np.array([np.inf, -np.inf, 2.0, -0.0]),
+        "nan": np.array([0.5, np.nan, 3.0, 0.0]),
     }
     masks = [np.ones(4, bool), np.array([True, False, True, True]), np.zeros(4, bool)]
-    for values in rows.values():
+    for name, values in rows.items():
         for mask in masks:
-            info = {"jerk": values.copy(), "clamp_load_ref": values[::-1].copy()}
-            fast: dict = {}
-            _infos._add_step(fast, info, mask.copy())
-            assert_same(fast, general(info, mask))
-            # Every `_key` mask is its own array.
-            masks_out = [v for k, v in fast.items() if k.startswith("_")]
-            assert len({id(m) for m in masks_out}) == len(masks_out)
+            whole = ("jerk", "clamp_load_ref") if name != "nan" and mask.all() else ()
+            for complete in {(), whole, whole[:1]}:
+                info = {"jerk": values.copy(), "clamp_load_ref": values[::-1].copy()}
+                out: dict = {}
+                _infos._add_step(out, info, mask.copy(), complete)
+                assert_same(out, general(info, mask))
+                masks_out = [v for k, v in out.items() if k.startswith("_")]
+                assert len({id(m) for m in masks_out}) == len(masks_out)
+
+
+@pytest.mark.parametrize("mode", ["direct", "residual"])
+@pytest.mark.parametrize("autoreset", ["next_step", "same_step"])
+def test_native_complete_fact_is_its_definition_and_changes_no_info(mode, autoreset):
+    """The native step's ``complete`` (the per-step arrays with no env autoreset in the step
+    and no NaN) is exactly its definition, and the infos built with it equal the infos built
+    without it (the remote client's replies have no such fact), over steps with ends, resets
+    and NaN entries (the residual baseline's ``clamp_load_ref`` before contact)."""
+    from clutch_env import _infos
+
+    n = 5
+    config = {"action_mode": mode, "autoreset": autoreset, "time_limit": 0.03}
+    env = _native.VecEnv(json.dumps(config), n)
+    env.reset(0)
+    seen = set()
+    for t in range(200):
+        actions = np.full(n, 0.9 if t % 70 < 35 else -0.9, np.float32)
+        obs, rewards, terminated, truncated, info = env.step(actions)
+        definition = tuple(
+            k for k in _infos.STEP_KEYS
+            if k in info and not info["reset_in_step"].any() and not np.isnan(info[k]).any()
+        )
+        assert info["complete"] == definition
+        seen.add(definition)
+        done = _infos.done_mask(info, terminated, truncated)
+        without = {k: v for k, v in info.items() if k != "complete"}
+        for same_step in (False, True):
+            assert_same(_infos.vector_infos(info, done, same_step),
+                        _infos.vector_infos(without, done, same_step))
+    # Complete arrays were seen, and incomplete ones: next-step autoresets, and the residual
+    # baseline's NaN reference before contact.
+    assert "jerk" in set().union(*seen)
+    assert (() in seen) == (autoreset == "next_step")
+    if mode == "residual":
+        assert ("jerk", "base_current") in seen
 
 
 # -- spec --------------------------------------------------------------------------------

@@ -53,6 +53,24 @@ def test_vec_monitor_statistics(short_options):
     pytest.fail("no episode ended")
 
 
+def test_infos_are_new_dicts_every_step(short_options):
+    """Each step's infos are new dicts, one per env: what a wrapper writes into them never
+    shows in a later step or another env (the native ``empty_infos`` and the remote one)."""
+    env = ClutchVecEnv(N, seed=0, **short_options)
+    env.reset()
+    seen: list[int] = []
+    kept = []  # every step's infos stay alive, so that no id is reused
+    for _ in range(3):
+        _, _, dones, infos = env.step(np.zeros((N, 1), np.float32))
+        assert len(infos) == N and not dones.any() and all(i == {} for i in infos)
+        seen += [id(i) for i in infos]
+        for info in infos:
+            info["written by a wrapper"] = True
+        kept.append(infos)
+    assert len(set(seen)) == 3 * N
+    assert env._batch.empty_infos() == [{}] * N
+
+
 def test_ppo_learns_a_few_steps():
     env = ClutchVecEnv(4, seed=0, time_limit=0.3)
     with warnings.catch_warnings():

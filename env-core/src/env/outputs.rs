@@ -96,6 +96,13 @@ impl StepOutputs<'_> {
             .zip(self.truncated)
             .any(|(a, b)| *a || *b)
     }
+
+    /// Whether the per-step `column` (`jerk`, `base_current` or `clamp_load_ref`) holds every
+    /// row: no env was autoreset in this step and no entry is NaN ("none"). The fronts then
+    /// take it as it is, without a mask of their own.
+    pub fn holds_every_row(&self, column: &[f64]) -> bool {
+        !self.reset_in_step.iter().any(|&r| r) && !column.iter().any(|v| v.is_nan())
+    }
 }
 
 /// The columns behind [`StepOutputs`], gathered from the envs' rows after every step.

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from itertools import repeat, starmap
 from typing import Any, Mapping
 
 import numpy as np
@@ -120,22 +119,19 @@ def done_mask(info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarra
     return terminated | truncated if ended(info) else terminated
 
 
-def sb3_infos(
+def add_sb3_ends(
+    infos: list[dict[str, Any]],
     info: dict[str, Any],
     done: np.ndarray,
     terminated: np.ndarray,
     truncated: np.ndarray,
     started: float,
-) -> list[dict[str, Any]]:
-    """SB3's list of infos (``done``: the step's :func:`done_mask`): for each ended env its
-    step and summary infos, the ``terminal_observation``, ``TimeLimit.truncated`` and the
-    ``episode`` record that ``Monitor``/``VecMonitor`` write (``t``: seconds since
-    ``started``, a ``time.time()``, read only when an episode ended); ``{}`` for the others."""
-    # A fresh dict per env (wrappers may write into them); starmap calls dict() in C, half the
-    # time of a comprehension (≈ 44 against 86 µs at N = 1024, BENCHMARKS.md).
-    infos: list[dict[str, Any]] = list(starmap(dict, repeat((), len(terminated))))
-    if not ended(info):
-        return infos
+) -> None:
+    """Fills SB3's list of infos (one new empty dict per env, the batch's ``empty_infos()``)
+    for a step in which an episode ended (``done``: its :func:`done_mask`): each ended env gets
+    its step and summary infos, the ``terminal_observation``, ``TimeLimit.truncated`` and the
+    ``episode`` record that ``Monitor``/``VecMonitor`` write (``t``: seconds since ``started``,
+    a ``time.time()``); the others keep ``{}``."""
     elapsed = round(time.time() - started, 6)
     for i in np.flatnonzero(done):
         d = step_row(info, i)
@@ -144,7 +140,6 @@ def sb3_infos(
         d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         d["episode"] = {"r": d["episode_return"], "l": d["episode_length"], "t": elapsed}
         infos[i] = d
-    return infos
 
 
 def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, kind: type) -> None:
@@ -160,19 +155,20 @@ def _put(infos: dict[str, Any], key: str, values: np.ndarray, mask: np.ndarray, 
     infos[f"_{key}"] = mask.copy()
 
 
-def _add_step(infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray) -> None:
-    """Adds the per-step entries of the rows in ``mask``, a fresh array the infos may keep."""
-    # Most steps have every row and no NaN: the native (fresh) array is then the entry as is,
-    # which saves most of the front's Python time per step at N = 64 (BENCHMARKS.md). The
-    # dot product with itself is NaN exactly where an entry is (a sum of squares: no
-    # inf − inf), and costs a third of a ufunc reduction. The first such entry takes `mask`
-    # itself (the caller's fresh array), the others copies.
-    every_row = np.count_nonzero(mask) == len(mask)
+def _add_step(
+    infos: dict[str, Any], info: dict[str, Any], mask: np.ndarray, complete: tuple[str, ...]
+) -> None:
+    """Adds the per-step entries of the rows in ``mask``, a fresh array the infos may keep;
+    ``complete``: the keys whose native arrays hold every row, given only where ``mask`` holds
+    every row (the native step's ``complete``)."""
+    # On most steps the native (fresh) arrays are the entries as they are, which saves most of
+    # the front's Python time per step at N = 64 (BENCHMARKS.md). The first such entry takes
+    # `mask` itself (the caller's fresh array), the others copies.
     own_mask = True
     for key, mask_key in _STEP_MASKS:
         if key in info:
             values = info[key]
-            if every_row and not math.isnan(values.dot(values)):
+            if key in complete:
                 infos[key], infos[mask_key] = values, mask if own_mask else mask.copy()
                 own_mask = False
             else:
@@ -200,21 +196,23 @@ def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dic
     autoreset, ``info["reset_in_step"]``) have no step infos, as in ``SyncVectorEnv``.
     """
     stepped = ~info["reset_in_step"]
+    # Only the remote client's replies lack the native step's `complete` fact: the general path.
+    complete = info.get("complete", ())
     infos: dict[str, Any] = {}
-    if not same_step:
-        _add_step(infos, info, stepped)
+    if not same_step or not ended(info):
+        # Every env that ended here was stepped (next-step mode resets it in the next step).
+        _add_step(infos, info, stepped, complete)
         if ended(info):
             _add_summary(infos, info["summary"], done)
         return infos
-    _add_step(infos, info, stepped & ~done)
-    if ended(info):
-        final_obs = np.full(len(done), None, dtype=object)
-        rows = info["final_obs"]
-        for i in np.flatnonzero(done):
-            final_obs[i] = rows[i]
-        infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
-        final_info: dict[str, Any] = {}
-        _add_step(final_info, info, done.copy())
-        _add_summary(final_info, info["summary"], done)
-        infos["final_info"], infos["_final_info"] = final_info, done.copy()
+    _add_step(infos, info, stepped & ~done, ())
+    final_obs = np.full(len(done), None, dtype=object)
+    rows = info["final_obs"]
+    for i in np.flatnonzero(done):
+        final_obs[i] = rows[i]
+    infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+    final_info: dict[str, Any] = {}
+    _add_step(final_info, info, done.copy(), ())
+    _add_summary(final_info, info["summary"], done)
+    infos["final_info"], infos["_final_info"] = final_info, done.copy()
     return infos

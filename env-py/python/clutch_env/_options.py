@@ -236,7 +236,8 @@ def check_render_mode(render_mode: Any, modes: list[str]) -> str | None:
 
 
 def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool) -> np.ndarray:
-    """Contiguous float32 actions, ``num_envs * action_dim`` entries; a clear error otherwise.
+    """float32 actions for the native step, ``num_envs * action_dim`` entries in C order (it
+    reads any shape and layout); a clear error otherwise.
 
     Accepted: any real numeric array (or sequence) of shape ``(num_envs, action_dim)``
     (``(action_dim,)`` for a single env); with one action entry also ``(num_envs,)`` (a
@@ -247,10 +248,10 @@ def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool)
         type(actions) is np.ndarray
         and actions.dtype == np.float32
         and actions.shape == ((action_dim,) if single else (num_envs, action_dim))
-        and actions.flags.c_contiguous
     ):
-        # What the general path returns for the usual input, at a third of its cost.
-        return actions.reshape(num_envs * action_dim)
+        # The usual input as it is, at a fifth of the general path's cost: the native step
+        # copies it in C order whatever its layout.
+        return actions
     a = np.asarray(actions)
     if a.dtype.kind not in "fiu":
         raise invalid_type("actions", f"dtype {a.dtype} is not a real number type (use float32)")

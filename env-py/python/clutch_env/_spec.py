@@ -30,6 +30,7 @@ class Batch(Protocol):
     def step(
         self, actions: np.ndarray, float32_rewards: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]: ...
+    def empty_infos(self) -> list[dict[str, Any]]: ...
 
 
 def box(rows: Sequence[SignalRow]) -> spaces.Box:

@@ -99,10 +99,20 @@ class BatchVecEnv(VecEnv):
         if self._actions is None:
             raise _options.invalid_input("actions", "step_wait() called without step_async()")
         actions, self._actions = self._actions, None
+        return self._step(actions)
+
+    def step(self, actions: np.ndarray) -> VecEnvStepReturn:
+        """``step_async`` then ``step_wait``, without keeping the actions in between."""
+        return self._step(_options.actions_array(actions, self.num_envs, self._action_dim, single=False))
+
+    def _step(self, actions: np.ndarray) -> VecEnvStepReturn:
         obs, rewards, terminated, truncated, info = self._batch.step(actions, True)
         done = _infos.done_mask(info, terminated, truncated)
-        infos = _infos.sb3_infos(info, done, terminated, truncated, self._t0)
+        # New dicts per env (wrappers may write into them), built natively: half the time of
+        # Python's fastest loop at N = 64 (BENCHMARKS.md).
+        infos = self._batch.empty_infos()
         if _infos.ended(info):
+            _infos.add_sb3_ends(infos, info, done, terminated, truncated, self._t0)
             for i in np.flatnonzero(done):
                 self.reset_infos[i] = {}
         self._restarted(done)

@@ -190,6 +190,10 @@ class RemoteBatch:
         obs = joined("obs").astype(np.float32, copy=True)
         return obs, rewards, joined("terminated"), joined("truncated"), info
 
+    def empty_infos(self) -> list[dict[str, Any]]:
+        """``num_envs`` new empty dicts (SB3's infos of a step in which no episode ended)."""
+        return [{} for _ in range(self.num_envs)]
+
     # -- remote only ----------------------------------------------------------------------
     def snapshot(self) -> list[str]:
         """The state of every shard (JSON texts)."""
