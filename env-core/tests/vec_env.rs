@@ -104,7 +104,10 @@ fn next_step_autoreset_reports_the_reset_envs() {
     assert!(out.rewards.iter().all(|&r| r == 0.0));
     assert!(out.summaries.iter().all(Option::is_none));
     assert_eq!(e.observations()[0], 0.0);
-    assert!(!out.holds_every_row(out.jerk), "the reset rows have no step");
+    assert!(
+        !out.holds_every_row(out.jerk),
+        "the reset rows have no step"
+    );
     e.step(&[1.0, 1.0]).unwrap();
     let out = e.outputs();
     assert!(out.reset_in_step.iter().all(|&r| !r));
