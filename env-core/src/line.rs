@@ -264,8 +264,6 @@ impl Gather for LineStep {
 /// The line's response over one sub-step before the inlet flow is known.
 #[derive(Debug, Clone, Copy)]
 pub struct LinePrediction<T = f64> {
-    /// Modal states with `q_1` falling from its start value to 0 over the step.
-    pub free: LineState<T>,
     /// End-of-step `p_1` \[Pa\] with the end-of-step `q_1 = 0`.
     pub inlet_pressure_free: T,
     /// `∂p_1/∂q_1` \[Pa s/m³\].
@@ -273,35 +271,37 @@ pub struct LinePrediction<T = f64> {
 }
 
 impl<T: Real> LineStep<T> {
-    /// Response over the step with the outlet pressure `p_2` held and the inlet flow varying
-    /// linearly from `q_1_start` to the unknown end value `q_1`: `p_1 = free + gain·q_1`.
+    /// The first half of a step with the outlet pressure `p_2` held and the inlet flow varying
+    /// linearly from `q_1_start` to the unknown end value `q_1`: `s` becomes the free response
+    /// (`q_1` falling to 0 over the step), and `p_1 = free + gain·q_1`. [`LineStep::finish`]
+    /// completes it once `q_1` is known. (In place: the free states are neither zeroed nor
+    /// moved, ≈ 3 % of a lane group's instructions; BENCHMARKS.md.)
     #[inline(always)]
-    pub fn predict(&self, s: &LineState<T>, p_2: T, q_1_start: T) -> LinePrediction<T> {
+    pub fn predict(&self, s: &mut LineState<T>, p_2: T, q_1_start: T) -> LinePrediction<T> {
         let [f_pp, f_pq, f_qp, f_qq] = &self.phi;
         let (g_p, g_q) = (&self.gamma[1], &self.gamma[3]);
         let [k_p, k_q] = &self.hold;
-        let mut free = LineState::<T>::default();
         let used = self.stepped_modes();
         for i in 0..used {
-            free.p[i] = f_pp[i] * s.p[i] + f_pq[i] * s.q[i] + g_p[i] * p_2 + k_p[i] * q_1_start;
-            free.q[i] = f_qp[i] * s.p[i] + f_qq[i] * s.q[i] + g_q[i] * p_2 + k_q[i] * q_1_start;
+            let (p, q) = (s.p[i], s.q[i]);
+            s.p[i] = f_pp[i] * p + f_pq[i] * q + g_p[i] * p_2 + k_p[i] * q_1_start;
+            s.q[i] = f_qp[i] * p + f_qq[i] * q + g_q[i] * p_2 + k_q[i] * q_1_start;
         }
         LinePrediction {
-            free,
-            inlet_pressure_free: sum_in_order(&free.p, used) + self.feedthrough[0][1] * p_2,
+            inlet_pressure_free: sum_in_order(&s.p, used) + self.feedthrough[0][1] * p_2,
             inlet_gain: self.inlet_gain,
         }
     }
 
-    /// Completes the step with the end-of-step inlet flow `q_1`: new states, returns
-    /// `(p_1, q_2)`.
+    /// Completes the step of [`LineStep::predict`] on the same `s` with the end-of-step inlet
+    /// flow `q_1`: new states, returns `(p_1, q_2)`.
     #[inline(always)]
     pub fn finish(&self, pred: &LinePrediction<T>, q_1: T, s: &mut LineState<T>) -> (T, T) {
         let [r_p, r_q] = &self.ramp;
         let used = self.stepped_modes();
         for i in 0..used {
-            s.p[i] = pred.free.p[i] + r_p[i] * q_1;
-            s.q[i] = pred.free.q[i] + r_q[i] * q_1;
+            s.p[i] += r_p[i] * q_1;
+            s.q[i] += r_q[i] * q_1;
         }
         let p_1 = pred.inlet_pressure_free + pred.inlet_gain * q_1;
         (p_1, sum_in_order(&s.q, used) + self.feedthrough[1][0] * q_1)
@@ -383,8 +383,8 @@ mod tests {
         st.q[1] = 1e-5;
         let (q1, p2) = (2e-5, 3e5);
         // A constant q_1 (start = end): the first-order hold is the held input.
-        let pred = step.predict(&st, p2, q1);
         let mut next = st;
+        let pred = step.predict(&mut next, p2, q1);
         step.finish(&pred, q1, &mut next);
         let mut x = nalgebra::DVector::zeros(n + 2);
         for i in 0..j {
@@ -401,7 +401,7 @@ mod tests {
         // Equilibrium at 30 bar stays put and reads 30 bar at both ends.
         let eq = m.equilibrium(30e5);
         let mut s2 = eq;
-        let pred = step.predict(&s2, 30e5, 0.0);
+        let pred = step.predict(&mut s2, 30e5, 0.0);
         let (p1, q2) = step.finish(&pred, 0.0, &mut s2);
         assert!((p1 - 30e5).abs() < 1e-3 && q2.abs() < 1e-15, "{p1} {q2}");
     }
@@ -415,10 +415,13 @@ mod tests {
         let mut a = m.equilibrium(10e5);
         a.p[2] += 2e4;
         let mut b = a;
-        let pa = whole.finish(&whole.predict(&a, p2, q0), q1, &mut a);
+        let pred = whole.predict(&mut a, p2, q0);
+        let pa = whole.finish(&pred, q1, &mut a);
         let mid = 0.5 * (q0 + q1);
-        half.finish(&half.predict(&b, p2, q0), mid, &mut b);
-        let pb = half.finish(&half.predict(&b, p2, mid), q1, &mut b);
+        let pred = half.predict(&mut b, p2, q0);
+        half.finish(&pred, mid, &mut b);
+        let pred = half.predict(&mut b, p2, mid);
+        let pb = half.finish(&pred, q1, &mut b);
         for i in 0..m.modes {
             assert!(
                 (a.p[i] - b.p[i]).abs() < 1e-9 * 1e6,

@@ -951,7 +951,7 @@ impl<T: Real> SubStep<T> {
     /// in time from its previous value).
     #[inline(always)]
     fn line_and_orifice(&self, w: &mut Work<T>) {
-        let pred = self.line.predict(&w.line, w.p_2, w.q_1);
+        let pred = self.line.predict(&mut w.line, w.p_2, w.q_1);
         w.q_1 =
             self.valve
                 .inlet_flow_implicit(w.spool.x, pred.inlet_pressure_free, pred.inlet_gain);

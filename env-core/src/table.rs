@@ -9,7 +9,11 @@ use crate::error::Validator;
 use crate::lanes::{Lanes, Real, SameBits};
 use serde::{Deserialize, Serialize};
 
-/// A curve `y(x)` given at strictly increasing breakpoints `x`.
+/// Most breakpoints a table may hold: measured curves have tens (the bound keeps a plant's
+/// size, and its copies per env, bounded).
+pub const MAX_TABLE_POINTS: usize = 1 << 16;
+
+/// A curve `y(x)` given at 2 to [`MAX_TABLE_POINTS`] strictly increasing breakpoints `x`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Table {
@@ -25,7 +29,7 @@ impl Table {
         Self { x, y }
     }
 
-    /// Checks: at least two points, equal lengths, finite, strictly increasing `x`.
+    /// Checks: 2 to [`MAX_TABLE_POINTS`] points, equal lengths, finite, strictly increasing `x`.
     pub fn validate(&self, v: &mut Validator, name: &str) {
         if self.x.len() != self.y.len() {
             v.fail(
@@ -37,6 +41,14 @@ impl Table {
         }
         if self.x.len() < 2 {
             v.fail(name, self.x.len(), "needs at least 2 points");
+            return;
+        }
+        if self.x.len() > MAX_TABLE_POINTS {
+            v.fail(
+                name,
+                self.x.len(),
+                format!("at most {MAX_TABLE_POINTS} points"),
+            );
             return;
         }
         for (i, (&x, &y)) in self.x.iter().zip(&self.y).enumerate() {
@@ -160,7 +172,8 @@ impl TablePair {
             .iter()
             .enumerate()
             .all(|(k, &xk)| (xk - (x[0] + k as f64 * dx)).abs() <= 1e-9 * dx);
-        let uniform = even.then(|| (x[0], 1.0 / dx));
+        // The lanes' segment index goes through `i32` (see `eval_lanes`).
+        let uniform = (even && x.len() - 2 <= i32::MAX as usize).then(|| (x[0], 1.0 / dx));
         let segments = (0..x.len() - 1)
             .map(|k| [x[k], x[k + 1], ya[k], ya[k + 1], yb[k], yb[k + 1]])
             .collect();
@@ -209,9 +222,13 @@ impl TablePair {
                     Real::max(at, Lanes::splat(0.0)),
                     Lanes::splat((n - 2) as f64),
                 );
+                // Through `i32` without `as`'s saturation and NaN test, which AVX2 converts
+                // four at a time (it has no packed conversion to `i64`).
                 let mut k = [0; W];
                 for (k, &at) in k.iter_mut().zip(&at.0) {
-                    *k = at as i64 as usize;
+                    // SAFETY: `at` lies in `[0, n − 2]` (clamped above, NaN to 0) and
+                    // `n − 2 ≤ i32::MAX` wherever `uniform` is set (`TablePair::new`).
+                    *k = unsafe { at.to_int_unchecked::<i32>() } as usize;
                 }
                 k
             }
@@ -426,6 +443,22 @@ mod tests {
         let y = <Lanes<4> as Real>::lookup(&tables, Lanes::splat(-1.0));
         let bits = (-0.0f64).to_bits();
         assert_eq!(y.0.map(f64::to_bits), [bits, 0, bits, 0]);
+    }
+
+    #[test]
+    fn rejects_too_many_points() {
+        let n = MAX_TABLE_POINTS + 1;
+        let mut v = Validator::new();
+        Table::new((0..n).map(|i| i as f64).collect(), vec![0.0; n]).validate(&mut v, "t");
+        let e = v.finish().unwrap_err().to_string();
+        assert!(
+            e.contains("t") && e.contains("65537") && e.contains("at most 65536"),
+            "{e}"
+        );
+        let mut v = Validator::new();
+        let n = MAX_TABLE_POINTS;
+        Table::new((0..n).map(|i| i as f64).collect(), vec![0.0; n]).validate(&mut v, "t");
+        assert!(v.finish().is_ok());
     }
 
     #[test]
