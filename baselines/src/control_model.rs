@@ -24,9 +24,10 @@ pub struct Spline {
     y: Vec<f64>,
     /// Second derivatives at the knots.
     m: Vec<f64>,
-    /// Monotone pieces `(x_a, x_b, y_a, y_b)` covering the knot range, found once so that an
-    /// inversion only searches the pieces that bracket its target.
-    pieces: Vec<(f64, f64, f64, f64)>,
+    /// Monotone pieces `(x_a, x_b, y_a, y_b, k)` covering the knot range, each inside knot
+    /// segment `k`, found once so that an inversion only searches the pieces that bracket its
+    /// target.
+    pieces: Vec<(f64, f64, f64, f64, usize)>,
 }
 
 impl Spline {
@@ -68,7 +69,20 @@ impl Spline {
 
     /// `(y, y', y'')` at `x` (cubic continued beyond the ends).
     pub fn eval(&self, x: f64) -> [f64; 3] {
-        let k = self.segment(x);
+        self.eval_in(self.segment(x), x)
+    }
+
+    /// [`Spline::eval`] where `x` is expected in knot segment `k` (a bisection inside one
+    /// piece): the segment search, most of an evaluation's cost, runs only if `x` is not there.
+    /// Both give the same bits, since the segment `eval` finds is `k` exactly then.
+    fn eval_near(&self, k: usize, x: f64) -> [f64; 3] {
+        let last = self.x.len() - 2;
+        let inside = (k == 0 || self.x[k] <= x) && (k == last || x < self.x[k + 1]);
+        self.eval_in(if inside { k } else { self.segment(x) }, x)
+    }
+
+    /// The cubic of knot segment `k` at `x`: `(y, y', y'')`.
+    fn eval_in(&self, k: usize, x: f64) -> [f64; 3] {
         let h = self.x[k + 1] - self.x[k];
         let (a, b) = ((self.x[k + 1] - x) / h, (x - self.x[k]) / h);
         let (m0, m1) = (self.m[k], self.m[k + 1]);
@@ -81,7 +95,7 @@ impl Spline {
     }
 
     /// Splits every segment at the zeros of `y'` (probed on a fine grid, refined by bisection).
-    fn monotone_pieces(&self) -> Vec<(f64, f64, f64, f64)> {
+    fn monotone_pieces(&self) -> Vec<(f64, f64, f64, f64, usize)> {
         const PROBES: usize = 8;
         let mut pieces = Vec::new();
         for k in 0..self.x.len() - 1 {
@@ -98,7 +112,7 @@ impl Spline {
             }
             cuts.push(x1);
             for w in cuts.windows(2) {
-                pieces.push((w[0], w[1], self.eval(w[0])[0], self.eval(w[1])[0]));
+                pieces.push((w[0], w[1], self.eval(w[0])[0], self.eval(w[1])[0], k));
             }
         }
         pieces
@@ -109,13 +123,13 @@ impl Spline {
     pub fn solve_all(&self, target: f64) -> Vec<f64> {
         let mut roots = Vec::new();
         let last = self.pieces.len() - 1;
-        for (k, &(xa, xb, ya, yb)) in self.pieces.iter().enumerate() {
+        for (j, &(xa, xb, ya, yb, k)) in self.pieces.iter().enumerate() {
             let (fa, fb) = (ya - target, yb - target);
             if fa == 0.0 {
                 roots.push(xa);
-            } else if fa * fb < 0.0 || (fb == 0.0 && k == last) {
+            } else if fa * fb < 0.0 || (fb == 0.0 && j == last) {
                 // 45 halvings of a ≤ 0.5 mm piece: below 1e-16 m.
-                roots.push(bisect(|x| self.eval(x)[0] - target, xa, xb, 45));
+                roots.push(bisect(|x| self.eval_near(k, x)[0] - target, xa, xb, 45));
             }
         }
         roots.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
@@ -275,6 +289,56 @@ mod tests {
         assert_eq!(roots.len(), 3, "{roots:?}");
         for r in roots {
             assert!((s.eval(r)[0] - 1.5).abs() < 1e-9);
+        }
+    }
+
+    /// The inversion's evaluations that skip the segment search give the bits of `eval`: at,
+    /// between and beyond the knots, NaN included, for every segment a caller may name; and
+    /// `solve_all` on the nominal Belleville spline equals bisection through `eval`.
+    #[test]
+    fn evaluation_near_a_segment_is_eval_bit_for_bit() {
+        let model = ControlModel::new(&Params::default());
+        let uneven = Spline::natural(
+            vec![-1.0, 0.0, 0.3, 2.0, 2.5],
+            vec![1.0, -2.0, 0.5, 3.0, 0.0],
+        );
+        let two = Spline::natural(vec![0.0, 1.0], vec![1.0, 3.0]);
+        let bits = |v: [f64; 3]| v.map(f64::to_bits);
+        for s in [&model.belleville, &uneven, &two] {
+            let mut xs = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 0.0];
+            for w in s.x.windows(2) {
+                xs.extend([w[0], w[1], 0.5 * (w[0] + w[1]), w[0] - 1e-7, w[1] + 1e-7]);
+                xs.extend([w[0].next_down(), w[1].next_down(), w[0].next_up()]);
+            }
+            for k in 0..s.x.len() - 1 {
+                for &x in &xs {
+                    assert_eq!(bits(s.eval_near(k, x)), bits(s.eval(x)), "k = {k}, x = {x}");
+                }
+            }
+        }
+        let s = &model.belleville;
+        let (lo, hi) =
+            s.y.iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+        for i in 0..=200 {
+            let target = lo + (hi - lo) * i as f64 / 200.0;
+            let mut reference = Vec::new();
+            let last = s.pieces.len() - 1;
+            for (j, &(xa, xb, ya, yb, _)) in s.pieces.iter().enumerate() {
+                let (fa, fb) = (ya - target, yb - target);
+                if fa == 0.0 {
+                    reference.push(xa);
+                } else if fa * fb < 0.0 || (fb == 0.0 && j == last) {
+                    reference.push(bisect(|x| s.eval(x)[0] - target, xa, xb, 45));
+                }
+            }
+            reference.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+            let found = s.solve_all(target);
+            assert_eq!(
+                found.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                reference.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                "{target}"
+            );
         }
     }
 }
