@@ -319,10 +319,14 @@ impl VecEnv {
         self.batch.for_each_chunk(&mut self.slots, |chunk, slots| {
             // Which envs run periods in this step, and which are still in their step.
             let mut stepping = vec![false; slots.len()];
+            // The states go back into the columns only where a slot changed them (a reset):
+            // two of the step's five copies of every env's state.
             for (j, slot) in slots.iter_mut().enumerate() {
                 let mut state = chunk.state(j);
                 stepping[j] = slot.begin_step(&ctx, &mut chunk.models[j], &mut state);
-                chunk.set_state(j, &state);
+                if !stepping[j] {
+                    chunk.set_state(j, &state);
+                }
             }
             let mut running = stepping.clone();
             let mut inputs = vec![(0.0, None); slots.len()];
@@ -345,8 +349,9 @@ impl VecEnv {
             for (j, slot) in slots.iter_mut().enumerate() {
                 if stepping[j] {
                     let mut state = chunk.state(j);
-                    slot.finish_step(&ctx, &mut chunk.models[j], &mut state);
-                    chunk.set_state(j, &state);
+                    if slot.finish_step(&ctx, &mut chunk.models[j], &mut state) {
+                        chunk.set_state(j, &state);
+                    }
                 }
             }
         });

@@ -142,7 +142,7 @@ impl Slot {
     ///
     /// An env whose episode has ended is reset instead (next-step autoreset;
     /// `Disabled` never gets here, the vector refused the step). Returns whether the step runs
-    /// periods.
+    /// periods; `state` changed only if it does not.
     pub fn begin_step(
         &mut self,
         ctx: &Context<'_>,
@@ -233,12 +233,13 @@ impl Slot {
     }
 
     /// Ends a step that ran periods: reward, flags, observation, summary and autoreset.
+    /// Returns whether it reset the plant (same-step autoreset): `state` changed only then.
     pub fn finish_step(
         &mut self,
         ctx: &Context<'_>,
         model: &mut PlantModel,
         state: &mut PlantState,
-    ) {
+    ) -> bool {
         let c = ctx.config;
         let st = &mut self.state;
         let Progress {
@@ -288,10 +289,12 @@ impl Slot {
                     let outputs = st.last;
                     self.reset(ctx, model, state);
                     self.state.last = outputs;
+                    return true;
                 }
                 AutoReset::NextStep | AutoReset::Disabled => st.done = true,
             }
         }
+        false
     }
 }
 
