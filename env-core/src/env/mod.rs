@@ -336,7 +336,7 @@ impl VecEnv {
                 }
                 for (j, slot) in slots.iter_mut().enumerate() {
                     if running[j] {
-                        inputs[j] = slot.control(&ctx, &chunk.models[j], &chunk.state(j));
+                        inputs[j] = slot.control(&ctx, &chunk.models[j], || chunk.state(j));
                     }
                 }
                 let active = running.clone();

@@ -160,21 +160,24 @@ impl Slot {
 
     /// The coil current \[A\] of the next control period and the engine request \[N m\] of a
     /// coordinated action: the action is held for `action_repeat` periods; the baseline of the
-    /// residual mode runs every period.
+    /// residual mode runs every period. `state` reads the plant's state, called only where
+    /// the full observation or the coordinated action needs it (a copy of every value).
     pub fn control(
         &mut self,
         ctx: &Context<'_>,
         model: &PlantModel,
-        state: &PlantState,
+        state: impl FnOnce() -> PlantState,
     ) -> (f64, Option<f64>) {
         let c = ctx.config;
         let st = &mut self.state;
+        let full = c.observation == ObservationSet::Full;
+        let coordinated = c.action_mode == ActionMode::Coordinated;
+        let state = (full || coordinated).then(state);
         let base = match self.controller.as_mut() {
             Some(ctrl) => {
-                let full = (c.observation == ObservationSet::Full).then_some(state);
                 let base = ctrl.current(&ControlInput {
                     sensors: &st.sensors,
-                    state: full,
+                    state: state.as_ref().filter(|_| full),
                 });
                 st.last.base_current = Some(base);
                 st.last.base_clamp_load = ctrl.desired_clamp_load();
@@ -184,7 +187,7 @@ impl Slot {
         };
         let current = ActionMap::new(c, &model.params().solenoid).current(st.action, base);
         self.progress.current = current;
-        let request = (c.action_mode == ActionMode::Coordinated).then(|| {
+        let request = state.filter(|_| coordinated).map(|state| {
             let pedal = ActionMap::pedal(st.engine_action);
             model.engine().demand_torque(pedal, state.omega_e)
         });
