@@ -121,6 +121,12 @@ impl Spline {
     /// Every `x` in the knot range with `y(x) = target`, by bisection on the monotone pieces
     /// that bracket it.
     pub fn solve_all(&self, target: f64) -> Vec<f64> {
+        self.roots(target, |k, x| self.eval_near(k, x)[0])
+    }
+
+    /// [`Spline::solve_all`] with `y(x)` evaluated by `value(k, x)` inside the piece of knot
+    /// segment `k`.
+    fn roots(&self, target: f64, value: impl Fn(usize, f64) -> f64) -> Vec<f64> {
         let mut roots = Vec::new();
         let last = self.pieces.len() - 1;
         for (j, &(xa, xb, ya, yb, k)) in self.pieces.iter().enumerate() {
@@ -129,7 +135,7 @@ impl Spline {
                 roots.push(xa);
             } else if fa * fb < 0.0 || (fb == 0.0 && j == last) {
                 // 45 halvings of a ≤ 0.5 mm piece: below 1e-16 m.
-                roots.push(bisect(|x| self.eval_near(k, x)[0] - target, xa, xb, 45));
+                roots.push(bisect(|x| value(k, x) - target, xa, xb, 45));
             }
         }
         roots.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
@@ -294,7 +300,7 @@ mod tests {
 
     /// The inversion's evaluations that skip the segment search give the bits of `eval`: at,
     /// between and beyond the knots, NaN included, for every segment a caller may name; and
-    /// `solve_all` on the nominal Belleville spline equals bisection through `eval`.
+    /// `solve_all` on the nominal Belleville spline equals its bisections through `eval`.
     #[test]
     fn evaluation_near_a_segment_is_eval_bit_for_bit() {
         let model = ControlModel::new(&Params::default());
@@ -320,25 +326,12 @@ mod tests {
         let (lo, hi) =
             s.y.iter()
                 .fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+        let bits = |roots: Vec<f64>| roots.into_iter().map(f64::to_bits).collect::<Vec<_>>();
         for i in 0..=200 {
             let target = lo + (hi - lo) * i as f64 / 200.0;
-            let mut reference = Vec::new();
-            let last = s.pieces.len() - 1;
-            for (j, &(xa, xb, ya, yb, _)) in s.pieces.iter().enumerate() {
-                let (fa, fb) = (ya - target, yb - target);
-                if fa == 0.0 {
-                    reference.push(xa);
-                } else if fa * fb < 0.0 || (fb == 0.0 && j == last) {
-                    reference.push(bisect(|x| s.eval(x)[0] - target, xa, xb, 45));
-                }
-            }
-            reference.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-            let found = s.solve_all(target);
-            assert_eq!(
-                found.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
-                reference.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
-                "{target}"
-            );
+            let through_eval = s.roots(target, |_, x| s.eval(x)[0]);
+            assert!(!through_eval.is_empty(), "no root of {target}");
+            assert_eq!(bits(s.solve_all(target)), bits(through_eval), "{target}");
         }
     }
 }
