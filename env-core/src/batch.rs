@@ -358,6 +358,18 @@ impl Chunk<'_> {
         s.write(|k, v| self.view[k][j] = v);
     }
 
+    /// The model of the chunk's env `j` and a reader of its state ([`Chunk::state`]), for a
+    /// caller that may change the model and reads the state only sometimes.
+    pub fn model_and_state(
+        &mut self,
+        j: usize,
+    ) -> (&mut PlantModel, impl FnOnce() -> PlantState + '_) {
+        let view = &self.view;
+        (&mut self.models[j], move || {
+            PlantState::read(|k| view[k][j])
+        })
+    }
+
     /// Steps one control period every env `j` with `active(j)`, under `input(j)` = (coil
     /// current \[A\], engine request \[N m\] or `None`: see [`PlantModel::step_with`]), then
     /// calls `after(j, model, state, chain)` for it (not in index order). The active envs are

@@ -319,13 +319,13 @@ impl VecEnv {
         self.batch.for_each_chunk(&mut self.slots, |chunk, slots| {
             // Which envs run periods in this step, and which are still in their step.
             let mut stepping = vec![false; slots.len()];
-            // The states go back into the columns only where a slot changed them (a reset):
-            // two of the step's five copies of every env's state.
+            // A state is read out of the columns where a slot uses it and goes back only where
+            // a slot changed it (a reset).
             for (j, slot) in slots.iter_mut().enumerate() {
-                let mut state = chunk.state(j);
-                stepping[j] = slot.begin_step(&ctx, &mut chunk.models[j], &mut state);
-                if !stepping[j] {
-                    chunk.set_state(j, &state);
+                let (model, state) = chunk.model_and_state(j);
+                match slot.begin_step(&ctx, model, state) {
+                    Some(reset) => chunk.set_state(j, &reset),
+                    None => stepping[j] = true,
                 }
             }
             let mut running = stepping.clone();

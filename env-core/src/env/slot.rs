@@ -141,21 +141,23 @@ impl Slot {
     /// [`Slot::finish_step`]; in between it steps the plants of its envs together, in lanes.
     ///
     /// An env whose episode has ended is reset instead (next-step autoreset;
-    /// `Disabled` never gets here, the vector refused the step). Returns whether the step runs
-    /// periods; `state` changed only if it does not.
+    /// `Disabled` never gets here, the vector refused the step): returns its new state, read
+    /// from `state` (the plant's) only then, and the step runs no period. `None`: the step
+    /// runs periods.
     pub fn begin_step(
         &mut self,
         ctx: &Context<'_>,
         model: &mut PlantModel,
-        state: &mut PlantState,
-    ) -> bool {
+        state: impl FnOnce() -> PlantState,
+    ) -> Option<PlantState> {
         if self.state.done {
-            self.reset(ctx, model, state);
+            let mut state = state();
+            self.reset(ctx, model, &mut state);
             self.state.last.reset_in_step = true;
-            return false;
+            return Some(state);
         }
         self.progress = Progress::default();
-        true
+        None
     }
 
     /// The coil current \[A\] of the next control period and the engine request \[N m\] of a
