@@ -7,7 +7,9 @@
 use crate::config;
 use crate::error::{BindError, BindResult, IntoPyResult};
 use env_core::{ActionMode, EnvConfig, EpisodeSummary, Seeds, StepOutputs, VecEnv};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArrayDyn};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -324,10 +326,11 @@ impl PyVecEnv {
         actions: PyReadonlyArrayDyn<'py, f32>,
         float32_rewards: bool,
     ) -> PyResult<StepOutput<'py>> {
-        // Copied: another Python thread could write the array while the GIL is released.
+        // Copied: another Python thread could write the array while the GIL is released. In C
+        // order: `as_slice` also takes a Fortran-ordered array, in its memory order.
         let actions: Vec<f32> = match actions.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => actions.as_array().iter().copied().collect(),
+            Ok(s) if actions.is_c_contiguous() => s.to_vec(),
+            _ => actions.as_array().iter().copied().collect(),
         };
         self.run(py, |env| env.step(&actions))?;
         let out = self.env(py)?.outputs();

@@ -80,15 +80,34 @@ def test_actions_array_fast_path_is_the_general_path():
     # A wrong shape in float32 still gets the general path's error.
     with pytest.raises(clutch_env.InvalidInputError, match=r"shape \(2, 3\)"):
         _options.actions_array(np.zeros((2, 3), np.float32), 3, 2, single=False)
-    # The native step reads any layout in C order: the same step from each.
-    fortran = np.asfortranarray(np.array([[0.3], [-0.2], [0.9]], np.float32))
-    strided = np.array([[0.3, 7.0], [-0.2, 7.0], [0.9, 7.0]], np.float32)[:, :1]
-    outs = []
-    for actions in (fortran, strided, np.ascontiguousarray(fortran).reshape(3)):
-        env = _native.VecEnv("{}", 3)
-        env.reset(0)
-        outs.append(env.step(_options.actions_array(actions, 3, 1, single=False))[0])
-    assert all(np.array_equal(o, outs[0]) for o in outs)
+    # The native step reads any layout in C order: the same step from each, with one and
+    # with two action entries (a Fortran-ordered array's memory order is not C order).
+    coordinated = {"task": "launch", "action_mode": "coordinated"}
+    for config, rows in (({}, [[0.3], [-0.2], [0.9]]),
+                         (coordinated, [[0.3, 0.8], [-0.2, -0.9], [0.9, 0.1]])):
+        c_order = np.array(rows, np.float32)
+        dim = c_order.shape[1]
+        padded = np.zeros((3, 2 * dim), np.float32)
+        padded[:, ::2] = c_order
+        layouts = [c_order, np.asfortranarray(c_order), padded[:, ::2]]
+        if dim == 1:
+            layouts.append(c_order.reshape(3))
+        else:
+            assert not layouts[1].flags.c_contiguous
+
+        def run(actions):
+            env = _native.VecEnv(json.dumps(config), 3)
+            env.reset(0)
+            for _ in range(3):
+                obs = env.step(_options.actions_array(actions, 3, dim, single=False))[0]
+            return obs, env.plant_columns(["omega_e", "f_m", "x_c1"])
+
+        first = run(layouts[0])
+        for actions in layouts[1:]:
+            obs, plant = run(actions)
+            assert np.array_equal(obs, first[0]) and np.array_equal(plant, first[1])
+        # And the entries do matter: other actions give another step.
+        assert not np.array_equal(run(c_order[::-1].copy())[1], first[1])
 
 
 def test_step_infos_fast_path_equals_the_masked_path():
