@@ -337,6 +337,11 @@ pub struct Chunk<'a> {
     held: &'a mut [bool],
 }
 
+/// The state of env `j` of a chunk's columns.
+fn state_at(view: &[&mut [f64]], j: usize) -> PlantState {
+    PlantState::read(|k| view[k][j])
+}
+
 impl Chunk<'_> {
     /// Number of envs.
     pub fn len(&self) -> usize {
@@ -350,7 +355,7 @@ impl Chunk<'_> {
 
     /// State of the chunk's env `j`.
     pub fn state(&self, j: usize) -> PlantState {
-        PlantState::read(|k| self.view[k][j])
+        state_at(&self.view, j)
     }
 
     /// Overwrites the state of the chunk's env `j`.
@@ -365,9 +370,7 @@ impl Chunk<'_> {
         j: usize,
     ) -> (&mut PlantModel, impl FnOnce() -> PlantState + '_) {
         let view = &self.view;
-        (&mut self.models[j], move || {
-            PlantState::read(|k| view[k][j])
-        })
+        (&mut self.models[j], move || state_at(view, j))
     }
 
     /// Steps one control period every env `j` with `active(j)`, under `input(j)` = (coil

@@ -761,8 +761,8 @@ impl PlantModel {
             .thermal
             .step(&mut heat, work.ledger.friction_loss - s.friction_loss);
         let heat_convected = s.heat_convected + convected;
-        let (i_c, tcu, t_req) = (start.i_c, start.tcu, start.t_req);
-        *s = work.end_state(s.t + self.control_period, i_c, self, friction, tcu, t_req);
+        let t = s.t + self.control_period;
+        *s = work.end_state(t, start.i_c, self, friction, start.tcu, start.t_req);
         s.temp_surface = heat.surface;
         s.temp_body = heat.body;
         s.heat_convected = heat_convected;

@@ -342,23 +342,23 @@ impl PyVecEnv {
             PyArray1::from_slice(py, out.rewards).into_any()
         };
         let info = PyDict::new(py);
-        info.set_item("jerk", PyArray1::from_slice(py, out.jerk))?;
-        info.set_item("reset_in_step", PyArray1::from_slice(py, out.reset_in_step))?;
+        // The per-step columns (the baseline's in residual mode only), and which hold every row.
         let columns = [
             ("jerk", Some(out.jerk)),
             ("base_current", out.base_current),
             ("clamp_load_ref", out.clamp_load_ref),
         ];
-        let complete: Vec<&str> = columns
-            .into_iter()
-            .filter(|(_, column)| column.is_some_and(|c| out.holds_every_row(c)))
-            .map(|(name, _)| name)
-            .collect();
-        info.set_item("complete", PyTuple::new(py, complete)?)?;
-        if let (Some(base), Some(refs)) = (out.base_current, out.clamp_load_ref) {
-            info.set_item("base_current", PyArray1::from_slice(py, base))?;
-            info.set_item("clamp_load_ref", PyArray1::from_slice(py, refs))?;
+        let mut complete = Vec::with_capacity(columns.len());
+        for (name, column) in columns {
+            if let Some(column) = column {
+                info.set_item(name, PyArray1::from_slice(py, column))?;
+                if out.holds_every_row(column) {
+                    complete.push(name);
+                }
+            }
         }
+        info.set_item("reset_in_step", PyArray1::from_slice(py, out.reset_in_step))?;
+        info.set_item("complete", PyTuple::new(py, complete)?)?;
         if out.any_done() {
             info.set_item("final_obs", matrix(py, out.final_observations, n, dim))?;
             info.set_item("summary", summary_dict(py, &out)?)?;

@@ -198,11 +198,12 @@ def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dic
     stepped = ~info["reset_in_step"]
     # Only the remote client's replies lack the native step's `complete` fact: the general path.
     complete = info.get("complete", ())
+    episode_ended = ended(info)
     infos: dict[str, Any] = {}
-    if not same_step or not ended(info):
+    if not same_step or not episode_ended:
         # Every env that ended here was stepped (next-step mode resets it in the next step).
         _add_step(infos, info, stepped, complete)
-        if ended(info):
+        if episode_ended:
             _add_summary(infos, info["summary"], done)
         return infos
     _add_step(infos, info, stepped & ~done, ())
