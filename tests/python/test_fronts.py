@@ -164,11 +164,11 @@ def test_native_complete_fact_is_its_definition_and_changes_no_info(mode, autore
         )
         assert info["complete"] == definition
         seen.add(definition)
-        done = _infos.done_mask(info, terminated, truncated)
+        done, episode_ended = _infos.step_ends(info, terminated, truncated)
         without = {k: v for k, v in info.items() if k != "complete"}
         for same_step in (False, True):
-            assert_same(_infos.vector_infos(info, done, same_step),
-                        _infos.vector_infos(without, done, same_step))
+            assert_same(_infos.vector_infos(info, done, episode_ended, same_step),
+                        _infos.vector_infos(without, done, episode_ended, same_step))
     # Complete arrays were seen, and incomplete ones: next-step autoresets, and the residual
     # baseline's NaN reference before contact.
     assert "jerk" in set().union(*seen)
@@ -290,6 +290,7 @@ def test_a_step_has_a_summary_exactly_when_an_episode_ended(autoreset):
         _, _, terminated, truncated, info = native.step(a)
         done = terminated | truncated
         assert _infos.ended(info) == bool(done.any()) == ("final_obs" in info), k
-        assert np.array_equal(_infos.done_mask(info, terminated, truncated), done)
+        step_done, step_ended = _infos.step_ends(info, terminated, truncated)
+        assert np.array_equal(step_done, done) and step_ended == bool(done.any())
         ended_steps += _infos.ended(info)
     assert 0 < ended_steps < 100

@@ -114,9 +114,14 @@ def ended(info: dict[str, Any]) -> bool:
     return "summary" in info
 
 
-def done_mask(info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray) -> np.ndarray:
-    """``terminated | truncated``; ``terminated`` itself where no episode ended (all false)."""
-    return terminated | truncated if ended(info) else terminated
+def step_ends(
+    info: dict[str, Any], terminated: np.ndarray, truncated: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """The done mask ``terminated | truncated`` of a step and whether an episode ended in it
+    (:func:`ended`); the mask is ``terminated`` itself where none did (all false)."""
+    if ended(info):
+        return terminated | truncated, True
+    return terminated, False
 
 
 def add_sb3_ends(
@@ -128,7 +133,7 @@ def add_sb3_ends(
     started: float,
 ) -> None:
     """Fills SB3's list of infos (one new empty dict per env, the batch's ``empty_infos()``)
-    for a step in which an episode ended (``done``: its :func:`done_mask`): each ended env gets
+    for a step in which an episode ended (``done``: its :func:`step_ends` mask): each ended env gets
     its step and summary infos, the ``terminal_observation``, ``TimeLimit.truncated`` and the
     ``episode`` record that ``Monitor``/``VecMonitor`` write (``t``: seconds since ``started``,
     a ``time.time()``); the others keep ``{}``."""
@@ -189,8 +194,11 @@ def _add_summary(infos: dict[str, Any], summary: dict[str, np.ndarray], mask: np
         _put(infos, key, values, mask & ~np.isnan(values), float)
 
 
-def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dict[str, Any]:
-    """Batched infos of one vector step; ``done``: the envs whose episode ended in it.
+def vector_infos(
+    info: dict[str, Any], done: np.ndarray, episode_ended: bool, same_step: bool
+) -> dict[str, Any]:
+    """Batched infos of one vector step; ``done``, ``episode_ended``: the envs whose episode
+    ended in it and whether any did (:func:`step_ends`).
 
     The envs the core reset at the start of the step instead of stepping them (next-step
     autoreset, ``info["reset_in_step"]``) have no step infos, as in ``SyncVectorEnv``.
@@ -198,7 +206,6 @@ def vector_infos(info: dict[str, Any], done: np.ndarray, same_step: bool) -> dic
     stepped = ~info["reset_in_step"]
     # Only the remote client's replies lack the native step's `complete` fact: the general path.
     complete = info.get("complete", ())
-    episode_ended = ended(info)
     infos: dict[str, Any] = {}
     if not same_step or not episode_ended:
         # Every env that ended here was stepped (next-step mode resets it in the next step).

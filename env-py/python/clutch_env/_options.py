@@ -235,6 +235,11 @@ def check_render_mode(render_mode: Any, modes: list[str]) -> str | None:
     return render_mode
 
 
+#: NumPy's own float32 dtype: the dtype of every native-order float32 array without metadata
+#: (an identity test is half the cost of ``==``; any other float32 dtype takes the general path).
+_FLOAT32 = np.dtype(np.float32)
+
+
 def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool) -> np.ndarray:
     """float32 actions for the native step, ``num_envs * action_dim`` entries in C order (it
     reads any shape and layout); a clear error otherwise.
@@ -246,7 +251,7 @@ def actions_array(actions: Any, num_envs: int, action_dim: int, *, single: bool)
     """
     if (
         type(actions) is np.ndarray
-        and actions.dtype == np.float32
+        and actions.dtype is _FLOAT32
         and actions.shape == ((action_dim,) if single else (num_envs, action_dim))
     ):
         # The usual input as it is, at a fifth of the general path's cost: the native step

@@ -48,6 +48,9 @@ class BatchVecEnv(VecEnv):
     and the per-env attribute methods of :class:`ClutchVecEnv` and of the remote one, which
     differ only in the batch they open (and pass to :meth:`_start`) and in rendering."""
 
+    #: The episodes' figures, where the front renders (only the native one does).
+    _render: BatchRender | None = None
+
     @classmethod
     def _front(cls) -> dict[str, Any]:
         """The front arguments of ``_options.native_config``."""
@@ -103,30 +106,40 @@ class BatchVecEnv(VecEnv):
 
     def step(self, actions: np.ndarray) -> VecEnvStepReturn:
         """``step_async`` then ``step_wait``, without keeping the actions in between."""
-        return self._step(_options.actions_array(actions, self.num_envs, self._action_dim, single=False))
+        return self._step(actions, checked=False)
 
-    def _step(self, actions: np.ndarray) -> VecEnvStepReturn:
+    def _step(self, actions: Any, *, checked: bool = True) -> VecEnvStepReturn:
+        # Each Python call after the native step costs ≈ 0.3 % of a step at N = 64 (its
+        # workers evict the caller's caches; BENCHMARKS.md): `step` checks its actions here,
+        # and the render hook is called only where there is a recorder.
+        if not checked:
+            actions = _options.actions_array(actions, self.num_envs, self._action_dim, single=False)
         obs, rewards, terminated, truncated, info = self._batch.step(actions, True)
-        done = _infos.done_mask(info, terminated, truncated)
+        done, episode_ended = _infos.step_ends(info, terminated, truncated)
         # New dicts per env (wrappers may write into them), built natively: half the time of
         # Python's fastest loop at N = 64 (BENCHMARKS.md).
         infos = self._batch.empty_infos()
-        if _infos.ended(info):
+        if episode_ended:
             _infos.add_sb3_ends(infos, info, done, terminated, truncated, self._t0)
             for i in np.flatnonzero(done):
                 self.reset_infos[i] = {}
-        self._restarted(done)
+        if self._render is not None:
+            self._restarted(done)
         return obs, rewards, done, infos
 
     def _restarted(self, mask: np.ndarray | None) -> None:
-        """Called after every reset and step with the envs whose new episode started in it
-        (``None``: all, by ``reset()``)."""
+        """Called after every reset and step (where it renders) with the envs whose new episode
+        started in it (``None``: all, by ``reset()``)."""
+        if self._render is not None:
+            self._render.record(mask, restart_all=mask is None)
 
     # -- rendering ----------------------------------------------------------------------
     def _render_env(self, i: int) -> np.ndarray | None:
-        raise _options.invalid_input(
-            "render_mode", f"None: {type(self).__name__} was built without render_mode='rgb_array'"
-        )
+        if self._render is None:
+            raise _options.invalid_input(
+                "render_mode", f"None: {type(self).__name__} was built without render_mode='rgb_array'"
+            )
+        return self._render.draw(i, title=f"env {i}")
 
     # -- attributes -----------------------------------------------------------------------
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
@@ -214,8 +227,6 @@ class ClutchVecEnv(NativeFront, BatchVecEnv):
     ``get_wrapper_attr``.
     """
 
-    _render: BatchRender | None = None  # until __init__ opens one
-
     def __init__(
         self,
         num_envs: int = 1,
@@ -231,15 +242,6 @@ class ClutchVecEnv(NativeFront, BatchVecEnv):
         config = json.loads(native.config_json)
         fps = render_fps(config["control_period"], config["action_repeat"])
         self._start(native, seed, {"render_modes": RENDER_MODES, "render_fps": fps})
-
-    def _restarted(self, mask: np.ndarray | None) -> None:
-        if self._render is not None:
-            self._render.record(mask, restart_all=mask is None)
-
-    def _render_env(self, i: int) -> np.ndarray | None:
-        if self._render is None:
-            return super()._render_env(i)
-        return self._render.draw(i, title=f"env {i}")
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         """One image per env of its episode so far (``render_mode="rgb_array"``)."""

@@ -76,9 +76,9 @@ class BatchVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("call reset() before step()")
         a = _options.actions_array(actions, self.num_envs, self._action_dim, single=False)
         obs, rewards, terminated, truncated, info = self._batch.step(a)
-        done = _infos.done_mask(info, terminated, truncated)
+        done, episode_ended = _infos.step_ends(info, terminated, truncated)
         same_step = self._mode == AutoresetMode.SAME_STEP
-        infos = _infos.vector_infos(info, done, same_step)
+        infos = _infos.vector_infos(info, done, episode_ended, same_step)
         self._restarted(done if same_step else info["reset_in_step"], reset=False)
         return obs, rewards, terminated, truncated, infos
 
