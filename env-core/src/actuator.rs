@@ -34,6 +34,19 @@ pub struct BearingState<T = f64> {
 gather_fields!(BearingState { x, v, f_b, band });
 
 impl<T: Real> BearingState<T> {
+    /// The bearing at `x` \[m\] with velocity `v` \[m/s\] and Belleville force `f_b` \[N\],
+    /// its band not yet looked up (NaN): [`Actuator::banded`] completes it.
+    #[inline(always)]
+    pub(crate) fn unbanded(x: T, v: T, f_b: T) -> Self {
+        let nan = T::splat(f64::NAN);
+        Self {
+            x,
+            v,
+            f_b,
+            band: (nan, nan),
+        }
+    }
+
     /// `self` in the lanes of `mask`, `otherwise` in the others.
     #[inline(always)]
     pub(crate) fn select_where(self, mask: T::Mask, otherwise: Self) -> Self {
@@ -134,11 +147,15 @@ impl<T: Real> Actuator<T> {
     /// The bearing at `x` \[m\] with velocity `v` \[m/s\] and Belleville force `f_b` \[N\].
     #[inline(always)]
     pub fn bearing(&self, x: T, v: T, f_b: T) -> BearingState<T> {
+        self.banded(BearingState::unbanded(x, v, f_b))
+    }
+
+    /// `bearing` with its band looked up at its position.
+    #[inline(always)]
+    pub(crate) fn banded(&self, bearing: BearingState<T>) -> BearingState<T> {
         BearingState {
-            x,
-            v,
-            f_b,
-            band: self.belleville(x),
+            band: self.belleville(bearing.x),
+            ..bearing
         }
     }
 

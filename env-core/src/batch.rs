@@ -2,7 +2,9 @@
 //!
 //! Storage is struct-of-arrays: one contiguous `Vec<f64>` holding, for each value of
 //! [`PlantState`] in storage order, a column of N entries, so that any signal of all envs is
-//! one slice ([`Batch::column`]). Each env keeps its own [`PlantModel`] (own parameters), so a
+//! one slice ([`Batch::column`]). Columns start an odd number of cache lines apart
+//! ([`column_stride`]): at a stride of a multiple of 4 KiB (N = 512, 1024, 4096…) one env's
+//! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`] (own parameters), so a
 //! batch can hold N different randomised plants. Stepping runs over chunks of
 //! [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or serially for a
 //! single thread or a small batch. Within a chunk, the envs are taken four at a time, those
@@ -25,6 +27,18 @@ pub const CHUNK: usize = 16;
 const _: () = assert!(CHUNK % LANES == 0, "a chunk holds whole lane groups");
 const _: () = assert!(CHUNK <= 32, "a chunk's stepped envs fit in a u32 mask");
 
+/// Entries from one column's start to the next for `n` envs: `n` rounded up to whole 64-byte
+/// cache lines, and one line more where that count of lines is even. Reading or writing one
+/// env's state touches one line of every column; an odd count of lines between columns spreads
+/// these over the cache's sets. At a power-of-two stride of 4 KiB or more (N = 1024) they all
+/// share one set of the 8-way L1, and every access missed it (cachegrind: ≈ 170 L1 misses per
+/// env-step of `count_steps spread 1024`, BENCHMARKS.md).
+fn column_stride(n: usize) -> usize {
+    const LINE: usize = 64 / std::mem::size_of::<f64>();
+    let lines = n.div_ceil(LINE);
+    LINE * (lines | 1)
+}
+
 /// N plants with their states.
 pub struct Batch {
     models: Vec<PlantModel>,
@@ -36,7 +50,9 @@ pub struct Batch {
     /// chunk orders its envs into lane groups. Not part of the state: it decides which envs
     /// share instructions, never what they compute.
     held: Vec<bool>,
+    /// Column `k` of `n` entries starts at `k·stride` ([`column_stride`]).
     values: Vec<f64>,
+    stride: usize,
     control_period: f64,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
@@ -115,7 +131,8 @@ impl Batch {
             groups: vec![None; n / LANES],
             held: vec![false; n],
             models,
-            values: vec![0.0; n * PlantState::LEN],
+            values: vec![0.0; column_stride(n) * PlantState::LEN],
+            stride: column_stride(n),
             control_period,
             pool,
             threads,
@@ -153,8 +170,8 @@ impl Batch {
 
     /// Column `k` (storage order of [`PlantState`]) for all envs.
     pub fn column_at(&self, k: usize) -> &[f64] {
-        let n = self.len();
-        &self.values[k * n..(k + 1) * n]
+        let start = k * self.stride;
+        &self.values[start..start + self.len()]
     }
 
     /// The named scalar (see [`PlantState::NAMES`]) for all envs.
@@ -166,14 +183,13 @@ impl Batch {
 
     /// State of env `i`.
     pub fn state(&self, i: usize) -> PlantState {
-        let n = self.len();
-        PlantState::read(|k| self.values[k * n + i])
+        PlantState::read(|k| self.values[k * self.stride + i])
     }
 
     /// Overwrites the state of env `i`.
     pub fn set_state(&mut self, i: usize, s: &PlantState) {
-        let n = self.len();
-        s.write(|k, v| self.values[k * n + i] = v);
+        let stride = self.stride;
+        s.write(|k, v| self.values[k * stride + i] = v);
     }
 
     /// Puts env `i` back to its scenario's initial state.
@@ -237,8 +253,8 @@ impl Batch {
         let mut views: Vec<Vec<&mut [f64]>> = (0..n_chunks)
             .map(|_| Vec::with_capacity(PlantState::LEN))
             .collect();
-        for column in self.values.chunks_mut(n) {
-            for (c, piece) in column.chunks_mut(CHUNK).enumerate() {
+        for column in self.values.chunks_mut(self.stride) {
+            for (c, piece) in column[..n].chunks_mut(CHUNK).enumerate() {
                 views[c].push(piece);
             }
         }
@@ -441,6 +457,32 @@ impl Chunk<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn columns_start_an_odd_number_of_cache_lines_apart() {
+        for n in [1, 7, 8, 9, 64, 512, 1000, 1024, 4096] {
+            let stride = column_stride(n);
+            assert!(
+                stride >= n && stride % 8 == 0 && (stride / 8) % 2 == 1,
+                "{n}: {stride}"
+            );
+            assert!(
+                stride <= n + 15,
+                "{n}: at most one line more than whole lines"
+            );
+        }
+        // Each column is its own `n` entries, and a state round-trips through them.
+        let n = 1024;
+        let mut batch = Batch::new(vec![Params::default(); n], 1e-3, 1).unwrap();
+        let mut s = batch.state(n - 1);
+        s.x_c1 = 1.25e-3;
+        batch.set_state(n - 1, &s);
+        let x = batch.column("x_c1").unwrap();
+        assert_eq!(x.len(), n);
+        assert_eq!(x[n - 1], 1.25e-3);
+        assert!(x[..n - 1].iter().all(|&v| v == batch.state(0).x_c1));
+        assert_eq!(batch.state(n - 1), s);
+    }
 
     #[test]
     fn envs_held_in_their_last_period_share_the_first_lane_group() {

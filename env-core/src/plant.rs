@@ -820,6 +820,7 @@ impl<T: Real> SubStep<T> {
         substeps: Substeps,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
+        w.bearing = self.actuator.banded(w.bearing);
         let before = *w;
         let first = self.advance_chain(w, i_c);
         let held = match settle {
@@ -1055,7 +1056,9 @@ impl Work {
             p_2: s.p_2,
             q_1: s.q_1,
             q_2: s.q_2,
-            bearing: model.sub.actuator.bearing(s.x_c1, s.v_c1, s.f_b),
+            // Banded at the period's start (`SubStep::period`): in a lane group with the
+            // group's table, which the sub-steps keep in the L1 cache, not each env's own.
+            bearing: BearingState::unbanded(s.x_c1, s.v_c1, s.f_b),
             plate: PlateState {
                 x: s.x_c2,
                 v: s.v_c2,
