@@ -3,7 +3,7 @@
 //! Storage is struct-of-arrays: one contiguous `Vec<f64>` holding, for each value of
 //! [`PlantState`] in storage order, a column of N entries, so that any signal of all envs is
 //! one slice ([`Batch::column`]). Columns start an odd number of cache lines apart
-//! ([`column_stride`]): at a stride of a multiple of 4 KiB (N = 512, 1024, 4096…) one env's
+//! (`column_stride`): at a stride of a multiple of 4 KiB (N = 512, 1024, 4096…) one env's
 //! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`] (own parameters), so a
 //! batch can hold N different randomised plants. Stepping runs over chunks of
 //! [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or serially for a
