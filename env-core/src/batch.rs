@@ -4,10 +4,10 @@
 //! [`PlantState`] in storage order, a column of N entries, so that any signal of all envs is
 //! one slice ([`Batch::column`]). Columns start an odd number of cache lines apart
 //! (`column_stride`): at a stride of a multiple of 4 KiB (N = 512, 1024, 4096…) one env's
-//! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`] (own parameters), so a
-//! batch can hold N different randomised plants. Stepping runs over chunks of
-//! [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or serially for a
-//! single thread or a small batch. Within a chunk, the envs are taken four at a time, those
+//! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`]
+//! (own parameters), so a batch can hold N different randomised plants. Stepping runs over
+//! chunks of [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or
+//! serially for a single thread or a small batch. Within a chunk, the envs are taken four at a time, those
 //! whose chain was held in their last period first (so that settled envs share a group that
 //! skips the chain, [`Chunk::step_plants`]), and each four whose plants share their number of
 //! sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
