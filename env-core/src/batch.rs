@@ -7,10 +7,10 @@
 //! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`]
 //! (own parameters), so a batch can hold N different randomised plants. Stepping runs over
 //! chunks of [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or
-//! serially for a single thread or a small batch. Within a chunk, the envs are taken four at a time, those
-//! whose chain was held in their last period first (so that settled envs share a group that
-//! skips the chain, [`Chunk::step_plants`]), and each four whose plants share their number of
-//! sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
+//! serially for a single thread or a small batch. Within a chunk, the envs are taken four at a
+//! time, those whose chain was held in their last period first (so that settled envs share a
+//! group that skips the chain, [`Chunk::step_plants`]), and each four whose plants share their
+//! number of sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
 //! [`crate::lanes`]); the others one by one. Every env's step depends only on its own model and
 //! state, and a lane computes what the env alone computes, so results are bit-identical
 //! whatever the thread count, batch size or grouping.
@@ -31,8 +31,8 @@ const _: () = assert!(CHUNK <= 32, "a chunk's stepped envs fit in a u32 mask");
 /// cache lines, and one line more where that count of lines is even. Reading or writing one
 /// env's state touches one line of every column; an odd count of lines between columns spreads
 /// these over the cache's sets. At a power-of-two stride of 4 KiB or more (N = 1024) they all
-/// share one set of the 8-way L1, and every access missed it (cachegrind: ≈ 170 L1 misses per
-/// env-step of `count_steps spread 1024`, BENCHMARKS.md).
+/// share one set of the 8-way L1, and every access missed it (cachegrind, `count_steps spread
+/// 1024`: 115 of the 193 L1 misses per env-step, 37 with this stride; BENCHMARKS.md).
 fn column_stride(n: usize) -> usize {
     const LINE: usize = 64 / std::mem::size_of::<f64>();
     let lines = n.div_ceil(LINE);
