@@ -13,7 +13,11 @@ all with the default options (``threads = 0``: one worker per core) and one cons
 autoresets, so every regime of the plant is visited). Reports medians over the rounds of the
 rates and of the per-round overhead ``1 - rate_front / rate_native``, and the Python share of
 the front's step time (time outside the native ``step`` call, timed inside the same loop: the
-overhead without the run-to-run noise of a shared machine).
+overhead without the run-to-run noise of a shared machine). That timing wrapper is Python too,
+so its own cost is in the share: each round also runs each front with a second wrapper outside
+the timed one, and the median of the rounds' differences (``wrapper``) is that cost, measured.
+The share less it is a lower bound of the front's own (the second wrapper's clock reads are all
+outside the timed call, the first's partly inside); the share itself is an upper bound.
 
 Run (after ``pip install ./env-py``, a release build):
 
@@ -43,6 +47,9 @@ class _Timed:
 
     def __init__(self, native):
         self._native, self.inside = native, 0.0
+        # The SB3 front's other call per step, bound here: through `__getattr__` each look-up
+        # would cost the front's Python share ≈ 1 % at N = 64, which the front never pays.
+        self.empty_infos = native.empty_infos
 
     def step(self, *args):
         t = time.perf_counter()
@@ -59,10 +66,15 @@ def native_rate(n: int, steps: int, action: float, autoreset: str) -> float:
     return n * steps / _native.bench_native(config, n, steps, action)
 
 
-def front_rate(env, step, n: int, steps: int, action: float) -> tuple[float, float]:
-    """Rate of ``steps`` calls of ``step`` and the Python share of their time."""
+class _Extra(_Timed):
+    """A second wrapper outside the timed one: its cost is the timing wrapper's own."""
+
+
+def front_rate(env, step, n: int, steps: int, action: float, extra: bool = False) -> tuple[float, float]:
+    """Rate of ``steps`` calls of ``step`` and the Python share of their time (``extra``: with
+    a second wrapper outside the timed one)."""
     timed = _Timed(env._batch)
-    env._batch = timed
+    env._batch = _Extra(timed) if extra else timed
     actions = np.full((n, 1), action, dtype=np.float32)
     start = time.perf_counter()
     for _ in range(steps):
@@ -72,16 +84,16 @@ def front_rate(env, step, n: int, steps: int, action: float) -> tuple[float, flo
     return n * steps / elapsed, 1 - timed.inside / elapsed
 
 
-def vector_rate(n: int, steps: int, action: float) -> tuple[float, float]:
+def vector_rate(n: int, steps: int, action: float, extra: bool = False) -> tuple[float, float]:
     env = ClutchVectorEnv(n)
     env.reset(seed=0)
-    return front_rate(env, env.step, n, steps, action)
+    return front_rate(env, env.step, n, steps, action, extra)
 
 
-def sb3_rate(n: int, steps: int, action: float) -> tuple[float, float]:
+def sb3_rate(n: int, steps: int, action: float, extra: bool = False) -> tuple[float, float]:
     env = ClutchVecEnv(n, seed=0)
     env.reset()
-    return front_rate(env, env.step, n, steps, action)
+    return front_rate(env, env.step, n, steps, action, extra)
 
 
 def main() -> None:
@@ -98,19 +110,22 @@ def main() -> None:
     for n in args.sizes:
         steps = max(1, int(STEPS.get(n, max(1, 100000 // n)) * args.scale))
         native_rate(n, max(1, steps // 5), args.action, "next_step")  # warm-up
-        r: dict[str, list[float]] = {k: [] for k in
-                                     ("native", "vector", "ov_v", "py_v", "same", "sb3", "ov_s", "py_s")}
+        r: dict[str, list[float]] = {k: [] for k in ("native", "vector", "ov_v", "py_v", "wr_v",
+                                                      "same", "sb3", "ov_s", "py_s", "wr_s")}
         for _ in range(args.repeats):
             nat = native_rate(n, steps, args.action, "next_step")
             vec, py_v = vector_rate(n, steps, args.action)
+            wr_v = vector_rate(n, steps, args.action, extra=True)[1] - py_v
             same = native_rate(n, steps, args.action, "same_step")
             sb3, py_s = sb3_rate(n, steps, args.action)
+            wr_s = sb3_rate(n, steps, args.action, extra=True)[1] - py_s
             for k, v in (("native", nat), ("vector", vec), ("ov_v", 1 - vec / nat), ("py_v", py_v),
-                         ("same", same), ("sb3", sb3), ("ov_s", 1 - sb3 / same), ("py_s", py_s)):
+                         ("wr_v", wr_v), ("same", same), ("sb3", sb3), ("ov_s", 1 - sb3 / same),
+                         ("py_s", py_s), ("wr_s", wr_s)):
                 r[k].append(v)
         med = {k: statistics.median(v) for k, v in r.items()}
         rows.append((n, steps, med))
-        print(f"N={n}: " + ", ".join(f"{k} {v:,.3f}" if k.startswith(("ov", "py")) else f"{k} {v:,.0f}"
+        print(f"N={n}: " + ", ".join(f"{k} {v:,.3f}" if k.startswith(("ov", "py", "wr")) else f"{k} {v:,.0f}"
                                      for k, v in med.items()), flush=True)
 
     print()
@@ -118,12 +133,14 @@ def main() -> None:
           f"control period); load average after: {os.getloadavg()[0]:.2f}")
     print()
     print("| N | steps/round | native Rust | ClutchVectorEnv | overhead | Python share "
-          "| native (same-step) | ClutchVecEnv (SB3) | overhead | Python share |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| less wrapper | native (same-step) | ClutchVecEnv (SB3) | overhead | Python share "
+          "| less wrapper |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n, steps, m in rows:
         print(f"| {n} | {steps} | {m['native']:,.0f} | {m['vector']:,.0f} | {m['ov_v']:.1%} "
-              f"| {m['py_v']:.1%} | {m['same']:,.0f} | {m['sb3']:,.0f} | {m['ov_s']:.1%} "
-              f"| {m['py_s']:.1%} |")
+              f"| {m['py_v']:.1%} | {m['py_v'] - m['wr_v']:.1%} | {m['same']:,.0f} "
+              f"| {m['sb3']:,.0f} | {m['ov_s']:.1%} | {m['py_s']:.1%} "
+              f"| {m['py_s'] - m['wr_s']:.1%} |")
 
 
 if __name__ == "__main__":
