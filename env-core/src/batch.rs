@@ -127,12 +127,13 @@ impl Batch {
             None
         };
         let n = models.len();
+        let stride = column_stride(n);
         let mut batch = Self {
             groups: vec![None; n / LANES],
             held: vec![false; n],
             models,
-            values: vec![0.0; column_stride(n) * PlantState::LEN],
-            stride: column_stride(n),
+            values: vec![0.0; stride * PlantState::LEN],
+            stride,
             control_period,
             pool,
             threads,
