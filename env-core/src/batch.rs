@@ -6,10 +6,11 @@
 //! (`column_stride`): at a stride of a multiple of 4 KiB (N = 512, 1024, 4096…) one env's
 //! values would all fall into one set of the L1 cache. Each env keeps its own [`PlantModel`]
 //! (own parameters), so a batch can hold N different randomised plants. Stepping runs over
-//! chunks of [`CHUNK`] envs, in parallel with `rayon` on the batch's own thread pool, or
-//! serially for a single thread or a small batch. Within a chunk, the envs are taken four at a
-//! time, those whose chain was held in their last period first (so that settled envs share a
-//! group that skips the chain, [`Chunk::step_plants`]), and each four whose plants share their
+//! chunks of [`MIN_CHUNK`] to [`MAX_CHUNK`] envs ([`chunk_len`]), in parallel with `rayon` on
+//! the batch's own thread pool, or serially for a single thread or a small batch. Within a
+//! chunk, the envs are taken four at a time, those whose chain was held in their last period
+//! first (so that settled envs share a group that skips the chain, [`Chunk::step_plants`]), and
+//! each four whose plants share their
 //! number of sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
 //! [`crate::lanes`]); the others one by one. Every env's step depends only on its own model and
 //! state, and a lane computes what the env alone computes, so results are bit-identical
@@ -22,10 +23,32 @@ use crate::simd::LANES;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Envs per parallel task: whole lane groups.
-pub const CHUNK: usize = 16;
-const _: () = assert!(CHUNK % LANES == 0, "a chunk holds whole lane groups");
-const _: () = assert!(CHUNK <= 32, "a chunk's stepped envs fit in a u32 mask");
+/// Fewest envs per parallel task ([`chunk_len`]).
+pub const MIN_CHUNK: usize = 16;
+/// Most envs per parallel task ([`chunk_len`]). A chunk runs each phase of a step (the env
+/// logic before the plants, the plants, the logic after) over all its envs in turn, so its envs'
+/// data should stay in the L2 cache.
+pub const MAX_CHUNK: usize = 128;
+const _: () = assert!(MIN_CHUNK % LANES == 0, "a chunk holds whole lane groups");
+const _: () = assert!(
+    MAX_CHUNK <= 128,
+    "a chunk's stepped envs fit in a u128 mask"
+);
+/// Parallel tasks per thread, so that rayon can even out chunks of unequal cost.
+const TASKS_PER_THREAD: usize = 4;
+
+/// Envs per chunk for `n` envs on `threads` threads: four chunks per thread
+/// (`TASKS_PER_THREAD`), whole lane groups, within [`MIN_CHUNK`]..=[`MAX_CHUNK`]. Larger chunks group the envs whose
+/// chain is settled more fully: the lanes of a group skip the chain's sub-steps only where all
+/// four settled, and a chunk groups only its own envs (in the `step` bench, 21 % of the
+/// env-steps are settled; by its phase layout, chunks of 16 envs put about half of them in
+/// groups that skip, chunks of 128 nine tenths; BENCHMARKS.md). The results do not depend on
+/// it.
+pub fn chunk_len(n: usize, threads: usize) -> usize {
+    n.div_ceil(threads.max(1) * TASKS_PER_THREAD)
+        .next_multiple_of(LANES)
+        .clamp(MIN_CHUNK, MAX_CHUNK)
+}
 
 /// Entries from one column's start to the next for `n` envs: `n` rounded up to whole 64-byte
 /// cache lines, and one line more where that count of lines is even. Reading or writing one
@@ -50,6 +73,11 @@ pub struct Batch {
     /// chunk orders its envs into lane groups. Not part of the state: it decides which envs
     /// share instructions, never what they compute.
     held: Vec<bool>,
+    /// Each chunk's slice: the order of its envs (indices within the chunk) in which they are
+    /// taken into lane groups, kept from step to step ([`Chunk::step_plants`]).
+    order: Vec<usize>,
+    /// Envs per chunk ([`chunk_len`]).
+    chunk: usize,
     /// Column `k` of `n` entries starts at `k·stride` ([`column_stride`]).
     values: Vec<f64>,
     stride: usize,
@@ -128,9 +156,12 @@ impl Batch {
         };
         let n = models.len();
         let stride = column_stride(n);
+        let chunk = chunk_len(n, threads);
         let mut batch = Self {
             groups: vec![None; n / LANES],
             held: vec![false; n],
+            order: (0..n).map(|i| i % chunk).collect(),
+            chunk,
             models,
             values: vec![0.0; stride * PlantState::LEN],
             stride,
@@ -238,7 +269,7 @@ impl Batch {
         });
     }
 
-    /// Runs `f(chunk, extra[chunk's envs])` for every chunk of [`CHUNK`] envs, in parallel.
+    /// Runs `f(chunk, extra[chunk's envs])` for every chunk of [`chunk_len`] envs, in parallel.
     ///
     /// This is the hook through which controllers and environment logic run inside the batch
     /// step at native speed, with the plants stepped in lanes ([`Chunk::step_plants`]).
@@ -249,34 +280,37 @@ impl Batch {
     ) {
         assert_eq!(extra.len(), self.len(), "one extra entry per env");
         let n = self.len();
+        let len = self.chunk;
         // Split every column into chunks, then regroup: chunk c gets its slice of each column.
-        let n_chunks = n.div_ceil(CHUNK);
+        let n_chunks = n.div_ceil(len);
         let mut views: Vec<Vec<&mut [f64]>> = (0..n_chunks)
             .map(|_| Vec::with_capacity(PlantState::LEN))
             .collect();
         for column in self.values.chunks_mut(self.stride) {
-            for (c, piece) in column[..n].chunks_mut(CHUNK).enumerate() {
+            for (c, piece) in column[..n].chunks_mut(len).enumerate() {
                 views[c].push(piece);
             }
         }
-        let mut groups = self.groups.chunks_mut(CHUNK / LANES);
+        let mut groups = self.groups.chunks_mut(len / LANES);
         let chunks: Vec<_> = views
             .into_iter()
-            .zip(self.models.chunks_mut(CHUNK))
-            .zip(self.held.chunks_mut(CHUNK))
+            .zip(self.models.chunks_mut(len))
+            .zip(self.held.chunks_mut(len))
+            .zip(self.order.chunks_mut(len))
             .enumerate()
-            .map(|(c, ((view, models), held))| Chunk {
-                first: c * CHUNK,
+            .map(|(c, (((view, models), held), order))| Chunk {
+                first: c * len,
                 view,
                 models,
                 groups: groups.next().unwrap_or_default(),
                 held,
+                order,
             })
-            .zip(extra.chunks_mut(CHUNK))
+            .zip(extra.chunks_mut(len))
             .collect();
         let run = |(mut chunk, extra): (Chunk<'_>, &mut [T])| f(&mut chunk, extra);
         match &self.pool {
-            Some(pool) if n > CHUNK => pool.install(|| chunks.into_par_iter().for_each(run)),
+            Some(pool) if n_chunks > 1 => pool.install(|| chunks.into_par_iter().for_each(run)),
             _ => chunks.into_iter().for_each(run),
         }
     }
@@ -352,6 +386,8 @@ pub struct Chunk<'a> {
     groups: &'a mut [Option<LaneGroup<LANES>>],
     /// The chunk's slice of [`Batch`]'s last-period outcomes.
     held: &'a mut [bool],
+    /// The chunk's order of its envs into lane groups.
+    order: &'a mut [usize],
 }
 
 /// The state of env `j` of a chunk's columns.
@@ -397,24 +433,40 @@ impl Chunk<'_> {
     /// bit whatever the grouping. The envs whose chain was held in their last period are
     /// grouped first: a group skips the chain's sub-steps only where all four lanes settled
     /// (`SubStep::period`), so envs in different phases of their episodes (a vector env's
-    /// autoresets) would otherwise seldom share a held period.
+    /// autoresets) would otherwise seldom share a held period. The chunk's order is kept from
+    /// step to step and mended by the fewest swaps: an env whose outcome changed trades places
+    /// with one other, so two lane groups change members (and are built again), whatever the
+    /// chunk's length.
     pub fn step_plants(
         &mut self,
         active: impl Fn(usize) -> bool,
         input: impl Fn(usize) -> (f64, Option<f64>),
         mut after: impl FnMut(usize, &PlantModel, &PlantState, ChainStep),
     ) {
-        let mut order = [0; CHUNK];
+        let held_count = self.held.iter().filter(|&&h| h).count();
+        let (mut a, mut b) = (0, held_count);
+        loop {
+            while a < held_count && self.held[self.order[a]] {
+                a += 1;
+            }
+            while b < self.len() && !self.held[self.order[b]] {
+                b += 1;
+            }
+            // As many envs out of place on each side: both ends are reached together.
+            if a == held_count || b == self.len() {
+                break;
+            }
+            self.order.swap(a, b);
+        }
+        let mut order = [0; MAX_CHUNK];
         let mut count = 0;
-        for held_first in [true, false] {
-            for j in 0..self.len() {
-                if self.held[j] == held_first && active(j) {
-                    order[count] = j;
-                    count += 1;
-                }
+        for &j in self.order.iter() {
+            if active(j) {
+                order[count] = j;
+                count += 1;
             }
         }
-        let mut stepped = 0u32;
+        let mut stepped = 0u128;
         for (g, members) in order[..count].chunks_exact(LANES).enumerate() {
             let members: [usize; LANES] = std::array::from_fn(|l| members[l]);
             let models: [&PlantModel; LANES] = members.map(|j| &self.models[j]);
@@ -486,26 +538,61 @@ mod tests {
     }
 
     #[test]
-    fn envs_held_in_their_last_period_share_the_first_lane_group() {
-        // The currents in turn: the envs settle at different periods, spread over the
-        // index-aligned fours.
-        let currents: Vec<f64> = (0..16).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
-        let mut batch = Batch::new(vec![Params::default(); 16], 1e-3, 1).unwrap();
-        let mut regrouped = 0;
+    fn chunks_are_whole_lane_groups_four_per_thread_within_the_bounds() {
+        assert_eq!(chunk_len(1, 1), MIN_CHUNK);
+        assert_eq!(chunk_len(64, 2), MIN_CHUNK);
+        assert_eq!(chunk_len(200, 2), 28);
+        assert_eq!(chunk_len(1024, 2), 128);
+        assert_eq!(chunk_len(1024, 1), MAX_CHUNK);
+        assert_eq!(chunk_len(4096, 2), MAX_CHUNK);
+        assert_eq!(chunk_len(100, 1), 28);
+    }
+
+    #[test]
+    fn envs_held_in_their_last_period_share_the_first_lane_groups() {
+        // Four chunks of 32 envs; the currents in turn, so that the envs settle at different
+        // periods, spread over the index-aligned fours.
+        let n = 128;
+        let currents: Vec<f64> = (0..n).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
+        let mut batch = Batch::new(vec![Params::default(); n], 1e-3, 1).unwrap();
+        let len = batch.chunk;
+        assert_eq!(len, 32);
+        let (mut regrouped, mut held_groups) = (0, 0);
+        let mut last_held = batch.held.clone();
         for _ in 0..1500 {
             let before = batch.held.clone();
+            let last_order = batch.order.clone();
             batch.step(&currents).unwrap();
-            let held: Vec<usize> = (0..16).filter(|&j| before[j]).collect();
-            if held.len() >= 4 {
-                // The first lane group: the first four envs held in their last period.
-                let models: [&PlantModel; 4] = std::array::from_fn(|l| &batch.models[held[l]]);
-                assert!(batch.groups[0].as_ref().is_some_and(|g| g.is_of(models)));
-                regrouped += usize::from(held[..4] != [0, 1, 2, 3]);
+            for c in 0..n / len {
+                let env = |k: usize| c * len + batch.order[c * len + k];
+                let mut order: Vec<usize> = (0..len).map(env).collect();
+                // The envs held in their last period come first, then the others.
+                let held = (c * len..(c + 1) * len).filter(|&j| before[j]).count();
+                assert!(order[..held].iter().all(|&j| before[j]));
+                assert!(order[held..].iter().all(|&j| !before[j]));
+                // Each fully held four is one lane group.
+                for g in 0..held / LANES {
+                    let models: [&PlantModel; 4] =
+                        std::array::from_fn(|l| &batch.models[order[LANES * g + l]]);
+                    let slot = &batch.groups[c * len / LANES + g];
+                    assert!(slot.as_ref().is_some_and(|gr| gr.is_of(models)));
+                    held_groups += 1;
+                }
+                // Mended by swaps: at most two places per env whose outcome changed.
+                let changed = (c * len..(c + 1) * len)
+                    .filter(|&j| before[j] != last_held[j])
+                    .count();
+                let moved = (0..len)
+                    .filter(|&k| batch.order[c * len + k] != last_order[c * len + k])
+                    .count();
+                assert!(moved <= 2 * changed, "{moved} moved for {changed} changed");
+                regrouped += usize::from(moved > 0);
+                order.sort_unstable();
+                assert!(order.iter().copied().eq(c * len..(c + 1) * len));
             }
+            last_held = before;
         }
-        assert!(
-            regrouped > 100,
-            "a regrouped first lane group in {regrouped} periods"
-        );
+        assert!(held_groups > 1000, "{held_groups} held groups");
+        assert!(regrouped >= 8, "{regrouped} chunks reordered");
     }
 }

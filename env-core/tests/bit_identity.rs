@@ -1,6 +1,7 @@
 //! Trajectories do not depend on how the envs are laid out: env `i` of a vector steps bit for
-//! bit the same whatever the thread count (1 or 2), the vector's size (1, 7, 64: less than
-//! one [`env_core::batch::CHUNK`], a remainder, several chunks) and the env's position in it,
+//! bit the same whatever the thread count (1 or 2), the vector's size (1, 7, 64, 256: less
+//! than one chunk, a remainder, several chunks of 16 or of 64 envs, `env_core::batch::chunk_len`)
+//! and the env's position in it,
 //! as long as it draws from the same `(seed, stream index)`. Checked on observations,
 //! rewards, flags, episode summaries and the full plant state (`Batch::state`, every value
 //! of `PlantState` by `f64::to_bits`), with randomisation and sensor noise on, a varying
@@ -9,8 +10,8 @@
 //!
 //! The vector steps its plants in groups of four lanes (`env_core::lanes`), the rest one by
 //! one: N = 1 steps alone, N = 7 one group and a remainder of three, N = 33 eight groups and
-//! one, N = 64 sixteen groups; the stream offsets put an env in another lane or in the
-//! remainder. `lanes.rs` checks a group whose lanes settle at different periods.
+//! one, N = 64 sixteen groups, N = 256 sixty-four in four chunks; the stream offsets put an
+//! env in another lane or in the remainder. `lanes.rs` checks a group whose lanes settle at different periods.
 
 use env_core::params::Task;
 use env_core::spec::ObservationSet;
@@ -73,8 +74,8 @@ fn record(env: &VecEnv, j: usize) -> Vec<u64> {
     v
 }
 
-/// `trace[k][j]`: the record of env `j` after step `k` (`k = 0` is the reset) of a vector of
-/// `n` envs with streams `offset..offset + n`, stepped with `threads` threads; and the number
+/// `trace[k][j]`: the record of env `j < 64` after step `k` (`k = 0` is the reset) of a vector
+/// of `n` envs with streams `offset..offset + n`, stepped with `threads` threads; and the number
 /// of episodes that ended.
 fn run(config: &EnvConfig, threads: usize, n: usize, offset: u64) -> (Vec<Vec<Vec<u64>>>, usize) {
     let config = EnvConfig {
@@ -82,7 +83,7 @@ fn run(config: &EnvConfig, threads: usize, n: usize, offset: u64) -> (Vec<Vec<Ve
         ..config.clone()
     };
     let mut env = VecEnv::new_at(config, n, SEED, offset, None).expect("valid config");
-    let all = |env: &VecEnv| (0..n).map(|j| record(env, j)).collect::<Vec<_>>();
+    let all = |env: &VecEnv| (0..n.min(64)).map(|j| record(env, j)).collect::<Vec<_>>();
     let mut trace = vec![all(&env)];
     let mut episodes = 0;
     for k in 0..STEPS {
@@ -95,14 +96,16 @@ fn run(config: &EnvConfig, threads: usize, n: usize, offset: u64) -> (Vec<Vec<Ve
 }
 
 fn check(name: &str, config: EnvConfig) {
-    let (reference, episodes) = run(&config, 1, 64, 0);
+    // Chunks of 64 envs (`chunk_len(256, 1)`); the others have chunks of 16.
+    let (reference, episodes) = run(&config, 1, 256, 0);
     // The runs must exercise the episode logic (autoreset with fresh draws), not only the
     // plant: two episodes per env on average.
     assert!(
-        episodes >= 2 * 64,
+        episodes >= 2 * 256,
         "{name}: only {episodes} episodes ended in {STEPS} steps"
     );
     for (threads, n, offset) in [
+        (1, 64, 0),
         (2, 64, 0),
         (1, 1, 0),
         (2, 1, 0),
@@ -119,7 +122,7 @@ fn check(name: &str, config: EnvConfig) {
                 assert!(
                     *record == want[stream],
                     "{name}: env {j} of {n} (stream {stream}, {threads} threads) differs from \
-                     stream {stream} of the 1-thread 64-env run after step {k}"
+                     stream {stream} of the 1-thread 256-env run after step {k}"
                 );
             }
         }
