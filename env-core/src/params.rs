@@ -759,8 +759,8 @@ pub struct NumericsParams {
     /// positions). When the first sub-step of a period moves none of the chain's states
     /// (solenoid to plate) by more than this, the chain is settled: it is held for the rest of
     /// the period and only the driveline and engine are stepped (the chain does not depend on
-    /// them). 0 steps the chain in every sub-step. Default 1e-12: the held chain then departs
-    /// from the stepped one by at most `(n − 1)·1e-12` scales per period (measured effect in
+    /// them). 0 steps the chain in every sub-step. Default 1e-9: the held chain then departs
+    /// from the stepped one by at most `(n − 1)·1e-9` scales per period (measured effect in
     /// `tests/settled_chain.rs`).
     pub settle_tolerance: f64,
     /// Largest driveline sub-step `H` \[s\]: the driveline and the engine are stepped with
@@ -777,7 +777,7 @@ impl Default for NumericsParams {
     fn default() -> Self {
         Self {
             max_substep: 2.5e-5,
-            settle_tolerance: 1e-12,
+            settle_tolerance: 1e-9,
             max_driveline_substep: 5e-5,
         }
     }

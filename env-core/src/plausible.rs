@@ -168,7 +168,7 @@ pub const RANGES: &[Range] = &[
     // Numerics.
     r("numerics.max_substep", 1e-7, 1e-3, "s", "default 2.5e-5; converged below 5e-5"),
     r("numerics.max_driveline_substep", 1e-7, 1e-3, "s", "default 5e-5; 1e-4 converges, 2e-4 does not"),
-    r("numerics.settle_tolerance", 0.0, 1e-6, "-", "default 1e-12; 0 = never hold the chain"),
+    r("numerics.settle_tolerance", 0.0, 1e-6, "-", "default 1e-9; 0 = never hold the chain"),
 ];
 
 /// The row of `path`: an exact match (`a.b`, `a.b[2]`) first, else the row of every entry of
