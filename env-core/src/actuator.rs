@@ -147,14 +147,22 @@ impl<T: Real> Actuator<T> {
     /// The bearing at `x` \[m\] with velocity `v` \[m/s\] and Belleville force `f_b` \[N\].
     #[inline(always)]
     pub fn bearing(&self, x: T, v: T, f_b: T) -> BearingState<T> {
-        self.banded(BearingState::unbanded(x, v, f_b))
+        self.banded(
+            BearingState::unbanded(x, v, f_b),
+            &mut T::KeptPair::default(),
+        )
     }
 
-    /// `bearing` with its band looked up at its position.
+    /// `bearing` with its band looked up at its position (keeping the look-up's segments in
+    /// `kept` for the next, [`Real::lookup_pair_kept`]).
     #[inline(always)]
-    pub(crate) fn banded(&self, bearing: BearingState<T>) -> BearingState<T> {
+    pub(crate) fn banded(
+        &self,
+        bearing: BearingState<T>,
+        kept: &mut T::KeptPair,
+    ) -> BearingState<T> {
         BearingState {
-            band: self.belleville(bearing.x),
+            band: T::lookup_pair_kept(&self.belleville, bearing.x, kept),
             ..bearing
         }
     }
@@ -162,12 +170,12 @@ impl<T: Real> Actuator<T> {
     /// The band at `x`, or `band` where the bearing has not moved from `x_old` (the look-up
     /// is skipped when no lane moved).
     #[inline(always)]
-    fn band_at(&self, x: T, x_old: T, band: (T, T)) -> (T, T) {
+    fn band_at(&self, x: T, x_old: T, band: (T, T), kept: &mut T::KeptPair) -> (T, T) {
         let still = x.eq(x_old);
         if T::all(still) {
             return band;
         }
-        let (e, c) = self.belleville(x);
+        let (e, c) = T::lookup_pair_kept(&self.belleville, x, kept);
         (T::select(still, band.0, e), T::select(still, band.1, c))
     }
 
@@ -176,12 +184,25 @@ impl<T: Real> Actuator<T> {
     /// then position. `f_b` is the force at the new position.
     #[inline(always)]
     pub fn step_bearing(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
+        self.step_bearing_kept(s, p_2, h, &mut T::KeptPair::default())
+    }
+
+    /// [`Actuator::step_bearing`] with the band's look-up segments kept from one step to the
+    /// next in `kept` (the same bits, fewer loads: [`Real::lookup_pair_kept`]).
+    #[inline(always)]
+    pub(crate) fn step_bearing_kept(
+        &self,
+        s: BearingState<T>,
+        p_2: T,
+        h: T,
+        kept: &mut T::KeptPair,
+    ) -> BearingState<T> {
         let (f_h, v) = self.kick(s.v, s.band, p_2, h, true);
         // Held inside the band: no motion, the force that holds it.
         let stuck = v.eq(T::splat(0.0));
         let f_b_stuck = T::splat(0.5) * (s.band.0 + s.band.1) + f_h;
         let (x, v_moved) = self.drift(s.x, v, h);
-        let band = self.band_at(x, s.x, s.band);
+        let band = self.band_at(x, s.x, s.band, kept);
         let f_b = T::select(f_h.gt(T::splat(0.0)), band.0, band.1);
         BearingState {
             x: T::select(stuck, s.x, x),
@@ -199,9 +220,21 @@ impl<T: Real> Actuator<T> {
     /// (the two halves together treat it by the trapezoidal rule).
     #[inline(always)]
     pub fn step_bearing_adjoint(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
+        self.step_bearing_adjoint_kept(s, p_2, h, &mut T::KeptPair::default())
+    }
+
+    /// [`Actuator::step_bearing_adjoint`] with the band's look-up segments kept in `kept`.
+    #[inline(always)]
+    pub(crate) fn step_bearing_adjoint_kept(
+        &self,
+        s: BearingState<T>,
+        p_2: T,
+        h: T,
+        kept: &mut T::KeptPair,
+    ) -> BearingState<T> {
         let zero = T::splat(0.0);
         let (x, v) = self.drift(s.x, s.v, h);
-        let band = self.band_at(x, s.x, s.band);
+        let band = self.band_at(x, s.x, s.band, kept);
         let (f_h, v) = self.kick(v, band, p_2, h, false);
         let into_stop = (x.le(zero) & v.lt(zero)) | (x.ge(self.bearing_travel) & v.gt(zero));
         let f_b = T::splat(0.5) * (band.0 + band.1) + f_h;

@@ -17,7 +17,7 @@
 //! instructions (checked in the generated code, BENCHMARKS.md), for the widest instruction
 //! set the CPU offers when the caller is compiled for it (see `crate::batch`).
 
-use crate::table::{one_segment_lanes, Table, TablePair};
+use crate::table::{one_segment_lanes, KeptSegments, Table, TablePair};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
@@ -45,6 +45,8 @@ pub trait Real:
         + Not<Output = Self::Mask>;
     /// One `X` per env (a table, for example).
     type Each<X: Clone + Debug + PartialEq + SameBits>: Clone + Debug + PartialEq;
+    /// What a pair look-up keeps for the next (one env: nothing).
+    type KeptPair: Copy + Debug + Default;
 
     /// Envs per value: 1 for `f64`, `W` for [`Lanes<W>`].
     const WIDTH: usize;
@@ -85,6 +87,13 @@ pub trait Real:
     fn lookup(tables: &Self::Each<Table>, x: Self) -> Self;
     /// [`TablePair::eval`] per lane with the lane's own pair.
     fn lookup_pair(tables: &Self::Each<TablePair>, x: Self) -> (Self, Self);
+    /// [`Real::lookup_pair`], reusing the segment values `kept` from the last look-up where
+    /// every lane is in the same segment again (the same values and bits).
+    fn lookup_pair_kept(
+        tables: &Self::Each<TablePair>,
+        x: Self,
+        kept: &mut Self::KeptPair,
+    ) -> (Self, Self);
 }
 
 /// [`Real::clamp`] of one value: `f64::clamp` without its check of the bounds (the plant's
@@ -180,6 +189,11 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn lookup_pair(pair: &TablePair, x: Self) -> (Self, Self) {
+        pair.eval(x)
+    }
+    type KeptPair = ();
+    #[inline(always)]
+    fn lookup_pair_kept(pair: &TablePair, x: Self, _: &mut ()) -> (Self, Self) {
         pair.eval(x)
     }
 }
@@ -436,8 +450,17 @@ impl<const W: usize> Real for Lanes<W> {
     }
     #[inline(always)]
     fn lookup_pair(pairs: &PerLane<TablePair, W>, x: Self) -> (Self, Self) {
+        Self::lookup_pair_kept(pairs, x, &mut KeptSegments::default())
+    }
+    type KeptPair = KeptSegments<W>;
+    #[inline(always)]
+    fn lookup_pair_kept(
+        pairs: &PerLane<TablePair, W>,
+        x: Self,
+        kept: &mut KeptSegments<W>,
+    ) -> (Self, Self) {
         match pairs.shared() {
-            Some(pair) => pair.eval_lanes(x),
+            Some(pair) => pair.eval_lanes_kept(x, kept),
             None => {
                 let each: [(f64, f64); W] = std::array::from_fn(|l| pairs.lane(l).eval(x.0[l]));
                 (Self::from_fn(|l| each[l].0), Self::from_fn(|l| each[l].1))

@@ -820,9 +820,11 @@ impl<T: Real> SubStep<T> {
         substeps: Substeps,
         settle: Option<&SettleTolerance<T>>,
     ) -> T::Mask {
-        w.bearing = self.actuator.banded(w.bearing);
+        // The Belleville look-ups' segments, kept from one to the next within the period.
+        let kept = &mut T::KeptPair::default();
+        w.bearing = self.actuator.banded(w.bearing, kept);
         let before = *w;
-        let first = self.advance_chain(w, i_c);
+        let first = self.advance_chain(w, i_c, kept);
         let held = match settle {
             Some(tol) if substeps.chain > 1 => w.chain_settled(&before, tol),
             _ => T::Mask::default(),
@@ -850,10 +852,10 @@ impl<T: Real> SubStep<T> {
                 let mut sum = if j == 0 {
                     first
                 } else {
-                    self.advance_chain_where(w, i_c, held, n_c_held)
+                    self.advance_chain_where(w, i_c, held, n_c_held, kept)
                 };
                 for _ in 1..k {
-                    sum += self.advance_chain_where(w, i_c, held, n_c_held);
+                    sum += self.advance_chain_where(w, i_c, held, n_c_held, kept);
                 }
                 self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
@@ -862,10 +864,10 @@ impl<T: Real> SubStep<T> {
                 let mut sum = if j == 0 {
                     first
                 } else {
-                    self.advance_chain(w, i_c)
+                    self.advance_chain(w, i_c, kept)
                 };
                 for _ in 1..k {
-                    sum += self.advance_chain(w, i_c);
+                    sum += self.advance_chain(w, i_c, kept);
                 }
                 self.advance_driveline::<MAP>(w, sum * self.chain_weight, friction);
             }
@@ -875,9 +877,10 @@ impl<T: Real> SubStep<T> {
 
     /// One sub-step `h` of the actuation chain (see the module docs for the scheme): in signal
     /// order over `h/2`, then in reverse order with the adjoint steps over `h/2`. Returns the
-    /// clamp load after the first plate half, the sub-step's midpoint value.
+    /// clamp load after the first plate half, the sub-step's midpoint value. `kept`: the
+    /// Belleville look-ups' segments ([`Real::lookup_pair_kept`]).
     #[inline(always)]
-    fn advance_chain(&self, w: &mut Work<T>, i_c: T) -> T {
+    fn advance_chain(&self, w: &mut Work<T>, i_c: T, kept: &mut T::KeptPair) -> T {
         let p_0 = self.tank_pressure;
         let h2 = T::splat(0.5) * self.substep;
         // Signal order.
@@ -890,12 +893,14 @@ impl<T: Real> SubStep<T> {
         w.p_2 = self
             .actuator
             .step_chamber(w.p_2, w.q_2, x_c1, swept, h2, p_0);
-        w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h2);
+        w.bearing = self.actuator.step_bearing_kept(w.bearing, w.p_2, h2, kept);
         w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
         let n_c = self.plate.clamp_load(w.plate.x);
         // Reverse order, adjoint steps.
         w.plate = self.plate.step_adjoint(w.plate, w.bearing.f_b, h2);
-        w.bearing = self.actuator.step_bearing_adjoint(w.bearing, w.p_2, h2);
+        w.bearing = self
+            .actuator
+            .step_bearing_adjoint_kept(w.bearing, w.p_2, h2, kept);
         let rest = w.bearing.x - x_c1 - swept;
         w.p_2 = self
             .actuator
@@ -912,9 +917,16 @@ impl<T: Real> SubStep<T> {
     /// [`SubStep::advance_chain`] of the lanes not `held`; the `held` ones keep their chain and
     /// give clamp load `n_c_held`.
     #[inline(always)]
-    fn advance_chain_where(&self, w: &mut Work<T>, i_c: T, held: T::Mask, n_c_held: T) -> T {
+    fn advance_chain_where(
+        &self,
+        w: &mut Work<T>,
+        i_c: T,
+        held: T::Mask,
+        n_c_held: T,
+        kept: &mut T::KeptPair,
+    ) -> T {
         let chain = *w;
-        let n_c = self.advance_chain(w, i_c);
+        let n_c = self.advance_chain(w, i_c, kept);
         w.hold_chain(held, &chain);
         T::select(held, n_c_held, n_c)
     }

@@ -172,7 +172,7 @@ impl TablePair {
             .iter()
             .enumerate()
             .all(|(k, &xk)| (xk - (x[0] + k as f64 * dx)).abs() <= 1e-9 * dx);
-        // The lanes' segment index goes through `i32` (see `eval_lanes`).
+        // The lanes' segment index goes through `i32` (see `segment_lanes`).
         let uniform = (even && x.len() - 2 <= i32::MAX as usize).then(|| (x[0], 1.0 / dx));
         let segments = (0..x.len() - 1)
             .map(|k| [x[k], x[k + 1], ya[k], ya[k + 1], yb[k], yb[k + 1]])
@@ -209,11 +209,36 @@ impl TablePair {
         )
     }
 
-    /// [`TablePair::eval`] of `W` envs at once (the lanes of a group that shares this pair).
+    /// [`TablePair::eval`] of `W` envs at once (the lanes of a group that shares this pair),
+    /// which loads the lanes' segments only where one differs from those of `kept` (the last
+    /// look-up's), and keeps them: a bearing crosses a segment of the Belleville grid in tens
+    /// of sub-steps. The same values, so the same bits.
     #[inline(always)]
-    pub(crate) fn eval_lanes<const W: usize>(&self, x: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
+    pub(crate) fn eval_lanes_kept<const W: usize>(
+        &self,
+        x: Lanes<W>,
+        kept: &mut KeptSegments<W>,
+    ) -> (Lanes<W>, Lanes<W>) {
+        let k = self.segment_lanes(x);
+        if k != kept.segments {
+            *kept = KeptSegments {
+                segments: k,
+                values: gather_segments(&self.segments, &k),
+            };
+        }
+        let [x0, x1, a0, a1, b0, b1] = kept.values;
+        let t = (x - x0) / (x1 - x0);
+        (
+            ends(&self.x, x, (&self.a, a0 + t * (a1 - a0))),
+            ends(&self.x, x, (&self.b, b0 + t * (b1 - b0))),
+        )
+    }
+
+    /// Each lane's segment (as [`TablePair::eval`] finds it).
+    #[inline(always)]
+    fn segment_lanes<const W: usize>(&self, x: Lanes<W>) -> [usize; W] {
         let n = self.x.len();
-        let k = match self.uniform {
+        match self.uniform {
             Some((x0, inv_dx)) => {
                 // `(((x − x_0)/Δx) as usize).min(n − 2)` of the scalar look-up: clamped in
                 // lanes first (NaN and below to 0), so that the conversion is a plain one.
@@ -233,13 +258,26 @@ impl TablePair {
                 k
             }
             None => segments(&self.x, x),
-        };
-        let [x0, x1, a0, a1, b0, b1] = gather_segments(&self.segments, &k);
-        let t = (x - x0) / (x1 - x0);
-        (
-            ends(&self.x, x, (&self.a, a0 + t * (a1 - a0))),
-            ends(&self.x, x, (&self.b, b0 + t * (b1 - b0))),
-        )
+        }
+    }
+}
+
+/// The segments that a look-up in lanes found and their values
+/// `[x_k, x_{k+1}, a_k, a_{k+1}, b_k, b_{k+1}]` (`TablePair::eval_lanes_kept`), for the
+/// look-ups in one pair only (a period's Belleville band); by default none (no look-up matches
+/// it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeptSegments<const W: usize> {
+    segments: [usize; W],
+    values: [Lanes<W>; 6],
+}
+
+impl<const W: usize> Default for KeptSegments<W> {
+    fn default() -> Self {
+        Self {
+            segments: [usize::MAX; W],
+            values: [Lanes([f64::NAN; W]); 6],
+        }
     }
 }
 
@@ -423,19 +461,29 @@ mod tests {
             xs.extend(t.x.windows(2).map(|w| 0.3 * w[0] + 0.7 * w[1]));
         }
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        // Each x in lanes alone, and the look-ups in sequence with their segments kept from
+        // one to the next (nearby points share segments: `xs` runs along each grid).
+        let (mut kept, mut reused) = (KeptSegments::default(), 0);
         for t in [&uneven, &uniform, &long] {
             let pair = TablePair::new(t, &t.scaled(0.85));
             for x in xs.chunks(4).filter(|c| c.len() == 4) {
                 let lanes = Lanes::<4>::from_fn(|l| x[l]);
                 let one = t.eval_lanes(lanes);
-                let (a, b) = pair.eval_lanes(lanes);
+                let (a, b) = pair.eval_lanes_kept(lanes, &mut KeptSegments::default());
+                let before = kept.segments;
+                let (ka, kb) = pair.eval_lanes_kept(lanes, &mut kept);
+                reused += usize::from(kept.segments == before);
                 for (l, &x) in x.iter().enumerate() {
                     assert!(same(one.0[l], t.eval(x)), "table at {x}");
                     let (ea, eb) = pair.eval(x);
                     assert!(same(a.0[l], ea) && same(b.0[l], eb), "pair at {x}");
+                    assert!(same(ka.0[l], ea) && same(kb.0[l], eb), "kept pair at {x}");
                 }
             }
+            // Kept segments belong to one pair: the next starts from none.
+            kept = KeptSegments::default();
         }
+        assert!(reused > 0, "no look-up reused its segments");
         // Tables that differ in a zero's sign only are not shared: each lane keeps its bits.
         let minus = Table::new(vec![0.0, 1.0], vec![-0.0, 1.0]);
         let plus = Table::new(vec![0.0, 1.0], vec![0.0, 1.0]);
