@@ -181,16 +181,11 @@ impl<T: Real> Actuator<T> {
 
     /// One sub-step of the bearing under chamber pressure `p_2` \[Pa\] (Moreau time-stepping of
     /// the hysteresis band, implicit damping, inelastic stops at 0 and `x_c1,max`): velocity,
-    /// then position. `f_b` is the force at the new position.
+    /// then position. `f_b` is the force at the new position. `kept`: the band look-up's
+    /// segments, kept from one step to the next (the same bits, fewer loads:
+    /// [`Real::lookup_pair_kept`]; `&mut ()` for one env).
     #[inline(always)]
-    pub fn step_bearing(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
-        self.step_bearing_kept(s, p_2, h, &mut T::KeptPair::default())
-    }
-
-    /// [`Actuator::step_bearing`] with the band's look-up segments kept from one step to the
-    /// next in `kept` (the same bits, fewer loads: [`Real::lookup_pair_kept`]).
-    #[inline(always)]
-    pub(crate) fn step_bearing_kept(
+    pub fn step_bearing(
         &self,
         s: BearingState<T>,
         p_2: T,
@@ -217,15 +212,10 @@ impl<T: Real> Actuator<T> {
 
     /// The adjoint of [`Actuator::step_bearing`]: position first with the old velocity
     /// (stops applied), then the Moreau velocity update at the new position, damping explicit
-    /// (the two halves together treat it by the trapezoidal rule).
+    /// (the two halves together treat it by the trapezoidal rule). `kept` as in
+    /// [`Actuator::step_bearing`].
     #[inline(always)]
-    pub fn step_bearing_adjoint(&self, s: BearingState<T>, p_2: T, h: T) -> BearingState<T> {
-        self.step_bearing_adjoint_kept(s, p_2, h, &mut T::KeptPair::default())
-    }
-
-    /// [`Actuator::step_bearing_adjoint`] with the band's look-up segments kept in `kept`.
-    #[inline(always)]
-    pub(crate) fn step_bearing_adjoint_kept(
+    pub fn step_bearing_adjoint(
         &self,
         s: BearingState<T>,
         p_2: T,
@@ -302,12 +292,12 @@ mod tests {
         // Above f_be it moves out and feels f_be; below f_bc it moves in and feels f_bc (at
         // the position it reaches). The adjoint step agrees from rest.
         for step in [Actuator::step_bearing, Actuator::step_bearing_adjoint] {
-            let mid = step(&a, rest, 0.5 * (e + c) / area, 1e-5);
+            let mid = step(&a, rest, 0.5 * (e + c) / area, 1e-5, &mut ());
             assert_eq!((mid.x, mid.v), (x, 0.0));
             assert!((mid.f_b - 0.5 * (e + c)).abs() < 1e-9);
-            let out = step(&a, rest, 1.1 * e / area, 1e-5);
+            let out = step(&a, rest, 1.1 * e / area, 1e-5, &mut ());
             assert!(out.v > 0.0 && (out.f_b - a.belleville(out.x).0).abs() < 1e-9);
-            let back = step(&a, rest, 0.9 * c / area, 1e-5);
+            let back = step(&a, rest, 0.9 * c / area, 1e-5, &mut ());
             assert!(back.v < 0.0 && (back.f_b - a.belleville(back.x).1).abs() < 1e-9);
         }
     }

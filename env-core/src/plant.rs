@@ -893,14 +893,14 @@ impl<T: Real> SubStep<T> {
         w.p_2 = self
             .actuator
             .step_chamber(w.p_2, w.q_2, x_c1, swept, h2, p_0);
-        w.bearing = self.actuator.step_bearing_kept(w.bearing, w.p_2, h2, kept);
+        w.bearing = self.actuator.step_bearing(w.bearing, w.p_2, h2, kept);
         w.plate = self.plate.step(w.plate, w.bearing.f_b, h2);
         let n_c = self.plate.clamp_load(w.plate.x);
         // Reverse order, adjoint steps.
         w.plate = self.plate.step_adjoint(w.plate, w.bearing.f_b, h2);
         w.bearing = self
             .actuator
-            .step_bearing_adjoint_kept(w.bearing, w.p_2, h2, kept);
+            .step_bearing_adjoint(w.bearing, w.p_2, h2, kept);
         let rest = w.bearing.x - x_c1 - swept;
         w.p_2 = self
             .actuator

@@ -57,7 +57,7 @@ fn push_and_release(m: &PlantModel, x_top: f64, ramp_time: f64, h: f64) -> Vec<S
         let force = K * (x_ref - s.x) - D * s.v + a.mean_belleville(x_ref);
         let p_2 = force.max(0.0) / area;
         let x_old = s.x;
-        s = a.step_bearing(s, p_2, h);
+        s = a.step_bearing(s, p_2, h, &mut ());
         out.push(Sample {
             x_old,
             x: s.x,
