@@ -5,9 +5,9 @@
 //! constant current, reset when its episode ends, inside the timed loop. So every timed step
 //! costs about the episode's average, whatever N, the sample size or where the measurement
 //! starts: with all envs in the same phase the medians at N ≥ 1024, where a measurement covers
-//! about one episode, were off by up to 2×. Neighbouring envs are far apart in phase, so a
-//! lane group rarely has all four envs settled (the conservative case; envs in lock step would
-//! share the held periods).
+//! about one episode, were off by up to 2×. Neighbouring envs are far apart in phase; the
+//! batch puts the envs whose chain settled into lane groups of their own within each chunk
+//! (`Chunk::step_plants`, `batch::chunk_len`).
 //!
 //! Run: `cargo bench -p env-core --bench step` (filter e.g. `-- batch/threads2`). Results and
 //! the target are in BENCHMARKS.md.

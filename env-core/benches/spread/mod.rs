@@ -4,7 +4,7 @@
 //! episode ends, as a vector env's autoreset does. Every step then costs about the episode's
 //! average, whatever N or where a measurement starts: with all envs in the same phase, a
 //! sample's cost depended on the part of the episode it fell on (the chain is held in the last
-//! ≈ 20 % of it). Neighbouring envs are far apart in phase ([`PHASE_STRIDE`]), as in a vector
+//! ≈ 26 % of it). Neighbouring envs are far apart in phase ([`PHASE_STRIDE`]), as in a vector
 //! env whose episodes have drifted apart.
 
 use env_core::{Batch, Params, PlantModel, PlantState};
