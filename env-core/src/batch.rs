@@ -10,11 +10,10 @@
 //! the batch's own thread pool, or serially for a single thread or a small batch. Within a
 //! chunk, the envs are taken four at a time, those whose chain was held in their last period
 //! first (so that settled envs share a group that skips the chain, [`Chunk::step_plants`]), and
-//! each four whose plants share their
-//! number of sub-steps, engine model and settling rule is stepped in lanes (one env per lane,
-//! [`crate::lanes`]); the others one by one. Every env's step depends only on its own model and
-//! state, and a lane computes what the env alone computes, so results are bit-identical
-//! whatever the thread count, batch size or grouping.
+//! each four whose plants share their number of sub-steps, engine model and settling rule is
+//! stepped in lanes (one env per lane, [`crate::lanes`]); the others one by one. Every env's
+//! step depends only on its own model and state, and a lane computes what the env alone
+//! computes, so results are bit-identical whatever the thread count, batch size or grouping.
 
 use crate::error::{check_entries, Error, Result};
 use crate::params::Params;
@@ -38,12 +37,12 @@ const _: () = assert!(
 const TASKS_PER_THREAD: usize = 4;
 
 /// Envs per chunk for `n` envs on `threads` threads: four chunks per thread
-/// (`TASKS_PER_THREAD`), whole lane groups, within [`MIN_CHUNK`]..=[`MAX_CHUNK`]. Larger chunks group the envs whose
-/// chain is settled more fully: the lanes of a group skip the chain's sub-steps only where all
-/// four settled, and a chunk groups only its own envs (in the `step` bench, 21 % of the
-/// env-steps are settled; by its phase layout, chunks of 16 envs put about half of them in
-/// groups that skip, chunks of 128 nine tenths; BENCHMARKS.md). The results do not depend on
-/// it.
+/// (`TASKS_PER_THREAD`), whole lane groups, within [`MIN_CHUNK`]..=[`MAX_CHUNK`]. Larger
+/// chunks group the envs whose chain is settled more fully: the lanes of a group skip the
+/// chain's sub-steps only where all four settled, and a chunk groups only its own envs (in the
+/// `step` bench, 26 % of the env-steps are settled; by its phase layout, chunks of 16 envs put
+/// 82 % of them in groups that skip, chunks of 128 97 %; BENCHMARKS.md). The results do not
+/// depend on it.
 pub fn chunk_len(n: usize, threads: usize) -> usize {
     n.div_ceil(threads.max(1) * TASKS_PER_THREAD)
         .next_multiple_of(LANES)
