@@ -75,8 +75,6 @@ pub struct Batch {
     /// Each chunk's slice: the order of its envs (indices within the chunk) in which they are
     /// taken into lane groups, kept from step to step ([`Chunk::step_plants`]).
     order: Vec<usize>,
-    /// Envs per chunk ([`chunk_len`]).
-    chunk: usize,
     /// Column `k` of `n` entries starts at `k·stride` ([`column_stride`]).
     values: Vec<f64>,
     stride: usize,
@@ -160,7 +158,6 @@ impl Batch {
             groups: vec![None; n / LANES],
             held: vec![false; n],
             order: (0..n).map(|i| i % chunk).collect(),
-            chunk,
             models,
             values: vec![0.0; stride * PlantState::LEN],
             stride,
@@ -279,7 +276,7 @@ impl Batch {
     ) {
         assert_eq!(extra.len(), self.len(), "one extra entry per env");
         let n = self.len();
-        let len = self.chunk;
+        let len = chunk_len(n, self.threads);
         // Split every column into chunks, then regroup: chunk c gets its slice of each column.
         let n_chunks = n.div_ceil(len);
         let mut views: Vec<Vec<&mut [f64]>> = (0..n_chunks)
@@ -554,7 +551,7 @@ mod tests {
         let n = 128;
         let currents: Vec<f64> = (0..n).map(|j| [0.5, 0.0, 1.5, 0.75][j % 4]).collect();
         let mut batch = Batch::new(vec![Params::default(); n], 1e-3, 1).unwrap();
-        let len = batch.chunk;
+        let len = chunk_len(n, batch.threads);
         assert_eq!(len, 32);
         let (mut regrouped, mut held_groups) = (0, 0);
         let mut last_held = batch.held.clone();
