@@ -24,10 +24,6 @@ const THREADS: [usize; 2] = [1, 2];
 fn batch_step(c: &mut Criterion) {
     let states = spread::episode_states();
     let mut group = c.benchmark_group("batch");
-    group
-        .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(3));
     for threads in THREADS {
         for n in SIZES {
             let mut workload = Spread::new(n, threads, &states);
@@ -40,5 +36,14 @@ fn batch_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, batch_step);
+// The defaults in the config, not on the group: the command line's `--measurement-time` and
+// `--warm-up-time` override a config but not a group's own settings.
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
+    targets = batch_step
+}
 criterion_main!(benches);
