@@ -86,7 +86,10 @@ pub trait Real:
     /// [`Table::eval`] per lane with the lane's own table.
     fn lookup(tables: &Self::Each<Table>, x: Self) -> Self;
     /// [`TablePair::eval`] per lane with the lane's own pair.
-    fn lookup_pair(tables: &Self::Each<TablePair>, x: Self) -> (Self, Self);
+    #[inline(always)]
+    fn lookup_pair(tables: &Self::Each<TablePair>, x: Self) -> (Self, Self) {
+        Self::lookup_pair_kept(tables, x, &mut Self::KeptPair::default())
+    }
     /// [`Real::lookup_pair`], reusing the segment values `kept` from the last look-up where
     /// every lane is in the same segment again (the same values and bits).
     fn lookup_pair_kept(
@@ -186,10 +189,6 @@ impl Real for f64 {
     #[inline(always)]
     fn lookup(table: &Table, x: Self) -> Self {
         table.eval(x)
-    }
-    #[inline(always)]
-    fn lookup_pair(pair: &TablePair, x: Self) -> (Self, Self) {
-        pair.eval(x)
     }
     type KeptPair = ();
     #[inline(always)]
@@ -447,10 +446,6 @@ impl<const W: usize> Real for Lanes<W> {
                 }
             }
         }
-    }
-    #[inline(always)]
-    fn lookup_pair(pairs: &PerLane<TablePair, W>, x: Self) -> (Self, Self) {
-        Self::lookup_pair_kept(pairs, x, &mut KeptSegments::default())
     }
     type KeptPair = KeptSegments<W>;
     #[inline(always)]
