@@ -1,6 +1,7 @@
 """The native layer: GIL released while Rust simulates, errors mapped to the exception tree."""
 
 import json
+import sys
 import threading
 import time
 
@@ -11,30 +12,62 @@ import clutch_env
 from clutch_env import _native
 
 
-def _progress_while(work) -> int:
-    """Iterations the main thread makes while ``work`` runs in another thread."""
+def _progress_during(work, rounds: int = 200) -> tuple[int, int]:
+    """(rounds of ``work`` during which the main thread ran Python, rounds run).
+
+    A handshake that does not depend on speed: the worker reads the main thread's counter
+    right before and right after each call of ``work``; the counter can change in between
+    only if the worker gave up the GIL inside the call. The switch interval is raised for
+    the test, so that the interpreter never takes the GIL from the worker between the two
+    reads; the main thread hands the GIL over with ``time.sleep(0)``. The worker stops after
+    the first round with progress (or after ``rounds``), however fast or slow the machine."""
+    count = 0
     done = threading.Event()
+    result = [0, 0]
 
     def run():
-        work()
+        for _ in range(rounds):
+            before = count
+            work()
+            after = count
+            result[1] += 1
+            if after > before:
+                result[0] += 1
+                break
         done.set()
 
-    t = threading.Thread(target=run)
-    t.start()
-    time.sleep(0.005)
-    count = 0
-    while not done.is_set():
-        count += 1
-    t.join()
-    return count
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1000.0)
+    try:
+        t = threading.Thread(target=run)
+        t.start()
+        while not done.is_set():
+            count += 1
+            time.sleep(0)  # releases the GIL: the worker, if it waits for it, runs
+        t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    return result[0], result[1]
+
+
+def _python_busy() -> None:
+    """Pure-Python work: holds the GIL throughout (the control of the handshake)."""
+    total = 0
+    for k in range(20_000):
+        total += k
+
+
+def test_the_handshake_sees_a_call_that_holds_the_gil():
+    # The control: a call that never releases the GIL shows no progress in any round.
+    assert _progress_during(_python_busy, rounds=20) == (0, 20)
 
 
 def test_gil_is_released_while_rust_steps():
-    # One long native call: with the GIL held the main thread could not count at all.
-    assert _progress_while(lambda: _native.bench_native("{}", 64, 300)) > 10_000
+    # One long native call, then one batch step: the main thread runs while each is in Rust.
+    assert _progress_during(lambda: _native.bench_native("{}", 64, 30))[0] == 1
     env = _native.VecEnv(json.dumps({"threads": 1}), 512)
     actions = np.zeros(512, np.float32)
-    assert _progress_while(lambda: [env.step(actions) for _ in range(3)]) > 10_000
+    assert _progress_during(lambda: env.step(actions))[0] == 1
 
 
 def test_exception_tree():
