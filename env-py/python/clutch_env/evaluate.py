@@ -1,13 +1,23 @@
 """``python -m clutch_env evaluate``: compare policies on a fixed, seeded held-out set.
 
-The set (``clutch_env/scenarios/heldout.json``, written by ``clutch-sim scenarios --n 100
---seed 777``) holds the complete parameters of the nominal plant and of 100 plants drawn from
-the nominal randomisation ranges; every policy meets exactly these plants (the environment's
-``fixed_plants`` option), and the baselines keep their model of the *nominal* plant.
+With ``--task T`` (``upshift``, ``downshift``, ``launch``) the set is the task's nominal plant
+and ``--limit`` plants (default 100) drawn from the task's randomisation with
+``--heldout-seed`` (777; the tuner's training plants use seed 0), plus each of ``--families``
+(held-out scenario families, each reported separately). Without ``--task`` it is the paper
+task's ``clutch_env/scenarios/heldout.json`` (written by ``clutch-sim scenarios --n 100 --seed
+777``: the nominal plant and 100 plants drawn from the nominal ranges). Every policy meets
+exactly these plants (the environment's ``fixed_plants`` option), and the baselines keep their
+model of the *nominal* plant.
 
-Policies: the native baselines of ``clutch_env.BASELINES`` (``backstepping``, ``ramp``, ``pi``;
-residual mode with a zero action), or a training run directory / ``model.zip`` written by ``train`` (its
-``run.json`` gives the environment options it was trained with).
+Policies:
+
+- the native baselines of ``clutch_env.BASELINES`` (``backstepping``, ``ramp``, ``pi``,
+  ``slip_control``; residual mode with a zero action): ``NAME`` for the paper's settings,
+  ``NAME:tuned`` for the shipped tuned ones (``python -m clutch_env tune``; with ``--task``);
+- your own controller, ``module:Class`` or ``path/to/file.py:Class`` (the interface:
+  :mod:`clutch_env.controller`; from Python, the class or a factory itself, :func:`evaluate`);
+- a training run directory / ``model.zip`` written by ``train`` (its ``run.json`` gives the
+  environment options it was trained with).
 
 **Engagement cost** ``J`` (lower is better): the core's one cost of every tool (the episode
 summary's ``cost``, docs/MODEL.md §3.5): slip time, jerk above the 10 m/s³ comfort bound
@@ -18,10 +28,12 @@ over-pressure, non-finite state, or no lock-up within the time limit.
 Runs of one training configuration (algorithm, action mode, base controller and every
 hyperparameter that differs from the shipped entry: :func:`run_group`) are grouped as seeds.
 
-Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate per
-policy and set), ``episodes.csv`` (every episode), ``nominal_trajectories.png`` (clamp load,
-bearing position and speeds of each policy on the nominal plant, like the paper's Figs. 7-8)
-and ``distributions.png`` (metric distributions over the randomised plants).
+Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate, mean
+J with its 95 % BCa interval and the normalised score per policy and set), ``seeds.md`` (seeds
+and paired differences to the best tuned baseline), ``episodes.csv`` (every episode),
+``nominal_trajectories.png`` (clamp load, bearing position and speeds of each policy on the
+nominal plant, like the paper's Figs. 7-8) and ``distributions.png`` (metric distributions
+over the randomised plants).
 """
 
 from __future__ import annotations
@@ -36,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _options, stats, tune
+from . import _extras, _options, _progress, controller, stats, tune
 from ._infos import COST_TERMS
 from ._native import BASELINES, VecEnv, task_randomization_json
 
@@ -126,15 +138,24 @@ def task_scenarios(
 
 
 class Policy:
-    """A policy under evaluation: a native baseline or a trained model."""
+    """A policy under evaluation: a native baseline, a Python controller (a class or factory,
+    or ``module:Class``; :mod:`clutch_env.controller`) or a trained model."""
 
-    def __init__(self, spec: str, task: str | None = None):
+    def __init__(self, spec: Any, task: str | None = None):
         self.spec = spec
         self.model = None
+        self.controller: controller.ControllerPolicy | None = None
         self.vecnormalize_path = None
         self.classical = False
         #: Runs of one training configuration (algorithm-mode) form a group: seeds.
         self.group: str | None = None
+        if not isinstance(spec, (str, os.PathLike)) or controller.is_target(str(spec)):
+            factory = controller.load(spec) if isinstance(spec, str) else spec
+            self.controller = controller.ControllerPolicy(factory)
+            self.name = self.controller.name
+            self.options = self.controller.options()
+            return
+        spec = os.fspath(spec)
         base, _, variant = spec.partition(":")
         if base in BASELINES and variant in ("", "paper", "tuned"):
             self.classical = True
@@ -151,7 +172,7 @@ class Policy:
         model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
         with open(os.path.join(run_dir, "run.json")) as f:
             run = json.load(f)
-        import stable_baselines3 as sb3
+        sb3 = _extras.require("stable_baselines3", "train", "evaluating a trained run")
 
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
@@ -164,6 +185,7 @@ class Policy:
     def make_env(self, plants: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None):
         """A vector env running one episode on each plant (of ``task`` if given), with the
         environment overlay ``env`` of a scenario family."""
+        _extras.require("stable_baselines3", "train", "evaluate")
         from stable_baselines3.common.vec_env import VecNormalize
 
         from .sb3 import ClutchVecEnv
@@ -176,9 +198,15 @@ class Policy:
             venv = VecNormalize.load(self.vecnormalize_path, venv)
             venv.training = False
             venv.norm_reward = False
+        if self.controller is not None:
+            self.controller.start(_native(venv))
         return venv
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
+    def act(self, obs: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
+        """Actions for the batch ``obs``; ``starts``: envs whose episode begins with this
+        observation (all at the first step)."""
+        if self.controller is not None:
+            return self.controller.act(obs, np.ones(len(obs), bool) if starts is None else starts)
         if self.model is None:
             return np.zeros((len(obs), 1), dtype=np.float32)
         action, _ = self.model.predict(obs, deterministic=True)
@@ -211,8 +239,10 @@ def run_policy(
 
     nominal_open = True
     record()
+    starts = np.ones(len(plants), dtype=bool)
     while any(e is None for e in episodes):
-        obs, _, dones, infos = venv.step(policy.act(obs))
+        obs, _, dones, infos = venv.step(policy.act(obs, starts))
+        starts = np.asarray(dones, dtype=bool)
         if nominal_open:
             if dones[0]:
                 # The env has already reset: take the terminal state from the episode's info.
@@ -435,8 +465,7 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
 
 def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[str, Any]], out: str) -> None:
     """The nominal trajectories and the metric distributions."""
-    import matplotlib
-
+    matplotlib = _extras.require("matplotlib", "train", "evaluate's plots")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -476,63 +505,97 @@ def write_plots(traces: dict[str, dict[str, np.ndarray]], episodes: list[dict[st
     plt.close(fig)
 
 
-def main(args: argparse.Namespace) -> None:
-    """Runs the evaluation and writes every output."""
-    os.makedirs(args.out, exist_ok=True)
-    task = getattr(args, "task", None)
+def evaluate(
+    policies: list[Any],
+    *,
+    task: str | None = None,
+    limit: int | None = None,
+    heldout_seed: int = 777,
+    families: list[str] | tuple[str, ...] = (),
+    scenarios: str | None = None,
+    out: str = "results",
+    progress: bool = False,
+) -> str:
+    """Scores ``policies`` (the command line's names, ``module:Class`` targets, controller
+    classes or factories, run directories) on the held-out set of ``task`` (the paper task's
+    shipped set without one) and on each family; writes every output into ``out`` and returns
+    the report (``results.md``, then ``seeds.md`` when there is one). ``progress``: a bar with
+    the best mean J so far (drawn when stdout is a terminal)."""
+    os.makedirs(out, exist_ok=True)
+    families = list(families or [])
+    if families and task is None:
+        raise _options.invalid_input("families", "scenario families need --task")
     if task is None:
-        scenarios = load_scenarios(args.scenarios, args.limit)
+        held_out = load_scenarios(scenarios, limit)
     else:
-        scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed)
+        held_out = task_scenarios(task, limit or 100, heldout_seed)
     all_eps: list[dict[str, Any]] = []
-    traces = {}
+    traces: dict[str, dict[str, np.ndarray]] = {}
     groups: dict[str, str] = {}
-    for spec in args.policies:
-        policy = Policy(spec, task)
-        if policy.name in traces:
-            raise _options.invalid_input("policies", f"{spec}: a second policy labelled {policy.name!r} "
-                                         "(labels come from the run directory's name: rename one)")
-        if policy.group is not None:
-            groups[policy.name] = policy.group
-        eps, trace = run_policy(policy, scenarios, task)
-        all_eps.extend(eps)
-        traces[policy.name] = trace
     results: dict[str, dict[str, Any]] = {"nominal plant": {}, "randomised plants": {}}
-    for name in traces:
-        mine = [e for e in all_eps if e["policy"] == name]
-        results["nominal plant"][name] = summarize([e for e in mine if not e["randomized"]])
-        results["randomised plants"][name] = summarize([e for e in mine if e["randomized"]])
-    for family in getattr(args, "families", None) or []:
-        if task is None:
-            raise _options.invalid_input("families", "scenario families need --task")
-        plant, env = family_options(family)
-        fam_scenarios = task_scenarios(task, args.limit or 100, args.heldout_seed, plant)[1:]
-        key = f"family: {family}"
-        results[key] = {}
-        for spec in args.policies:
+    with _progress.bar(len(policies) * (1 + len(families)), "evaluate", progress, label="best mean J") as bar:
+        for spec in policies:
             policy = Policy(spec, task)
-            eps, _ = run_policy(policy, fam_scenarios, task, env)
-            for e in eps:
-                e["family"] = family
+            if policy.name in traces:
+                raise _options.invalid_input("policies", f"{spec}: a second policy labelled {policy.name!r} "
+                                             "(labels come from the run directory's or class's name: rename one)")
+            if policy.group is not None:
+                groups[policy.name] = policy.group
+            eps, trace = run_policy(policy, held_out, task)
             all_eps.extend(eps)
-            results[key][policy.name] = summarize(eps)
-    write_tables(results, args.out)
-    with open(os.path.join(args.out, "episodes.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(all_eps[0]))
+            traces[policy.name] = trace
+            results["nominal plant"][policy.name] = summarize([e for e in eps if not e["randomized"]])
+            results["randomised plants"][policy.name] = summarize([e for e in eps if e["randomized"]])
+            bar.update(value=_mean_cost(results["randomised plants"][policy.name]), note=policy.name)
+        for family in families:
+            plant, env = family_options(family)
+            fam_scenarios = task_scenarios(task, limit or 100, heldout_seed, plant)[1:]
+            key = f"family: {family}"
+            results[key] = {}
+            for spec in policies:
+                policy = Policy(spec, task)
+                eps, _ = run_policy(policy, fam_scenarios, task, env)
+                for e in eps:
+                    e["family"] = family
+                all_eps.extend(eps)
+                results[key][policy.name] = summarize(eps)
+                bar.update()
+    return write_outputs(results, all_eps, traces, groups, out)
+
+
+def _mean_cost(summary: dict[str, Any]) -> float | None:
+    return summary["cost"][0] if summary.get("cost") else None
+
+
+def write_outputs(results: dict[str, dict[str, Any]], episodes: list[dict[str, Any]],
+                  traces: dict[str, dict[str, np.ndarray]], groups: dict[str, str], out: str) -> str:
+    """Every output file of an evaluation into ``out``; returns the printed report."""
+    write_tables(results, out)
+    with open(os.path.join(out, "episodes.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(episodes[0]))
         w.writeheader()
-        w.writerows(all_eps)
-    write_plots(traces, all_eps, args.out)
-    seeds = seed_table(all_eps, groups)
+        w.writerows(episodes)
+    write_plots(traces, episodes, out)
+    seeds = seed_table(episodes, groups)
     if seeds:
-        with open(os.path.join(args.out, "seeds.md"), "w") as f:
+        with open(os.path.join(out, "seeds.md"), "w") as f:
             f.write(seeds)
-    print(open(os.path.join(args.out, "results.md")).read() + ("\n" + seeds if seeds else ""))
+    with open(os.path.join(out, "results.md")) as f:
+        return f.read() + ("\n" + seeds if seeds else "")
+
+
+def main(args: argparse.Namespace) -> None:
+    """Runs the evaluation, writes every output and prints the report."""
+    print(evaluate(args.policies, task=args.task, limit=args.limit, heldout_seed=args.heldout_seed,
+                   families=args.families or [], scenarios=args.scenarios, out=args.out,
+                   progress=args.progress_bar))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``evaluate``."""
     p.add_argument("policies", nargs="+", help=f"{', '.join(BASELINES)} (with --task: NAME for the paper's "
-                   "settings, NAME:tuned for the shipped tuned ones), or run directories / model.zip")
+                   "settings, NAME:tuned for the shipped tuned ones), your controller as module:Class or "
+                   "file.py:Class (clutch_env.controller), or run directories / model.zip")
     p.add_argument("--task", default=None, choices=tune.TASKS,
                    help="evaluate on this task: its nominal plant and --limit plants drawn from its randomisation")
     p.add_argument("--heldout-seed", type=int, default=777, help="seed of the task's held-out plants (tuning uses 0)")
@@ -541,3 +604,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")
+    _progress.add_argument(p)
