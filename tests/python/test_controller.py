@@ -111,3 +111,13 @@ def test_progress_bar_shows_the_best_value_only_when_asked_and_on_a_terminal():
     with _progress.bar(3, "tune", enabled=False, file=quiet) as bar:
         bar.update(value=1.0)
     assert quiet.getvalue() == "" and bar.best == 1.0
+
+
+@pytest.mark.parametrize("command", ["tune", "fit", "evaluate", "dataset", "train"])
+def test_every_long_command_takes_the_progress_flags(command):
+    import argparse
+    import importlib
+
+    p = argparse.ArgumentParser()
+    importlib.import_module(f"clutch_env.{command}").add_arguments(p)
+    assert "--no-progress-bar" in p.format_help() and "--progress-bar" in p.format_help()

@@ -30,6 +30,8 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from . import _extras, _progress
+
 #: The policies: the baseline controllers, and uniform random actions.
 POLICIES = ("backstepping", "ramp", "pi", "random")
 #: The default dataset id (Minari's ``namespace/env_name/dataset_name-vN``).
@@ -118,12 +120,14 @@ def _root(out: str | None) -> Iterator[None]:
 
 def collect(policy: str = "backstepping", episodes: int = 10, env_id: str | None = None, seed: int = 0,
             noise: float = 0.0, dataset_id: str | None = None, out: str | None = None,
-            **options: Any):
+            progress: bool = False, **options: Any):
     """Writes ``episodes`` engagements of ``env_id`` (default :data:`clutch_env.ENV_ID`) under
     ``policy`` as the Minari dataset ``dataset_id`` under the root ``out``; episode ``k`` is
-    reset with seed ``seed + k``. Returns the ``MinariDataset``."""
+    reset with seed ``seed + k``. ``progress``: a bar with the lowest episode cost ``J`` so far
+    (drawn when stdout is a terminal). Returns the ``MinariDataset``."""
     import gymnasium as gym
-    import minari
+
+    minari = _extras.require("minari", "dataset", "python -m clutch_env dataset")
 
     from . import ENV_ID, __version__
 
@@ -135,7 +139,12 @@ def collect(policy: str = "backstepping", episodes: int = 10, env_id: str | None
     dataset_id = dataset_id or DEFAULT_ID.format(policy=policy)
     env = gym.make(env_id, **options)
     act = _actor(env, policy, noise, np.random.default_rng(seed))
-    buffers, finals = zip(*(_episode(env, act, seed + k, k) for k in range(episodes)))
+    results = []
+    with _progress.bar(episodes, "dataset", progress, label="best J") as bar:
+        for k in range(episodes):
+            results.append(_episode(env, act, seed + k, k))
+            bar.update(value=results[-1][1].get("cost"))
+    buffers, finals = zip(*results)
     name = policy + (f" with Gaussian action noise (std {noise})" if noise > 0 and policy != "random" else "")
     with _root(out), warnings.catch_warnings():
         # No author e-mail or permalink: Minari warns for each field left out.
@@ -159,7 +168,7 @@ def main(args: argparse.Namespace) -> None:
 
     options = json.loads(args.env_options) if args.env_options else {}
     dataset = collect(args.policy, args.episodes, args.env_id, args.seed, args.noise, args.dataset_id,
-                      args.out, **options)
+                      args.out, progress=args.progress_bar, **options)
     successes = sum(bool(m["success"]) for m in dataset.storage.get_episode_metadata(range(dataset.total_episodes)))
     root = os.path.abspath(args.out) if args.out else str(__import__("minari").storage.get_dataset_path())
     print(f"wrote {dataset.id}: {dataset.total_episodes} episodes, {dataset.total_steps} steps, "
@@ -177,3 +186,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian noise added to the policy's actions")
     p.add_argument("--dataset-id", default=None, help=f"Minari dataset id (None: {DEFAULT_ID})")
     p.add_argument("--out", default=None, help="dataset root (None: MINARI_DATASETS_PATH or ~/.minari/datasets)")
+    _progress.add_argument(p)

@@ -34,7 +34,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import _native, _options
+from . import _extras, _native, _options, _progress
 
 
 class TraceError(_native.InvalidInputError):
@@ -334,9 +334,11 @@ def fit(
     initial: str = "closed",
     identifiable_rsd: float = 0.05,
     threads: int = 1,
+    progress: bool = False,
 ) -> FitResult:
-    """Fits the free parameters to ``trace`` with CMA-ES (the ``cma`` package)."""
-    import cma
+    """Fits the free parameters to ``trace`` with CMA-ES (the ``cma`` package). ``progress``: a
+    bar of the generations with the best cost so far (drawn when stdout is a terminal)."""
+    cma = _extras.require("cma", "fit", "python -m clutch_env fit")
 
     base = dict(params) if params is not None else json.loads(_native.default_config_json())["params"]
     free = list(free) if free else default_free(list(trace.signals))
@@ -369,9 +371,13 @@ def fit(
          "maxiter": generations, "verbose": -9, "tolfun": 1e-12, "tolx": 1e-6},
     )
     cost_start = float(costs([np.zeros(len(free))])[0])
-    while not es.stop():
-        xs = es.ask()
-        es.tell(xs, costs(xs).tolist())
+    with _progress.bar(generations, "fit", progress, label="best cost") as bar:
+        bar.update(0, value=cost_start)
+        while not es.stop():
+            xs = es.ask()
+            values = costs(xs)
+            es.tell(xs, values.tolist())
+            bar.update(value=float(values.min()))
     x_best = np.asarray(es.result.xbest)
 
     # Gauss-Newton covariance at the optimum: central differences, all in one batch.
@@ -503,6 +509,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--initial", default="closed", help="actuator start: closed, open, kiss_point")
     p.add_argument("--period", type=float, default=1e-3, help="control period of the replay [s]")
     p.add_argument("--seed", type=int, default=0, help="CMA-ES seed")
+    _progress.add_argument(p)
 
 
 def main(args: argparse.Namespace) -> None:
@@ -511,7 +518,7 @@ def main(args: argparse.Namespace) -> None:
         params = _options.params_file(args.params) if args.params else None
         free = [f.strip() for f in args.free.split(",") if f.strip()] if args.free else None
         result = fit(trace, params=params, free=free, generations=args.generations, bound=args.bound,
-                     initial=args.initial, period=args.period, seed=args.seed)
+                     initial=args.initial, period=args.period, seed=args.seed, progress=args.progress_bar)
     except (ValueError, TypeError, OSError) as e:
         print(f"clutch_env fit: {e}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _native, _options
+from . import _extras, _native, _options, _progress
 
 #: The tuned settings of each baseline: ``name: (low, high, log)``.
 SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
@@ -122,9 +122,10 @@ def _decode(space: dict[str, tuple[float, float, bool]], u: Any) -> dict[str, fl
     return out
 
 
-def tune(baseline: str, task: str, trials: int, seed: int, plants: int) -> dict[str, Any]:
-    """Runs CMA-ES; returns the record written to the tuned file."""
-    import cma
+def tune(baseline: str, task: str, trials: int, seed: int, plants: int, progress: bool = False) -> dict[str, Any]:
+    """Runs CMA-ES; returns the record written to the tuned file. ``progress``: a bar of the
+    trials with the best training J so far (drawn when stdout is a terminal)."""
+    cma = _extras.require("cma", "fit", "python -m clutch_env tune")
 
     if baseline not in SPACES:
         raise _options.invalid_input("baseline", f"{baseline!r}: tunable baselines are {', '.join(SPACES)}")
@@ -141,18 +142,21 @@ def tune(baseline: str, task: str, trials: int, seed: int, plants: int) -> dict[
         {"bounds": [0.0, 1.0], "seed": seed + 1, "maxfevals": trials, "verbose": -9},
     )
     used = 0
-    while not es.stop() and used < trials:
-        xs = es.ask()[: trials - used]
-        values = []
-        for x in xs:
-            settings = _decode(space, x)
-            value = objective(baseline, task, settings, plants, seed)
-            values.append(value)
-            if value < best[0]:
-                best = (value, settings)
-        used += len(xs)
-        if len(xs) == es.popsize:
-            es.tell(xs, values)
+    with _progress.bar(trials, f"tune {baseline} on {task}", progress, label="best J") as bar:
+        bar.update(0, value=paper_cost)
+        while not es.stop() and used < trials:
+            xs = es.ask()[: trials - used]
+            values = []
+            for x in xs:
+                settings = _decode(space, x)
+                value = objective(baseline, task, settings, plants, seed)
+                values.append(value)
+                if value < best[0]:
+                    best = (value, settings)
+                bar.update(value=value)
+            used += len(xs)
+            if len(xs) == es.popsize:
+                es.tell(xs, values)
     return {
         "baseline": baseline,
         "task": task,
@@ -225,7 +229,7 @@ def main(args: argparse.Namespace) -> None:
             raise _options.invalid_input("reevaluate", f"no tuned file at {path} to re-evaluate")
         record = reevaluate(old)
     else:
-        record = tune(args.baseline, args.task, args.trials, args.seed, args.plants)
+        record = tune(args.baseline, args.task, args.trials, args.seed, args.plants, progress=args.progress_bar)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
         json.dump(record, f, indent=2, sort_keys=True)
@@ -245,3 +249,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="root of the tuned files (default: the package's tuned/)")
     p.add_argument("--reevaluate", action="store_true",
                    help="keep the file's settings and recompute its training costs (after a plant change)")
+    _progress.add_argument(p)
