@@ -1,4 +1,4 @@
-# The two commands of the README: `make demo` (main job) and `make test` (every test).
+# The two commands of the README: `make demo` (the upshift comparison) and `make test` (every test).
 # Both install what they need: the Python venv in .venv (uv's cache lives outside the clone),
 # the release build of the workspace and the `clutch_env` package in the venv.
 
@@ -29,15 +29,10 @@ venv: $(VENV)/.stamp
 install: venv
 	$(VPY) -m pip install --quiet --no-build-isolation ./env-py
 
-demo: build install
-	mkdir -p $(OUT)
-	./target/release/clutch-sim engage --controller backstepping --out $(OUT)/engagement.csv
-	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/engagement.csv $(OUT)/engagement.png
-	./target/release/clutch-sim open-loop --profile fig6 --out $(OUT)/open_loop.csv
-	$(VPY) env-py/python/clutch_env/plot.py $(OUT)/open_loop.csv $(OUT)/open_loop.png
-	@echo "wrote $(OUT)/engagement.{csv,png} and $(OUT)/open_loop.{csv,png}"
-	@echo "--- the Gymnasium front ---"
-	$(VPY) -m clutch_env demo
+# The upshift with three classical controllers (python -m clutch_env demo): a table and out/upshift.png. It builds
+# only what it runs: the package (maturin builds env-py with env-core and baselines), not clutch-sim or the server.
+demo: install
+	$(VPY) -m clutch_env demo --out $(OUT)
 
 lint:
 	$(CARGO) fmt --all -- --check
@@ -62,9 +57,11 @@ test:
 bench:
 	$(CARGO) bench -p env-core --bench step
 
-# The documentation site (MkDocs Material) in site/: the README as its home page (docs/index.md includes it), the model
-# reference and tutorials of docs/, the Python API (mkdocstrings); --strict: no warnings.
+# The documentation site (MkDocs Material) in site/: the README as its home page (docs/index.md includes it), one page
+# per registered Gymnasium id (docs/envs/, written first from the code: clutch_env._docs.write_pages, the prose in
+# clutch_env/_ids.py), the model reference and tutorials of docs/, the Python API (mkdocstrings); --strict: no warnings.
 # tests/requirements.txt brings MkDocs (the venv): no install step of its own. `make test` builds
 # the site too (tests/python/test_docs_site.py) and checks rustdoc (`lint`).
 docs: install
+	$(VPY) -c "from clutch_env import _docs; _docs.write_pages('docs/envs')"
 	$(VPY) -m mkdocs build --strict --quiet

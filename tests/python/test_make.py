@@ -1,5 +1,5 @@
 """The README's two commands: what `make demo` and `make test` run, in which order, and the
-demo's Gymnasium front (issue #14)."""
+demo's upshift comparison (issues #14, #34)."""
 
 import os
 import shutil
@@ -31,21 +31,28 @@ def test_make_test_installs_the_package_before_any_check_can_fail():
     assert _first(lines, "cargo clippy") < _first(lines, "cargo test") < _first(lines, "pytest")
 
 
-def test_make_demo_installs_the_package_and_runs_the_gymnasium_front():
+def test_make_demo_installs_the_package_and_builds_only_what_it_runs():
     lines = _dry_run("demo")
     install = _first(lines, "pip install --quiet --no-build-isolation ./env-py")
     assert install < _first(lines, "-m clutch_env demo")
-    assert _first(lines, "clutch-sim engage") < _first(lines, "plot.py")
+    assert not any("cargo build" in line or "zenoh" in line or "clutch-sim" in line for line in lines), lines
 
 
-def test_demo_prints_the_metrics_with_units():
-    info = demo.run()
-    text = demo.report(info)
-    assert info["is_success"]
-    for label, unit in [("engagement time", "s"), ("dissipated energy", "kJ"), ("RMS jerk", "m/s³"),
-                        ("shuffle", "%"), ("min engine speed", "rad/s")]:
-        assert f"{label} [{unit}]: " in text
-    assert "dissipated energy [kJ]: 10.48" in text  # the README's nominal backstepping run
+def test_demo_compares_three_controllers_on_the_upshift(tmp_path):
+    text = demo.demo(plants=2, out=str(tmp_path))
+    assert (tmp_path / "upshift.png").stat().st_size > 10_000
+    for name in demo.CONTROLLERS:
+        assert f"| {name} | nominal " in text and f"| {name} | 2 drawn (mean) " in text
+    for header in ("J [-]", "time [s]", "energy [kJ]", "peak jerk [m/s³]", "success"):
+        assert header in text
+    assert "| 1/1 " in text and "| 2/2 " in text
+    # The demo's controllers alone are evaluate's classical rows: the same J on the nominal plant.
+    from clutch_env import evaluate
+
+    nominal = evaluate.task_scenarios("upshift", 1, 777)[:1]
+    eps, _ = evaluate.run_policy(evaluate.Policy("slip_control:tuned", "upshift"), nominal, "upshift")
+    row = next(line for line in text.splitlines() if line.startswith("| slip control (tuned) | nominal"))
+    assert f"| {eps[0]['cost']:.2f} " in row
 
 
 def test_licenses_match_cargo():
