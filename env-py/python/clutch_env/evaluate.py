@@ -144,6 +144,10 @@ class Policy:
     def __init__(self, spec: Any, task: str | None = None):
         self.spec = spec
         self.model = None
+        #: A trained run's observation history length (0: none) and LSTM state.
+        self.history = 0
+        self.recurrent = False
+        self._lstm_state: Any = None
         self.controller: controller.ControllerPolicy | None = None
         self.vecnormalize_path = None
         self.classical = False
@@ -177,10 +181,31 @@ class Policy:
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
         self.group = run_group(run)
-        self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[run["algo"]].load(model_path, device="cpu")
+        del sb3
+        from .train import algorithm_class
+
+        self.model = algorithm_class(run["algo"], run.get("backend", "sb3")).load(model_path, device="cpu")
+        self.recurrent = run["algo"] == "recurrent_ppo"
+        self.history = int(run.get("history", 0) or 0)
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(run_dir, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
+
+    @classmethod
+    def of_model(cls, model: Any, name: str, options: dict[str, Any], *, history: int = 0,
+                 normalizer: Any = None) -> "Policy":
+        """A model in training (``train``'s validation curve): its environment ``options``,
+        observation ``history`` and the training ``VecNormalize`` whose observation
+        statistics it acts on (copied at each :meth:`make_env`)."""
+        policy = cls.__new__(cls)
+        policy.__init__(BASELINES[0])  # every attribute at its default, then the model's
+        policy.classical = False
+        policy.model, policy.name = model, name
+        policy.options = {k: v for k, v in options.items() if k != "randomization"}
+        policy.history = history
+        policy.recurrent = type(model).__name__ == "RecurrentPPO"
+        policy._normalizer = normalizer
+        return policy
 
     def make_env(self, plants: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None):
         """A vector env running one episode on each plant (of ``task`` if given), with the
@@ -194,10 +219,22 @@ class Policy:
         if task is not None:
             options["task"] = task
         venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
+        if self.history:
+            from .history import VecHistory
+
+            venv = VecHistory(venv, self.history)
+        self._lstm_state = None
         if self.vecnormalize_path is not None:
             venv = VecNormalize.load(self.vecnormalize_path, venv)
             venv.training = False
             venv.norm_reward = False
+        elif getattr(self, "_normalizer", None) is not None:
+            import copy
+
+            source = self._normalizer
+            venv = VecNormalize(venv, training=False, norm_obs=source.norm_obs, norm_reward=False,
+                                clip_obs=source.clip_obs, epsilon=source.epsilon)
+            venv.obs_rms = copy.deepcopy(source.obs_rms)
         if self.controller is not None:
             self.controller.start(_native(venv))
         return venv
@@ -209,6 +246,11 @@ class Policy:
             return self.controller.act(obs, np.ones(len(obs), bool) if starts is None else starts)
         if self.model is None:
             return np.zeros((len(obs), 1), dtype=np.float32)
+        if self.recurrent:
+            starts = np.ones(len(obs), bool) if starts is None else starts
+            action, self._lstm_state = self.model.predict(obs, state=self._lstm_state, episode_start=starts,
+                                                          deterministic=True)
+            return action
         action, _ = self.model.predict(obs, deterministic=True)
         return action
 
@@ -354,17 +396,18 @@ def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
     return changes
 
 
-def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
+def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str], compared: tuple[str, ...] = ()) -> str:
     """Markdown: per training configuration (``groups``: run label → configuration) with at
     least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
     Student-t 95 % interval, and the paired difference (plant by plant, the seeds' mean) to the
     best tuned classical baseline with a paired bootstrap 95 % interval; then every other tuned
-    classical baseline's paired difference to the best. Empty when there is neither."""
+    classical baseline's and every ``compared`` policy's (the Python controllers) paired
+    difference to the best. Empty when there is none of them."""
     randomised = [e for e in episodes if e["randomized"] and not e.get("family")]
     by_policy: dict[str, dict[str, float]] = {}
     for e in randomised:
         by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
-    classical = [n for n in by_policy if n not in groups and n.split(" ")[0] != "ramp"]
+    classical = [n for n in by_policy if n not in groups and n not in compared and n.split(" ")[0] != "ramp"]
     tuned = [n for n in classical if n.endswith("(tuned)")] or classical
     members: dict[str, list[str]] = {}
     for name, group in groups.items():
@@ -373,7 +416,7 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
     if not tuned:
         return ""
     best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
-    others = [n for n in tuned if n != best and n.endswith("(tuned)")]
+    others = [n for n in tuned if n != best and n.endswith("(tuned)")] + [n for n in compared if n in by_policy]
     plants = sorted(by_policy[best])
     if (not members and not others) or len(plants) < 2:
         return ""  # a paired interval over plants needs two plants at least (e.g. --limit 1)
@@ -390,9 +433,9 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str]) -> str:
             lines.append(f"| {group} | {len(names)} | {stats.mean_ci(per_seed)} | {diff} |")
     if others:
         lines += (["\n"] if lines else []) + [
-            f"The other tuned classical baselines against {best} (mean J over the plants, paired "
-            "bootstrap 95 % CI of the difference; negative = better than it).\n",
-            f"| baseline | mean J | ΔJ vs {best} [95 % CI] |", "|---|---|---|"]
+            f"The other {'policies' if compared else 'tuned classical baselines'} against {best} (mean J over the "
+            "plants, paired bootstrap 95 % CI of the difference; negative = better than it).\n",
+            f"| {'policy' if compared else 'baseline'} | mean J | ΔJ vs {best} [95 % CI] |", "|---|---|---|"]
         for name in others:
             costs = [by_policy[name][p] for p in plants]
             diff = stats.paired_difference(costs, reference, seed=0)
@@ -532,6 +575,7 @@ def evaluate(
     all_eps: list[dict[str, Any]] = []
     traces: dict[str, dict[str, np.ndarray]] = {}
     groups: dict[str, str] = {}
+    controllers: list[str] = []
     results: dict[str, dict[str, Any]] = {"nominal plant": {}, "randomised plants": {}}
     with _progress.bar(len(policies) * (1 + len(families)), "evaluate", progress, label="best mean J") as bar:
         for spec in policies:
@@ -541,6 +585,8 @@ def evaluate(
                                              "(labels come from the run directory's or class's name: rename one)")
             if policy.group is not None:
                 groups[policy.name] = policy.group
+            if policy.controller is not None:
+                controllers.append(policy.name)
             eps, trace = run_policy(policy, held_out, task)
             all_eps.extend(eps)
             traces[policy.name] = trace
@@ -560,7 +606,7 @@ def evaluate(
                 all_eps.extend(eps)
                 results[key][policy.name] = summarize(eps)
                 bar.update()
-    return write_outputs(results, all_eps, traces, groups, out)
+    return write_outputs(results, all_eps, traces, groups, out, tuple(controllers))
 
 
 def _mean_cost(summary: dict[str, Any]) -> float | None:
@@ -568,15 +614,17 @@ def _mean_cost(summary: dict[str, Any]) -> float | None:
 
 
 def write_outputs(results: dict[str, dict[str, Any]], episodes: list[dict[str, Any]],
-                  traces: dict[str, dict[str, np.ndarray]], groups: dict[str, str], out: str) -> str:
-    """Every output file of an evaluation into ``out``; returns the printed report."""
+                  traces: dict[str, dict[str, np.ndarray]], groups: dict[str, str], out: str,
+                  compared: tuple[str, ...] = ()) -> str:
+    """Every output file of an evaluation into ``out``; returns the printed report (``compared``:
+    policies that ``seeds.md`` pairs with the best tuned baseline besides the tuned ones)."""
     write_tables(results, out)
     with open(os.path.join(out, "episodes.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(episodes[0]))
         w.writeheader()
         w.writerows(episodes)
     write_plots(traces, episodes, out)
-    seeds = seed_table(episodes, groups)
+    seeds = seed_table(episodes, groups, compared)
     if seeds:
         with open(os.path.join(out, "seeds.md"), "w") as f:
             f.write(seeds)
