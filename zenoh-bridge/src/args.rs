@@ -9,14 +9,17 @@ use std::time::Duration;
 ///
 /// Clients open sessions (number of envs, environment options, seed) under
 /// `<PREFIX>/<NAME>/open` and step them under `<PREFIX>/<NAME>/<SESSION>/step`; the protocol
-/// is zenoh-bridge/PROTOCOL.md. Without `--config` the server is a Zenoh peer listening on
-/// `tcp/127.0.0.1:7447` with multicast scouting off: no router needed, loopback only.
+/// is zenoh-bridge/PROTOCOL.md. Without `--config` and `--listen` the server is a Zenoh peer
+/// listening on the Unix-domain socket `$XDG_RUNTIME_DIR/clutch-env/clutch.sock` (else
+/// `/tmp/clutch-env-<uid>/clutch.sock`) in a directory only its user may enter, multicast
+/// scouting off: no router needed, no other user can connect (SECURITY.md).
 /// Logs go to stderr (filter with `--log` or `RUST_LOG`).
 #[derive(Debug, Clone, Parser)]
 #[command(name = "clutch-zenoh-server", version)]
 pub struct Args {
     /// Zenoh endpoint to listen on, e.g. `tcp/127.0.0.1:7447` (repeatable). Replaces the
-    /// config file's `listen.endpoints`. Default without `--config`: `tcp/127.0.0.1:7447`.
+    /// config file's `listen.endpoints`. Default without `--config`: the private Unix-domain
+    /// socket of the default deployment.
     #[arg(short, long = "listen", value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// Zenoh endpoint to connect to: a router or other peers (repeatable). Replaces the
@@ -54,6 +57,10 @@ pub struct Args {
     /// clients that give none share one count).
     #[arg(long, value_name = "N", default_value_t = 16)]
     pub max_sessions_per_client: usize,
+    /// Seconds after an open within which the client must declare its liveliness token
+    /// `…/<session>/client`; sessions never claimed are closed.
+    #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
+    pub claim_timeout: f64,
     /// Log filter (tracing `EnvFilter` syntax, e.g. `info`, `zenoh_bridge=debug`);
     /// `RUST_LOG` takes precedence when set.
     #[arg(long, value_name = "FILTER", default_value = "info")]
@@ -89,6 +96,12 @@ impl Args {
                 self.session_timeout
             ));
         }
+        if !(self.claim_timeout.is_finite() && self.claim_timeout > 0.0) {
+            return Err(format!(
+                "--claim-timeout {}: must be > 0",
+                self.claim_timeout
+            ));
+        }
         Ok(ServerOptions {
             prefix: self.prefix.clone(),
             name: self.name.clone(),
@@ -100,6 +113,7 @@ impl Args {
                     .then(|| Duration::from_secs_f64(self.session_timeout)),
                 queue_depth: self.queue_depth,
                 max_sessions_per_client: self.max_sessions_per_client,
+                claim_timeout: Duration::from_secs_f64(self.claim_timeout),
             },
         })
     }

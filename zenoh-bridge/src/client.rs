@@ -18,17 +18,26 @@
 //! pending one). Every request carries a fresh request id, except a byte-identical retry of a
 //! request that timed out: sending the same operation with the same content again reuses its
 //! id, and the server answers with the original reply if it had executed it; anything else
-//! is a new request with a new id.
+//! is a new request with a new id. Every transmission (retries included) carries a new
+//! transmission counter in its attachment.
 //!
-//! Trust (PROTOCOL.md § Authentication): replies to session requests must carry the
-//! session token's tag (or, for untagged error replies, come from the Zenoh id that answered
-//! the open); the open and info replies are accepted only from a trusted replier: a node this
-//! client's Zenoh session is directly linked to (the server peer of the default deployment),
-//! or, when the client is linked to routers only, any replier (see SECURITY.md).
+//! Trust (PROTOCOL.md § Authentication): a reply to a session request is the answer to the
+//! transmission in flight only if its tag verifies against the session token and that
+//! transmission's counter and it echoes the request id (an untagged error reply counts only
+//! from the Zenoh id that answered the open); anything else is discarded, never raised. A
+//! Zenoh error reply counts only from that Zenoh id or from Zenoh itself (the local timeout,
+//! which has no replier). A `replayed` error to the transmission in flight (a sniffed copy of
+//! it reached the server first) sends the same request again with a new counter. The open
+//! and info replies are accepted only from a trusted replier: a node this client's Zenoh
+//! session is directly linked to (the server peer of the default deployment), or, when the
+//! client is linked to routers only, any replier (see SECURITY.md). Open requests are signed
+//! with this process's [`ClientKey`], the key of the server's per-client quota. An endpoint
+//! `unixsock-stream/<path>` is refused ([`ClientError::Untrusted`]) unless its directory is
+//! private to this user ([`crate::local`]).
 
-use crate::protocol::{self, MsgType, OpenRequest, ProtoError, SessionKey, StepReply};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use crate::protocol::{self, ClientKey, MsgType, OpenRequest, ProtoError, SessionKey, StepReply};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 use zenoh::query::{ConsolidationMode, Reply};
 use zenoh::sample::SampleKind;
@@ -76,6 +85,10 @@ pub enum ClientError {
         /// The server's limit.
         limit: usize,
     },
+    /// A `unixsock-stream/` endpoint whose directory another user could enter or own: not
+    /// connected to (whoever listens there may not be the server).
+    #[error(transparent)]
+    Untrusted(#[from] crate::local::Untrusted),
     /// The reply could not be understood, or the client was misused.
     #[error("protocol: {0}")]
     Protocol(String),
@@ -98,6 +111,23 @@ pub type Result<T> = std::result::Result<T, ClientError>;
 fn zerr(e: impl std::fmt::Display) -> ClientError {
     ClientError::Zenoh(e.to_string())
 }
+
+/// This process's client key (one per process, whatever its clients and sessions), and the
+/// counter of its open requests.
+fn process_key() -> Result<&'static ClientKey> {
+    static KEY: OnceLock<Option<ClientKey>> = OnceLock::new();
+    KEY.get_or_init(ClientKey::generate)
+        .as_ref()
+        .ok_or_else(|| ClientError::Protocol("no random numbers for a client key".into()))
+}
+
+/// The counter of this process's open requests (strictly increasing, for the server's replay
+/// check of its client key).
+static OPEN_COUNTER: AtomicU64 = AtomicU64::new(1);
+
+/// Retransmissions of one request after `replayed` errors (a sniffed copy of each reached the
+/// server first) before the error is returned.
+const REPLAYED_RETRIES: usize = 3;
 
 /// A Zenoh configuration for a client connecting to `endpoints` (client mode, multicast
 /// scouting off).
@@ -134,8 +164,13 @@ impl std::fmt::Debug for Client {
 impl Client {
     /// Opens a Zenoh session with `config`; keys under `prefix`, requests time out after
     /// `timeout`.
+    /// A `unixsock-stream/` endpoint of `config` must lie in a directory private to this
+    /// user ([`ClientError::Untrusted`] else, before connecting).
     pub fn new(config: zenoh::Config, prefix: &str, timeout: Duration) -> Result<Self> {
         crate::server::check_prefix(prefix).map_err(ClientError::Protocol)?;
+        for ep in crate::local::config_endpoints(&config, "connect/endpoints") {
+            crate::local::check_private(&ep)?;
+        }
         let session = zenoh::open(config).wait().map_err(zerr)?;
         Ok(Self {
             session,
@@ -147,6 +182,12 @@ impl Client {
     /// A client of [`client_config`], prefix `clutch`, timeout 10 s.
     pub fn connect(endpoints: &[&str]) -> Result<Self> {
         Self::new(client_config(endpoints), "clutch", Duration::from_secs(10))
+    }
+
+    /// A client of the default local deployment's server
+    /// ([`crate::local::default_endpoint`]).
+    pub fn connect_default() -> Result<Self> {
+        Self::connect(&[&crate::local::default_endpoint()])
     }
 
     /// The same client with another request timeout.
@@ -276,7 +317,18 @@ impl Client {
     /// Sends `payload` on `key` (a server request); the payload of the first reply (or Zenoh
     /// error reply) from a trusted replier, and the replier's Zenoh id.
     pub fn request(&self, key: &str, payload: Vec<u8>) -> Result<(Vec<u8>, Option<ZenohId>)> {
-        self.send(key, payload, None)?.wait_for(|r| self.trusted(r))
+        self.request_with(key, payload, None)
+    }
+
+    /// [`Client::request`] with an attachment (an open request's signature).
+    pub fn request_with(
+        &self,
+        key: &str,
+        payload: Vec<u8>,
+        attachment: Option<Vec<u8>>,
+    ) -> Result<(Vec<u8>, Option<ZenohId>)> {
+        self.send(key, payload, attachment)?
+            .wait_for(|r| self.trusted(r))
     }
 
     /// Server information (PROTOCOL.md § Info).
@@ -328,17 +380,19 @@ impl Client {
                 .wait()
                 .map_err(zerr)?
         };
+        let me = process_key()?;
         let open = OpenRequest {
             num_envs: num_envs as u64,
             seed,
             stream_offset,
             config,
-            client: Some(self.session.zid().to_string()),
+            client: Some(me.id().to_string()),
         };
-        let (bytes, replier) = self.request(
-            &format!("{}/{server}/open", self.prefix),
-            protocol::encode_open(0, &open),
-        )?;
+        let key = format!("{}/{server}/open", self.prefix);
+        let payload = protocol::encode_open(0, &open);
+        let counter = OPEN_COUNTER.fetch_add(1, Ordering::SeqCst);
+        let signature = me.open_attachment(&key, counter, &payload);
+        let (bytes, replier) = self.request_with(&key, payload, Some(signature))?;
         let f = protocol::decode_reply(&bytes, MsgType::OpenOk, 0).map_err(ClientError::Remote)?;
         let reply: serde_json::Value =
             serde_json::from_slice(f.json).map_err(|e| ClientError::Protocol(e.to_string()))?;
@@ -383,6 +437,7 @@ impl Client {
             action_dim,
             max_request_bytes,
             next_id: 1,
+            counter: 0,
             unanswered: None,
             stream_offset,
             lost,
@@ -463,6 +518,8 @@ impl Pending {
 pub struct InFlight {
     op: MsgType,
     id: u64,
+    /// The transmission counter of the copy in flight.
+    counter: u64,
     key: String,
     bytes: Vec<u8>,
     pending: Pending,
@@ -495,6 +552,8 @@ pub struct RemoteEnv {
     max_request_bytes: Option<usize>,
     /// The id of the next new request.
     next_id: u64,
+    /// The counter of the last transmission (every transmission takes the next one).
+    counter: u64,
     /// The last request that got no reply (timed out): its type, id and bytes. Only a
     /// byte-identical request (but for the id) reuses its id.
     unanswered: Option<(MsgType, u64, Vec<u8>)>,
@@ -631,46 +690,85 @@ impl RemoteEnv {
                 limit,
             });
         }
-        let tag = self.auth.request_tag(&key, &bytes);
-        let pending = self.client.send(&key, bytes.clone(), Some(tag))?;
+        self.transmit(op, id, key, bytes)
+    }
+
+    /// Sends request `bytes` (type `op`, id `id`) on `key` as a new transmission: the next
+    /// counter, tagged with the session token.
+    fn transmit(&mut self, op: MsgType, id: u64, key: String, bytes: Vec<u8>) -> Result<InFlight> {
+        self.counter += 1;
+        let counter = self.counter;
+        let attachment = self.auth.request_attachment(&key, counter, &bytes);
+        let pending = self.client.send(&key, bytes.clone(), Some(attachment))?;
         Ok(InFlight {
             op,
             id,
+            counter,
             key,
             bytes,
             pending,
         })
     }
 
-    /// Whether `reply` is one this session accepts: tagged with the session's token, or an
-    /// untagged error reply from the Zenoh id that answered the open (e.g. `unknown_session`
-    /// once the server dropped the session).
-    fn accepts(&self, key: &str, reply: &Reply) -> bool {
-        let from_server =
-            self.server_zid.is_some() && reply.replier_id().map(|r| r.zid()) == self.server_zid;
+    /// Whether `reply` answers transmission `counter` of request `id` on `key`: tagged with
+    /// the session's token and that counter, or an untagged error reply from the Zenoh id that
+    /// answered the open (e.g. `unknown_session` once the server dropped the session), and
+    /// echoing `id`. A Zenoh error reply counts only from that Zenoh id, or from Zenoh itself
+    /// (its local timeout has no replier). Everything else is discarded.
+    fn accepts(&self, key: &str, counter: u64, id: u64, reply: &Reply) -> bool {
+        let replier = reply.replier_id().map(|r| r.zid());
+        let from_server = self.server_zid.is_some() && replier == self.server_zid;
         match reply.result() {
             Ok(sample) => {
                 let payload = sample.payload().to_bytes();
-                let tagged = sample
-                    .attachment()
-                    .is_some_and(|a| self.auth.verify_reply(key, &payload, &a.to_bytes()));
-                tagged || (from_server && payload.len() > 6 && payload[6] == MsgType::Error as u8)
+                if payload.len() < protocol::HEADER_LEN || protocol::peek_request_id(&payload) != id
+                {
+                    return false;
+                }
+                let tagged = sample.attachment().is_some_and(|a| {
+                    self.auth
+                        .verify_reply(key, counter, &payload, &a.to_bytes())
+                });
+                tagged || (from_server && payload[6] == MsgType::Error as u8)
             }
-            Err(e) => from_server || &*e.payload().to_bytes() == b"Timeout",
+            Err(_) => from_server || replier.is_none(),
         }
     }
 
-    /// Waits for the reply of [`RemoteEnv::begin`]; its bytes, checked for type and id.
-    fn finish(&mut self, f: InFlight) -> Result<Vec<u8>> {
+    /// Waits for the reply of [`RemoteEnv::begin`]; its bytes, checked for type and id. A
+    /// `replayed` error (a copy of the transmission reached the server first) sends the
+    /// request again with a new counter, at most [`REPLAYED_RETRIES`] times.
+    fn finish(&mut self, mut f: InFlight) -> Result<Vec<u8>> {
+        let mut replayed = 0;
+        loop {
+            let bytes = self.wait(f)?;
+            let (op, id, key, request) = bytes.1;
+            match protocol::decode_reply(&bytes.0, op.reply(), id) {
+                Err(e)
+                    if e.code == protocol::ErrorCode::Replayed && replayed < REPLAYED_RETRIES =>
+                {
+                    replayed += 1;
+                    f = self.transmit(op, id, key, request)?;
+                }
+                Err(e) => return Err(ClientError::Remote(e)),
+                Ok(_) => return Ok(bytes.0),
+            }
+        }
+    }
+
+    /// The accepted reply of a transmission, and the request (type, id, key, bytes).
+    #[allow(clippy::type_complexity)]
+    fn wait(&mut self, f: InFlight) -> Result<(Vec<u8>, (MsgType, u64, String, Vec<u8>))> {
         let InFlight {
             op,
             id,
+            counter,
             key,
             bytes,
             pending,
         } = f;
-        let result = pending.wait_for(|r| self.accepts(&key, r));
-        let bytes = match result {
+        let result = pending.wait_for(|r| self.accepts(&key, counter, id, r));
+        let reply = match result {
             Ok((b, _)) => {
                 self.unanswered = None;
                 b
@@ -690,17 +788,27 @@ impl RemoteEnv {
             }
             Err(e) => return Err(e),
         };
-        protocol::decode_reply(&bytes, op.reply(), id).map_err(ClientError::Remote)?;
-        Ok(bytes)
+        Ok((reply, (op, id, key, bytes)))
     }
 
-    /// Sends `bytes` as they are on `key`, tagged with the session's token, and returns the
-    /// accepted reply's bytes unchecked (for tests of the server's checks: the session's
-    /// request ids are not touched).
-    pub fn send_raw(&self, key: &str, bytes: Vec<u8>) -> Result<Vec<u8>> {
-        let tag = self.auth.request_tag(key, &bytes);
-        let pending = self.client.send(key, bytes, Some(tag))?;
-        Ok(pending.wait_for(|r| self.accepts(key, r))?.0)
+    /// Sends `bytes` as they are on `key` as a new transmission, tagged with the session's
+    /// token, and returns the accepted reply's bytes unchecked (for tests of the server's
+    /// checks: the session's request ids are not touched). An unreadable header is sent with
+    /// id 0 expected back.
+    pub fn send_raw(&mut self, key: &str, bytes: Vec<u8>) -> Result<Vec<u8>> {
+        let id = protocol::peek_request_id(&bytes);
+        self.counter += 1;
+        let counter = self.counter;
+        let attachment = self.auth.request_attachment(key, counter, &bytes);
+        let pending = self.client.send(key, bytes, Some(attachment))?;
+        Ok(pending.wait_for(|r| self.accepts(key, counter, id, r))?.0)
+    }
+
+    /// The attachment of a new transmission of `bytes` on `key` (for tests that send it
+    /// themselves, e.g. twice: a replay).
+    pub fn attachment_for(&mut self, key: &str, bytes: &[u8]) -> Vec<u8> {
+        self.counter += 1;
+        self.auth.request_attachment(key, self.counter, bytes)
     }
 
     fn call(&mut self, op: MsgType, encode: impl Fn(u64) -> Vec<u8>) -> Result<Vec<u8>> {

@@ -8,6 +8,7 @@
 
 pub mod args;
 pub mod client;
+pub mod local;
 pub mod protocol;
 pub mod server;
 

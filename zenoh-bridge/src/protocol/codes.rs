@@ -143,7 +143,7 @@ wire_codes! {
         UnsupportedVersion = 5 => "unsupported_version",
         /// No session with this id on this server.
         UnknownSession = 6 => "unknown_session",
-        /// Request id not the next one of the session, or step before the first reset.
+        /// Request id neither newer nor a byte-identical retry, or step before the first reset.
         OutOfOrder = 7 => "out_of_order",
         /// The environment rejected an argument (bad config field, wrong number of actions,
         /// NaN action, bad snapshot, …).
@@ -154,6 +154,10 @@ wire_codes! {
         Busy = 10 => "busy",
         /// A server fault (a bug): the request was not executed.
         Internal = 11 => "internal",
+        /// A transmission counter not larger than the session's (or client's) last one: a
+        /// replayed transmission, answered with nothing else. A client that gets it for its
+        /// own transmission sends the same request again with a new counter.
+        Replayed = 12 => "replayed",
     }
 }
 

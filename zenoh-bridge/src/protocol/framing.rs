@@ -7,7 +7,7 @@ use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
 /// First four bytes of every message.
 pub const MAGIC: [u8; 4] = *b"CLZB";
 /// Protocol version spoken by this crate.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 /// Header length \[bytes\].
 pub const HEADER_LEN: usize = 32;
 

@@ -1,10 +1,10 @@
-//! The wire protocol (version 2), specified in `PROTOCOL.md`: a 32-byte little-endian header,
+//! The wire protocol (version 3), specified in `PROTOCOL.md`: a 32-byte little-endian header,
 //! a binary section of raw little-endian arrays, then a UTF-8 JSON section.
 //!
 //! ```text
 //! offset size  field
 //!      0    4  magic "CLZB"
-//!      4    2  version (u16) = 2
+//!      4    2  version (u16) = 3
 //!      6    1  message type (u8)
 //!      7    1  flags (u8, per type)
 //!      8    8  request id (u64)
@@ -29,7 +29,10 @@ mod framing;
 mod replies;
 mod requests;
 
-pub use auth::{SessionKey, TAG_LEN, TOKEN_LEN};
+pub use auth::{
+    split_attachment, verify_open, ClientKey, SessionKey, CLIENT_KEY_LEN, COUNTER_LEN,
+    OPEN_ATTACHMENT_LEN, REQUEST_ATTACHMENT_LEN, TAG_LEN, TOKEN_LEN,
+};
 pub use codes::{ErrorCode, MsgType, ProtoError};
 pub use framing::{
     decode_frame, encode, encode_empty, peek_request_id, Frame, Header, HEADER_LEN, MAGIC, VERSION,

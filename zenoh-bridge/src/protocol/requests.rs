@@ -25,8 +25,10 @@ pub struct OpenRequest {
     /// Environment options (`EnvConfig` fields; missing ones keep their defaults).
     #[serde(default = "empty_object")]
     pub config: serde_json::Value,
-    /// The client's Zenoh id, when it gives one: the server counts the client's sessions
-    /// against `--max-sessions-per-client` under it (clients without one share a count).
+    /// The client's id, when it gives one: its Ed25519 public key as 64 hex digits
+    /// ([`ClientKey`](super::ClientKey)). The open request is then signed with that key (in
+    /// its attachment), and the server counts the client's sessions against
+    /// `--max-sessions-per-client` under it (clients without one share a count).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub client: Option<String>,
 }
@@ -37,8 +39,8 @@ pub const MAX_OPEN_JSON: usize = 1 << 20;
 /// Most entries of any list in an open request's `config` (env-core's bound, checked at
 /// decoding): longer ones are `invalid_argument` before the environment sees them.
 pub use env_core::env::MAX_CONFIG_LIST;
-/// Longest `client` id of an open request.
-const MAX_CLIENT_ID: usize = 64;
+/// Length of the `client` id of an open request (hex digits of an Ed25519 public key).
+const CLIENT_ID_LEN: usize = 2 * super::CLIENT_KEY_LEN;
 
 fn empty_object() -> serde_json::Value {
     serde_json::Value::Object(Default::default())
@@ -178,10 +180,10 @@ fn decode_open(f: &Frame<'_>) -> Result<Request, ProtoError> {
     if open
         .client
         .as_ref()
-        .is_some_and(|c| c.len() > MAX_CLIENT_ID || !c.chars().all(|ch| ch.is_ascii_alphanumeric()))
+        .is_some_and(|c| c.len() != CLIENT_ID_LEN || !c.chars().all(|ch| ch.is_ascii_hexdigit()))
     {
         return Err(malformed(format!(
-            "open request: `client` must be at most {MAX_CLIENT_ID} letters or digits"
+            "open request: `client` must be {CLIENT_ID_LEN} hex digits (the client's public key)"
         )));
     }
     Ok(Request::Open(open))
@@ -332,7 +334,7 @@ mod tests {
             seed: 7,
             stream_offset: 3,
             config: serde_json::json!({"time_limit": 1.0}),
-            client: Some("abc123".into()),
+            client: Some("ab".repeat(32)),
         };
         let cases = [
             (encode_open(1, &open), Request::Open(open.clone())),

@@ -1,6 +1,6 @@
 //! Answering a Zenoh query: its request decoded for the operation of its key, the reply or
-//! error reply sent back, tagged with the session's key when the request was authenticated
-//! (PROTOCOL.md § Authentication).
+//! error reply sent back, tagged with the session's key and the transmission's counter when
+//! the request was authenticated (PROTOCOL.md § Authentication).
 
 use crate::protocol::{self, ErrorCode, Header, MsgType, ProtoError, Request, SessionKey};
 use tracing::{debug, warn};
@@ -40,10 +40,15 @@ pub(super) fn invalid(e: env_core::Error) -> ProtoError {
     ProtoError::new(ErrorCode::InvalidArgument, e.to_string())
 }
 
-/// Sends `bytes` as the reply to `query`, tagged with `key` if given.
-pub(super) fn send(query: &Query, bytes: Vec<u8>, key: Option<&SessionKey>) {
+/// The key of an authenticated request's session and the request's transmission counter:
+/// what its reply is tagged with.
+pub(super) type Auth<'a> = Option<(&'a SessionKey, u64)>;
+
+/// Sends `bytes` as the reply to `query`, tagged for `auth` if given.
+pub(super) fn send(query: &Query, bytes: &[u8], auth: Auth<'_>) {
     let k = query.key_expr().clone();
-    let tag = key.map(|s| s.reply_tag(k.as_str(), &bytes));
+    let tag = auth.map(|(s, counter)| s.reply_tag(k.as_str(), counter, bytes));
+    let bytes = bytes.to_vec();
     let mut reply = query.reply(k, bytes);
     if let Some(tag) = tag {
         reply = reply.attachment(tag);
@@ -54,8 +59,8 @@ pub(super) fn send(query: &Query, bytes: Vec<u8>, key: Option<&SessionKey>) {
 }
 
 /// Answers `query` (whose payload is `request`) with an error, echoing its request id when
-/// readable; tagged with `key` if given.
-pub(super) fn send_error(query: &Query, request: &[u8], e: &ProtoError, key: Option<&SessionKey>) {
+/// readable; tagged for `auth` if given.
+pub(super) fn send_error(query: &Query, request: &[u8], e: &ProtoError, auth: Auth<'_>) {
     debug!(key = %query.key_expr(), "error reply: {e}");
     let bytes = protocol::encode_error(protocol::peek_request_id(request), e);
     if query.key_expr().as_str().contains(['*', '$']) {
@@ -64,14 +69,14 @@ pub(super) fn send_error(query: &Query, request: &[u8], e: &ProtoError, key: Opt
             warn!("cannot send error reply: {e}");
         }
     } else {
-        send(query, bytes, key);
+        send(query, &bytes, auth);
     }
 }
 
 /// Answers `query` with the outcome of `answer` (untagged: a server request).
 pub(super) fn reply(query: &Query, request: &[u8], answer: Result<Vec<u8>, ProtoError>) {
     match answer {
-        Ok(bytes) => send(query, bytes, None),
+        Ok(bytes) => send(query, &bytes, None),
         Err(e) => send_error(query, request, &e, None),
     }
 }

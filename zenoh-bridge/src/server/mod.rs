@@ -39,9 +39,12 @@ pub struct Limits {
     pub session_timeout: Option<Duration>,
     /// Requests queued per session before `busy` errors.
     pub queue_depth: usize,
-    /// Open sessions of one client at most (by the `client` id of its open requests;
-    /// clients that give none share one count).
+    /// Open sessions of one client at most (by the `client` key of its signed open
+    /// requests; clients that give none share one count).
     pub max_sessions_per_client: usize,
+    /// Sessions whose client liveliness token `…/<session>/client` has not appeared within
+    /// this time after the open are closed (a client declares it right after the open).
+    pub claim_timeout: Duration,
 }
 
 impl Default for Limits {
@@ -53,6 +56,7 @@ impl Default for Limits {
             session_timeout: Some(Duration::from_secs(600)),
             queue_depth: 64,
             max_sessions_per_client: 16,
+            claim_timeout: Duration::from_secs(5),
         }
     }
 }
@@ -110,12 +114,14 @@ fn valid_chunk(c: &str) -> bool {
             .all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '-' | '_' | '.'))
 }
 
-/// The embedded default: a peer listening on `tcp/127.0.0.1:7447`, multicast scouting off
-/// (no router needed, nothing leaves the loopback interface).
+/// The embedded default: a peer listening on the Unix-domain socket of the default local
+/// deployment ([`crate::local::default_endpoint`]: a directory only this user may enter),
+/// multicast scouting off (no router needed, nothing leaves the host).
 pub fn default_zenoh_config() -> zenoh::Config {
     let mut c = zenoh::Config::default();
     c.insert_json5("mode", "\"peer\"").expect("valid key");
-    c.insert_json5("listen/endpoints", "[\"tcp/127.0.0.1:7447\"]")
+    let listen = serde_json::to_string(&[crate::local::default_endpoint()]).expect("JSON");
+    c.insert_json5("listen/endpoints", &listen)
         .expect("valid key");
     c.insert_json5("scouting/multicast/enabled", "false")
         .expect("valid key");

@@ -3,10 +3,11 @@
 //! session table and the reaping of idle sessions.
 
 use super::answer::{self, send_error};
-use super::session::{self, Job, SessionWorker};
+use super::session::{self, Job, Seq, SessionWorker};
 use super::{check_prefix, lock, valid_chunk, Limits, ServerError, ServerOptions};
 use crate::protocol::{self, ErrorCode, MsgType, ProtoError, Request, SessionKey};
 use std::collections::HashMap;
+use std::hash::BuildHasher;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
@@ -56,6 +57,10 @@ pub(super) struct Shared {
     pub(super) step_nanos: AtomicU64,
     /// Keyed hash of the requests (retransmission check), keys random per server.
     pub(super) hasher: std::collections::hash_map::RandomState,
+    /// The last open counter of each client key (replayed opens are refused).
+    clients: Mutex<HashMap<String, u64>>,
+    /// Bytes of requests received since the allocator last gave memory back.
+    received: AtomicU64,
 }
 
 impl Shared {
@@ -76,8 +81,15 @@ pub(super) struct SessionHandle {
     /// The key of the session's token: its requests must carry its tag.
     key: SessionKey,
     last_active: Arc<AtomicU64>,
-    /// The client's id from the open request (`None`: anonymous), for the per-client quota.
+    /// The client's key from the (signed) open request (`None`: anonymous), for the
+    /// per-client quota.
     client: Option<String>,
+    /// The sequence of the session's requests, shared with its worker.
+    seq: Arc<Mutex<Seq>>,
+    /// Whether the client's liveliness token `…/<session>/client` has appeared.
+    claimed: Arc<AtomicBool>,
+    /// When the session opened [ms since the server started].
+    opened_ms: u64,
 }
 
 impl SessionHandle {
@@ -127,6 +139,12 @@ impl Server {
                 &transport_max.to_string(),
             )
             .map_err(zerr)?;
+        // Unix-domain sockets (the default deployment): in a directory only this user may
+        // enter, created if missing; another user's or an open directory is refused.
+        for ep in crate::local::config_endpoints(&config, "listen/endpoints") {
+            crate::local::prepare_listen(&ep)
+                .map_err(|e| ServerError::Option("listen", e.to_string()))?;
+        }
         let session = zenoh::open(config).wait().map_err(zerr)?;
         let id = options
             .name
@@ -143,25 +161,32 @@ impl Server {
             steps: AtomicU64::new(0),
             step_nanos: AtomicU64::new(0),
             hasher: Default::default(),
+            clients: Mutex::new(HashMap::new()),
+            received: AtomicU64::new(0),
         });
-        // Client liveliness: a session whose client token disappears is closed (the reaper
-        // confirms first that no such token remains).
+        // Client liveliness: a session is claimed when its client token appears (the reaper
+        // closes sessions never claimed within the claim timeout) and closed when the token
+        // disappears (the reaper confirms first that no such token remains).
         let (gone_tx, gone_rx) = mpsc::channel::<String>();
         let client_watch = {
             let base = base.clone();
+            let shared = shared.clone();
             session
                 .liveliness()
                 .declare_subscriber(format!("{base}/*/client"))
                 .callback(move |s| {
+                    let Some(sid) = s
+                        .key_expr()
+                        .as_str()
+                        .strip_prefix(&format!("{base}/"))
+                        .and_then(|r| r.strip_suffix("/client"))
+                    else {
+                        return;
+                    };
                     if s.kind() == SampleKind::Delete {
-                        if let Some(sid) = s
-                            .key_expr()
-                            .as_str()
-                            .strip_prefix(&format!("{base}/"))
-                            .and_then(|r| r.strip_suffix("/client"))
-                        {
-                            let _ = gone_tx.send(sid.to_string());
-                        }
+                        let _ = gone_tx.send(sid.to_string());
+                    } else if let Some(h) = lock(&shared.sessions).get(sid) {
+                        h.claimed.store(true, Ordering::SeqCst);
                     }
                 })
                 .wait()
@@ -278,6 +303,7 @@ fn route(shared: &Arc<Shared>, ctl: &SyncSender<(MsgType, Query)>, query: Query)
         .map(|p| p.to_bytes().iter().take(16).copied().collect())
         .unwrap_or_default();
     let len = query.payload().map_or(0, |p| p.len());
+    shared.received.fetch_add(len as u64, Ordering::Relaxed);
     let max = shared.limits.max_request_bytes;
     if len > max {
         // Refused before any copy or check of the payload.
@@ -352,21 +378,57 @@ fn route(shared: &Arc<Shared>, ctl: &SyncSender<(MsgType, Query)>, query: Query)
                     format!("no session `{sid}` on server `{}`", shared.id),
                 )
             };
-            let target = lock(&shared.sessions)
-                .get(*sid)
-                .map(|h| (h.key.clone(), h.tx.clone(), h.last_active.clone()));
-            let tag = query.attachment().map(|a| a.to_bytes().into_owned());
-            let authentic = target.filter(|(k, _, _)| {
-                tag.as_deref()
-                    .is_some_and(|t| k.verify_request(&key, &bytes, t))
+            let target = lock(&shared.sessions).get(*sid).map(|h| {
+                (
+                    h.key.clone(),
+                    h.tx.clone(),
+                    h.last_active.clone(),
+                    h.seq.clone(),
+                )
             });
-            let Some((skey, tx, last_active)) = authentic else {
+            let attachment = query.attachment().map(|a| a.to_bytes().into_owned());
+            let authentic = target.and_then(|t| {
+                let counter = t.0.verify_request(&key, &bytes, attachment.as_deref()?)?;
+                Some((t, counter))
+            });
+            let Some(((skey, tx, last_active, seq), counter)) = authentic else {
                 return send_error(&query, &bytes, &unknown_session(), None);
             };
+            let auth = Some((&skey, counter));
+            // Replays and retries are answered here, without a queue slot: a replayed
+            // transmission gets nothing but `replayed`, a retry of the last executed request
+            // (a new transmission of the same bytes) that request's reply.
+            let cached = {
+                let mut seq = lock(&seq);
+                if counter <= seq.counter {
+                    None
+                } else {
+                    seq.counter = counter;
+                    Some(seq.last.clone().filter(|last| {
+                        protocol::peek_request_id(&bytes) == last.id
+                            && shared.hasher.hash_one(&bytes) == last.hash
+                    }))
+                }
+            };
+            let Some(cached) = cached else {
+                return send_error(
+                    &query,
+                    &bytes,
+                    &ProtoError::new(
+                        ErrorCode::Replayed,
+                        "transmission counter not newer than the session's last: \
+                         a replayed transmission is not served",
+                    ),
+                    auth,
+                );
+            };
             last_active.store(shared.now_ms(), Ordering::Relaxed);
-            match tx.try_send(Job::Request(t, query, bytes)) {
+            if let Some(last) = cached {
+                return answer::send(&query, &last.reply, auth);
+            }
+            match tx.try_send(Job::Request(t, query, bytes, counter)) {
                 Ok(()) => {}
-                Err(TrySendError::Full(Job::Request(_, q, b))) => send_error(
+                Err(TrySendError::Full(Job::Request(_, q, b, _))) => send_error(
                     &q,
                     &b,
                     &ProtoError::new(
@@ -376,10 +438,10 @@ fn route(shared: &Arc<Shared>, ctl: &SyncSender<(MsgType, Query)>, query: Query)
                             shared.limits.queue_depth
                         ),
                     ),
-                    Some(&skey),
+                    auth,
                 ),
-                Err(TrySendError::Disconnected(Job::Request(_, q, b))) => {
-                    send_error(&q, &b, &unknown_session(), Some(&skey))
+                Err(TrySendError::Disconnected(Job::Request(_, q, b, _))) => {
+                    send_error(&q, &b, &unknown_session(), auth)
                 }
                 Err(_) => {}
             }
@@ -406,11 +468,63 @@ fn control_loop(shared: Arc<Shared>, rx: Receiver<(MsgType, Query)>) {
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         };
         let bytes = answer::payload(&query);
-        answer::reply(&query, &bytes, server_request(&shared, op, &bytes));
+        let attachment = query.attachment().map(|a| a.to_bytes().into_owned());
+        let key = query.key_expr().as_str().to_owned();
+        let answer = server_request(&shared, op, &bytes, &key, attachment.as_deref());
+        answer::reply(&query, &bytes, answer);
     }
 }
 
-fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec<u8>, ProtoError> {
+/// The client key an open request counts against (`None`: anonymous), after checking its
+/// signature and that its counter is newer than the client's last open's.
+fn open_client(
+    shared: &Shared,
+    open: &protocol::OpenRequest,
+    key: &str,
+    bytes: &[u8],
+    attachment: Option<&[u8]>,
+) -> Result<Option<String>, ProtoError> {
+    let Some(id) = &open.client else {
+        return Ok(None);
+    };
+    let counter = attachment
+        .and_then(|a| protocol::verify_open(id, key, bytes, a))
+        .ok_or_else(|| {
+            ProtoError::new(
+                ErrorCode::InvalidArgument,
+                "client: an open request naming a client must carry that client's signature \
+                 (PROTOCOL.md § Authentication); leave `client` out to open anonymously",
+            )
+        })?;
+    let mut clients = lock(&shared.clients);
+    if clients.get(id).is_some_and(|&last| counter <= last) {
+        return Err(ProtoError::new(
+            ErrorCode::Replayed,
+            "open counter not newer than this client's last: a replayed open is not served",
+        ));
+    }
+    if clients.len() >= MAX_CLIENTS && !clients.contains_key(id) {
+        // Forget the clients that hold no session.
+        let holding: std::collections::HashSet<String> = lock(&shared.sessions)
+            .values()
+            .filter_map(|h| h.client.clone())
+            .collect();
+        clients.retain(|c, _| holding.contains(c));
+    }
+    clients.insert(id.clone(), counter);
+    Ok(Some(id.clone()))
+}
+
+/// Client keys whose last open counter is kept beyond those holding sessions.
+const MAX_CLIENTS: usize = 4096;
+
+fn server_request(
+    shared: &Arc<Shared>,
+    op: MsgType,
+    bytes: &[u8],
+    query_key: &str,
+    attachment: Option<&[u8]>,
+) -> Result<Vec<u8>, ProtoError> {
     let (h, req) = answer::decode(op, bytes, shared.limits.max_request_bytes)?;
     let l = &shared.limits;
     match req {
@@ -436,12 +550,10 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec
             ))
         }
         Request::Open(open) => {
+            let client = open_client(shared, &open, query_key, bytes, attachment)?;
             let (open_now, of_client) = {
                 let sessions = lock(&shared.sessions);
-                let mine = sessions
-                    .values()
-                    .filter(|h| h.client == open.client)
-                    .count();
+                let mine = sessions.values().filter(|h| h.client == client).count();
                 (sessions.len(), mine)
             };
             if open_now >= l.max_sessions {
@@ -495,7 +607,15 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec
                 "max_request_bytes": l.max_request_bytes,
             });
             let last_active = Arc::new(AtomicU64::new(shared.now_ms()));
-            let worker = SessionWorker::new(shared.clone(), sid.clone(), key.clone(), &spec, env);
+            let seq = Arc::new(Mutex::new(Seq::default()));
+            let worker = SessionWorker::new(
+                shared.clone(),
+                sid.clone(),
+                key.clone(),
+                seq.clone(),
+                &spec,
+                env,
+            );
             let (tx, rx) = mpsc::sync_channel(l.queue_depth);
             std::thread::Builder::new()
                 .name(format!("clutch-session-{sid}"))
@@ -505,7 +625,10 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec
                 tx,
                 key,
                 last_active,
-                client: open.client.clone(),
+                client,
+                seq,
+                claimed: Arc::new(AtomicBool::new(false)),
+                opened_ms: shared.now_ms(),
             };
             lock(&shared.sessions).insert(sid.clone(), handle);
             info!(session = %sid, num_envs = n, seed = open.seed, "session opened");
@@ -522,12 +645,53 @@ fn server_request(shared: &Arc<Shared>, op: MsgType, bytes: &[u8]) -> Result<Vec
     }
 }
 
-/// The reaper thread: closes the sessions idle for longer than the timeout, and those whose
-/// client's liveliness token disappeared (confirmed with a liveliness query, so that a
-/// token declared and withdrawn by someone else does not close a session).
+/// Bytes of requests received after which the reaper hands the allocator's free memory back
+/// to the operating system.
+const TRIM_AFTER: u64 = 16 << 20;
+
+/// Gives the allocator's free memory back to the operating system (glibc keeps the arenas
+/// of Zenoh's threads otherwise: a flood of large requests would leave the server holding
+/// gigabytes after it ended).
+fn trim_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `malloc_trim` only returns free pages of the allocator's own arenas.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+/// Stops and removes the sessions of `ids` (those still in the table), logging `why`.
+fn close_sessions(shared: &Shared, ids: Vec<String>, why: &'static str) {
+    let closed: Vec<(String, SessionHandle)> = {
+        let mut sessions = lock(&shared.sessions);
+        ids.into_iter()
+            .filter_map(|k| sessions.remove(&k).map(|h| (k, h)))
+            .collect()
+    };
+    for (sid, h) in closed {
+        info!(session = %sid, "closing the session: {why}");
+        h.stop(why);
+    }
+}
+
+/// The reaper thread: closes the sessions idle for longer than the timeout, those never
+/// claimed by their client's liveliness token within the claim timeout, and those whose
+/// client's token disappeared (confirmed with a liveliness query, so that a token declared
+/// and withdrawn by someone else does not close a session); gives memory back after large
+/// requests.
 fn reaper_loop(shared: Arc<Shared>, z: zenoh::Session, gone: Receiver<String>) {
     let mut last_check = Instant::now();
     while !shared.stop.load(Ordering::SeqCst) {
+        let now = shared.now_ms();
+        let claim = shared.limits.claim_timeout.as_millis() as u64;
+        let unclaimed: Vec<String> = lock(&shared.sessions)
+            .iter()
+            .filter(|(_, h)| {
+                !h.claimed.load(Ordering::SeqCst) && now.saturating_sub(h.opened_ms) > claim
+            })
+            .map(|(k, _)| k.clone())
+            .collect();
+        close_sessions(&shared, unclaimed, "never claimed by a client token");
         match gone.recv_timeout(Duration::from_millis(100)) {
             Ok(sid) => {
                 let still_there = z
@@ -538,11 +702,7 @@ fn reaper_loop(shared: Arc<Shared>, z: zenoh::Session, gone: Receiver<String>) {
                     .map(|r| r.iter().any(|reply| reply.result().is_ok()))
                     .unwrap_or(true);
                 if !still_there {
-                    let h = lock(&shared.sessions).remove(&sid);
-                    if let Some(h) = h {
-                        info!(session = %sid, "closing the session of a client gone");
-                        h.stop("client gone");
-                    }
+                    close_sessions(&shared, vec![sid], "client gone");
                 }
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
@@ -550,29 +710,24 @@ fn reaper_loop(shared: Arc<Shared>, z: zenoh::Session, gone: Receiver<String>) {
                 std::thread::sleep(Duration::from_millis(100))
             }
         }
-        let Some(timeout) = shared.limits.session_timeout else {
-            continue;
-        };
-        if last_check.elapsed() < Duration::from_secs(1).min(timeout) {
+        if last_check.elapsed() < Duration::from_secs(1) {
             continue;
         }
         last_check = Instant::now();
+        if shared.received.load(Ordering::Relaxed) >= TRIM_AFTER {
+            shared.received.store(0, Ordering::Relaxed);
+            trim_heap();
+        }
+        let Some(timeout) = shared.limits.session_timeout else {
+            continue;
+        };
         let now = shared.now_ms();
         let limit = timeout.as_millis() as u64;
-        let idle: Vec<(String, SessionHandle)> = {
-            let mut sessions = lock(&shared.sessions);
-            let ids: Vec<String> = sessions
-                .iter()
-                .filter(|(_, h)| now.saturating_sub(h.last_active.load(Ordering::Relaxed)) > limit)
-                .map(|(k, _)| k.clone())
-                .collect();
-            ids.into_iter()
-                .filter_map(|k| sessions.remove(&k).map(|h| (k, h)))
-                .collect()
-        };
-        for (sid, h) in idle {
-            info!(session = %sid, "closing idle session");
-            h.stop("idle timeout");
-        }
+        let idle: Vec<String> = lock(&shared.sessions)
+            .iter()
+            .filter(|(_, h)| now.saturating_sub(h.last_active.load(Ordering::Relaxed)) > limit)
+            .map(|(k, _)| k.clone())
+            .collect();
+        close_sessions(&shared, idle, "idle timeout");
     }
 }

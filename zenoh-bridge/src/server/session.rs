@@ -1,7 +1,8 @@
 //! One session: the worker that owns its `VecEnv`, sequences its requests (request ids,
 //! retransmissions) and answers its operations.
 
-use super::answer::{self, invalid, send_error};
+use super::answer::{self, invalid, send_error, Auth};
+use super::lock;
 use super::routing::Shared;
 use crate::protocol::{
     self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request, SessionKey,
@@ -10,7 +11,7 @@ use env_core::{EnvConfig, EnvSnapshot, VecEnv};
 use std::hash::BuildHasher;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tracing::{debug, info};
 use zenoh::query::Query;
@@ -31,17 +32,29 @@ fn h_n(actions: &[f32], action_dim: usize) -> usize {
 
 /// What a session's worker thread receives.
 pub(super) enum Job {
-    /// An authenticated request on the key of an operation, with its payload.
-    Request(MsgType, Query, Vec<u8>),
-    /// Stop (server shutdown, idle timeout, client gone).
+    /// An authenticated request on the key of an operation, with its payload and its
+    /// transmission counter.
+    Request(MsgType, Query, Vec<u8>, u64),
+    /// Stop (server shutdown, idle timeout, client gone, never claimed).
     Stop(&'static str),
 }
 
 /// The last executed request of a session: its id, a keyed hash of its bytes, its reply.
-struct Last {
-    id: u64,
-    hash: u64,
-    reply: Vec<u8>,
+pub(super) struct Last {
+    pub(super) id: u64,
+    pub(super) hash: u64,
+    pub(super) reply: Vec<u8>,
+}
+
+/// What the queryable's callback and a session's worker share of the session's sequence
+/// (PROTOCOL.md § Ordering): the callback refuses replayed transmissions and answers a
+/// retry of the last executed request from its reply, both without taking a queue slot.
+#[derive(Default)]
+pub(super) struct Seq {
+    /// The largest transmission counter accepted.
+    pub(super) counter: u64,
+    /// The last executed request, published by the worker.
+    pub(super) last: Option<Arc<Last>>,
 }
 
 /// One session: its env and request sequencing, owned by its worker thread.
@@ -52,9 +65,9 @@ pub(super) struct SessionWorker {
     /// The spec reply's JSON.
     spec: Vec<u8>,
     env: VecEnv,
-    /// The last executed request, resent on a byte-identical retransmission; new requests
-    /// must carry a larger id.
-    last: Option<Last>,
+    /// The sequence shared with the queryable's callback; its `last` is resent on a
+    /// byte-identical retransmission, new requests must carry a larger id.
+    seq: Arc<Mutex<Seq>>,
     reset_done: bool,
     /// Closed (by request, timeout or shutdown): every request is refused.
     closed: bool,
@@ -66,6 +79,7 @@ impl SessionWorker {
         shared: Arc<Shared>,
         id: String,
         key: SessionKey,
+        seq: Arc<Mutex<Seq>>,
         spec: &serde_json::Value,
         env: VecEnv,
     ) -> Self {
@@ -75,14 +89,16 @@ impl SessionWorker {
             key,
             spec: spec.to_string().into_bytes(),
             env,
-            last: None,
+            seq,
             reset_done: false,
             closed: false,
         }
     }
 
-    /// Answers one request; whether it closed the session.
-    fn serve(&mut self, op: MsgType, query: &Query, bytes: &[u8]) -> bool {
+    /// Answers one request (transmission `counter`); whether it closed the session.
+    fn serve(&mut self, op: MsgType, query: &Query, bytes: &[u8], counter: u64) -> bool {
+        let key = self.key.clone();
+        let auth: Auth<'_> = Some((&key, counter));
         if self.closed {
             send_error(
                 query,
@@ -91,7 +107,7 @@ impl SessionWorker {
                     ErrorCode::UnknownSession,
                     format!("session `{}` was closed", self.id),
                 ),
-                Some(&self.key),
+                auth,
             );
             return false;
         }
@@ -106,11 +122,11 @@ impl SessionWorker {
                     self.shared.remove_session(&self.id);
                     info!(session = %self.id, "session closed");
                 }
-                answer::send(query, reply, Some(&self.key));
+                answer::send(query, &reply, auth);
                 close
             }
             Err(e) => {
-                send_error(query, bytes, &e, Some(&self.key));
+                send_error(query, bytes, &e, auth);
                 false
             }
         }
@@ -124,8 +140,8 @@ impl SessionWorker {
                     debug!(session = %self.id, "stopping: {why}");
                     break;
                 }
-                Job::Request(op, query, bytes) => {
-                    if self.serve(op, &query, &bytes) {
+                Job::Request(op, query, bytes, counter) => {
+                    if self.serve(op, &query, &bytes, counter) {
                         break;
                     }
                 }
@@ -134,8 +150,8 @@ impl SessionWorker {
         self.closed = true;
         // Requests still queued: the session is gone.
         while let Ok(job) = rx.try_recv() {
-            if let Job::Request(op, q, bytes) = job {
-                self.serve(op, &q, &bytes);
+            if let Job::Request(op, q, bytes, counter) = job {
+                self.serve(op, &q, &bytes, counter);
             }
         }
     }
@@ -150,7 +166,8 @@ impl SessionWorker {
         req: Request,
     ) -> Result<(Vec<u8>, bool), ProtoError> {
         let hash = self.shared.hasher.hash_one(bytes);
-        if let Some(last) = &self.last {
+        let last = lock(&self.seq).last.clone();
+        if let Some(last) = &last {
             if h.request_id == last.id && hash == last.hash {
                 debug!(session = %self.id, id = last.id, "retransmission: resending the reply");
                 return Ok((last.reply.clone(), false));
@@ -174,11 +191,11 @@ impl SessionWorker {
         }
         let rid = h.request_id;
         let (reply, close) = self.execute(rid, req)?;
-        self.last = Some(Last {
+        lock(&self.seq).last = Some(Arc::new(Last {
             id: rid,
             hash,
             reply: reply.clone(),
-        });
+        }));
         Ok((reply, close))
     }
 

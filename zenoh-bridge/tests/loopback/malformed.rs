@@ -9,7 +9,7 @@ use zenoh_bridge::{Client, ErrorCode, Limits, RemoteEnv, ServerOptions};
 
 /// The error code of the reply to `bytes` on `key`: sent tagged with the token of `r` (a
 /// session request), or untagged by `c` (server requests, requests without a tag).
-fn code_of(c: &Client, r: Option<&RemoteEnv>, key: &str, bytes: Vec<u8>) -> ErrorCode {
+fn code_of(c: &Client, r: Option<&mut RemoteEnv>, key: &str, bytes: Vec<u8>) -> ErrorCode {
     let id = protocol::peek_request_id(&bytes);
     let reply = match r {
         Some(r) => r.send_raw(key, bytes).expect("a reply"),
@@ -84,9 +84,15 @@ fn every_malformed_request_gets_its_error_and_changes_nothing() {
             UnsupportedVersion,
         ),
         (
-            "version 3",
+            "version 2",
             step.clone(),
-            with(&|b| b[4] = 3),
+            with(&|b| b[4] = 2),
+            UnsupportedVersion,
+        ),
+        (
+            "version 4",
+            step.clone(),
+            with(&|b| b[4] = 4),
             UnsupportedVersion,
         ),
         (
@@ -262,9 +268,10 @@ fn every_malformed_request_gets_its_error_and_changes_nothing() {
             Malformed,
         ),
     ];
-    let server_key = |k: &str| !k.starts_with(&format!("{base}/{}/", r.id()));
+    let session_prefix = format!("{base}/{}/", r.id());
+    let server_key = |k: &str| !k.starts_with(&session_prefix);
     for (what, key, bytes, want) in cases {
-        let session = (!server_key(&key)).then_some(&r);
+        let session = (!server_key(&key)).then_some(&mut r);
         assert_eq!(code_of(&c, session, &key, bytes), want, "{what}");
     }
     // Without the session's tag, or with a wrong one: the error of an unknown session.
@@ -283,7 +290,7 @@ fn every_malformed_request_gets_its_error_and_changes_nothing() {
     assert_eq!(
         code_of(
             &c,
-            Some(&r),
+            Some(&mut r),
             &restore,
             protocol::encode_restore(id, &foreign)
         ),

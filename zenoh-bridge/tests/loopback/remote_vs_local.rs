@@ -170,7 +170,7 @@ fn spec_matches_the_local_env() {
     let env = local(&config, 2, 1);
     let spec = remote.fetch_spec().unwrap();
     assert_eq!(&spec, remote.spec());
-    assert_eq!(spec["protocol_version"], 2);
+    assert_eq!(spec["protocol_version"], protocol::VERSION);
     assert_eq!(spec["obs_dim"], env.obs_dim());
     assert_eq!(spec["num_envs"], 2);
     let low: Vec<f64> = env.signals().iter().map(|s| s.low).collect();
@@ -185,7 +185,7 @@ fn spec_matches_the_local_env() {
     assert_eq!(spec["action"]["high"], json!(high));
     let info = client.info("spec").unwrap();
     assert_eq!(info["sessions"], 1);
-    assert_eq!(info["protocol_version"], 2);
+    assert_eq!(info["protocol_version"], protocol::VERSION);
 }
 
 #[test]
