@@ -315,24 +315,33 @@ fn a_long_open_loop_run_streams_in_bounded_memory() {
     }
     let profile = TempPath::with_text("long.csv", &csv);
     drop(csv);
+    // The CSV goes to a pipe that this test drains: the child cannot finish before its last
+    // rows are read, so its high-water mark is sampled while it runs, however fast it is.
     let mut child = Command::new(env!("CARGO_BIN_EXE_clutch-sim"))
         .args([
             "open-loop",
             "--profile",
             profile.as_str(),
             "--out",
-            "/dev/null",
+            "/dev/stdout",
         ])
+        .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let mut peak = 0;
-    while child.try_wait().unwrap().is_none() {
+    let mut csv_out = child.stdout.take().unwrap();
+    let (mut peak, mut bytes, mut chunk) = (0, 0usize, vec![0u8; 1 << 20]);
+    loop {
+        let n = std::io::Read::read(&mut csv_out, &mut chunk).unwrap();
+        if n == 0 {
+            break;
+        }
+        bytes += n;
         peak = peak.max(peak_rss(child.id()).unwrap_or(0));
-        std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(bytes > 50 << 20, "{bytes} bytes of CSV");
     println!("open-loop of {rows} rows: peak RSS {} MiB", peak >> 20);
     assert!(peak > 0, "sampled while running");
     assert!(peak < 32 << 20, "peak RSS {peak} bytes");

@@ -23,7 +23,16 @@ from pathlib import Path
 #: agent name -> (algorithm, action mode, residual over the *tuned* base controller).
 AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "direct", False),
           "sac_residual": ("sac", "residual", False), "sac_direct": ("sac", "direct", False),
-          "ppo_residual_tuned": ("ppo", "residual", True), "sac_residual_tuned": ("sac", "residual", True)}
+          "ppo_residual_tuned": ("ppo", "residual", True), "sac_residual_tuned": ("sac", "residual", True),
+          # Issue 33: residual over the tuned base on the fast path (sbx-rl, 256 envs), with an
+          # observation history, and recurrent (sb3-contrib RecurrentPPO).
+          "fast_mlp": ("ppo", "residual", True), "fast_history": ("ppo", "residual", True),
+          "recurrent": ("recurrent_ppo", "residual", True)}
+#: The issue-33 agents' own settings: backend, observation history and hyperparameter file
+#: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
+OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 8, "fast_ppo{task}.yml"),
+       "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml")}
+HYPERPARAMS = Path(__file__).parent / "hyperparams"
 
 
 def run_dir(root: Path, task: str, agent: str, seed: int) -> Path:
@@ -50,8 +59,14 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
            "--max-minutes", str(args.max_minutes), "--torch-threads", "1",
            "--env-options", json.dumps(options),
            "--out", str(out), "--no-progress-bar"]
-    if args.hyperparams is not None:
+    if agent in OWN:
+        backend, history, file = OWN[agent]
+        cmd += ["--backend", backend, "--history", str(history),
+                "--hyperparams", str(HYPERPARAMS / file.format(task="_launch" if task == "launch" else ""))]
+    elif args.hyperparams is not None:
         cmd += ["--hyperparams", str(args.hyperparams)]
+    if args.validate_every:
+        cmd += ["--validate-every", str(args.validate_every)]
     if (out / "model.zip").exists() or any(out.glob("checkpoints/*.zip")):
         cmd.append("--resume")
     return cmd
@@ -71,6 +86,8 @@ def main() -> None:
     p.add_argument("--hyperparams", type=Path, default=None,
                    help="YAML file of every run (default: the shipped clutch_env/hyperparams)")
     p.add_argument("--root", type=Path, default=Path("runs/study"))
+    p.add_argument("--validate-every", type=int, default=0,
+                   help="each run's validation curve: the deterministic policy scored every N steps")
     args = p.parse_args()
     if not 1 <= args.parallel <= 8:
         raise SystemExit(f"--parallel: {args.parallel} must be within 1..8")

@@ -56,28 +56,33 @@ def test_render_without_mode_warns():
     assert caught
 
 
-def test_frames_are_fast_and_render_fps_is_simulated_time():
-    """A frame of a long episode costs at most 20 ms of CPU (only the lines are redrawn), and a
-    video of one frame per step plays at the simulation's speed.
+def test_frames_redraw_only_the_lines_and_render_fps_is_simulated_time(monkeypatch):
+    """A frame of a long episode redraws only the lines over the kept background (the full
+    figure is drawn again only when an axis range grows or the title changes), and a video
+    of one frame per step plays at the simulation's speed.
 
-    The cost is this thread's CPU time, not wall time: on a loaded machine the wall time of a
-    frame includes the waits for a core (a median of 26 ms was seen with a busy loop and a
-    build beside the suite), which says nothing about the drawing.
-    """
-    import time
+    What makes a frame cheap is counted (full draws of the canvas), not timed: a time bound
+    fails on a slower or loaded machine and says nothing on a faster one."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    full_draws = []
+    draw = FigureCanvasAgg.draw
+
+    def counting_draw(canvas, *args, **kwargs):
+        full_draws.append(1)
+        return draw(canvas, *args, **kwargs)
+
+    monkeypatch.setattr(FigureCanvasAgg, "draw", counting_draw)
     env = clutch_env.ClutchEnv(render_mode="rgb_array", action_mode="residual")
     assert env.metadata["render_fps"] == 1000  # 1 ms steps
     env.reset(seed=0)
-    frames, costs = [], []
+    frames = []
     for _ in range(600):
         env.step([0.0])
-        t0 = time.thread_time()
         frames.append(env.render())
-        costs.append(time.thread_time() - t0)
     assert frames[-1].shape == frames[0].shape and not np.array_equal(frames[-1], frames[100])
-    # Median: robust to outliers; the first frames draw the background.
-    assert np.median(costs[10:]) < 0.020, np.median(costs[10:])
+    # The first frame draws the background; the axes grow a few times as the signals rise.
+    assert 1 <= len(full_draws) <= 30, len(full_draws)
     env.close()
     assert clutch_env.ClutchEnv(action_repeat=5).metadata["render_fps"] == 200
     assert clutch_env.ClutchVectorEnv(2, action_repeat=4).metadata["render_fps"] == 250

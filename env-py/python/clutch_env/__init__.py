@@ -97,14 +97,17 @@ ENV_ID = TaskId("ClutchEngagement-v1")
 PAPER_ENV_ID = TaskId("ClutchEngagementPaper-v0")
 
 #: The registered tasks: Gymnasium id -> the options it sets over ``default_options()``.
+#: Every id's description and version history is in :mod:`clutch_env._ids`, its generated
+#: page (spaces, reward, starting state, ranges, episode end, arguments) in
+#: ``docs/envs/<id>.md`` (``make docs``).
 #:
 #: - ``ClutchEngagement-v1`` (default): an agent step of 5 ms (``action_repeat=5``, 300 steps
 #:   in the 1.5 s limit), the residual action (action 0 is the backstepping controller's
 #:   current, an action of 1 adds ``residual_scale`` = 0.375 A, so the Gaussian exploration of
-#:   a fresh policy, std 1, engages), plants drawn from the nominal ranges. Observations are
-#:   O(1) already (each entry is its SI value over its scale: mm, bar, 100 rad/s, A) and
-#:   returns lie in about [-13, 2] (-0.7 for the backstepping controller), so neither needs a
-#:   normaliser.
+#:   a fresh policy, std 1, engages), plants drawn from the nominal ranges. Each observation
+#:   entry is its SI value over its scale (s, mm, bar, 100 rad/s, A: up to tens, the pressure
+#:   in bar); an episode's return is exactly −J ≤ 0, the engagement cost (−3.7 on average
+#:   for the backstepping base alone; −20 or less for a failed engagement).
 #: - ``ClutchEngagementDirect-v1``: the same with the direct current command (harder: only
 #:   actions below about -0.4 let the clutch close).
 #: - ``ClutchEngagementPaper-v0``: the paper-faithful settings (the core's defaults).
@@ -114,6 +117,21 @@ PAPER_ENV_ID = TaskId("ClutchEngagementPaper-v0")
 #:   ``env_core`` (``task`` option: speeds from the vehicle speed and the gear ratios, the map
 #:   engine with the TCU's torque management; a launch from standstill at idle), residual
 #:   action, 5 ms agent step, each task's documented randomisation ranges.
+#: The residual action's scale of the ``-v1`` vehicle ids [A per unit action]: a fresh
+#: policy's Gaussian noise of std 1 (stable-baselines3's default) is then ±50 mA of coil
+#: current around the base, a small correction (the v0 ids' 0.375 A triples a tuned base's
+#: cost with that noise: BENCHMARKS.md, "Exploration noise").
+V1_RESIDUAL_SCALE = 0.05
+
+
+def _over_tuned_slip_control(task: str) -> dict[str, Any]:
+    """The residual base of a ``-v1`` vehicle id: slip control with its shipped tuned
+    settings on ``task`` (the best tuned classical controller of every vehicle task)."""
+    from .tune import over_tuned
+
+    return over_tuned(task, "slip_control")
+
+
 TASKS: dict[str, dict[str, Any]] = {
     ENV_ID: {"action_mode": "residual", "action_repeat": 5, "randomization": "nominal"},
     "ClutchEngagementDirect-v1": {"action_mode": "direct", "action_repeat": 5, "randomization": "nominal"},
@@ -123,6 +141,11 @@ TASKS: dict[str, dict[str, Any]] = {
     "ClutchUpshift-v0": {"task": "upshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
     "ClutchDownshift-v0": {"task": "downshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
     "ClutchLaunch-v0": {"task": "launch", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
+    # The vehicle tasks over their best tuned classical controller (issue #33).
+    **{f"Clutch{task.capitalize()}-v1": {"task": task, "action_mode": "residual", "action_repeat": 5,
+                                         "randomization": "task", "residual_scale": V1_RESIDUAL_SCALE,
+                                         **_over_tuned_slip_control(task)}
+       for task in ("upshift", "downshift", "launch")},
 }
 TASKS = {TaskId(env_id): options for env_id, options in TASKS.items()}
 

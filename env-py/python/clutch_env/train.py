@@ -1,9 +1,17 @@
-"""``python -m clutch_env train``: train a stable-baselines3 agent on ClutchEngagement-v0.
+"""``python -m clutch_env train``: train an agent with a stable-baselines3 API library.
+
+Algorithms (``--algo``): ``ppo`` and ``sac``, and ``recurrent_ppo`` (sb3-contrib's
+``RecurrentPPO``, an LSTM policy). Backends (``--backend``): ``sb3`` (stable-baselines3 and
+sb3-contrib on PyTorch, the reference) or ``sbx`` (sbx-rl, the JAX Stable Baselines, same
+API, for PPO and SAC: the fast path for large batches). ``--history K`` gives the policy the
+last K observations and actions (:mod:`clutch_env.history`), so that a feedforward policy can
+identify the plant. ``--task`` trains on a vehicle task's randomisation and ``--base
+NAME[:tuned]`` sets the residual action's base controller.
 
 The hyperparameters come from a YAML file in the style of rl-baselines3-zoo (one entry per
-action mode, shipped defaults in ``clutch_env/hyperparams/{ppo,sac}.yml``); the environment
-is the native :class:`clutch_env.sb3.ClutchVecEnv` or, with ``--remote``, the Zenoh
-:class:`clutch_env.remote.RemoteVecEnv`. The run directory receives TensorBoard logs
+action mode, shipped defaults in ``clutch_env/hyperparams/{ppo,sac,recurrent_ppo}.yml``); the
+environment is the native :class:`clutch_env.sb3.ClutchVecEnv` or, with ``--remote``, the
+Zenoh :class:`clutch_env.remote.RemoteVecEnv`. The run directory receives TensorBoard logs
 (``tb/``), checkpoints (``checkpoints/``), the final model (``model.zip``), the observation
 normaliser (``vecnormalize.pkl``) and ``run.json``: the exact environment options,
 hyperparameters, seed, step count, wall time, machine, package versions and git commit of the
@@ -23,8 +31,57 @@ import time
 from importlib import resources
 from typing import Any
 
-ALGOS = ("ppo", "sac")
+from . import _options
+
+ALGOS = ("ppo", "sac", "recurrent_ppo")
 MODES = ("residual", "direct")
+BACKENDS = ("sb3", "sbx")
+
+
+def algorithm_class(algo: str, backend: str = "sb3") -> Any:
+    """The model class of ``algo`` on ``backend`` (``InvalidInputError`` naming the pair
+    that does not exist; an install hint when the backend's package is missing)."""
+    if algo not in ALGOS:
+        raise _options.invalid_input("algo", f"{algo!r}: one of {', '.join(ALGOS)}")
+    if backend not in BACKENDS:
+        raise _options.invalid_input("backend", f"{backend!r}: one of {', '.join(BACKENDS)}")
+    try:
+        if backend == "sbx":
+            if algo == "recurrent_ppo":
+                raise _options.invalid_input("backend", "sbx has no recurrent PPO: use --backend sb3 (sb3-contrib)")
+            import sbx
+
+            return {"ppo": sbx.PPO, "sac": sbx.SAC}[algo]
+        if algo == "recurrent_ppo":
+            import sb3_contrib
+
+            return sb3_contrib.RecurrentPPO
+        import stable_baselines3 as sb3
+
+        return {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    except ImportError as e:
+        package = {"sbx": "sbx-rl"}.get(backend, "sb3-contrib" if algo == "recurrent_ppo" else "stable-baselines3")
+        raise ImportError(f"--algo {algo} --backend {backend} needs {package}: pip install \"./env-py[train]\"") from e
+
+
+def task_options(task: str | None, base: str | None) -> dict[str, Any]:
+    """The environment options of ``--task`` (the task and its randomisation) and ``--base``
+    (``NAME`` with its paper settings or ``NAME:tuned`` with the task's shipped tuned ones)."""
+    options: dict[str, Any] = {}
+    if task is not None:
+        options.update(task=task, randomization="task")
+    if base is not None:
+        name, _, variant = base.partition(":")
+        if variant not in ("", "tuned"):
+            raise _options.invalid_input("base", f"{base!r}: NAME or NAME:tuned")
+        options["residual_controller"] = name
+        if variant == "tuned":
+            if task is None:
+                raise _options.invalid_input("base", f"{base}: tuned settings need --task")
+            from .tune import over_tuned
+
+            options.update(over_tuned(task, name))
+    return options
 
 
 def load_hyperparams(algo: str, mode: str, path: str | None = None) -> dict[str, Any]:
@@ -44,15 +101,22 @@ def load_hyperparams(algo: str, mode: str, path: str | None = None) -> dict[str,
     return dict(table[mode])
 
 
-def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list[str] | None):
-    """The training vector env: native, or sharded over Zenoh servers."""
+def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list[str] | None, history: int = 0):
+    """The training vector env: native, or sharded over Zenoh servers; with ``history`` > 0
+    its observations are the last ``history`` observations and actions."""
     if remote:
         from .remote import RemoteVecEnv
 
-        return RemoteVecEnv(endpoints=remote, num_envs=num_envs, seed=seed, **options)
-    from .sb3 import ClutchVecEnv
+        venv = RemoteVecEnv(endpoints=remote, num_envs=num_envs, seed=seed, **options)
+    else:
+        from .sb3 import ClutchVecEnv
 
-    return ClutchVecEnv(num_envs, seed=seed, **options)
+        venv = ClutchVecEnv(num_envs, seed=seed, **options)
+    if history:
+        from .history import VecHistory
+
+        venv = VecHistory(venv, history)
+    return venv
 
 
 def run_dir(args: argparse.Namespace) -> str:
@@ -115,7 +179,16 @@ def _resume_point(out: str, algo: str, mode: str) -> tuple[str, str | None]:
 
 def train(args: argparse.Namespace) -> dict[str, Any]:
     """Runs one training (or, with ``--resume``, continues one); returns ``run.json``."""
-    import stable_baselines3 as sb3
+    backend = getattr(args, "backend", "sb3")
+    history = int(getattr(args, "history", 0) or 0)
+    if history:
+        from .history import check_length
+
+        check_length(history)
+    if backend == "sbx" and args.torch_threads == 1:
+        # One learner thread (XLA's CPU client otherwise uses every core), set before jax loads.
+        os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+    algo_cls = algorithm_class(args.algo, backend)
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -123,20 +196,20 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     out = run_dir(args)
     hp = load_hyperparams(args.algo, args.mode, args.hyperparams)
     env_options = dict(hp.pop("env_options", {}))
+    env_options.update(task_options(getattr(args, "task", None), getattr(args, "base", None)))
     env_options.update(json.loads(args.env_options) if args.env_options else {})
     n_envs = int(args.n_envs or hp.pop("n_envs", 8))
     hp.pop("n_envs", None)
     total = int(args.total_steps or hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
     normalize = bool(hp.pop("normalize", True))
-    policy = hp.pop("policy", "MlpPolicy")
+    policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
     # The batch writes Monitor's episode records itself (no VecMonitor).
-    venv = make_vec_env(n_envs, args.seed, env_options, args.remote)
-    algo_cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[args.algo]
+    venv = make_vec_env(n_envs, args.seed, env_options, args.remote, history)
     tb = os.path.join(out, "tb")
     resumed_from = None
     if args.resume:
@@ -158,6 +231,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     )
     start = time.time()
     callbacks = [checkpoints, EngagementMetrics()]
+    if getattr(args, "validate_every", 0):
+        callbacks.append(ValidationCurve(out, args.validate_every, args.validation_plants,
+                                         args.validation_seed, env_options, history))
     if args.max_minutes is not None:
         callbacks.append(WallClockLimit(60.0 * args.max_minutes))
     remaining = max(0, total - int(model.num_timesteps)) if args.resume else total
@@ -169,6 +245,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         venv.save(os.path.join(out, "vecnormalize.pkl"))
     run = {
         "algo": args.algo,
+        "backend": backend,
+        "history": history,
         "mode": args.mode,
         "seed": args.seed,
         "total_timesteps": int(model.num_timesteps),
@@ -240,6 +318,55 @@ def EngagementMetrics():
     return _Metrics()
 
 
+def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[str, Any], history: int):
+    """A callback that scores the deterministic policy every ``every`` environment steps (and
+    at the end) on a fixed validation draw: the task's nominal plant and ``plants`` plants
+    drawn with ``seed`` (neither the tuner's seed 0 nor evaluate's held-out 777), and appends
+    ``timesteps,mean_cost,success_rate`` to ``<out>/validation.csv``: the learning curve of
+    the policy itself, not of its noisy training episodes."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from . import evaluate
+
+    task = options.get("task", "engagement")
+    path = os.path.join(out, "validation.csv")
+
+    class _Curve(BaseCallback):
+        def _on_training_start(self) -> None:
+            if task == "engagement":
+                self._scenarios = evaluate.load_scenarios(None, plants)
+            else:
+                self._scenarios = evaluate.task_scenarios(task, plants, seed)
+            self._next = (self.model.num_timesteps // every + 1) * every
+            if not os.path.exists(path):
+                with open(path, "w") as f:
+                    f.write("timesteps,mean_cost,success_rate\n")
+
+        def _on_step(self) -> bool:
+            if self.model.num_timesteps >= self._next:
+                self._score()
+                self._next += every
+            return True
+
+        def _on_training_end(self) -> None:
+            self._score()
+
+        def _score(self) -> None:
+            env = self.model.get_env()
+            normalizer = env if isinstance(env, VecNormalize) else None
+            policy = evaluate.Policy.of_model(self.model, "validation", options, history=history,
+                                              normalizer=normalizer)
+            episodes, _ = evaluate.run_policy(policy, self._scenarios, task if task != "engagement" else None)
+            cost = sum(e["cost"] for e in episodes) / len(episodes)
+            success = sum(e["success"] for e in episodes) / len(episodes)
+            self.logger.record("validation/mean_cost", cost)
+            with open(path, "a") as f:
+                f.write(f"{self.model.num_timesteps},{cost:.6f},{success:.4f}\n")
+
+    return _Curve()
+
+
 def main(args: argparse.Namespace) -> None:
     run = train(args)
     print(f"trained {run['algo']} ({run['mode']}) for {run['total_timesteps']} steps in {run['wall_time_s']} s -> {run_dir(args)}")
@@ -270,6 +397,14 @@ def _parse_policy_kwargs(text: str) -> dict[str, Any]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command line of ``train``."""
     p.add_argument("--algo", choices=ALGOS, default="ppo", help="algorithm")
+    p.add_argument("--backend", choices=BACKENDS, default="sb3",
+                   help="sb3: stable-baselines3/sb3-contrib (PyTorch, the reference); sbx: sbx-rl (JAX, fast path)")
+    p.add_argument("--history", type=int, default=0, metavar="K",
+                   help="observation history: the last K observations and actions (0: the observation alone)")
+    p.add_argument("--task", default=None, choices=("upshift", "downshift", "launch"),
+                   help="train on this vehicle task with its randomisation (else the hyperparameters' env_options)")
+    p.add_argument("--base", default=None, metavar="NAME[:tuned]",
+                   help="the residual action's base controller (NAME:tuned: its shipped tuned settings on --task)")
     p.add_argument("--mode", choices=MODES, default="residual", help="action mode")
     p.add_argument("--seed", type=int, default=0, help="seed of the model and the envs")
     p.add_argument("--total-steps", type=int, default=None, help="None: n_timesteps of the hyperparameters")
@@ -281,6 +416,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the run in the run directory (model.zip or its newest checkpoint) up to the total steps")
     p.add_argument("--checkpoint-every", type=int, default=250_000, help="environment steps")
-    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--torch-threads", type=int, default=1, help="learner threads (PyTorch; with --backend sbx: 1 = one XLA thread)")
+    p.add_argument("--validate-every", type=int, default=0, metavar="STEPS",
+                   help="score the deterministic policy every STEPS steps on a fixed validation draw (validation.csv)")
+    p.add_argument("--validation-plants", type=int, default=16, help="randomised plants of the validation draw")
+    p.add_argument("--validation-seed", type=int, default=4242, help="seed of the validation draw")
     p.add_argument("--max-minutes", type=float, default=None, help="stop training after this wall time")
     p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=True)

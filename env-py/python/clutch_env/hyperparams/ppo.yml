@@ -25,6 +25,28 @@ ClutchEngagementDirect-v1: &direct
 ClutchUpshift-v0: *residual
 ClutchDownshift-v0: *residual
 ClutchLaunch-v0: *residual
+ClutchUpshift-v1: &vehicle_v1
+  # The v1 vehicle ids: residual over tuned slip control at 0.05 A per unit action. A quiet
+  # start: exp(-1.6) = 0.2 of the action, 10 mA of coil current (BENCHMARKS.md, "Exploration
+  # noise": about a sixth on a tuned base's cost); J is undiscounted, so gamma is near 1.
+  n_envs: 16
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  normalize: true
+  learning_rate: 3.0e-4
+  n_steps: 128
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.999
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.6)"
+ClutchDownshift-v1: *vehicle_v1
+ClutchLaunch-v1:
+  # 3.5 s episodes accumulate the noise's current variation: 2.5 mA (exp(-3) of 0.05 A).
+  <<: *vehicle_v1
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.0)"
 
 # The entries of `python -m clutch_env train --mode {residual,direct}`: the same
 # hyperparameters on the native batch, with the options of the ids above (clutch_env.TASKS;

@@ -21,6 +21,15 @@ ClutchEngagementDirect-v1: &direct
 ClutchUpshift-v0: *residual
 ClutchDownshift-v0: *residual
 ClutchLaunch-v0: *residual
+ClutchUpshift-v1: &vehicle_v1
+  # The v1 vehicle ids (residual over tuned slip control at 0.05 A per unit action): an
+  # entropy target of a Gaussian's ln(sigma) + 1.42 = -0.2 nats, sigma = 0.2 of the action
+  # (10 mA), as quiet as ppo.yml's v1 entries.
+  <<: *residual
+  gamma: 0.999
+  target_entropy: -0.2
+ClutchDownshift-v1: *vehicle_v1
+ClutchLaunch-v1: *vehicle_v1
 
 # The entries of `python -m clutch_env train --mode {residual,direct}` (see ppo.yml).
 residual:
