@@ -9,7 +9,12 @@ same episodes (for the residual tasks: the backstepping controller).
 A benchmark, not a test (BENCHMARKS.md records its output):
 
     python env-py/bench/stock_sb3.py                          # the default task, 300k steps
-    python env-py/bench/stock_sb3.py --all --steps 300000     # every registered task
+    python env-py/bench/stock_sb3.py --all --steps 300000     # every registered -v1 task
+    python env-py/bench/stock_sb3.py --vehicle --seeds 0 1 2  # the -v1 vehicle ids, 3 seeds: a table
+
+With several seeds it ends with a markdown table: per id, the zero action's mean J, stock
+PPO's mean J per seed and the paired difference (episode by episode, the seeds' mean) with a
+paired bootstrap 95 % interval (negative: stock PPO better than the zero action).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
     """``act(obs) -> action`` over ``episodes`` episodes of ``env_id`` (seeds from ``seed``)."""
     env = gym.make(env_id)
     succ, costs, returns = [], [], []
+    per_episode = costs
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         while True:
@@ -43,7 +49,7 @@ def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
         costs.append(info["cost"])
     env.close()
     return {"success_rate": float(np.mean(succ)), "mean_return": float(np.mean(returns)),
-            "mean_cost": float(np.mean(costs))}
+            "mean_cost": float(np.mean(costs)), "costs": list(per_episode)}
 
 
 def main() -> None:
@@ -53,29 +59,47 @@ def main() -> None:
     p.add_argument("--all", action="store_true", help="every training task of clutch_env.TASKS")
     p.add_argument("--steps", type=int, default=300_000, help="training budget (env steps)")
     p.add_argument("--n-envs", type=int, default=4)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--vehicle", action="store_true", help="the -v1 vehicle ids (ClutchUpshift-v1, ...)")
     p.add_argument("--eval-episodes", type=int, default=100)
     p.add_argument("--torch-threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.torch_threads)
     ids = [i for i in clutch_env.TASKS if i.endswith("-v1")] if args.all else [args.env_id]
+    if args.vehicle:
+        ids = [i for i in clutch_env.TASKS if i.endswith("-v1") and clutch_env.TASKS[i].get("task")]
     print(f"clutch_env {clutch_env.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}, "
           f"Python {platform.python_version()}, {platform.machine()}; PPO('MlpPolicy') with SB3 defaults, "
-          f"n_envs {args.n_envs}, seed {args.seed}, {args.steps} steps; evaluation: "
+          f"n_envs {args.n_envs}, seeds {args.seeds}, {args.steps} steps; evaluation: "
           f"{args.eval_episodes} deterministic episodes, seeds 10000+")
+    table = []
     for env_id in ids:
-        venv = make_vec_env(env_id, n_envs=args.n_envs, seed=args.seed)
-        model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0)
-        start = time.time()
-        model.learn(total_timesteps=args.steps)
-        wall = time.time() - start
-        learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000)
         zero = evaluate(lambda o: np.zeros(1, np.float32), env_id, args.eval_episodes, 10_000)
-        print(f"{env_id}: trained {model.num_timesteps} steps in {wall:.0f} s")
-        for name, r in (("stock PPO", learnt), ("zero action", zero)):
-            print(f"  {name:11s}: success {100 * r['success_rate']:.1f} %, mean return {r['mean_return']:.3f}, "
-                  f"mean cost J {r['mean_cost']:.3f}")
-        venv.close()
+        learnt_costs = []
+        for seed in args.seeds:
+            venv = make_vec_env(env_id, n_envs=args.n_envs, seed=seed)
+            model = PPO("MlpPolicy", venv, seed=seed, verbose=0)
+            start = time.time()
+            model.learn(total_timesteps=args.steps)
+            wall = time.time() - start
+            learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000)
+            learnt_costs.append(learnt["costs"])
+            print(f"{env_id} seed {seed}: trained {model.num_timesteps} steps in {wall:.0f} s", flush=True)
+            for name, r in (("stock PPO", learnt), ("zero action", zero)):
+                print(f"  {name:11s}: success {100 * r['success_rate']:.1f} %, mean return {r['mean_return']:.3f}, "
+                      f"mean cost J {r['mean_cost']:.3f}", flush=True)
+            venv.close()
+        table.append((env_id, zero, learnt_costs))
+    if len(args.seeds) > 1:
+        from clutch_env import stats
+
+        print(f"\n| id | zero action J | stock PPO J per seed | ΔJ (seeds' mean − zero) [95 % CI] |")
+        print("|---|---:|---|---|")
+        for env_id, zero, learnt_costs in table:
+            mean_over_seeds = np.mean(np.array(learnt_costs), axis=0)
+            diff = stats.paired_difference(mean_over_seeds, zero["costs"], seed=0)
+            per_seed = ", ".join(f"{np.mean(c):.3f}" for c in learnt_costs)
+            print(f"| {env_id} | {zero['mean_cost']:.3f} | {per_seed} | {diff} |")
 
 
 if __name__ == "__main__":

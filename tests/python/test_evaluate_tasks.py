@@ -66,7 +66,7 @@ def test_seed_table_aggregates_runs_of_one_configuration():
 #: Every shipped family: each must build valid plants (its ranges within the parameters'
 #: plausible ranges) and change the plants or the env.
 AVAILABLE = ("cold_oil", "glazed_lining", "heavy_vehicle", "sensor_noise_delay", "kiss_point_start",
-             "high_engine_torque", "worn_lining")
+             "high_engine_torque", "worn_lining", "judder_prone_lining")
 
 
 @pytest.mark.parametrize("family", AVAILABLE)

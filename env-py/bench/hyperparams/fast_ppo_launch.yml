@@ -18,7 +18,7 @@ residual:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-5.0)"
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-5.0, ortho_init=True)"
   env_options:
     action_mode: residual
     action_repeat: 5

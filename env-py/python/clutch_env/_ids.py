@@ -87,6 +87,8 @@ IDS: dict[str, dict[str, object]] = {
             "gearshift of the benchmark (`make demo`)."
         ),
         "history": [
+            ("v1", "2026-12-24: ClutchUpshift-v1 (over tuned slip control at 0.05 A per unit action); "
+                   "this id is kept and Gymnasium notes that v1 exists."),
             ("v0", "2026-12-15: first version (task `upshift`, residual over backstepping, `action_repeat=5`, "
                    "`randomization=\"task\"`). " + _UNVERSIONED),
         ],
@@ -100,6 +102,8 @@ IDS: dict[str, dict[str, object]] = {
             "every 5 ms, on plants drawn from the task's ranges."
         ),
         "history": [
+            ("v1", "2026-12-24: ClutchDownshift-v1 (over tuned slip control at 0.05 A per unit action); "
+                   "this id is kept and Gymnasium notes that v1 exists."),
             ("v0", "2026-12-15: first version (task `downshift`, residual over backstepping, `action_repeat=5`, "
                    "`randomization=\"task\"`). " + _UNVERSIONED),
         ],
@@ -113,10 +117,31 @@ IDS: dict[str, dict[str, object]] = {
             "backstepping every 5 ms, on plants drawn from the task's ranges; a 3.5 s time limit."
         ),
         "history": [
+            ("v1", "2026-12-24: ClutchLaunch-v1 (over tuned slip control at 0.05 A per unit action); "
+                   "this id is kept and Gymnasium notes that v1 exists."),
             ("v0", "2026-12-15: first version (task `launch`, residual over backstepping, `action_repeat=5`, "
                    "`randomization=\"task\"`); 2026-12-16 the launch box became feasible (demand 50-100 %, "
                    "grade 0-6 %, gear 1, 3.5 s) without a new version. " + _UNVERSIONED),
         ],
+    },
+    **{
+        f"Clutch{task.capitalize()}-v1": {
+            "summary": f"the {task} over tuned slip control (the best tuned classical controller), 0.05 A per unit action",
+            "description": (
+                f"The {task} of Clutch{task.capitalize()}-v0, with the residual action over the task's best tuned "
+                "classical controller: slip control with its shipped tuned settings "
+                f"(`clutch_env/tuned/{task}/slip_control.json`), at 0.05 A of coil current per unit action, so that "
+                "a fresh policy's Gaussian noise of std 1 (stable-baselines3's default) is a small correction "
+                "around the base and the zero action scores the base. The id to start learning on; "
+                "the oracle bound of its held-out plants is `clutch_env/oracle/" + task + ".json`."
+            ),
+            "history": [
+                ("v1", "2026-12-24: the base became tuned slip control (was the paper's backstepping) and the "
+                       "residual scale 0.05 A (was 0.375 A); quiet zoo entries (issue #33)."),
+                ("v0", "2026-12-15: residual over the paper's backstepping at 0.375 A per unit action."),
+            ],
+        }
+        for task in ("upshift", "downshift", "launch")
     },
 }
 

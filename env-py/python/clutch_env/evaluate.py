@@ -94,6 +94,7 @@ FAMILIES = (
     "kiss_point_start",
     "high_engine_torque",
     "worn_lining",
+    "judder_prone_lining",
 )
 
 
@@ -443,6 +444,57 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str], compared:
     return "\n".join(lines) + "\n"
 
 
+def headroom_table(episodes: list[dict[str, Any]], record: dict[str, Any], groups: dict[str, str]) -> str:
+    """Markdown: for every policy (and every training configuration with several seeds, their
+    mean per plant) the **headroom closed** on the held-out plants of the oracle ``record``
+    (:mod:`clutch_env.oracle`): ``(J_base − J_policy) / (J_base − J_oracle)`` with a paired
+    bootstrap 95 % interval, beside ΔJ to the base; the base is the oracle's (its ``J_base``).
+    Empty when the evaluation shares fewer than two randomised plants with the record."""
+    oracle_rows = {r["scenario"]: r for r in record["results"] if r["randomized"]}
+    by_policy: dict[str, dict[str, float]] = {}
+    for e in episodes:
+        if e["randomized"] and not e.get("family") and e["scenario"] in oracle_rows:
+            by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    plants = sorted(set(oracle_rows).intersection(*[set(v) for v in by_policy.values()])) if by_policy else []
+    if len(plants) < 2:
+        return ""
+    base = [oracle_rows[p]["j_base"] for p in plants]
+    bound = [oracle_rows[p]["j_oracle"] for p in plants]
+    rows = {name: [costs[p] for p in plants] for name, costs in by_policy.items()}
+    members: dict[str, list[str]] = {}
+    for name, group in groups.items():
+        if name in rows:
+            members.setdefault(group, []).append(name)
+    for group, names in members.items():
+        if len(names) >= 2:
+            rows[f"{group} (mean of {len(names)} seeds)"] = [float(np.mean([rows[n][k] for n in names]))
+                                                             for k in range(len(plants))]
+    budget = record["budget"]
+    lines = [
+        f"Headroom closed on {len(plants)} held-out plants: (J_base − J) / (J_base − J_oracle), paired bootstrap "
+        f"95 % CI; base {record['base'] or 'none (direct profile)'}, mean J_base {np.mean(base):.4g}, mean "
+        f"J_oracle {np.mean(bound):.4g} (headroom {100 * (1 - np.mean(bound) / np.mean(base)):.1f} %; "
+        f"{budget['optimizer']}, {budget['knots']} knots, {budget['episodes_per_plant']} episodes per plant).\n",
+        "| policy | mean J | ΔJ vs base [95 % CI] | headroom closed [95 % CI] |", "|---|---|---|---|",
+    ]
+    for name, costs in rows.items():
+        diff = stats.paired_difference(costs, base, seed=0)
+        closed = stats.headroom_closed(base, costs, bound, seed=0)
+        pct = f"{100 * closed.estimate:.1f} % [{100 * closed.low:.1f}, {100 * closed.high:.1f}]"
+        lines.append(f"| {name} | {np.mean(costs):.4g} | {diff} | {pct} |")
+    # The oracle as a third anchor of the normalised score (0 = ramp, 100 = best tuned classical).
+    ramp = next((n for n in by_policy if n.split(" ")[0] == "ramp"), None)
+    tuned = [n for n in by_policy if n.endswith("(tuned)") and n.split(" ")[0] in BASELINES]
+    if ramp is not None and tuned:
+        j = {n: float(np.mean(rows[n])) for n in (ramp, *tuned)}
+        best = min(tuned, key=j.__getitem__)
+        if j[ramp] - j[best] >= SCORE_MIN_GAP * abs(j[best]):
+            score = 100.0 * (j[ramp] - float(np.mean(bound))) / (j[ramp] - j[best])
+            lines.append(f"\nOn the normalised score of these plants (0 = {ramp}, 100 = {best}) the oracle scores "
+                         f"{score:.1f}.")
+    return "\n".join(lines) + "\n"
+
+
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
     out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
@@ -558,6 +610,7 @@ def evaluate(
     scenarios: str | None = None,
     out: str = "results",
     progress: bool = False,
+    oracle: str | None = None,
 ) -> str:
     """Scores ``policies`` (the command line's names, ``module:Class`` targets, controller
     classes or factories, run directories) on the held-out set of ``task`` (the paper task's
@@ -606,7 +659,17 @@ def evaluate(
                 all_eps.extend(eps)
                 results[key][policy.name] = summarize(eps)
                 bar.update()
-    return write_outputs(results, all_eps, traces, groups, out, tuple(controllers))
+    return write_outputs(results, all_eps, traces, groups, out, tuple(controllers), oracle_record(task, oracle))
+
+
+def oracle_record(task: str | None, path: str | None = None) -> dict[str, Any] | None:
+    """The oracle bound of ``task``'s held-out plants: ``path`` or the shipped file (``None``
+    without a task or a file)."""
+    if task is None:
+        return None
+    from . import oracle
+
+    return oracle.load(task, path)
 
 
 def _mean_cost(summary: dict[str, Any]) -> float | None:
@@ -615,7 +678,7 @@ def _mean_cost(summary: dict[str, Any]) -> float | None:
 
 def write_outputs(results: dict[str, dict[str, Any]], episodes: list[dict[str, Any]],
                   traces: dict[str, dict[str, np.ndarray]], groups: dict[str, str], out: str,
-                  compared: tuple[str, ...] = ()) -> str:
+                  compared: tuple[str, ...] = (), oracle: dict[str, Any] | None = None) -> str:
     """Every output file of an evaluation into ``out``; returns the printed report (``compared``:
     policies that ``seeds.md`` pairs with the best tuned baseline besides the tuned ones)."""
     write_tables(results, out)
@@ -628,15 +691,19 @@ def write_outputs(results: dict[str, dict[str, Any]], episodes: list[dict[str, A
     if seeds:
         with open(os.path.join(out, "seeds.md"), "w") as f:
             f.write(seeds)
+    headroom = headroom_table(episodes, oracle, groups) if oracle is not None else ""
+    if headroom:
+        with open(os.path.join(out, "headroom.md"), "w") as f:
+            f.write(headroom)
     with open(os.path.join(out, "results.md")) as f:
-        return f.read() + ("\n" + seeds if seeds else "")
+        return f.read() + ("\n" + seeds if seeds else "") + ("\n" + headroom if headroom else "")
 
 
 def main(args: argparse.Namespace) -> None:
     """Runs the evaluation, writes every output and prints the report."""
     print(evaluate(args.policies, task=args.task, limit=args.limit, heldout_seed=args.heldout_seed,
                    families=args.families or [], scenarios=args.scenarios, out=args.out,
-                   progress=args.progress_bar))
+                   progress=args.progress_bar, oracle=args.oracle))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -652,4 +719,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", default=None, help="scenario file (default: the shipped held-out set)")
     p.add_argument("--limit", type=int, default=None, help="use only this many randomised plants")
     p.add_argument("--out", default="results", help="output directory")
+    p.add_argument("--oracle", default=None, help="oracle file of the task (python -m clutch_env oracle; "
+                   "default: the shipped clutch_env/oracle/<task>.json): the headroom each policy closes")
     _progress.add_argument(p)

@@ -5,7 +5,10 @@
 - :func:`bootstrap_ci`: bootstrap (BCa) interval of a statistic over plants;
 - :func:`paired_difference`: the mean difference of two policies evaluated on the *same*
   plants, with a paired bootstrap interval (resampling plants, both policies together), so
-  that plant-to-plant spread, which both share, does not hide a real difference.
+  that plant-to-plant spread, which both share, does not hide a real difference;
+- :func:`headroom_closed`: the share of the achievable improvement over a base that a policy
+  reaches, ``(J_base − J_policy) / (J_base − J_oracle)`` of the mean costs, with a paired
+  bootstrap interval (the three costs of a plant resampled together).
 
 The quantiles and the bootstrap are SciPy's (``scipy.stats.t``, ``scipy.stats.bootstrap``,
 BCa intervals); every resampling draws from ``numpy.random.default_rng(seed)``, so the same
@@ -100,3 +103,36 @@ def paired_difference(
     if x.size != y.size:
         raise _options.invalid_input("b", f"has {y.size} values, a has {x.size}: pairs are per plant")
     return bootstrap_ci(x - y, resamples=resamples, seed=seed)
+
+
+def headroom_closed(
+    base: Sequence[float], policy: Sequence[float], oracle: Sequence[float], *, resamples: int = 10_000, seed: int = 0
+) -> Interval:
+    """``(mean(base) − mean(policy)) / (mean(base) − mean(oracle))`` over the same plants, with a
+    paired bootstrap (BCa) 95 % interval: 1 = the policy reaches the oracle's bound, 0 = the
+    base's cost, negative = worse than the base. ``InvalidInputError`` when the oracle does not
+    improve on the base (no headroom to close) or the lists differ in length."""
+    from scipy.stats import bootstrap
+
+    b, p, o = (_values(v, name, 2) for v, name in ((base, "base"), (policy, "policy"), (oracle, "oracle")))
+    if not b.size == p.size == o.size:
+        raise _options.invalid_input("policy", f"{b.size}, {p.size} and {o.size} values: pairs are per plant")
+    if not np.mean(b) - np.mean(o) > 0.0:
+        raise _options.invalid_input("oracle", f"mean {np.mean(o):.6g} is not below the base's {np.mean(b):.6g}: no headroom")
+    resamples = _options.check_count(resamples, "resamples", 100, 1_000_000)
+
+    def ratio(b: np.ndarray, p: np.ndarray, o: np.ndarray, axis: int = -1) -> np.ndarray:
+        gap = np.mean(b, axis=axis) - np.mean(o, axis=axis)
+        # A resample without headroom has no ratio; it counts as "no progress" (0).
+        safe = np.where(gap > 0, gap, np.inf)
+        return (np.mean(b, axis=axis) - np.mean(p, axis=axis)) / safe
+
+    estimate = float(ratio(b, p, o))
+    if np.array_equal(b, p):
+        return Interval(0.0, 0.0, 0.0, b.size)  # the base itself
+    if np.ptp(b - p) == 0.0 and np.ptp(b - o) == 0.0:
+        return Interval(estimate, estimate, estimate, b.size)
+    res = bootstrap((b, p, o), ratio, paired=True, vectorized=True, n_resamples=resamples,
+                    confidence_level=0.95, method="BCa", random_state=np.random.default_rng(seed))
+    low, high = res.confidence_interval
+    return Interval(estimate, float(low), float(high), b.size)

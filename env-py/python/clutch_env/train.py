@@ -342,6 +342,7 @@ def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[
             if not os.path.exists(path):
                 with open(path, "w") as f:
                     f.write("timesteps,mean_cost,success_rate\n")
+                self._score()  # the untrained policy: where the curve starts
 
         def _on_step(self) -> bool:
             if self.model.num_timesteps >= self._next:
