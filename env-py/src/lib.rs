@@ -10,6 +10,7 @@ pub mod batch;
 pub mod config;
 pub mod error;
 pub mod policy;
+pub mod remote;
 
 use error::{BindError, IntoPyResult};
 use numpy::PyArray1;
@@ -183,6 +184,8 @@ mod _native {
     use super::batch::PyVecEnv;
     #[pymodule_export]
     use super::policy::Policy;
+    #[pymodule_export]
+    use super::remote::{remote_codes, remote_default_endpoint, PyRemoteShards};
     #[pymodule_export]
     use super::{
         baseline_settings_json, bench_native, default_config_json, nominal_randomization_json,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import itertools
 import json
 import os
 import signal
@@ -124,23 +125,41 @@ def raw_session(endpoint: str):
     return zenoh.open(c)
 
 
+#: Transmission counters of the raw requests of this process (strictly increasing, as each
+#: session's must be).
+COUNTERS = itertools.count(1)
+
+
+def tag(token: bytes, domain: bytes, key: str, counter: int, payload: bytes) -> bytes:
+    """HMAC-SHA256(token, domain || key || 0 || counter || payload) (PROTOCOL.md
+    § Authentication)."""
+    msg = domain + key.encode() + b"\0" + struct.pack("<Q", counter) + payload
+    return hmac.new(token, msg, hashlib.sha256).digest()
+
+
+def attachment(token: bytes, key: str, counter: int, payload: bytes) -> bytes:
+    """A session request's attachment: the transmission counter, then the tag."""
+    return struct.pack("<Q", counter) + tag(token, b"Q", key, counter, payload)
+
+
 def raw_request(session, key: str, payload: bytes, timeout: float = 5.0, token: bytes | None = None) -> bytes:
-    """``payload`` on ``key``; with ``token``, tagged as a session request (PROTOCOL.md
-    § Authentication) and the reply's tag checked."""
-    tag = None if token is None else hmac.new(token, b"Q" + key.encode() + b"\0" + payload, hashlib.sha256).digest()
-    reply = session.get(key, payload=payload, timeout=timeout, attachment=tag).recv()
+    """``payload`` on ``key``; with ``token``, sent as a new transmission of a session
+    request (PROTOCOL.md § Authentication) and the reply's tag checked."""
+    counter = next(COUNTERS)
+    att = None if token is None else attachment(token, key, counter, payload)
+    reply = session.get(key, payload=payload, timeout=timeout, attachment=att).recv()
     sample = reply.ok if reply.ok is not None else reply.err
     out = sample.payload.to_bytes()
     # Replies to authenticated requests are tagged; the error of an unknown session is not.
     if token is not None and reply.ok is not None and (out[6] != 0xFF or error_code(out) != 6):
-        want = hmac.new(token, b"R" + key.encode() + b"\0" + out, hashlib.sha256).digest()
+        want = tag(token, b"R", key, counter, out)
         assert hmac.compare_digest(reply.ok.attachment.to_bytes(), want), "reply tag"
     return out
 
 
 def header(msg_type: int, request_id: int = 0, flags: int = 0, n: int = 0, d: int = 0,
            bin_len: int = 0, json_len: int = 0) -> bytes:
-    return struct.pack("<4sHBBQIIII", b"CLZB", 2, msg_type, flags, request_id, n, d, bin_len, json_len)
+    return struct.pack("<4sHBBQIIII", b"CLZB", 3, msg_type, flags, request_id, n, d, bin_len, json_len)
 
 
 def freeze(pid: int) -> None:
@@ -462,6 +481,8 @@ def test_plain_python_protocol_and_malformed_requests(servers):
         opened = json.loads(reply[32:])
         sid, token = opened["session"], bytes.fromhex(opened["token"])
         base = f"clutch/raw/{sid}"
+        # Claimed by this client's liveliness token (else closed after --claim-timeout).
+        alive = z.liveliness().declare_token(f"{base}/client")
         step = header(3, 1, n=2, bin_len=8) + np.zeros(2, "<f4").tobytes()
         assert error_code(raw_request(z, f"{base}/step", step, token=token)) == 7  # before any reset
         assert error_code(raw_request(z, f"{base}/step", step)) == 6  # no tag: as unknown
@@ -475,6 +496,7 @@ def test_plain_python_protocol_and_malformed_requests(servers):
             "bad magic": (b"XXXX" + step[4:], 1),
             "trailing": (step + b"\0", 1),
             "version": (step[:4] + b"\x07\x00" + step[6:], 5),
+            "version 2": (step[:4] + b"\x02\x00" + step[6:], 5),
             "unknown type": (step[:6] + b"\x42" + step[7:], 4),
             "wrong count": (header(3, 2, n=3, bin_len=12) + bytes(12), 8),
             "out of order": (header(3, 0, n=2, bin_len=8) + bytes(8), 7),
@@ -485,6 +507,7 @@ def test_plain_python_protocol_and_malformed_requests(servers):
         assert error_code(raw_request(z, "clutch/raw/0000000000000000/step", step, token=token)) == 6
         reply = raw_request(z, f"{base}/step", header(3, 2, n=2, bin_len=8) + bytes(8), token=token)
         assert reply[6] == 0x83  # the session went on, untouched
+        alive.undeclare()
     finally:
         z.close()
 

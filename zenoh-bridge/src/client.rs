@@ -73,6 +73,14 @@ pub enum ClientError {
     /// The server answered with an error.
     #[error("server error {0}")]
     Remote(ProtoError),
+    /// An error of one shard of a [`ShardedEnv`], with the shard's server.
+    #[error("server `{server}`: {source}")]
+    InShard {
+        /// The shard's server.
+        server: String,
+        /// The shard's error.
+        source: Box<ClientError>,
+    },
     /// A request larger than the server's `--max-request-bytes` (from the open reply): not
     /// sent, since Zenoh drops a message over its transport limit without any reply. Its
     /// [`ClientError::code`] is `oversized`, as the server's reply to one slightly over.
@@ -100,6 +108,7 @@ impl ClientError {
         match self {
             ClientError::Remote(e) => Some(e.code),
             ClientError::Oversized { .. } => Some(protocol::ErrorCode::Oversized),
+            ClientError::InShard { source, .. } => source.code(),
             _ => None,
         }
     }
@@ -132,16 +141,35 @@ const REPLAYED_RETRIES: usize = 3;
 /// A Zenoh configuration for a client connecting to `endpoints` (client mode, multicast
 /// scouting off).
 pub fn client_config(endpoints: &[&str]) -> zenoh::Config {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"client\"").expect("valid key");
-    c.insert_json5(
-        "connect/endpoints",
-        &serde_json::to_string(endpoints).expect("JSON"),
-    )
-    .expect("valid key");
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .expect("valid key");
-    c
+    client_config_from(None, &serde_json::Map::new(), endpoints).expect("valid keys")
+}
+
+/// A Zenoh configuration connecting to `endpoints` only (multicast scouting off), on top of
+/// the JSON5 file `file` (if given) and the config keys of `keys` (`"transport/auth/..."`
+/// paths or nested objects, e.g. TLS or user/password settings); client mode unless `keys`
+/// sets `mode`.
+pub fn client_config_from(
+    file: Option<&std::path::Path>,
+    keys: &serde_json::Map<String, serde_json::Value>,
+    endpoints: &[&str],
+) -> Result<zenoh::Config> {
+    let mut c = match file {
+        Some(path) => zenoh::Config::from_file(path)
+            .map_err(|e| ClientError::Zenoh(format!("cannot load {}: {e}", path.display())))?,
+        None => zenoh::Config::default(),
+    };
+    let mode = keys.get("mode").cloned().unwrap_or("client".into());
+    let mut set = |key: &str, value: &serde_json::Value| {
+        c.insert_json5(key, &value.to_string())
+            .map_err(|e| ClientError::Zenoh(format!("config key `{key}` = {value}: {e}")))
+    };
+    set("mode", &mode)?;
+    set("scouting/multicast/enabled", &false.into())?;
+    for (key, value) in keys.iter().filter(|(k, _)| *k != "mode") {
+        set(key, value)?;
+    }
+    set("connect/endpoints", &serde_json::json!(endpoints))?;
+    Ok(c)
 }
 
 /// A Zenoh session talking to servers under one key prefix.
@@ -270,20 +298,37 @@ impl Client {
         }
     }
 
-    /// The first server to appear within `within` (polling every 50 ms).
-    pub fn wait_for_server(&self, within: Duration) -> Result<String> {
+    /// [`Client::servers`], polling every 50 ms until some appear or `within` has passed
+    /// (then the empty list).
+    pub fn discover(&self, within: Duration) -> Result<Vec<String>> {
         let deadline = Instant::now() + within;
         loop {
-            if let Some(s) = self.servers()?.into_iter().next() {
-                return Ok(s);
-            }
-            if Instant::now() >= deadline {
-                return Err(ClientError::NoServer {
-                    key: format!("{}/*/alive", self.prefix),
-                });
+            let names = self.servers()?;
+            if !names.is_empty() || Instant::now() >= deadline {
+                return Ok(names);
             }
             std::thread::sleep(Duration::from_millis(50));
         }
+    }
+
+    /// The first server to appear within `within` (polling every 50 ms).
+    pub fn wait_for_server(&self, within: Duration) -> Result<String> {
+        self.discover(within)?
+            .into_iter()
+            .next()
+            .ok_or_else(|| ClientError::NoServer {
+                key: format!("{}/*/alive", self.prefix),
+            })
+    }
+
+    /// The key prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// Closes the Zenoh session (every clone of this client with it).
+    pub fn close(&self) {
+        let _ = self.session.close().wait();
     }
 
     /// Sends `payload` on `key` without waiting: [`Pending::wait_for`] gets the reply, so that
@@ -838,12 +883,32 @@ impl RemoteEnv {
         seeds: &protocol::ResetSeeds,
         mask: Option<&[bool]>,
     ) -> Result<Vec<f32>> {
-        let bytes = self.call(MsgType::Reset, |id| {
+        let pending = self.begin_reset(seeds, mask)?;
+        self.finish_obs(pending)
+    }
+
+    /// Sends a reset without waiting for its reply ([`RemoteEnv::finish_obs`]).
+    pub fn begin_reset(
+        &mut self,
+        seeds: &protocol::ResetSeeds,
+        mask: Option<&[bool]>,
+    ) -> Result<InFlight> {
+        self.begin(MsgType::Reset, |id| {
             protocol::encode_reset_seeds(id, seeds, mask)
-        })?;
+        })
+    }
+
+    /// The observations of the reply of [`RemoteEnv::begin_reset`].
+    pub fn finish_obs(&mut self, pending: InFlight) -> Result<Vec<f32>> {
+        let bytes = self.finish(pending)?;
         let (_, _, obs) =
             protocol::decode_obs(&Self::frame(&bytes)).map_err(ClientError::Remote)?;
         Ok(obs)
+    }
+
+    /// The stream offset of the session's envs (its open's).
+    pub fn stream_offset(&self) -> u64 {
+        self.stream_offset
     }
 
     /// Steps every env with its action: `num_envs × action_dim` entries, row-major (env by
@@ -939,6 +1004,19 @@ fn check_actions(actions: &[f32], num_envs: usize, action_dim: usize) -> Result<
     )))
 }
 
+/// `f` of `shard`, its error named by the shard's server ([`ClientError::InShard`]).
+fn in_shard<T>(shard: &mut RemoteEnv, f: impl FnOnce(&mut RemoteEnv) -> Result<T>) -> Result<T> {
+    let server = shard.server.clone();
+    f(shard).map_err(|e| shard_error(&server, e))
+}
+
+fn shard_error(server: &str, e: ClientError) -> ClientError {
+    ClientError::InShard {
+        server: server.to_string(),
+        source: Box::new(e),
+    }
+}
+
 /// Sizes of `shards` shards of `num_envs` envs: as equal as possible, the first ones larger.
 pub fn shard_sizes(num_envs: usize, shards: usize) -> Vec<usize> {
     (0..shards)
@@ -1008,18 +1086,76 @@ impl ShardedEnv {
 
     /// Resets (as one env of `num_envs` envs would); all observations.
     pub fn reset(&mut self, seed: Option<u64>, mask: Option<&[bool]>) -> Result<Vec<f32>> {
-        if mask.is_some_and(|m| m.len() != self.num_envs()) {
-            return Err(ClientError::Protocol(format!(
-                "mask of {} entries for {} envs",
-                mask.map_or(0, <[bool]>::len),
-                self.num_envs()
-            )));
+        self.reset_each(&vec![seed; self.num_envs()], mask, 0)
+    }
+
+    /// Resets the envs of `mask` (all without), env `i` reseeded from the stream
+    /// `(seeds[i], stream_offset + i)` where `seeds[i]` is given (as one env of `num_envs`
+    /// envs would); all observations. Every shard's request is sent before any reply is
+    /// awaited.
+    pub fn reset_each(
+        &mut self,
+        seeds: &[Option<u64>],
+        mask: Option<&[bool]>,
+        stream_offset: u64,
+    ) -> Result<Vec<f32>> {
+        let n = self.num_envs();
+        for (what, len) in [
+            ("seeds", Some(seeds.len())),
+            ("mask", mask.map(<[bool]>::len)),
+        ] {
+            if len.is_some_and(|l| l != n) {
+                return Err(ClientError::Protocol(format!(
+                    "{what}: {} entries for {n} envs",
+                    len.unwrap_or(0)
+                )));
+            }
         }
         let masks = mask.map(|m| self.split(m));
-        let mut obs = Vec::new();
+        let seeds = self.split(seeds);
+        let mut offset = stream_offset;
+        let mut pending = Vec::new();
         for (k, shard) in self.shards.iter_mut().enumerate() {
+            // One seed for all when they agree (the shorter request), else one per env.
+            let each = seeds[k];
+            let all_same = each.iter().all(|s| *s == each[0]);
+            let seeding = protocol::ResetSeeds {
+                seed: if all_same { each[0] } else { None },
+                seeds: (!all_same).then(|| each.to_vec()),
+                stream_offset: offset,
+            };
+            offset += shard.num_envs() as u64;
             let m = masks.as_ref().map(|m| m[k]);
-            obs.extend(shard.reset(seed, m)?);
+            pending.push(in_shard(shard, |s| s.begin_reset(&seeding, m))?);
+        }
+        let mut obs = Vec::new();
+        for (shard, p) in self.shards.iter_mut().zip(pending) {
+            obs.extend(in_shard(shard, |s| s.finish_obs(p))?);
+        }
+        Ok(obs)
+    }
+
+    /// The state of every shard (JSON texts, in shard order).
+    pub fn snapshot(&mut self) -> Result<Vec<String>> {
+        self.shards
+            .iter_mut()
+            .map(|s| in_shard(s, RemoteEnv::snapshot))
+            .collect()
+    }
+
+    /// Puts every shard back to its snapshot (one text per shard, as
+    /// [`ShardedEnv::snapshot`] returned them); the observations there.
+    pub fn restore(&mut self, snapshots: &[String]) -> Result<Vec<f32>> {
+        if snapshots.len() != self.shards.len() {
+            return Err(ClientError::Protocol(format!(
+                "snapshot: {} texts for {} shards",
+                snapshots.len(),
+                self.shards.len()
+            )));
+        }
+        let mut obs = Vec::new();
+        for (s, text) in self.shards.iter_mut().zip(snapshots) {
+            obs.extend(in_shard(s, |s| s.restore(text))?);
         }
         Ok(obs)
     }
@@ -1048,14 +1184,14 @@ impl ShardedEnv {
             .shards
             .iter_mut()
             .zip(parts)
-            .map(|(s, a)| s.begin_step(a))
+            .map(|(s, a)| in_shard(s, |s| s.begin_step(a)))
             .collect::<Result<_>>()?;
         let mut out = StepReply::default();
         let mut episodes = Vec::new();
         let mut offset = 0;
         let n_total = self.num_envs();
         for (shard, p) in self.shards.iter_mut().zip(pending) {
-            let r = shard.finish_step(p)?;
+            let r = in_shard(shard, |s| s.finish_step(p))?;
             out.d = r.d;
             out.rewards.extend(&r.rewards);
             out.jerk.extend(&r.jerk);
@@ -1090,11 +1226,17 @@ impl ShardedEnv {
         Ok(out)
     }
 
+    /// The shards, mutably (e.g. to send one of them a request of its own).
+    pub fn shards_mut(&mut self) -> &mut [RemoteEnv] {
+        &mut self.shards
+    }
+
     /// Closes every shard (all are tried; the first error is returned).
     pub fn close(self) -> Result<()> {
         let mut first = Ok(());
         for s in self.shards {
-            if let Err(e) = s.close() {
+            let server = s.server().to_string();
+            if let Err(e) = s.close().map_err(|e| shard_error(&server, e)) {
                 if first.is_ok() {
                     first = Err(e);
                 }

@@ -26,9 +26,14 @@ endpoint without a server :class:`NoServerError`, a request larger than the serv
 sending: Zenoh would drop it without any reply). Sessions are closed by ``close()``, when the
 env is garbage-collected and at interpreter exit.
 
-Modules: ``_wire`` (the protocol of ``zenoh-bridge/PROTOCOL.md``: a 32-byte header and raw
-little-endian arrays, ``struct`` and ``numpy`` only), ``_transport`` (Zenoh sessions,
-timeouts, liveliness), ``_shards`` (the sharded batch), ``_errors``.
+The client is zenoh-bridge's Rust client bound into the package (``clutch_env._native.
+RemoteShards``): one implementation of the protocol of ``zenoh-bridge/PROTOCOL.md`` (framing,
+code tables, the trust and replay rules, retries, sharding) for the Rust and the Python fronts.
+An endpoint ``unixsock-stream/<path>`` (the server's default deployment, :data:`DEFAULT_ENDPOINT`)
+is refused with :class:`UntrustedEndpointError` unless its directory is private to this user.
+
+Modules: ``_shards`` (the sharded batch over the native client), ``_wire`` (the protocol's
+code tables, from the native client), ``_errors``.
 """
 
 from __future__ import annotations
@@ -50,7 +55,9 @@ from ._errors import (  # noqa: F401
     RemoteTimeoutError,
     ServerError,
     ServerLostError,
+    UntrustedEndpointError,
 )
+from .._native import remote_default_endpoint
 from ._shards import RemoteBatch, shard_sizes
 from ._wire import (  # noqa: F401
     CLOSE, ERROR, INFO, OPEN, PROTOCOL_VERSION, RESET, RESTORE, SNAPSHOT, SPEC, STEP,
@@ -67,8 +74,15 @@ __all__ = [
     "RemoteVectorEnv",
     "ServerError",
     "ServerLostError",
+    "UntrustedEndpointError",
+    "DEFAULT_ENDPOINT",
     "shard_sizes",
 ]
+
+#: The endpoint of the server's default deployment: its Unix-domain socket in a directory only
+#: this user may enter (``$XDG_RUNTIME_DIR/clutch-env/clutch.sock``, else
+#: ``/tmp/clutch-env-<uid>/clutch.sock``; SECURITY.md § Deployments).
+DEFAULT_ENDPOINT: str = remote_default_endpoint()
 
 #: The arguments of the remote batch besides the options (see :class:`RemoteVectorEnv`).
 _CONNECTION_DOC = """Arguments beside the options: ``endpoints`` (one Zenoh locator or a list; one client

@@ -4,15 +4,10 @@
 from __future__ import annotations
 
 from .._native import ClutchEnvError
+from ._wire import ERROR_CODES
 
-#: Error codes of error replies, by code.
-ERROR_CODES = {
-    1: "malformed", 2: "truncated", 3: "oversized", 4: "unknown_type",
-    5: "unsupported_version", 6: "unknown_session", 7: "out_of_order",
-    8: "invalid_argument", 9: "limit_exceeded", 10: "busy", 11: "internal",
-}
 #: The code of an environment's refusal (a bad option, action, mask, seed or snapshot).
-INVALID_ARGUMENT = 8
+INVALID_ARGUMENT = next(code for code, name in ERROR_CODES.items() if name == "invalid_argument")
 
 
 class RemoteError(ClutchEnvError):
@@ -39,7 +34,7 @@ class OversizedRequestError(RemoteError, ValueError):
     before sending (Zenoh would drop it without a reply). ``code`` and ``name`` are those of
     the server's ``oversized`` error."""
 
-    code = 3
+    code = next(code for code, name in ERROR_CODES.items() if name == "oversized")
     name = "oversized"
 
 
@@ -53,6 +48,12 @@ class ServerLostError(RemoteError, ConnectionError):
 
 class NoServerError(RemoteError, ConnectionError):
     """No server reachable (endpoint down, wrong prefix, or access denied)."""
+
+
+class UntrustedEndpointError(RemoteError, ConnectionError):
+    """A ``unixsock-stream/`` endpoint whose directory is not private to this user (owned by
+    another user, or open to group or others): not connected to, since whoever listens there
+    may not be the server (SECURITY.md § Deployments)."""
 
 
 def server_error(code: int, message: str, server: str) -> ServerError:

@@ -1,7 +1,10 @@
 """``num_envs`` envs sharded over the servers behind some endpoints, offered with the batch
 interface of the native ``VecEnv`` (``clutch_env._spec.Batch``) so that the remote fronts are
-the local ones over another batch. Every request goes to all shards before any reply is
-awaited: the shards step in parallel.
+the local ones over another batch. The connections, the protocol and the sharding are the
+native ``RemoteShards``: zenoh-bridge's Rust client bound into the package, the one
+implementation both fronts use; this module checks arguments as the local fronts do and lays
+out the infos. Every request goes to all shards before any reply is awaited: the shards step
+in parallel.
 """
 
 from __future__ import annotations
@@ -11,15 +14,14 @@ import os
 import signal
 import threading
 import weakref
-from typing import Any, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
 from .. import _infos, _options
+from .._native import RemoteShards
 from .._spec import SignalRow
-from . import _wire
-from ._errors import NoServerError, RemoteError
-from ._transport import Link, Shard
+from ._errors import RemoteError
 
 
 def shard_sizes(num_envs: int, shards: int) -> list[int]:
@@ -27,11 +29,44 @@ def shard_sizes(num_envs: int, shards: int) -> list[int]:
     return [num_envs // shards + (1 if k < num_envs % shards else 0) for k in range(shards)]
 
 
-def _close_all(shards: list[Shard], links: list[Link]) -> None:
-    for s in shards:
-        s.close()
-    for link in links:
-        link.close()
+class Shard(NamedTuple):
+    """One shard: its server, session, envs ``offset .. offset + num_envs``, endpoint."""
+
+    server: str
+    session_id: str
+    offset: int
+    num_envs: int
+    endpoint: str
+    native: RemoteShards
+    index: int
+
+    def lost(self) -> bool:
+        """Whether the shard's server is lost: its liveliness token disappeared and a
+        liveliness query finds none left (sticky)."""
+        return self.native.lost(self.index)
+
+
+def signal_rows(space: dict[str, Any]) -> list[SignalRow]:
+    """The ``(name, unit, scale, low, high)`` rows of a spec's observation or action."""
+    return [(s["name"], s["unit"], float(s["scale"]), float(s["low"]), float(s["high"]))
+            for s in space["signals"]]
+
+
+def _zenoh_config(extra: Any) -> tuple[str | None, str | None]:
+    """``zenoh_config`` as the native client takes it: a JSON5 file path, or the JSON of a
+    dict of config keys."""
+    if extra is None:
+        return None, None
+    if isinstance(extra, (str, os.PathLike)):
+        return os.fspath(extra), None
+    if isinstance(extra, Mapping):
+        return None, json.dumps(dict(extra))
+    raise _options.invalid_type("zenoh_config", f"must be a JSON5 file path or a dict of Zenoh config keys, got {extra!r}")
+
+
+def _close_native(native: list[RemoteShards]) -> None:
+    for n in native:
+        n.close()
 
 
 #: Every open batch, closed on SIGTERM.
@@ -75,56 +110,33 @@ class RemoteBatch:
         if not endpoints:
             raise _options.invalid_input("endpoints", "give at least one Zenoh endpoint, e.g. 'tcp/127.0.0.1:7447'")
         self.num_envs = num_envs
-        self.links: list[Link] = []
-        self.shards: list[Shard] = []
-        self._finalizer = weakref.finalize(self, _close_all, self.shards, self.links)
+        config_file, config_keys = _zenoh_config(zenoh_config)
         _install_sigterm()
+        native = RemoteShards(list(endpoints), num_envs, json.dumps(config),
+                              None if servers is None else list(servers), prefix, float(timeout),
+                              config_file, config_keys)
+        self._native = native
+        self._finalizer = weakref.finalize(self, _close_native, [native])
         _OPEN.add(self)
+        self.shards = [Shard(*row, native, k) for k, row in enumerate(native.shards)]
+        self._specs = [json.loads(text) for text in native.spec_jsons()]
         try:
-            found: list[tuple[Link, str]] = []
-            seen: set[str] = set()
-            for ep in endpoints:
-                link = Link(ep, zenoh_config)
-                self.links.append(link)
-                for name in link.discover(prefix, timeout):
-                    if name not in seen and (servers is None or name in servers):
-                        seen.add(name)
-                        found.append((link, name))
-            if servers is not None:
-                missing = [s for s in servers if s not in seen]
-                if missing:
-                    raise NoServerError(f"servers {missing} not found behind {list(endpoints)}")
-                found.sort(key=lambda ls: list(servers).index(ls[1]))
-            if not found:
-                raise NoServerError(f"no clutch-zenoh-server (prefix {prefix!r}) behind {list(endpoints)}")
-            offset = 0
-            for (link, name), size in zip(found, shard_sizes(self.num_envs, len(found))):
-                if size:
-                    self.shards.append(Shard(link, prefix, name, size, offset, config, timeout))
-                offset += size
             self._check_same_spec()
         except BaseException:
             self.close()
             raise
         #: The spec of the first shard (the others agree).
-        self.spec: dict[str, Any] = self.shards[0].spec
+        self.spec: dict[str, Any] = self._specs[0]
         self.obs_dim = int(self.spec["obs_dim"])
         #: Action entries per env (2 in ``coordinated`` mode), as the servers' spec says.
         self.action_dim = int(self.spec["action"]["shape"][0])
 
     def _check_same_spec(self) -> None:
-        """Servers of other versions could resolve the same options differently, and servers
-        older than the reset-in-step flag cannot say which envs were reset in a step."""
-        first = self.shards[0]
-        for s in self.shards:
-            if "signals" not in s.spec["action"]:
-                raise RemoteError(
-                    f"server {s.server!r} is older than this client (its spec has no action "
-                    "signals, its steps no reset-in-step flag): update clutch-zenoh-server"
-                )
-        for s in self.shards[1:]:
+        """Servers of other versions could resolve the same options differently."""
+        first, first_spec = self.shards[0], self._specs[0]
+        for s, spec in zip(self.shards[1:], self._specs[1:]):
             for part in ("config", "observation", "action"):
-                if s.spec[part] != first.spec[part]:
+                if spec[part] != first_spec[part]:
                     raise RemoteError(
                         f"servers {first.server!r} and {s.server!r} disagree on the {part} of the "
                         "same options (different server versions?): one vector needs equal shards"
@@ -137,58 +149,33 @@ class RemoteBatch:
         return json.dumps(self.spec["config"])
 
     def signals(self) -> list[SignalRow]:
-        return _wire.signal_rows(self.spec["observation"])
+        return signal_rows(self.spec["observation"])
 
     def action_signals(self) -> list[SignalRow]:
-        return _wire.signal_rows(self.spec["action"])
-
-    def _split(self, values: Any) -> list[Any]:
-        out, at = [], 0
-        for s in self.shards:
-            out.append(values[at:at + s.num_envs])
-            at += s.num_envs
-        return out
+        return signal_rows(self.spec["action"])
 
     def reset_each(self, seeds: Sequence[int | None], mask: np.ndarray | None = None,
                    stream_offset: int = 0) -> np.ndarray:
         """Resets the envs of ``mask`` (all without), env ``i`` reseeded from the stream
         ``(seeds[i], stream_offset + i)`` where given; every env's observation."""
-        masks = self._split(mask) if mask is not None else [None] * len(self.shards)
-        pending = [
-            s.begin(_wire.RESET, **_wire.reset_parts(sd, m, stream_offset + s.offset))
-            for s, sd, m in zip(self.shards, self._split(list(seeds)), masks)
-        ]
-        obs = [_wire.observations(s.finish(p)) for s, p in zip(self.shards, pending)]
-        return np.concatenate(obs).astype(np.float32, copy=True)
+        m = None if mask is None else [bool(x) for x in np.asarray(mask).ravel()]
+        obs = self._native.reset_each(list(seeds), m, int(stream_offset))
+        return obs.astype(np.float32, copy=False)
 
     def step(self, actions: np.ndarray, float32_rewards: bool = False
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env; ``(obs, rewards, terminated, truncated, info)`` with ``info`` in
         the layout of the native step (``_infos``). ``actions``: ``num_envs × action_dim``
         entries, env by env (as the native batch takes them)."""
-        rows = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, self.action_dim)
-        pending = [s.begin(_wire.STEP, **_wire.step_parts(a))
-                   for s, a in zip(self.shards, self._split(rows))]
-        parts = []
-        summaries: dict[int, dict[str, Any]] = {}
-        for s, p in zip(self.shards, pending):
-            r = _wire.parse_step(s.finish(p))
-            for e in r["episodes"]:
-                summaries[s.offset + int(e["env"])] = e["summary"]
-            parts.append(r)
-
-        def joined(key: str) -> np.ndarray:
-            return np.concatenate([p[key] for p in parts])
-
-        info = {k: joined(k) for k in (*_infos.STEP_KEYS, "reset_in_step") if k in parts[0]}
-        if summaries:
-            info["final_obs"] = np.concatenate(
-                [p.get("final_obs", np.zeros((len(p["rewards"]), self.obs_dim), np.float32)) for p in parts]
-            ).astype(np.float32, copy=True)
+        flat = np.ascontiguousarray(actions, dtype=np.float32).reshape(-1)
+        r = self._native.step(flat)
+        info = {k: r[k] for k in (*_infos.STEP_KEYS, "reset_in_step") if k in r}
+        if r["episodes"] is not None:
+            summaries = {int(e["env"]): e["summary"] for e in json.loads(r["episodes"])}
+            info["final_obs"] = r.get("final_obs", np.zeros((self.num_envs, self.obs_dim), np.float32))
             info["summary"] = _infos.summary_arrays(summaries, self.num_envs)
-        rewards = joined("rewards").astype(np.float32 if float32_rewards else np.float64, copy=True)
-        obs = joined("obs").astype(np.float32, copy=True)
-        return obs, rewards, joined("terminated"), joined("truncated"), info
+        rewards = r["rewards"].astype(np.float32) if float32_rewards else r["rewards"]
+        return r["obs"], rewards, r["terminated"], r["truncated"], info
 
     def empty_infos(self) -> list[dict[str, Any]]:
         """``num_envs`` new empty dicts (SB3's infos of a step in which no episode ended)."""
@@ -197,7 +184,7 @@ class RemoteBatch:
     # -- remote only ----------------------------------------------------------------------
     def snapshot(self) -> list[str]:
         """The state of every shard (JSON texts)."""
-        return [bytes(s.call(_wire.SNAPSHOT).body).decode() for s in self.shards]
+        return self._native.snapshot()
 
     def restore(self, snapshots: Sequence[str]) -> np.ndarray:
         """Puts every shard back to its snapshot; the observations there."""
@@ -206,9 +193,7 @@ class RemoteBatch:
             raise _options.invalid_input(
                 "snapshot", f"{got} for {len(self.shards)} shards: pass what snapshot() returned"
             )
-        obs = [_wire.observations(s.call(_wire.RESTORE, body=text.encode()))
-               for s, text in zip(self.shards, snapshots)]
-        return np.concatenate(obs).astype(np.float32, copy=True)
+        return self._native.restore([str(text) for text in snapshots])
 
     def close(self) -> None:
         self._finalizer()
