@@ -30,7 +30,7 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           "recurrent": ("recurrent_ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
-OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 8, "fast_ppo{task}.yml"),
+OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
        "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml")}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 
