@@ -206,6 +206,10 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
+    if backend == "sbx" and args.algo == "ppo":
+        # The actor's last layer as SB3 initialises it (orthogonal, gain 0.01): the mean starts
+        # at 0, i.e. at the base controller; sbx's default starts it tenths of an action away.
+        hp["policy_kwargs"] = {"ortho_init": True, **(hp.get("policy_kwargs") or {})}
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
     # The batch writes Monitor's episode records itself (no VecMonitor).
