@@ -483,6 +483,7 @@ impl Client {
             max_request_bytes,
             next_id: 1,
             counter: 0,
+            discarded: AtomicU64::new(0),
             unanswered: None,
             stream_offset,
             lost,
@@ -599,6 +600,8 @@ pub struct RemoteEnv {
     next_id: u64,
     /// The counter of the last transmission (every transmission takes the next one).
     counter: u64,
+    /// Replies discarded: not answering the transmission in flight (see [`RemoteEnv::discarded`]).
+    discarded: AtomicU64,
     /// The last request that got no reply (timed out): its type, id and bytes. Only a
     /// byte-identical request (but for the id) reuses its id.
     unanswered: Option<(MsgType, u64, Vec<u8>)>,
@@ -676,6 +679,12 @@ impl RemoteEnv {
             self.lost_confirmed.store(true, Ordering::SeqCst);
         }
         !alive
+    }
+
+    /// Replies this session discarded so far: replies that did not answer the transmission
+    /// in flight (a forged, replayed or stale reply, a Zenoh error reply from another node).
+    pub fn discarded(&self) -> u64 {
+        self.discarded.load(Ordering::Relaxed)
     }
 
     /// The request id the next new request will carry.
@@ -761,6 +770,14 @@ impl RemoteEnv {
     /// echoing `id`. A Zenoh error reply counts only from that Zenoh id, or from Zenoh itself
     /// (its local timeout has no replier). Everything else is discarded.
     fn accepts(&self, key: &str, counter: u64, id: u64, reply: &Reply) -> bool {
+        let ok = self.answers(key, counter, id, reply);
+        if !ok {
+            self.discarded.fetch_add(1, Ordering::Relaxed);
+        }
+        ok
+    }
+
+    fn answers(&self, key: &str, counter: u64, id: u64, reply: &Reply) -> bool {
         let replier = reply.replier_id().map(|r| r.zid());
         let from_server = self.server_zid.is_some() && replier == self.server_zid;
         match reply.result() {

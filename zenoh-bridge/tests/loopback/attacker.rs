@@ -16,13 +16,6 @@ use zenoh_bridge::{ErrorCode, ServerOptions};
 
 type Seen = Arc<Mutex<Vec<(String, Vec<u8>, Option<Vec<u8>>)>>>;
 
-/// The attacker's Zenoh session, a client of the server on `port` like any agent.
-fn attacker(port: u16) -> zenoh::Session {
-    zenoh::open(client_config(&[&endpoint(port)]))
-        .wait()
-        .unwrap()
-}
-
 /// A `key_expr` queryable of `z` that records every query (key, payload, attachment) and
 /// answers with `forge` (if it returns bytes; with a made-up tag).
 fn sniff(

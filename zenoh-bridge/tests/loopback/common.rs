@@ -51,6 +51,24 @@ pub fn client(port: u16) -> Client {
     c
 }
 
+/// An attacker's Zenoh session: a client of the server on `port` like any agent.
+pub fn attacker(port: u16) -> zenoh::Session {
+    use zenoh::Wait;
+    zenoh::open(client_config(&[&endpoint(port)]))
+        .wait()
+        .unwrap()
+}
+
+/// Polls `done` every 10 ms until it holds; panics after `within` (a hang guard, not a
+/// timing assertion).
+pub fn wait_until(within: Duration, what: &str, mut done: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !done() {
+        assert!(start.elapsed() < within, "{what}: not within {within:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// A local env of the same options, as the server builds it.
 pub fn local(config: &serde_json::Value, n: usize, seed: u64) -> VecEnv {
     let cfg = EnvConfig::from_json(&config.to_string()).unwrap();

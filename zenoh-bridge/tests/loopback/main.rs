@@ -11,6 +11,7 @@ mod kill_restart;
 mod malformed;
 mod oversized;
 mod remote_vs_local;
+mod replay;
 mod sessions;
 mod sharding;
 mod soak;
