@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _native, _options, tune
+from . import _native, _options, _progress, tune
 
 MODES = ("residual", "direct")
 
@@ -172,22 +172,20 @@ def run(
     # The nominal plant alone when no plant is drawn (the draw needs at least one env).
     scenarios = task_scenarios(task, max(plants, 1), seed)[:plants + 1]
     batch = ProfileBatch(task_options(task, base, mode), knots, threads)
-    bar = _progress(progress_bar, len(scenarios) * (1 + popsize * iterations), f"oracle {task}")
     results: list[dict[str, Any]] = []
-    for start in range(0, len(scenarios), batch_plants):
-        chunk = scenarios[start:start + batch_plants]
-        done = [r["j_oracle"] for r in results]
+    with _progress.bar(len(scenarios) * popsize * iterations, f"oracle {task}", progress_bar,
+                       label="mean J_oracle") as bar:
+        for start in range(0, len(scenarios), batch_plants):
+            chunk = scenarios[start:start + batch_plants]
+            done = [r["j_oracle"] for r in results]
 
-        def progress(mean_best: float, episodes: int, done: list[float] = done, n: int = len(chunk)) -> None:
-            if bar is not None:
-                bar.update(episodes)
-                bar.set_postfix(mean_j_oracle=f"{(sum(done) + mean_best * n) / (len(done) + n):.4f}")
+            def progress(mean_best: float, episodes: int, done: list[float] = done, n: int = len(chunk)) -> None:
+                # The mean bound over the plants so far (a falling value: the bar keeps the lowest).
+                bar.update(episodes, value=(sum(done) + mean_best * n) / (len(done) + n))
 
-        found = optimise(batch, [s["params"] for s in chunk], popsize=popsize, iterations=iterations,
-                         sigma0=sigma0, seed=seed + start, progress=progress)
-        results += [{"scenario": s["name"], "randomized": s["randomized"], **r} for s, r in zip(chunk, found)]
-    if bar is not None:
-        bar.close()
+            found = optimise(batch, [s["params"] for s in chunk], popsize=popsize, iterations=iterations,
+                             sigma0=sigma0, seed=seed + start, progress=progress)
+            results += [{"scenario": s["name"], "randomized": s["randomized"], **r} for s, r in zip(chunk, found)]
     return {
         "task": task,
         "mode": mode,
@@ -199,15 +197,6 @@ def run(
         "command": command,
         "results": results,
     }
-
-
-def _progress(enabled: bool, total: int, desc: str) -> Any:
-    """A tqdm bar on a terminal (``None`` when disabled or when stderr is not a terminal)."""
-    if not enabled or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="episode")
 
 
 def shipped_path(task: str) -> str:
@@ -264,4 +253,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-plants", type=int, default=8, help="plants optimised together in one native batch")
     p.add_argument("--threads", type=int, default=1, help="threads of the native batch")
     p.add_argument("--out", default=None, help="output file (default oracle_<task>.json)")
-    p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=True)
+    _progress.add_argument(p)
