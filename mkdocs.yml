@@ -10,8 +10,12 @@ theme:
 # The reading order of a new user; a page of docs/ left out here is still built (MkDocs notes it).
 nav:
   - Home: index.md
+  - Environments: envs/index.md
   - Tutorial: tutorial.md
+  - Test your controller: controller.md
+  - Results: results.md
   - Ecosystem (RL Zoo, Minari, workers): ecosystem.md
+  - User guide: guide.md
   - Model reference: MODEL.md
   - Fit your clutch: fit_your_clutch.md
   - Python API: api.md
@@ -37,6 +41,12 @@ markdown_extensions:
       generic: true
 not_in_nav: |
   check_model_doc.py
+  envs/*.md
+# The README's repository-relative links on the site's home page (docs/index.md includes it).
+hooks:
+  - docs/hooks/readme_links.py
+exclude_docs: |
+  hooks/
 validation:
   links:
     not_found: info

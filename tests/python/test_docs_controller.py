@@ -32,19 +32,21 @@ def test_the_controller_page_runs_and_scores_it_beside_tuned_slip_control(tmp_pa
     out = subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert out.stdout.count("| metric | ramp (paper) | slip_control (tuned) | SlipRamp |") == 9  # 2 sets + 7 families
+    families = len(args[args.index("--families") + 1:args.index("--out")])
+    assert out.stdout.count("| metric | ramp (paper) | slip_control (tuned) | SlipRamp |") == 2 + families
     assert "| SlipRamp |" in out.stdout.split("ΔJ vs slip_control (tuned)")[1]
     with open(tmp_path / "results" / "mine" / "episodes.csv") as f:
         rows = list(csv.DictReader(f))
     plants = {p: {(r["family"], r["scenario"]) for r in rows if r["policy"] == p} for p in ("slip_control (tuned)", "SlipRamp")}
-    assert plants["SlipRamp"] == plants["slip_control (tuned)"] and len(plants["SlipRamp"]) == 31 + 7 * 30
+    assert plants["SlipRamp"] == plants["slip_control (tuned)"] and len(plants["SlipRamp"]) == 31 + families * 30
     # The figures the page shows are the command's.
     page = open(PAGE, encoding="utf-8").read()
     randomised = out.stdout.split("### randomised plants")[1].split("###")[0]
     for label in ("J mean [95 % CI]", "normalised score", "peak jerk [m/s³]"):
         row = next(line for line in randomised.splitlines() if line.startswith(f"| {label} |"))
         assert row in page, f"docs/controller.md shows another {label} row than the command prints:\n{row}"
-    paired = next(line for line in out.stdout.splitlines() if line.startswith("| SlipRamp | "))
+    after = out.stdout.split("ΔJ vs slip_control (tuned) [95 % CI] |")[1]
+    paired = next(line for line in after.splitlines() if line.startswith("| SlipRamp | "))
     assert paired in page, paired
     # The Python snippet: the same scores through the API.
     for k, code in enumerate(snippets):

@@ -1,6 +1,13 @@
 """The baseline controllers as policies: ``predict`` as SB3 models have it, so that
 ``stable_baselines3.common.evaluation.evaluate_policy`` scores a baseline like a learnt policy.
 
+:class:`Backstepping` (the paper's controller), :class:`Ramp` (open-loop current ramp),
+:class:`Pi` (PI loop on bearing position) and :class:`SlipControl` (TCU slip control: an
+engine-torque observer, a smooth slip reference with feed-forward and P+I feedback, tracked
+through the backstepping chain); ``settings=`` takes a tuned file's settings
+(``clutch_env.tune.tuned_settings(task, name)``). Your own controller is scored the same way
+through ``evaluate`` (:mod:`clutch_env.controller`).
+
 The controllers run natively (the ``baselines`` crate), one per env, built on the env's nominal
 parameters and reset at each episode start. They need an env with ``action_mode="direct"``
 (the residual mode has its baseline built in: its zero action *is* the baseline). With
