@@ -375,3 +375,16 @@ def write_pages(out: str) -> list[str]:
             fh.write(text)
     return sorted(written)
 
+
+
+def id_histories() -> str:
+    """Every id of ``clutch_env._ids`` with its newest version note, as docstring items (the
+    ids' own table: this runs while the package is imported, before ``TASKS`` exists;
+    tests/python/test_docs_ids.py checks that the two name the same ids)."""
+    from . import _ids
+
+    items = []
+    for env_id, entry in _ids.IDS.items():
+        version, text = entry["history"][0]
+        items.append(f"- ``{env_id}``: {entry['summary']} ({version}: {text.split('. ')[0].rstrip('.')}).")
+    return "\n".join(items)

@@ -70,9 +70,10 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
 
     ## Arguments
     ``gymnasium.make("ClutchEngagement-v1", render_mode=None, env_index=0, **options)``; the
-    registered ids set some options (``clutch_env.TASKS``): ``ClutchEngagement-v1`` trains
-    with stock stable-baselines3 settings (5 ms agent steps, residual action, randomised
-    plants), ``ClutchEngagementPaper-v0`` is the paper-faithful task (the defaults below).
+    registered ids set some options (``clutch_env.TASKS``): ``ClutchEngagement-v1`` is the
+    default task (5 ms agent steps, residual action over backstepping, randomised plants), the
+    ``-v1`` vehicle ids start at the best tuned classical controller, ``ClutchEngagementPaper-v0``
+    is the paper-faithful task (the defaults below).
     ``env_index`` selects the random stream: env ``k`` of a ``ClutchVectorEnv`` reset with
     seed ``s`` equals a ``ClutchEnv(env_index=k)`` reset with seed ``s``. The options are the
     fields of ``env_core::EnvConfig``, listed by ``clutch_env.default_options()``; nested ones
@@ -83,12 +84,9 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
 {_docs.section(_docs.options())}
 
     ## Version History
-    - ``ClutchEngagement-v1``: the default task: ``action_repeat=5``,
-      ``action_mode="residual"``, ``randomization="nominal"``; ``is_success`` in the final
-      info. ``ClutchEngagementDirect-v1``: the same in direct mode.
-    - ``ClutchEngagementPaper-v0``: the core's defaults (1 ms steps, direct mode, nominal plant),
-      as ``ClutchEngagement-v0`` was.
-    - ``ClutchEngagement-v0``: initial version (still registered: the paper-faithful task).
+    Each id's full history and page: ``clutch_env._ids``, ``docs/envs/<id>.md``.
+
+{_docs.section(_docs.id_histories())}
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
