@@ -88,3 +88,16 @@ def test_the_readme_table_names_every_id():
         readme = f.read()
     for env_id in IDS:
         assert f"`{env_id}`" in readme, f"README.md's table of ids lacks {env_id}"
+
+
+def test_the_docs_name_only_registered_ids():
+    """A page that names an id that is not registered (the README's ClutchEngagementPaper-v1 was
+    one) fails here; CHANGELOG.md may name the ones it fixed."""
+    import glob
+    import re
+
+    pages = ["README.md", "env-py/README.md", *glob.glob("docs/**/*.md", root_dir=ROOT, recursive=True)]
+    for page in pages:
+        with open(os.path.join(ROOT, page), encoding="utf-8") as f:
+            named = set(re.findall(r"\bClutch[A-Z][A-Za-z]*-v\d+\b", f.read()))
+        assert named <= set(IDS), f"{page} names unregistered ids: {sorted(named - set(IDS))}"
