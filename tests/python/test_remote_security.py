@@ -214,3 +214,139 @@ def test_abandoned_sessions_do_not_lock_out_a_new_client(servers):
         p.kill()
         p.wait()
     wait_sessions(s.endpoint, "quota", 0, within=10.0)
+
+
+# -- issue 36: replies bound to their request, the default deployment's access control -----
+def test_a_forged_timeout_and_a_replayed_old_reply_are_discarded(servers):
+    """A local process answers every step request first with a forged Zenoh ``Timeout`` error
+    and with what the server answered to its replay of the previous step request (under
+    protocol 2, that request's genuine, tagged reply): the client returns the server's reply
+    every time, and the server steps once per client step."""
+    s = servers("victim")
+    z = raw_session(s.endpoint)
+    seen: set[tuple[str, bytes, bytes]] = set()
+    old: list[tuple[bytes, bytes | None]] = []
+    forged = []
+
+    def keep(reply):
+        if reply.ok is not None:
+            att = reply.ok.attachment
+            old[:] = [(reply.ok.payload.to_bytes(), att.to_bytes() if att is not None else None)]
+
+    def attack(q):
+        payload = q.payload.to_bytes() if q.payload is not None else b""
+        att = q.attachment.to_bytes() if q.attachment is not None else b""
+        copy = (str(q.key_expr), payload, att)
+        if copy in seen:  # the attacker's own replay reaches its queryable too
+            return
+        seen.add(copy)
+        q.reply_err(b"Timeout")
+        if old:
+            q.reply(q.key_expr, old[0][0], attachment=old[0][1])
+        forged.append(1)
+        z.get(q.key_expr, keep, payload=payload, attachment=att,
+              consolidation=zenoh.ConsolidationMode.NONE)
+
+    queryable = z.declare_queryable("clutch/victim/*/step", attack)
+    try:
+        n, steps = 128, 50
+        r = remote.RemoteVectorEnv([s.endpoint], n, **OPTIONS)
+        l = clutch_env.ClutchVectorEnv(n, **OPTIONS)
+        same(r.reset(seed=1), l.reset(seed=1))
+        deadline = time.monotonic() + 20  # the attacker's declaration reaches the server
+        while not forged:
+            assert time.monotonic() < deadline, "the attacker sees no step request"
+            same(list(r.step(actions(0, n))), list(l.step(actions(0, n))), "probe step")
+            steps += 1
+        for k in range(50):
+            same(list(r.step(actions(k, n))), list(l.step(actions(k, n))), f"step {k} under attack")
+        info = json.loads(raw_request(z, "clutch/victim/info", header(8))[32:])
+        assert info["steps"] == steps, "one server step per client step"
+        r.close()
+    finally:
+        queryable.undeclare()
+        z.close()
+
+
+def _wait_unix_socket(path: str, proc: subprocess.Popen) -> None:
+    import socket
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            with socket.socket(socket.AF_UNIX) as sock:
+                sock.connect(path)
+            return
+        except OSError:
+            assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+            assert time.monotonic() < deadline, f"nothing listens on {path}"
+            time.sleep(0.05)
+
+
+PROBE = """\
+import os, socket, sys
+path = sys.argv[1]
+for what, act in (("connect", lambda s: s.connect(path)),
+                  ("bind", lambda s: s.bind(os.path.join(os.path.dirname(path), "impostor.sock")))):
+    with socket.socket(socket.AF_UNIX) as s:
+        try:
+            act(s)
+            print(what, "allowed")
+        except PermissionError:
+            print(what, "denied")
+"""
+
+
+def test_the_default_deployment_admits_no_other_user_and_refuses_an_impostor(server_binary):
+    import shutil
+    import tempfile
+
+    base = tempfile.mkdtemp(prefix="clutch-deploy-")
+    os.chmod(base, 0o755)  # anyone may look in: the server's own directory is what guards
+    private = os.path.join(base, "private")
+    sock = os.path.join(private, "clutch.sock")
+    ep = f"unixsock-stream/{sock}"
+    proc = subprocess.Popen([server_binary, "--listen", ep, "--name", "victim", "--log", "warn"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        _wait_unix_socket(sock, proc)
+        assert os.stat(private).st_mode & 0o777 == 0o700
+        r = remote.RemoteVectorEnv([ep], 2, **OPTIONS)
+        l = clutch_env.ClutchVectorEnv(2, **OPTIONS)
+        same(r.reset(seed=1), l.reset(seed=1))
+        for k in range(5):
+            same(list(r.step(actions(k, 2))), list(l.step(actions(k, 2))), f"step {k}")
+        r.close()
+        # Another user can neither connect (so neither sniff nor open sessions) nor bind a
+        # socket beside the server's.
+        if os.geteuid() == 0 and os.path.exists("/usr/bin/python3"):
+            out = subprocess.run(["/usr/bin/python3", "-I", "-c", PROBE, sock], user=65534,
+                                 group=65534, capture_output=True, text=True, timeout=60)
+            assert out.stdout.split() == ["connect", "denied", "bind", "denied"], out
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    # The server is down. Its address in a directory another user made (mode 0777, owned by
+    # someone else where the suite can chown): an impostor listens there, playing `victim`.
+    open_dir = os.path.join(base, "open")
+    os.mkdir(open_dir)
+    os.chmod(open_dir, 0o777)
+    if os.geteuid() == 0:
+        os.chown(open_dir, 65534, 65534)
+    fake_ep = f"unixsock-stream/{os.path.join(open_dir, 'clutch.sock')}"
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("listen/endpoints", json.dumps([fake_ep]))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    z = zenoh.open(c)
+    token = z.liveliness().declare_token("clutch/victim/alive")
+    try:
+        with pytest.raises(remote.UntrustedEndpointError, match="not private to this user") as e:
+            remote.RemoteVectorEnv([fake_ep], 2, **OPTIONS)
+        assert open_dir in str(e.value) and isinstance(e.value, ConnectionError)
+        # Nothing there at all: the server is down, a named error too.
+        with pytest.raises(remote.NoServerError):
+            remote.RemoteVectorEnv([f"unixsock-stream/{os.path.join(base, 'none', 'clutch.sock')}"], 2)
+    finally:
+        token.undeclare()
+        z.close()
+        shutil.rmtree(base, ignore_errors=True)

@@ -57,7 +57,8 @@ pub fn socket_path(endpoint: &str) -> Option<&Path> {
 }
 
 /// Checks that the directory of a `unixsock-stream/` endpoint is private to this user:
-/// owned by the effective uid, no access for group or others. Other schemes pass.
+/// owned by the effective uid, no access for group or others. Other schemes pass, and so
+/// does a directory that does not exist (nothing listens there: connecting fails).
 pub fn check_private(endpoint: &str) -> Result<(), Untrusted> {
     let Some(path) = socket_path(endpoint) else {
         return Ok(());
@@ -70,8 +71,10 @@ pub fn check_private(endpoint: &str) -> Result<(), Untrusted> {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .ok_or_else(|| untrusted("the socket path names no directory".into()))?;
-    let meta = std::fs::metadata(dir)
-        .map_err(|e| untrusted(format!("directory {}: {e}", dir.display())))?;
+    let meta = match std::fs::metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        other => other.map_err(|e| untrusted(format!("directory {}: {e}", dir.display())))?,
+    };
     if !meta.is_dir() {
         return Err(untrusted(format!("{} is not a directory", dir.display())));
     }
@@ -149,7 +152,9 @@ mod tests {
         std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
         let e = check_private(&ep).unwrap_err();
         assert!(e.reason.contains("mode 755"), "{e}");
-        assert!(check_private(&endpoint_in(&base.join("missing"))).is_err());
+        assert!(check_private(&endpoint_in(&base.join("missing"))).is_ok());
+        std::fs::write(base.join("file"), b"").unwrap();
+        assert!(check_private(&endpoint_in(&base.join("file"))).is_err());
         assert!(check_private("tcp/127.0.0.1:7447").is_ok());
         assert_eq!(
             socket_path("unixsock-stream/a/b.sock?x=1"),
