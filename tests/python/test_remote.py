@@ -613,3 +613,16 @@ def test_sessions_closed_at_interpreter_exit(servers):
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "open" in out.stdout, out.stderr[-2000:]
     assert session_count(s.endpoint, "atexit") == 0
+
+
+def test_the_protocol_documents_example_runs(servers):
+    """PROTOCOL.md's example (a client without any library of the package) against a server."""
+    s = servers("example")
+    text = (ROOT / "zenoh-bridge" / "PROTOCOL.md").read_text()
+    code = text.split("## Example (Python, no client library)", 1)[1].split("```python\n", 1)[1]
+    code = code.split("```", 1)[0].replace("tcp/127.0.0.1:7447", s.endpoint)
+    scope: dict = {}
+    exec(compile(code, "PROTOCOL.md example", "exec"), scope)
+    assert scope["obs"].shape == (4, 6) and np.isfinite(scope["rewards"]).all()
+    assert session_count(s.endpoint, "example") == 0
+    scope["z"].close()

@@ -63,22 +63,26 @@ def attacker(endpoint: str, got: Counter, lock: threading.Lock):
             for _ in range(10):
                 z.get(key, keep, payload=payload, attachment=att,
                       consolidation=zenoh.ConsolidationMode.NONE)
+                with lock:
+                    got["sent"] += 1
 
-    threading.Thread(target=replay, daemon=True).start()
-    return z, z.declare_queryable("clutch/**", sniff), on, todo
+    worker = threading.Thread(target=replay, daemon=True)
+    worker.start()
+    return z, z.declare_queryable("clutch/**", sniff), on, todo, worker
 
 
 def attacker_process(endpoint: str) -> None:
     """The attacker: floods while its stdin says ``on``, prints what it got at EOF."""
     got: Counter = Counter()
     lock = threading.Lock()
-    z, q, on, todo = attacker(endpoint, got, lock)
+    z, q, on, todo, worker = attacker(endpoint, got, lock)
     print("ready", flush=True)
     for line in sys.stdin:
         on.set() if line.strip() == "on" else on.clear()
         print("ok", flush=True)
     on.clear()
     todo.put(None)
+    worker.join()
     time.sleep(1.0)  # the last replies to the replays
     with lock:
         print(json.dumps(dict(got)), flush=True)
@@ -133,6 +137,8 @@ def main() -> None:
         print(f"| flooded | {len(times[True])} | {m1:.0f} | {p1:.0f} |")
         print(f"\np99 flooded / unflooded: {p1 / p0:.2f}")
         print(f"victim errors: {dict(errors) or 'none'}")
+        sent = got.pop("sent", 0)
+        print(f"replays sent: {sent} ({sent / len(times[True]):.1f} per flooded victim step)")
         print(f"attacker's replies: {got}")
     finally:
         if att.poll() is None:
