@@ -14,6 +14,7 @@ nav:
   - Tutorial: tutorial.md
   - Test your controller: controller.md
   - Results: results.md
+  - Learning (oracle, history, fast path): learning.md
   - Ecosystem (RL Zoo, Minari, workers): ecosystem.md
   - User guide: guide.md
   - Model reference: MODEL.md
