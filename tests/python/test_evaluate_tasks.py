@@ -83,7 +83,7 @@ def test_families_are_reported_separately(tmp_path):
               "heavy_vehicle", "--out", str(out)])
     md = (out / "results.md").read_text()
     assert "### family: kiss_point_start" in md and "### family: heavy_vehicle" in md
-    assert len(evaluate.FAMILIES) == 7
+    assert set(evaluate.FAMILIES) == set(AVAILABLE)
 
 
 def test_seed_table_compares_the_other_tuned_baselines_with_the_best():
