@@ -4,7 +4,7 @@
 use env_core::{EnvConfig, VecEnv};
 use std::time::Duration;
 use zenoh_bridge::client::{client_config, Client};
-use zenoh_bridge::{Server, ServerOptions, StepReply};
+use zenoh_bridge::{RemoteEnv, Server, ServerOptions, StepReply};
 
 /// A port free on 127.0.0.1 right now (the OS picks it).
 pub fn free_port() -> u16 {
@@ -206,8 +206,8 @@ pub fn assert_same_run(a: &[StepReply], b: &[StepReply], what: &str) {
     }
 }
 
-/// A `clutch-zenoh-server` process, killed on drop.
-pub struct ServerProcess(pub std::process::Child);
+/// A `clutch-zenoh-server` process (and its endpoint), killed on drop.
+pub struct ServerProcess(pub std::process::Child, pub String);
 
 impl ServerProcess {
     /// Starts the binary with `args` and waits (bounded) until it accepts TCP on `port`.
@@ -218,7 +218,7 @@ impl ServerProcess {
             .stderr(std::process::Stdio::null())
             .spawn()
             .expect("server binary starts");
-        let p = ServerProcess(child);
+        let p = ServerProcess(child, endpoint(port));
         wait_port(port, Duration::from_secs(20));
         p
     }
@@ -234,6 +234,28 @@ impl Drop for ServerProcess {
     fn drop(&mut self) {
         self.kill();
     }
+}
+
+/// A server process `name` of request limit `limit` \[bytes\], a client of it (60 s timeout:
+/// sending large requests on a loaded machine takes a while) and a session of 2 envs of it,
+/// reset and stepped once.
+pub fn limited_server(name: &str, limit: usize) -> (ServerProcess, Client, RemoteEnv) {
+    let port = free_port();
+    let ep = endpoint(port);
+    let limit = limit.to_string();
+    let args = ["--listen", &ep, "--name", name, "--log", "warn"];
+    let server = ServerProcess::start(
+        port,
+        &[&args[..], &["--max-request-bytes", &limit]].concat(),
+    );
+    let c = Client::new(client_config(&[&ep]), "clutch", Duration::from_secs(60)).unwrap();
+    c.wait_for_server(Duration::from_secs(20)).unwrap();
+    let mut env = c
+        .open(name, 2, 1, serde_json::json!({"threads": 1}))
+        .unwrap();
+    env.reset(None, None).unwrap();
+    env.step(&[0.0, 0.0]).unwrap();
+    (server, c, env)
 }
 
 /// Waits (bounded) until 127.0.0.1:`port` accepts a TCP connection.

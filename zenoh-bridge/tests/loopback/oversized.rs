@@ -4,7 +4,6 @@
 //! (`oversized`) instead of waiting for a reply that cannot come.
 
 use crate::common::*;
-use serde_json::json;
 use std::time::Duration;
 use zenoh_bridge::client::{client_config, Client, ClientError};
 use zenoh_bridge::protocol::{self, ErrorCode, MsgType};
@@ -21,28 +20,9 @@ fn loopback_bytes() -> u64 {
 #[test]
 fn a_1_gib_request_is_refused_and_the_server_memory_stays_bounded() {
     let limit: usize = 4 << 20;
-    let port = free_port();
-    let ep = endpoint(port);
-    let server = ServerProcess::start(
-        port,
-        &[
-            "--listen",
-            &ep,
-            "--name",
-            "big",
-            "--log",
-            "warn",
-            "--max-request-bytes",
-            &limit.to_string(),
-        ],
-    );
+    let (server, _c, mut env) = limited_server("big", limit);
     let pid = server.0.id();
-    // Long timeout: sending 1 GiB on a loaded machine takes a while.
-    let c = Client::new(client_config(&[&ep]), "clutch", Duration::from_secs(60)).unwrap();
-    c.wait_for_server(Duration::from_secs(20)).unwrap();
-    let mut env = c.open("big", 2, 1, json!({"threads": 1})).unwrap();
-    env.reset(None, None).unwrap();
-    env.step(&[0.0, 0.0]).unwrap();
+    let ep = server.1.clone();
     let idle = status_bytes(pid, "VmRSS");
     // The reference client refuses a request over the server's limit before sending it.
     let huge = "x".repeat(limit + 1);

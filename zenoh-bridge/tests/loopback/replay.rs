@@ -64,8 +64,82 @@ fn wait_intercepting(c: &Client, probe_key: &str, rx: &mpsc::Receiver<Query>) {
     while rx.try_recv().is_ok() {}
 }
 
+/// A server `name` of `limits`, an attacker's session intercepting `key_expr` (checked with
+/// probes on `probe_key`), and a client.
+struct UnderAttack {
+    port: u16,
+    server: Server,
+    z: zenoh::Session,
+    _q: zenoh::query::Queryable<()>,
+    queries: mpsc::Receiver<Query>,
+    c: Client,
+}
+
+fn under_attack(name: &str, limits: Limits, key_expr: &str, probe_key: &str) -> UnderAttack {
+    let port = free_port();
+    let options = ServerOptions {
+        limits,
+        ..ServerOptions::default()
+    };
+    let server = start_server(port, name, options);
+    let z = attacker(port);
+    let (_q, queries) = intercept(&z, key_expr);
+    let c = client(port);
+    wait_intercepting(&c, probe_key, &queries);
+    UnderAttack {
+        port,
+        server,
+        z,
+        _q,
+        queries,
+        c,
+    }
+}
+
 fn bytes_of(z: Option<&ZBytes>) -> Vec<u8> {
     z.map(|b| b.to_bytes().into_owned()).unwrap_or_default()
+}
+
+/// Sends a byte-identical copy of `q` (key, payload, attachment) from `z`, its replies to
+/// `on_reply`.
+fn replay(
+    z: &zenoh::Session,
+    q: &Query,
+    on_reply: impl Fn(zenoh::query::Reply) + Send + Sync + 'static,
+) {
+    let _ = z
+        .get(q.key_expr().clone())
+        .payload(bytes_of(q.payload()))
+        .attachment(bytes_of(q.attachment()))
+        .consolidation(ConsolidationMode::None)
+        .callback(on_reply)
+        .wait();
+}
+
+/// Opens `n` envs on `server`, resets them and steps them `steps` times (actions of `salt`),
+/// every step bit-identical to a local env's (`what`: the condition, for the messages).
+fn steps_as_locally(
+    c: &Client,
+    server: &str,
+    n: usize,
+    steps: usize,
+    salt: usize,
+    what: &str,
+) -> zenoh_bridge::RemoteEnv {
+    let cfg = json!({"threads": 1, "time_limit": 0.05});
+    let mut r = c.open(server, n, 5, cfg.clone()).unwrap();
+    let mut env = local(&cfg, n, 5);
+    r.reset(None, None).unwrap();
+    env.reset(None, None).unwrap();
+    for k in 0..steps {
+        let a = actions(k, n, salt);
+        let out = r
+            .step(&a)
+            .unwrap_or_else(|e| panic!("step {k} {what}: {e}"));
+        env.step(&a).unwrap();
+        assert_same_step(&out, &env, &format!("step {k} {what}"));
+    }
+    r
 }
 
 fn error_code(reply: &[u8]) -> Option<ErrorCode> {
@@ -75,12 +149,20 @@ fn error_code(reply: &[u8]) -> Option<ErrorCode> {
 
 #[test]
 fn a_forged_timeout_and_a_replayed_old_reply_arriving_first_are_discarded() {
-    let port = free_port();
-    let _server = start_server(port, "victim", ServerOptions::default());
-    let z = attacker(port);
-    let (_q, queries) = intercept(&z, "clutch/victim/*/step");
-    let c = client(port);
-    wait_intercepting(&c, "clutch/victim/0000000000000000/step", &queries);
+    // Every part bound: a part left to `..` would be dropped here (the server with it).
+    let UnderAttack {
+        server: _server,
+        _q,
+        z,
+        queries,
+        c,
+        ..
+    } = under_attack(
+        "victim",
+        Limits::default(),
+        "clutch/victim/*/step",
+        "clutch/victim/0000000000000000/step",
+    );
     // The attacker answers every step request at once with a forged Zenoh error `Timeout`
     // and with what the server answered to its replay of the previous step request (under
     // protocol 2: that request's genuine, correctly tagged reply). A step of many envs keeps
@@ -102,35 +184,15 @@ fn a_forged_timeout_and_a_replayed_old_reply_arriving_first_are_discarded() {
             counted.fetch_add(1, Ordering::SeqCst);
             // Replay this request; its answer is the "old reply" of the next step.
             let store = old.clone();
-            let _ = replayer
-                .get(q.key_expr().clone())
-                .payload(bytes_of(q.payload()))
-                .attachment(bytes_of(q.attachment()))
-                .consolidation(ConsolidationMode::None)
-                .callback(move |r| {
-                    if let Ok(s) = r.result() {
-                        *store.lock().unwrap() =
-                            Some((s.payload().clone(), s.attachment().cloned()));
-                    }
-                })
-                .wait();
+            replay(&replayer, &q, move |r| {
+                if let Ok(s) = r.result() {
+                    *store.lock().unwrap() = Some((s.payload().clone(), s.attachment().cloned()));
+                }
+            });
         }
     });
-    let cfg = json!({"threads": 1, "time_limit": 0.05});
-    let n = 256;
-    let mut r = c.open("victim", n, 5, cfg.clone()).unwrap();
-    let mut env = local(&cfg, n, 5);
-    r.reset(None, None).unwrap();
-    env.reset(None, None).unwrap();
     let steps = 100;
-    for k in 0..steps {
-        let a = actions(k, n, 0);
-        let out = r
-            .step(&a)
-            .unwrap_or_else(|e| panic!("step {k} under attack: {e}"));
-        env.step(&a).unwrap();
-        assert_same_step(&out, &env, &format!("step {k} under attack"));
-    }
+    let r = steps_as_locally(&c, "victim", 256, steps, 0, "under attack");
     assert!(forged.load(Ordering::SeqCst) >= steps as u64);
     assert!(
         r.discarded() > 0,
@@ -145,66 +207,46 @@ fn a_forged_timeout_and_a_replayed_old_reply_arriving_first_are_discarded() {
 
 #[test]
 fn replayed_requests_return_nothing_and_take_no_queue_slot() {
-    let port = free_port();
     // A queue of 2: a replay that took a slot would make the victim's steps `busy`.
-    let options = ServerOptions {
-        limits: Limits {
-            queue_depth: 2,
-            ..Limits::default()
-        },
-        ..ServerOptions::default()
+    let limits = Limits {
+        queue_depth: 2,
+        ..Limits::default()
     };
-    let _server = start_server(port, "victim", options);
-    let z = attacker(port);
-    let (_q, queries) = intercept(&z, "clutch/victim/*/*");
-    let c = client(port);
-    wait_intercepting(&c, "clutch/victim/0000000000000000/spec", &queries);
+    // Every part bound: a part left to `..` would be dropped here (the server with it).
+    let UnderAttack {
+        server: _server,
+        _q,
+        z,
+        queries,
+        c,
+        ..
+    } = under_attack(
+        "victim",
+        limits,
+        "clutch/victim/*/*",
+        "clutch/victim/0000000000000000/spec",
+    );
     // Every sniffed request replayed 10 times; every reply the attacker gets is kept.
     let got: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
     let sent = Arc::new(AtomicU64::new(0));
     let (replayer, store, count) = (z.clone(), got.clone(), sent.clone());
     let attack = std::thread::spawn(move || {
         for q in queries {
-            let (key, payload, att) = (
-                q.key_expr().clone(),
-                bytes_of(q.payload()),
-                bytes_of(q.attachment()),
-            );
-            drop(q);
             for _ in 0..10 {
                 let store = store.clone();
                 count.fetch_add(1, Ordering::SeqCst);
-                let _ = replayer
-                    .get(key.clone())
-                    .payload(payload.clone())
-                    .attachment(att.clone())
-                    .consolidation(ConsolidationMode::None)
-                    .callback(move |r| {
-                        let bytes = match r.result() {
-                            Ok(s) => s.payload().to_bytes().into_owned(),
-                            Err(e) => e.payload().to_bytes().into_owned(),
-                        };
-                        store.lock().unwrap().push(bytes);
-                    })
-                    .wait();
+                replay(&replayer, &q, move |r| {
+                    let bytes = match r.result() {
+                        Ok(s) => s.payload().to_bytes().into_owned(),
+                        Err(e) => e.payload().to_bytes().into_owned(),
+                    };
+                    store.lock().unwrap().push(bytes);
+                });
             }
         }
     });
-    let cfg = json!({"threads": 1, "time_limit": 0.05});
-    let n = 4;
-    let mut r = c.open("victim", n, 2, cfg.clone()).unwrap();
-    let mut env = local(&cfg, n, 2);
-    r.reset(None, None).unwrap();
-    env.reset(None, None).unwrap();
     let steps = 50;
-    for k in 0..steps {
-        let a = actions(k, n, 1);
-        let out = r
-            .step(&a)
-            .unwrap_or_else(|e| panic!("step {k} under a replay flood: {e}"));
-        env.step(&a).unwrap();
-        assert_same_step(&out, &env, &format!("step {k} under a replay flood"));
-    }
+    let r = steps_as_locally(&c, "victim", 4, steps, 1, "under a replay flood");
     r.close().unwrap();
     // Every replay answered (one reply each: the server's), with nothing but `replayed` (or,
     // for those arriving after the close, `unknown_session`).
@@ -230,19 +272,18 @@ fn replayed_requests_return_nothing_and_take_no_queue_slot() {
 
 #[test]
 fn a_sniffed_client_id_takes_nothing_of_its_owners_quota() {
-    let port = free_port();
-    let options = ServerOptions {
-        limits: Limits {
-            max_sessions_per_client: 2,
-            ..Limits::default()
-        },
-        ..ServerOptions::default()
+    let limits = Limits {
+        max_sessions_per_client: 2,
+        ..Limits::default()
     };
-    let server = start_server(port, "quota", options);
-    let z = attacker(port);
-    let (_q, queries) = intercept(&z, "clutch/quota/open");
-    let c = client(port);
-    wait_intercepting(&c, "clutch/quota/open", &queries);
+    let UnderAttack {
+        port,
+        server,
+        _q,
+        z,
+        queries,
+        c,
+    } = under_attack("quota", limits, "clutch/quota/open", "clutch/quota/open");
     let cfg = json!({"threads": 1});
     let first = c.open("quota", 1, 0, cfg.clone()).unwrap();
     let q = queries.recv_timeout(GUARD).expect("the sniffed open");
@@ -327,27 +368,8 @@ fn sessions_never_claimed_or_of_peers_gone_are_released() {
 #[test]
 fn the_memory_after_a_flood_of_requests_under_the_limit_returns_near_idle() {
     let limit: usize = 16 << 20;
-    let port = free_port();
-    let ep = endpoint(port);
-    let server = ServerProcess::start(
-        port,
-        &[
-            "--listen",
-            &ep,
-            "--name",
-            "flood",
-            "--log",
-            "warn",
-            "--max-request-bytes",
-            &limit.to_string(),
-        ],
-    );
+    let (server, c, mut env) = limited_server("flood", limit);
     let pid = server.0.id();
-    let c = Client::new(client_config(&[&ep]), "clutch", Duration::from_secs(60)).unwrap();
-    c.wait_for_server(GUARD).unwrap();
-    let mut env = c.open("flood", 2, 1, json!({"threads": 1})).unwrap();
-    env.reset(None, None).unwrap();
-    env.step(&[0.0, 0.0]).unwrap();
     let idle = status_bytes(pid, "VmRSS");
     // 48 requests just under the limit, 8 at a time, on a session key without its tag: each
     // is received whole, copied and refused.
