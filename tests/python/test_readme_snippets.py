@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DOCS = ("README.md", "env-py/README.md", "docs/guide.md", "docs/results.md")
+DOCS = ("README.md", "env-py/README.md", "docs/guide.md", "docs/results.md", "docs/learning.md")
 
 #: Commands not run here, by prefix, with where they are run or checked instead.
 COVERED = {
