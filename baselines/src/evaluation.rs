@@ -1,6 +1,7 @@
 //! Running baselines over sets of plants, and summarising their metrics.
 
 use crate::make_env;
+use env_core::metrics::METRICS;
 use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Result};
 use serde::Serialize;
 
@@ -86,49 +87,30 @@ impl Report {
     /// Summarises `episodes`.
     pub fn of(episodes: &[EpisodeSummary]) -> Self {
         let n = episodes.len().max(1) as f64;
-        let pick = |f: &dyn Fn(&EpisodeSummary) -> Option<f64>| -> Vec<f64> {
-            episodes.iter().filter_map(f).collect()
-        };
-        let metrics = vec![
-            // The engagement cost J of env-core (failures included, charged).
-            ("engagement cost J [-]", pick(&|e| Some(e.cost.total))),
-            ("engagement time [s]", pick(&|e| e.metrics.engagement_time)),
-            (
-                "dissipated energy [kJ]",
-                pick(&|e| Some(e.metrics.dissipated_energy / 1e3)),
-            ),
-            ("peak jerk [m/s³]", pick(&|e| Some(e.metrics.peak_jerk))),
-            ("RMS jerk [m/s³]", pick(&|e| Some(e.metrics.rms_jerk))),
-            ("shuffle [%]", pick(&|e| e.metrics.shuffle)),
-            ("lurch [m/s²]", pick(&|e| e.metrics.lurch)),
-            (
-                "min engine speed [rad/s]",
-                pick(&|e| Some(e.metrics.min_engine_speed)),
-            ),
-            (
-                "clamp-load RMS error [N]",
-                pick(&|e| e.metrics.clamp_load_rms_error),
-            ),
-            (
-                "coil-current variation [A]",
-                pick(&|e| Some(e.metrics.current_variation)),
-            ),
-            (
-                "non-monotone clamp-load travel [kN]",
-                pick(&|e| Some(e.metrics.clamp_load_travel / 1e3)),
-            ),
-            (
-                "clamp-load reversals",
-                pick(&|e| Some(f64::from(e.metrics.clamp_load_reversals))),
-            ),
-        ];
+        // The engagement cost J of env-core (failures included, charged), then the reported
+        // metrics of the episode record (`env_core::metrics::METRICS`) in its order.
+        let cost: Vec<f64> = episodes.iter().map(|e| e.cost.total).collect();
+        let mut metrics = vec![("engagement cost J [-]".to_string(), cost)];
+        let numbers: Vec<_> = episodes.iter().map(|e| e.metrics.numbers()).collect();
+        for (k, metric) in METRICS.iter().enumerate() {
+            let Some((unit, scale)) = metric.report_unit() else {
+                continue;
+            };
+            let label = if unit.is_empty() {
+                metric.label.to_string()
+            } else {
+                format!("{} [{unit}]", metric.label)
+            };
+            let values = numbers.iter().filter_map(|n| n[k]).map(|x| x / scale);
+            metrics.push((label, values.collect()));
+        }
         Self {
             episodes: episodes.len(),
             success_rate: episodes.iter().filter(|e| e.success).count() as f64 / n,
             failure_rate: episodes.iter().filter(|e| e.failure.is_some()).count() as f64 / n,
             metrics: metrics
                 .into_iter()
-                .map(|(k, v)| (k.to_string(), Distribution::of(&v)))
+                .map(|(k, v)| (k, Distribution::of(&v)))
                 .collect(),
         }
     }

@@ -109,47 +109,6 @@ pub struct Sample {
     pub current: f64,
 }
 
-/// Metrics of one episode.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct EngagementMetrics {
-    /// Whether a held lock-up was reached.
-    pub locked: bool,
-    /// Time of the first held lock-up \[s\], if any.
-    pub engagement_time: Option<f64>,
-    /// `∫|T_c·ω_rel|dt` \[J\].
-    pub dissipated_energy: f64,
-    /// Peak `|j|` \[m/s³\].
-    pub peak_jerk: f64,
-    /// RMS `j` \[m/s³\].
-    pub rms_jerk: f64,
-    /// Shuffle \[% of the wheel speed at lock-up\], if the settle window was seen.
-    pub shuffle: Option<f64>,
-    /// Acceleration jump at lock-up \[m/s²\], if locked.
-    pub lurch: Option<f64>,
-    /// Lowest engine speed \[rad/s\].
-    pub min_engine_speed: f64,
-    /// RMS `n_c − n_cd` \[N\], if a reference was tracked.
-    pub clamp_load_rms_error: Option<f64>,
-    /// Episode duration \[s\].
-    pub duration: f64,
-    /// Time the engine spent above its rev limiter's cut speed \[s\] (whole control periods
-    /// that end above it; for every engine model: a held torque that races the engine shows
-    /// here). Absent in older summaries: 0.
-    #[serde(default)]
-    pub time_above_limiter: f64,
-    /// Coil-current total variation `Σ|i_k − i_{k−1}|` \[A\]. Absent in older summaries: 0.
-    #[serde(default)]
-    pub current_variation: f64,
-    /// Non-monotone clamp-load travel `Σ|Δn_c| − (max − min)` \[N\]. Absent in older
-    /// summaries: 0.
-    #[serde(default)]
-    pub clamp_load_travel: f64,
-    /// Direction changes of the clamp load by more than [`REVERSAL_BAND`]. Absent in older
-    /// summaries: 0.
-    #[serde(default)]
-    pub clamp_load_reversals: u32,
-}
-
 /// Accumulates [`EngagementMetrics`] sample by sample (serialisable for environment snapshots).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MetricsAccumulator {
@@ -487,85 +446,316 @@ impl MetricsAccumulator {
     }
 }
 
-/// Slip-time scale of the cost \[s\].
-pub const TIME_SCALE: f64 = 0.5;
-/// Lurch scale of the cost \[m/s²\].
-pub const LURCH_SCALE: f64 = 1.0;
-/// Shuffle scale of the cost \[%\].
-pub const SHUFFLE_SCALE: f64 = 2.0;
-/// Coil-current variation scale of the cost \[A\].
-pub const CURRENT_SCALE: f64 = 1.0;
-/// Clamp-load travel scale of the cost \[N\].
-pub const CLAMP_LOAD_SCALE: f64 = 1e4;
-/// Limiter-time scale of the cost \[s\].
-pub const LIMITER_SCALE: f64 = 0.1;
-
-/// Weights of the engagement cost `J` (module docs); the defaults are the benchmark's cost,
-/// the one every summary reports. All are dimensionless (the scales are the constants of
-/// this module).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CostWeights {
-    /// Per 0.5 s of slip time. Default 1.
-    pub time: f64,
-    /// Per 10 m/s³ of RMS jerk above the bound. Default 0.5.
-    pub rms_jerk: f64,
-    /// Per 10 m/s³ of peak jerk above the bound. Default 0.1.
-    pub peak_jerk: f64,
-    /// Per 1 m/s² of lurch (either sign). Default 1.
-    pub lurch: f64,
-    /// Per 2 % of shuffle. Default 1.
-    pub shuffle: f64,
-    /// Per 1 A of coil-current total variation. Default 0.1.
-    pub current_variation: f64,
-    /// Per 10 kN of non-monotone clamp-load travel. Default 1.
-    pub clamp_load_travel: f64,
-    /// Per 0.1 s above the rev limiter. Default 1.
-    pub limiter: f64,
-    /// Charged once for a failed episode (on top of its accrued terms). Default 20, above the
-    /// cost of any engagement of the baselines, so that failing never pays.
-    pub failure: f64,
+/// What a metric is, for its summary column: the Rust type of its [`EngagementMetrics`] field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MetricKind {
+    /// A yes/no outcome (`bool`; a boolean summary column).
+    Flag,
+    /// A number every episode has (`f64`).
+    Value,
+    /// A number some episodes lack (`Option<f64>`; NaN in the summary columns, an absent key
+    /// in the Python infos).
+    Optional,
+    /// A count (`u32`; a float summary column).
+    Count,
 }
 
-impl Default for CostWeights {
-    fn default() -> Self {
-        Self {
-            time: 1.0,
-            rms_jerk: 0.5,
-            peak_jerk: 0.1,
-            lurch: 1.0,
-            shuffle: 1.0,
-            current_variation: 0.1,
-            clamp_load_travel: 1.0,
-            limiter: 1.0,
-            failure: 20.0,
+impl MetricKind {
+    /// The kind's name, as the Python front reads it (`flag`, `value`, `optional`, `count`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Flag => "flag",
+            Self::Value => "value",
+            Self::Optional => "optional",
+            Self::Count => "count",
         }
     }
 }
 
-/// The engagement cost of an episode, term by term (each already weighted).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct EngagementCost {
-    /// The sum of the terms.
-    pub total: f64,
-    /// Slip time.
-    pub time: f64,
-    /// RMS jerk above the bound.
-    pub rms_jerk: f64,
-    /// Peak jerk above the bound.
-    pub peak_jerk: f64,
-    /// Lurch.
-    pub lurch: f64,
-    /// Shuffle.
-    pub shuffle: f64,
-    /// Coil-current variation.
-    pub current_variation: f64,
-    /// Non-monotone clamp-load travel.
-    pub clamp_load_travel: f64,
-    /// Time above the rev limiter.
-    pub limiter: f64,
-    /// The failure charge (0 for a success).
-    pub failure: f64,
+/// The field types of [`EngagementMetrics`] and how each reads as a number.
+pub trait MetricValue: Copy {
+    /// The kind of a field of this type.
+    const KIND: MetricKind;
+    /// The value as a number (`None`: the episode has none).
+    fn number(self) -> Option<f64>;
+}
+
+impl MetricValue for bool {
+    const KIND: MetricKind = MetricKind::Flag;
+    fn number(self) -> Option<f64> {
+        Some(f64::from(u8::from(self)))
+    }
+}
+
+impl MetricValue for f64 {
+    const KIND: MetricKind = MetricKind::Value;
+    fn number(self) -> Option<f64> {
+        Some(self)
+    }
+}
+
+impl MetricValue for Option<f64> {
+    const KIND: MetricKind = MetricKind::Optional;
+    fn number(self) -> Option<f64> {
+        self
+    }
+}
+
+impl MetricValue for u32 {
+    const KIND: MetricKind = MetricKind::Count;
+    fn number(self) -> Option<f64> {
+        Some(f64::from(self))
+    }
+}
+
+/// How the evaluation report (`clutch-sim compare`) shows a metric.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shown {
+    /// Not a row of the report.
+    Hidden,
+    /// In its SI unit.
+    Si,
+    /// Divided by `scale`, in `unit` (e.g. `kJ`, 1000).
+    In(&'static str, f64),
+}
+
+/// One metric of the episode record: a field of [`EngagementMetrics`] and a summary column.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Metric {
+    /// Field and summary-column name.
+    pub name: &'static str,
+    /// SI unit (empty for a flag or a count).
+    pub unit: &'static str,
+    /// What it is, in words (the report's row label before its unit).
+    pub label: &'static str,
+    /// Its type.
+    pub kind: MetricKind,
+    /// Its row of the evaluation report.
+    pub shown: Shown,
+}
+
+impl Metric {
+    /// The report's unit and divisor (`None`: not in the report).
+    pub fn report_unit(&self) -> Option<(&'static str, f64)> {
+        match self.shown {
+            Shown::Hidden => None,
+            Shown::Si => Some((self.unit, 1.0)),
+            Shown::In(unit, scale) => Some((unit, scale)),
+        }
+    }
+}
+
+/// One term of the engagement cost: a weight of [`CostWeights`] and a field of
+/// [`EngagementCost`] (summary column `cost_<name>`). The term is `weight · measure / scale`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostTerm {
+    /// Weight, term and column (`cost_<name>`) name.
+    pub name: &'static str,
+    /// Unit of the scale (empty: the measure is dimensionless).
+    pub unit: &'static str,
+    /// The measure's scale.
+    pub scale: f64,
+    /// Default weight (the benchmark's cost).
+    pub weight: f64,
+    /// The term as the docs write it, after `<name>·` (e.g. `t_slip / 0.5 s`).
+    pub formula: &'static str,
+    /// What it charges, in words.
+    pub label: &'static str,
+}
+
+/// `a + b + c + …` of the named fields of `$c`, in the order given (left to right).
+macro_rules! sum_fields {
+    ($c:ident; $first:ident $(, $rest:ident)*) => { $c.$first $(+ $c.$rest)* };
+}
+
+/// The episode record: the metrics (name, type, SI unit, label, report row) and the cost
+/// terms (name, default weight, scale with its unit, docs formula, label, measure). From it
+/// derive [`EngagementMetrics`], [`CostWeights`], [`EngagementCost`], [`METRICS`],
+/// [`COST_TERMS`] (the summary columns of every front and the docs text) and the cost.
+macro_rules! episode_record {
+    (
+        metrics {
+            $( $(#[$mattr:meta])* $m:ident: $mty:ty, $munit:literal, $mlabel:literal, $shown:expr; )*
+        }
+        costs {
+            $( $(#[$cattr:meta])* $c:ident = $w:literal, per $scale:expr, $cunit:literal,
+               $formula:literal, $clabel:literal, |$mp:pat_param, $fp:pat_param| $measure:expr; )*
+        }
+    ) => {
+        /// Metrics of one episode (rows of [`METRICS`], in its order).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        pub struct EngagementMetrics {
+            $( $(#[$mattr])* pub $m: $mty, )*
+        }
+
+        /// The metrics of the episode record, in field and summary-column order.
+        pub const METRICS: &[Metric] = &[
+            $( Metric {
+                name: stringify!($m),
+                unit: $munit,
+                label: $mlabel,
+                kind: <$mty as MetricValue>::KIND,
+                shown: $shown,
+            }, )*
+        ];
+        /// Number of metrics.
+        pub const METRIC_COUNT: usize = [$(stringify!($m)),*].len();
+
+        impl EngagementMetrics {
+            /// Every metric as a number, in [`METRICS`] order (`None`: the episode has none; a
+            /// flag is 0 or 1).
+            pub fn numbers(&self) -> [Option<f64>; METRIC_COUNT] {
+                [$( MetricValue::number(self.$m), )*]
+            }
+        }
+
+        /// Weights of the engagement cost `J` (module docs); the defaults are the benchmark's
+        /// cost, the one every summary reports. All are dimensionless (the scales are those of
+        /// [`COST_TERMS`]).
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct CostWeights {
+            $( $(#[$cattr])* pub $c: f64, )*
+        }
+
+        impl Default for CostWeights {
+            fn default() -> Self {
+                Self { $( $c: $w, )* }
+            }
+        }
+
+        /// The engagement cost of an episode, term by term (each already weighted).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        pub struct EngagementCost {
+            /// The sum of the terms.
+            pub total: f64,
+            $( #[doc = concat!("Weighted ", $clabel, ".")] pub $c: f64, )*
+        }
+
+        /// The terms of the engagement cost, in field and summary-column order.
+        pub const COST_TERMS: &[CostTerm] = &[
+            $( CostTerm {
+                name: stringify!($c),
+                unit: $cunit,
+                scale: $scale,
+                weight: $w,
+                formula: $formula,
+                label: $clabel,
+            }, )*
+        ];
+        /// Number of cost terms.
+        pub const COST_TERM_COUNT: usize = [$(stringify!($c)),*].len();
+
+        impl EngagementCost {
+            /// The weighted terms in [`COST_TERMS`] order (without the total).
+            pub fn terms(&self) -> [f64; COST_TERM_COUNT] {
+                [$( self.$c, )*]
+            }
+        }
+
+        impl CostWeights {
+            /// The weights with their field names.
+            pub fn named(&self) -> [(&'static str, f64); COST_TERM_COUNT] {
+                [$( (stringify!($c), self.$c), )*]
+            }
+
+            /// The cost of an episode with metrics `m`; `failed` adds the failure charge. Also
+            /// the running cost of an episode in progress (`failed = false`, `m` from
+            /// [`MetricsAccumulator::finish`]): its increments are the default reward.
+            pub fn cost(&self, m: &EngagementMetrics, failed: bool) -> EngagementCost {
+                let mut c = EngagementCost {
+                    total: 0.0,
+                    $( $c: {
+                        let ($mp, $fp): (&EngagementMetrics, bool) = (m, failed);
+                        self.$c * $measure / $scale
+                    }, )*
+                };
+                // Summed in a fixed order (part of the bit-for-bit reproducibility of rewards).
+                c.total = sum_fields!(c; $($c),*);
+                c
+            }
+        }
+    };
+}
+
+/// `(x / JERK_BOUND − 1)⁺`: the jerk above the comfort bound, in bounds.
+fn over_bound(jerk: f64) -> f64 {
+    (jerk / JERK_BOUND - 1.0).max(0.0)
+}
+
+episode_record! {
+    metrics {
+        /// Whether a held lock-up was reached.
+        locked: bool, "", "locked", Shown::Hidden;
+        /// Time of the first held lock-up \[s\], if any.
+        engagement_time: Option<f64>, "s", "engagement time", Shown::Si;
+        /// `∫|T_c·ω_rel|dt` \[J\].
+        dissipated_energy: f64, "J", "dissipated energy", Shown::In("kJ", 1e3);
+        /// Peak `|j|` \[m/s³\].
+        peak_jerk: f64, "m/s³", "peak jerk", Shown::Si;
+        /// RMS `j` \[m/s³\].
+        rms_jerk: f64, "m/s³", "RMS jerk", Shown::Si;
+        /// Shuffle \[% of the wheel speed at lock-up\], if the settle window was seen.
+        shuffle: Option<f64>, "%", "shuffle", Shown::Si;
+        /// Acceleration jump at lock-up \[m/s²\], if locked.
+        lurch: Option<f64>, "m/s²", "lurch", Shown::Si;
+        /// Lowest engine speed \[rad/s\].
+        min_engine_speed: f64, "rad/s", "min engine speed", Shown::Si;
+        /// RMS `n_c − n_cd` \[N\], if a reference was tracked.
+        clamp_load_rms_error: Option<f64>, "N", "clamp-load RMS error", Shown::Si;
+        /// Time the engine spent above its rev limiter's cut speed \[s\] (whole control
+        /// periods that end above it; for every engine model: a held torque that races the
+        /// engine shows here). Absent in older summaries: 0.
+        #[serde(default)]
+        time_above_limiter: f64, "s", "time above the limiter", Shown::Hidden;
+        /// Episode duration \[s\].
+        duration: f64, "s", "duration", Shown::Hidden;
+        /// Coil-current total variation `Σ|i_k − i_{k−1}|` \[A\]. Absent in older summaries: 0.
+        #[serde(default)]
+        current_variation: f64, "A", "coil-current variation", Shown::Si;
+        /// Non-monotone clamp-load travel `Σ|Δn_c| − (max − min)` \[N\]. Absent in older
+        /// summaries: 0.
+        #[serde(default)]
+        clamp_load_travel: f64, "N", "non-monotone clamp-load travel", Shown::In("kN", 1e3);
+        /// Direction changes of the clamp load by more than [`REVERSAL_BAND`]. Absent in older
+        /// summaries: 0.
+        #[serde(default)]
+        clamp_load_reversals: u32, "", "clamp-load reversals", Shown::Si;
+    }
+    costs {
+        /// Per 0.5 s of slip time. Default 1.
+        time = 1.0, per 0.5, "s", "t_slip / 0.5 s",
+            "``t_slip`` the slip time (the whole episode if it never locks)",
+            |m, _| m.engagement_time.unwrap_or(m.duration);
+        /// Per 10 m/s³ of RMS jerk above the bound. Default 0.5.
+        rms_jerk = 0.5, per 1.0, "", "(j_rms / 10 m/s³ − 1)⁺",
+            "RMS jerk above the 10 m/s³ comfort bound",
+            |m, _| over_bound(m.rms_jerk);
+        /// Per 10 m/s³ of peak jerk above the bound. Default 0.1.
+        peak_jerk = 0.1, per 1.0, "", "(j_peak / 10 m/s³ − 1)⁺", "peak jerk above the bound",
+            |m, _| over_bound(m.peak_jerk);
+        /// Per 1 m/s² of lurch (either sign). Default 1.
+        lurch = 1.0, per 1.0, "m/s²", "|lurch| / 1 m/s²", "the acceleration jump at lock-up",
+            |m, _| m.lurch.map_or(0.0, f64::abs);
+        /// Per 2 % of shuffle. Default 1.
+        shuffle = 1.0, per 2.0, "%", "shuffle / 2 %", "the wheel-speed oscillation after lock-up",
+            |m, _| m.shuffle.unwrap_or(0.0);
+        /// Per 1 A of coil-current total variation. Default 0.1.
+        current_variation = 0.1, per 1.0, "A", "Σ|Δi_c| / 1 A", "the coil-current total variation",
+            |m, _| m.current_variation;
+        /// Per 10 kN of non-monotone clamp-load travel. Default 1.
+        clamp_load_travel = 1.0, per 1e4, "N", "travel(n_c) / 10 kN",
+            "the non-monotone clamp-load travel ``Σ|Δn_c| − (max − min)``",
+            |m, _| m.clamp_load_travel;
+        /// Per 0.1 s above the rev limiter. Default 1.
+        limiter = 1.0, per 0.1, "s", "t_limiter / 0.1 s", "time above the rev limiter",
+            |m, _| m.time_above_limiter;
+        /// Charged once for a failed episode (on top of its accrued terms). Default 20, above
+        /// the cost of any engagement of the baselines, so that failing never pays.
+        failure = 20.0, per 1.0, "", "[failed]",
+            "a stall, over-pressure, non-finite state or no settled lock-up",
+            |_, failed| if failed { 1.0 } else { 0.0 };
+    }
 }
 
 impl CostWeights {
@@ -576,52 +766,6 @@ impl CostWeights {
                 v.non_negative(name, x);
             }
         }
-    }
-
-    /// The weights with their field names.
-    pub fn named(&self) -> [(&'static str, f64); 9] {
-        [
-            ("time", self.time),
-            ("rms_jerk", self.rms_jerk),
-            ("peak_jerk", self.peak_jerk),
-            ("lurch", self.lurch),
-            ("shuffle", self.shuffle),
-            ("current_variation", self.current_variation),
-            ("clamp_load_travel", self.clamp_load_travel),
-            ("limiter", self.limiter),
-            ("failure", self.failure),
-        ]
-    }
-
-    /// The cost of an episode with metrics `m`; `failed` adds the failure charge. Also the
-    /// running cost of an episode in progress (`failed = false`, `m` from
-    /// [`MetricsAccumulator::finish`]): its increments are the default reward.
-    pub fn cost(&self, m: &EngagementMetrics, failed: bool) -> EngagementCost {
-        let over = |j: f64| (j / JERK_BOUND - 1.0).max(0.0);
-        let slip_time = m.engagement_time.unwrap_or(m.duration);
-        let mut c = EngagementCost {
-            total: 0.0,
-            time: self.time * slip_time / TIME_SCALE,
-            rms_jerk: self.rms_jerk * over(m.rms_jerk),
-            peak_jerk: self.peak_jerk * over(m.peak_jerk),
-            lurch: self.lurch * m.lurch.map_or(0.0, f64::abs) / LURCH_SCALE,
-            shuffle: self.shuffle * m.shuffle.unwrap_or(0.0) / SHUFFLE_SCALE,
-            current_variation: self.current_variation * m.current_variation / CURRENT_SCALE,
-            clamp_load_travel: self.clamp_load_travel * m.clamp_load_travel / CLAMP_LOAD_SCALE,
-            limiter: self.limiter * m.time_above_limiter / LIMITER_SCALE,
-            failure: if failed { self.failure } else { 0.0 },
-        };
-        // Summed in a fixed order (part of the bit-for-bit reproducibility of rewards).
-        c.total = c.time
-            + c.rms_jerk
-            + c.peak_jerk
-            + c.lurch
-            + c.shuffle
-            + c.current_variation
-            + c.clamp_load_travel
-            + c.limiter
-            + c.failure;
-        c
     }
 }
 

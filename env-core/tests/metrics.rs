@@ -339,3 +339,39 @@ fn the_default_reward_sums_to_minus_the_cost() {
         s.cost.total
     );
 }
+
+#[test]
+fn the_episode_record_names_every_field_once() {
+    use env_core::metrics::{EngagementCost, COST_TERMS, METRICS};
+    use std::collections::BTreeSet;
+    let keys = |v: serde_json::Value| -> BTreeSet<String> {
+        v.as_object().unwrap().keys().cloned().collect()
+    };
+    let names = |it: &mut dyn Iterator<Item = &'static str>| -> BTreeSet<String> {
+        it.map(String::from).collect()
+    };
+    let fields = serde_json::to_value(EngagementMetrics::default()).unwrap();
+    assert_eq!(keys(fields), names(&mut METRICS.iter().map(|m| m.name)));
+    let weights = serde_json::to_value(CostWeights::default()).unwrap();
+    let terms = names(&mut COST_TERMS.iter().map(|t| t.name));
+    assert_eq!(keys(weights), terms);
+    let mut cost = keys(serde_json::to_value(EngagementCost::default()).unwrap());
+    assert!(cost.remove("total"));
+    assert_eq!(cost, terms);
+    for (t, (name, w)) in COST_TERMS.iter().zip(CostWeights::default().named()) {
+        assert_eq!((t.name, t.weight), (name, w));
+        assert!(t.scale > 0.0 && !t.formula.is_empty() && !t.label.is_empty());
+    }
+    // A summary of the previous layout (duration before the limiter time, no activity) loads.
+    let old = r#"{"locked":true,"engagement_time":0.5,"dissipated_energy":1.0,"peak_jerk":2.0,
+        "rms_jerk":1.0,"shuffle":null,"lurch":null,"min_engine_speed":300.0,
+        "clamp_load_rms_error":null,"duration":1.0}"#;
+    let m: EngagementMetrics = serde_json::from_str(old).unwrap();
+    assert_eq!(
+        (m.duration, m.time_above_limiter, m.clamp_load_reversals),
+        (1.0, 0.0, 0)
+    );
+    // The total is the left-to-right sum of the terms in the record's order.
+    let c = CostWeights::default().cost(&metrics(), true);
+    assert_eq!(c.total, c.terms().into_iter().reduce(|a, b| a + b).unwrap());
+}

@@ -6,6 +6,7 @@
 
 use crate::config;
 use crate::error::{BindError, BindResult, IntoPyResult};
+use env_core::metrics::MetricKind;
 use env_core::{ActionMode, EnvConfig, EpisodeSummary, Seeds, StepOutputs, VecEnv};
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods,
@@ -156,42 +157,27 @@ fn summary_dict<'py>(py: Python<'py>, out: &StepOutputs<'_>) -> PyResult<Bound<'
         "episode_length",
         PyArray1::from_iter(py, rows.iter().map(|s| s.length as i64)),
     )?;
-    d.set_item("locked", bools(|s| s.metrics.locked))?;
-    d.set_item("engagement_time", f64s(|s| opt(s.metrics.engagement_time)))?;
-    d.set_item("dissipated_energy", f64s(|s| s.metrics.dissipated_energy))?;
-    d.set_item("peak_jerk", f64s(|s| s.metrics.peak_jerk))?;
-    d.set_item("rms_jerk", f64s(|s| s.metrics.rms_jerk))?;
-    d.set_item("shuffle", f64s(|s| opt(s.metrics.shuffle)))?;
-    d.set_item("lurch", f64s(|s| opt(s.metrics.lurch)))?;
-    d.set_item("min_engine_speed", f64s(|s| s.metrics.min_engine_speed))?;
-    d.set_item(
-        "clamp_load_rms_error",
-        f64s(|s| opt(s.metrics.clamp_load_rms_error)),
-    )?;
-    d.set_item("time_above_limiter", f64s(|s| s.metrics.time_above_limiter))?;
-    d.set_item("duration", f64s(|s| s.metrics.duration))?;
-    d.set_item("current_variation", f64s(|s| s.metrics.current_variation))?;
-    d.set_item("clamp_load_travel", f64s(|s| s.metrics.clamp_load_travel))?;
-    d.set_item(
-        "clamp_load_reversals",
-        f64s(|s| f64::from(s.metrics.clamp_load_reversals)),
-    )?;
-    // The engagement cost, computed by the core (fronts never recompute it).
+    // The metrics and the engagement cost's terms, in the episode record's order
+    // (`env_core::metrics::METRICS`, `COST_TERMS`); computed by the core, never recomputed.
+    let numbers: Vec<_> = rows.iter().map(|s| s.metrics.numbers()).collect();
+    for (k, metric) in env_core::metrics::METRICS.iter().enumerate() {
+        if metric.kind == MetricKind::Flag {
+            d.set_item(
+                metric.name,
+                PyArray1::from_iter(py, numbers.iter().map(|n| n[k] == Some(1.0))),
+            )?;
+        } else {
+            d.set_item(
+                metric.name,
+                PyArray1::from_iter(py, numbers.iter().map(|n| opt(n[k]))),
+            )?;
+        }
+    }
     d.set_item("cost", f64s(|s| s.cost.total))?;
-    type Term = (&'static str, fn(&EpisodeSummary) -> f64);
-    let terms: [Term; 9] = [
-        ("cost_time", |s| s.cost.time),
-        ("cost_rms_jerk", |s| s.cost.rms_jerk),
-        ("cost_peak_jerk", |s| s.cost.peak_jerk),
-        ("cost_lurch", |s| s.cost.lurch),
-        ("cost_shuffle", |s| s.cost.shuffle),
-        ("cost_current_variation", |s| s.cost.current_variation),
-        ("cost_clamp_load_travel", |s| s.cost.clamp_load_travel),
-        ("cost_limiter", |s| s.cost.limiter),
-        ("cost_failure", |s| s.cost.failure),
-    ];
-    for (name, f) in terms {
-        d.set_item(name, f64s(f))?;
+    let terms: Vec<_> = rows.iter().map(|s| s.cost.terms()).collect();
+    for (k, term) in env_core::metrics::COST_TERMS.iter().enumerate() {
+        let column = PyArray1::from_iter(py, terms.iter().map(|t| t[k]));
+        d.set_item(format!("cost_{}", term.name), column)?;
     }
     Ok(d)
 }

@@ -203,6 +203,17 @@ mod _native {
             .chain(failures)
             .collect();
         m.add("FAILURE_NAMES", names)?;
+        // The episode record (`env_core::metrics`): the summary columns and the docs text.
+        let metrics: Vec<_> = env_core::metrics::METRICS
+            .iter()
+            .map(|x| (x.name, x.unit, x.label, x.kind.name()))
+            .collect();
+        m.add("METRICS", metrics)?;
+        let terms: Vec<_> = env_core::metrics::COST_TERMS
+            .iter()
+            .map(|t| (t.name, t.unit, t.scale, t.weight, t.formula, t.label))
+            .collect();
+        m.add("COST_TERMS", terms)?;
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         Ok(())
     }

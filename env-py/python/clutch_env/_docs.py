@@ -17,22 +17,11 @@ from ._infos import FAILURES
 from ._options import DEFAULTS
 from ._spec import Spec
 
-#: The terms of the engagement cost ``J`` (``env_core::metrics``) by weight (the ``reward``
-#: option's fields): the expression and what it measures. tests/python/test_docs.py checks
-#: that every weight of the core is here.
+#: The terms of the engagement cost ``J`` by weight (the ``reward`` option's fields): the
+#: expression and what it measures, from the core's episode record
+#: (``env_core::metrics::COST_TERMS``).
 REWARD_TERMS = {
-    "time": ("time·t_slip / 0.5 s", "``t_slip`` the slip time (the whole episode if it never locks)"),
-    "rms_jerk": ("rms_jerk·(j_rms / 10 m/s³ − 1)⁺", "RMS jerk above the 10 m/s³ comfort bound"),
-    "peak_jerk": ("peak_jerk·(j_peak / 10 m/s³ − 1)⁺", "peak jerk above the bound"),
-    "lurch": ("lurch·|lurch| / 1 m/s²", "the acceleration jump at lock-up"),
-    "shuffle": ("shuffle·shuffle / 2 %", "the wheel-speed oscillation after lock-up"),
-    "current_variation": ("current_variation·Σ|Δi_c| / 1 A", "the coil-current total variation"),
-    "clamp_load_travel": (
-        "clamp_load_travel·travel(n_c) / 10 kN",
-        "the non-monotone clamp-load travel ``Σ|Δn_c| − (max − min)``",
-    ),
-    "limiter": ("limiter·t_limiter / 0.1 s", "time above the rev limiter"),
-    "failure": ("failure·[failed]", "a stall, over-pressure, non-finite state or no settled lock-up"),
+    name: (f"{name}·{formula}", label) for name, _unit, _scale, _weight, formula, label in _native.COST_TERMS
 }
 
 #: What each option sets; the defaults come from the core. tests/python/test_docs.py checks

@@ -21,38 +21,20 @@ from . import _native
 #: Names of the failure codes of ``summary["failure"]`` (code ``k`` is ``FAILURES[k]``).
 FAILURES = tuple(_native.FAILURE_NAMES)
 
-#: The engagement cost's terms (``env_core::metrics::EngagementCost``), as ``cost_<term>``
-#: summary entries beside ``cost`` (their sum); computed by the core, never here.
-COST_TERMS = tuple(
-    f"cost_{t}"
-    for t in (
-        "time",
-        "rms_jerk",
-        "peak_jerk",
-        "lurch",
-        "shuffle",
-        "current_variation",
-        "clamp_load_travel",
-        "limiter",
-        "failure",
-    )
-)
+#: The engagement cost's terms (``env_core::metrics::COST_TERMS``, the episode record), as
+#: ``cost_<term>`` summary entries beside ``cost`` (their sum); computed by the core, never here.
+COST_TERMS = tuple(f"cost_{term[0]}" for term in _native.COST_TERMS)
+#: The episode record's metrics by kind (``env_core::metrics::METRICS``), in its order.
+_METRICS = tuple((name, kind) for name, _unit, _label, kind in _native.METRICS)
 #: Summary entries that exist only for some episodes (NaN natively): absent keys in infos.
-OPTIONAL = ("engagement_time", "shuffle", "lurch", "clamp_load_rms_error")
-_BOOL = ("success", "locked")
+OPTIONAL = tuple(name for name, kind in _METRICS if kind == "optional")
+_BOOL = ("success",) + tuple(name for name, kind in _METRICS if kind == "flag")
 _FLOAT = (
-    "episode_return",
-    "dissipated_energy",
-    "peak_jerk",
-    "rms_jerk",
-    "min_engine_speed",
-    "time_above_limiter",
-    "duration",
-    "current_variation",
-    "clamp_load_travel",
-    "clamp_load_reversals",
-    "cost",
-) + COST_TERMS
+    ("episode_return",)
+    + tuple(name for name, kind in _METRICS if kind in ("value", "count"))
+    + ("cost",)
+    + COST_TERMS
+)
 #: Per-step entries (``base_current`` and ``clamp_load_ref`` in residual mode only).
 STEP_KEYS = ("jerk", "base_current", "clamp_load_ref")
 _STEP_MASKS = tuple((key, f"_{key}") for key in STEP_KEYS)

@@ -10,6 +10,14 @@ __version__: str
 BASELINES: list[str]
 #: The names of the failure codes of the step summary (code ``k`` is ``FAILURE_NAMES[k]``).
 FAILURE_NAMES: list[str]
+#: The metrics of the episode summary, in its order: ``(name, SI unit, label, kind)``, kind
+#: ``flag`` (bool column), ``value``, ``optional`` (NaN where absent) or ``count``
+#: (``env_core::metrics::METRICS``).
+METRICS: list[tuple[str, str, str, str]]
+#: The engagement cost's terms, in the summary's order (columns ``cost_<name>``):
+#: ``(name, unit of the scale, scale, default weight, docs formula, label)``; term =
+#: ``weight * measure / scale`` (``env_core::metrics::COST_TERMS``).
+COST_TERMS: list[tuple[str, str, float, float, str, str]]
 
 SignalRow = tuple[str, str, float, float, float]
 
