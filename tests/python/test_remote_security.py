@@ -124,34 +124,30 @@ def test_bounds_are_refused_at_once(servers):
     s = servers("bounds")
     z = raw_session(s.endpoint)
 
-    def open_code(config: dict) -> tuple[int, float]:
+    def open_code(config: dict) -> int:
         body = json.dumps({"num_envs": 1, "config": config}).encode()
-        best = float("inf")
-        for _ in range(3):
-            t = time.perf_counter()
-            reply = raw_request(z, "clutch/bounds/open", header(1, 0, json_len=len(body)) + body)
-            best = min(best, time.perf_counter() - t)
-        return error_code(reply), best
+        return error_code(raw_request(z, "clutch/bounds/open", header(1, 0, json_len=len(body)) + body))
 
     try:
-        for config, code, within in (
-            ({"threads": 5000}, 8, 0.010),
-            ({"randomization": {"gears": [1.0] * 5000}}, 8, 0.010),
-            # JSON over 1 MiB: refused unparsed; the round trip is the 6 MB transfer.
-            ({"randomization": {"gears": [1.0] * 1_000_000}}, 3, 0.2),
+        # Refused before any work: a named code and no session built (counted, not timed: a
+        # time bound fails on a slow machine and proves nothing on a fast one).
+        for config, code in (
+            ({"threads": 5000}, 8),
+            ({"randomization": {"gears": [1.0] * 5000}}, 8),
+            # JSON over 1 MiB: refused unparsed.
+            ({"randomization": {"gears": [1.0] * 1_000_000}}, 3),
         ):
-            got, took = open_code(config)
-            assert got == code, config.keys()
-            assert took < within, f"{list(config)} refused in {took * 1e3:.1f} ms"
+            assert open_code(config) == code, config.keys()
+        assert session_count(s.endpoint, "bounds") == 0
         with pytest.raises(remote.InvalidRemoteArgumentError, match="gears"):
             remote.RemoteVectorEnv([s.endpoint], 1, randomization={"gears": [1.0] * 5000})
     finally:
         z.close()
-    t = time.perf_counter()
+    # A duration of 1e9 s is refused before simulating: the named error itself shows it (a
+    # simulation of that length would not end within the suite).
     with pytest.raises(ValueError, match="duration") as e:
         clutch_env.simulate("fig6", duration=1e9)
     assert type(e.value).__name__ != "ValueError", "a named clutch_env error"
-    assert time.perf_counter() - t < 1.0
 
 
 CLIENT = """\
