@@ -1066,13 +1066,10 @@ impl ShardedEnv {
         let mut offset = 0;
         for (&(client, server), size) in servers.iter().zip(shard_sizes(num_envs, servers.len())) {
             if size > 0 {
-                shards.push(client.open_with_offset(
-                    server,
-                    size,
-                    seed,
-                    offset as u64,
-                    config.clone(),
-                )?);
+                let shard = client
+                    .open_with_offset(server, size, seed, offset as u64, config.clone())
+                    .map_err(|e| shard_error(server, e))?;
+                shards.push(shard);
             }
             offset += size;
         }

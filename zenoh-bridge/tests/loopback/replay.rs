@@ -193,7 +193,10 @@ fn a_forged_timeout_and_a_replayed_old_reply_arriving_first_are_discarded() {
     });
     let steps = 100;
     let r = steps_as_locally(&c, "victim", 256, steps, 0, "under attack");
-    assert!(forged.load(Ordering::SeqCst) >= steps as u64);
+    // The attacker handled every step request (it may lag behind the victim).
+    wait_until(GUARD, "the attacker answered every step", || {
+        forged.load(Ordering::SeqCst) >= steps as u64
+    });
     assert!(
         r.discarded() > 0,
         "the attacker's replies reached the client"
