@@ -33,7 +33,13 @@ pub fn run_baseline(
         .collect())
 }
 
-/// Mean, median and 95th percentile of a sample.
+/// Mean, median and 95th percentile of a sample: the one definition of these statistics for
+/// every report (`clutch-sim compare`, Python `evaluate` through `clutch_env._native.distribution`).
+///
+/// The mean sums the sorted values; the median of an even count is the mean of the middle two;
+/// the 95th percentile is the **nearest rank**: the value of rank `⌈0.95·n⌉` (1-based) of the
+/// sorted sample, so always an observed episode's value (not NumPy's default linear
+/// interpolation between two of them).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Distribution {
     /// Number of values.

@@ -135,3 +135,15 @@ def test_train_extra_brings_what_the_cli_imports():
         extra = tomllib.load(f)["project"]["optional-dependencies"]["train"]
     names = {e.split(">")[0].split("=")[0].split("[")[0].strip().lower() for e in extra}
     assert {"stable-baselines3", "pyyaml", "tensorboard", "tqdm", "rich"} <= names
+
+
+def test_summarize_uses_clutch_sims_statistics():
+    """One definition of mean / median / p95 (``baselines::evaluation::Distribution``): the p95
+    is the nearest rank, an observed value, not NumPy's interpolation (9.55 here)."""
+    episodes = [{"success": True, **{key: float(k) for key, _ in evaluate.METRICS}} for k in range(10, 0, -1)]
+    episodes[0]["shuffle"] = float("nan")  # an episode without the metric: left out
+    s = evaluate.summarize(episodes)
+    assert s["cost"] == (5.5, 5.5, 10.0)
+    assert s["shuffle"] == (5.0, 5.0, 9.0)
+    assert clutch_env._native.distribution([4.0, 1.0, 3.0, 2.0]) == (4, 2.5, 2.5, 4.0)
+    assert clutch_env._native.distribution([]) is None

@@ -50,7 +50,7 @@ import numpy as np
 
 from . import _extras, _options, _progress, controller, stats, tune
 from ._infos import COST_TERMS
-from ._native import BASELINES, VecEnv, task_randomization_json
+from ._native import BASELINES, VecEnv, distribution, task_randomization_json
 
 METRICS = (
     ("cost", "engagement cost J [-]"),
@@ -503,7 +503,9 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     for key, _ in METRICS:
         v = np.array([e[key] for e in episodes], dtype=float)
         v = v[np.isfinite(v)]
-        out[key] = (float(v.mean()), float(np.median(v)), float(np.percentile(v, 95))) if len(v) else None
+        # clutch-sim's statistics (one definition; the p95 is the nearest rank, an observed value).
+        d = distribution(v.tolist())
+        out[key] = None if d is None else d[1:]
     return out
 
 
