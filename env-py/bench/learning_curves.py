@@ -1,6 +1,13 @@
-"""Learning curves of a training study: the training episodes' mean cost against environment steps.
+"""Learning curves of a training study: the mean cost against environment steps.
 
-Reads the TensorBoard logs that ``python -m clutch_env train`` writes (``rollout/ep_rew_mean``:
+By default the curve of the training episodes; with ``--validation`` that of the deterministic
+policy on the fixed validation draw (the ``validation.csv`` that ``train --validate-every``
+writes: the task's nominal plant and 16 plants of seed 4242), beside the base controller's
+cost on the same draw (tuned slip control, computed here; ``--base`` another):
+
+    python env-py/bench/learning_curves.py --validation --root runs/study33 --out env-py/results/study33/validation_curves.png
+
+The training curve reads the TensorBoard logs that ``python -m clutch_env train`` writes (``rollout/ep_rew_mean``:
 with the default reward an episode's return is exactly ``−J``, so minus it is the mean
 engagement cost of the training episodes of the last 100 episodes, on the training
 randomisation) of every run ``<root>/<task>/<agent>/seed<k>`` of each ``--root``, one panel per
@@ -47,11 +54,34 @@ def curve(run: Path) -> tuple[list[int], list[float]]:
     return steps, [points[s] for s in steps]
 
 
+def validation_curve(run: Path) -> tuple[list[int], list[float]]:
+    """(steps, the deterministic policy's mean cost on the validation draw) of one run."""
+    import csv
+
+    path = run / "validation.csv"
+    if not path.exists():
+        return [], []
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return [int(r["timesteps"]) for r in rows], [float(r["mean_cost"]) for r in rows]
+
+
+def base_cost(task: str, base: str, plants: int = 16, seed: int = 4242) -> float:
+    """The mean cost of ``base`` on the validation draw of ``task``."""
+    from clutch_env import evaluate
+
+    episodes, _ = evaluate.run_policy(evaluate.Policy(base, task), evaluate.task_scenarios(task, plants, seed), task)
+    return sum(e["cost"] for e in episodes) / len(episodes)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--root", type=Path, nargs="+", default=[Path("runs/study")])
     p.add_argument("--out", type=Path, default=Path("learning_curves.png"))
+    p.add_argument("--validation", action="store_true", help="the validation draw's curves (validation.csv)")
+    p.add_argument("--base", default="slip_control:tuned", help="with --validation: the base drawn beside them")
     args = p.parse_args()
+    read = validation_curve if args.validation else curve
     # (label, directory of the seeds) per root and agent, by task.
     series: dict[str, list[tuple[str, Path]]] = {}
     for root in args.root:
@@ -66,14 +96,20 @@ def main() -> None:
     labels = sorted({label for runs in series.values() for label, _ in runs})
     fig, axes = plt.subplots(1, len(series), figsize=(5 * len(series), 3.6), squeeze=False)
     for ax, task in zip(axes[0], sorted(series)):
+        if args.validation:
+            base = base_cost(task, args.base)
+            ax.axhline(base, color="k", ls="--", lw=1, label=f"{args.base} (base)")
+            print(f"{task}: base {base:.4f} on the validation draw")
         for label, agent in series[task]:
             for j, run in enumerate(sorted(agent.glob("seed*"))):
-                steps, cost = curve(run)
+                steps, cost = read(run)
+                if args.validation and steps:
+                    print(f"  {label} {run.name}: first {cost[0]:.4f}, lowest {min(cost):.4f}, last {cost[-1]:.4f} at {steps[-1]}")
                 ax.plot(steps, cost, color=f"C{labels.index(label)}", alpha=0.8, lw=1,
                         label=label if j == 0 else None)
         ax.set_title(task)
         ax.set_xlabel("environment steps")
-        ax.set_ylabel("training episodes' mean cost J")
+        ax.set_ylabel("validation mean J (deterministic)" if args.validation else "training episodes' mean cost J")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
