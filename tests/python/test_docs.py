@@ -23,6 +23,8 @@ def test_clutch_env_docstring_shows_the_defaults():
     for failure in clutch_env.FAILURES:
         assert f'``"{failure}"``' in doc
     assert repr(clutch_env.ClutchEnv().action_space) in doc
+    for name, unit, _label, _kind in _native.METRICS:  # the episode record's metrics
+        assert f"``{name}``" + (f" [{unit}]" if unit else "") in doc, name
     # The numbers of the old, hand-written reward section are gone.
     assert "w_time" not in doc and "defaults 1, 1, 0.5, 1, 5" not in doc
 

@@ -113,6 +113,12 @@ def rewards(defaults: Mapping[str, Any] = DEFAULTS) -> str:
     )
 
 
+def metrics() -> str:
+    """The engagement metrics of the final info with their SI units, in the summary's order
+    (the core's episode record, ``env_core::metrics::METRICS``)."""
+    return ", ".join(f"``{name}``" + (f" [{unit}]" if unit else "") for name, unit, _label, _kind in _native.METRICS)
+
+
 def options(defaults: Mapping[str, Any] = DEFAULTS) -> str:
     """Every option with its default and what it sets."""
     lines = []

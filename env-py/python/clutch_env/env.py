@@ -61,9 +61,7 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
 
     The final step's ``info`` holds ``success`` (and ``is_success``, the same flag under the
     name stable-baselines3 reads for ``rollout/success_rate`` and ``EvalCallback``), ``failure`` (one of {_docs.failures()}),
-    ``episode_return``, ``episode_length`` and the engagement metrics (``locked``, ``engagement_time``, ``dissipated_energy`` [J],
-    ``peak_jerk``, ``rms_jerk`` [m/s³], ``shuffle`` [%], ``lurch`` [m/s²],
-    ``min_engine_speed`` [rad/s], ``time_above_limiter`` [s], ``clamp_load_rms_error`` [N], ``duration`` [s]; those that do
+    ``episode_return``, ``episode_length`` and the engagement metrics ({_docs.metrics()}; those that do
     not apply are absent). Every step's ``info`` holds ``jerk`` [m/s³] and, in residual
     mode, ``base_current`` [A] and ``clamp_load_ref`` (the baseline's clamp-load reference
     ``n_cd`` [N], when it has one).
