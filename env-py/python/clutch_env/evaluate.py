@@ -356,11 +356,15 @@ def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]
 
 def run_group(run: dict[str, Any]) -> str:
     """The training configuration of a run (``run.json``), whose seeds form one group:
-    ``algo-mode``, the base controller when it has other settings than the paper's (the tuned
+    ``algo-mode``, the backend when it is not SB3, the observation history, the base controller when it has other settings than the paper's (the tuned
     ones), and ``[key=value, ...]`` of every hyperparameter that differs from the shipped entry
     of the algorithm and mode (``clutch_env/hyperparams``), so that runs of other
     hyperparameters are never pooled with the shipped ones."""
     group = f"{run['algo']}-{run['mode']}"
+    if run.get("backend", "sb3") != "sb3":
+        group += f" ({run['backend']})"
+    if run.get("history"):
+        group += f" history {run['history']}"
     if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
         base = run["env_options"].get("residual_controller", "backstepping")
         group += f" over {base} (tuned)"
