@@ -201,9 +201,8 @@ impl RemoteEnv {
     /// Sends request `bytes` (type `op`, id `id`) on `key` as a new transmission: the next
     /// counter, tagged with the session token.
     fn transmit(&mut self, op: MsgType, id: u64, key: String, bytes: Vec<u8>) -> Result<InFlight> {
-        self.counter += 1;
+        let attachment = self.attachment_for(&key, &bytes);
         let counter = self.counter;
-        let attachment = self.auth.request_attachment(&key, counter, &bytes);
         let pending = self.client.send(&key, bytes.clone(), Some(attachment))?;
         Ok(InFlight {
             op,
@@ -310,15 +309,14 @@ impl RemoteEnv {
     /// id 0 expected back.
     pub fn send_raw(&mut self, key: &str, bytes: Vec<u8>) -> Result<Vec<u8>> {
         let id = protocol::peek_request_id(&bytes);
-        self.counter += 1;
+        let attachment = self.attachment_for(key, &bytes);
         let counter = self.counter;
-        let attachment = self.auth.request_attachment(key, counter, &bytes);
         let pending = self.client.send(key, bytes, Some(attachment))?;
         Ok(pending.wait_for(|r| self.accepts(key, counter, id, r))?.0)
     }
 
-    /// The attachment of a new transmission of `bytes` on `key` (for tests that send it
-    /// themselves, e.g. twice: a replay).
+    /// The attachment of a new transmission of `bytes` on `key`: the next counter and its
+    /// tag (also for tests that send a request themselves, e.g. twice: a replay).
     pub fn attachment_for(&mut self, key: &str, bytes: &[u8]) -> Vec<u8> {
         self.counter += 1;
         self.auth.request_attachment(key, self.counter, bytes)
