@@ -86,7 +86,7 @@ DEFAULT_ENDPOINT: str = remote_default_endpoint()
 
 #: The arguments of the remote batch besides the options (see :class:`RemoteVectorEnv`).
 _CONNECTION_DOC = """Arguments beside the options: ``endpoints`` (one Zenoh locator or a list; one client
-    session each), ``servers`` (names to use, in order; default every server found),
+    session each; :data:`DEFAULT_ENDPOINT` is a server started without ``--listen``), ``servers`` (names to use, in order; default every server found),
     ``prefix`` (``"clutch"``), ``timeout`` (seconds per request, default 10), ``zenoh_config``
     (a JSON5 file or a dict of Zenoh config keys for TLS, user/password, ...; the client
     always runs in client mode on ``endpoints`` unless the dict sets ``mode``)."""
