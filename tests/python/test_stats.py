@@ -57,3 +57,23 @@ def test_bad_inputs_are_named():
         stats.paired_difference([1.0, 2.0], [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="resamples"):
         stats.bootstrap_ci([1.0, 2.0], resamples=5)
+
+
+def test_headroom_closed_is_the_share_of_the_oracle_improvement_with_a_paired_interval():
+    import clutch_env
+
+    base = [2.0, 3.0, 2.5, 4.0, 3.5]
+    oracle = [b - 1.0 for b in base]
+    half = [b - 0.5 + d for b, d in zip(base, (0.05, -0.05, 0.02, -0.02, 0.0))]
+    closed = stats.headroom_closed(base, half, oracle, seed=0)
+    assert closed.estimate == pytest.approx(0.5)
+    assert closed.low < 0.5 < closed.high and closed.high - closed.low < 0.2
+    assert stats.headroom_closed(base, base, oracle).estimate == 0.0
+    assert stats.headroom_closed(base, oracle, oracle).estimate == pytest.approx(1.0)
+    worse = [b + 1.0 for b in base]
+    assert stats.headroom_closed(base, worse, oracle).estimate == pytest.approx(-1.0)
+    with pytest.raises(clutch_env.InvalidInputError) as e:
+        stats.headroom_closed(base, half, base)
+    assert e.value.field == "oracle"
+    with pytest.raises(clutch_env.InvalidInputError):
+        stats.headroom_closed(base, half[:3], oracle)

@@ -25,12 +25,15 @@ summary's ``cost``, docs/MODEL.md §3.5): slip time, jerk above the 10 m/s³ com
 limiter time and a charge for a failed engagement, so that no episode is dropped.
 **Failed engagement**: an episode that does not end in a held, settled lock-up: stall,
 over-pressure, non-finite state, or no lock-up within the time limit.
-Runs of one training configuration (algorithm, action mode, base controller and every
-hyperparameter that differs from the shipped entry: :func:`run_group`) are grouped as seeds.
+Runs of one training configuration (algorithm, backend, action mode, observation history, base
+controller and every hyperparameter that differs from the shipped entry: :func:`run_group`)
+are grouped as seeds.
 
 Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate, mean
 J with its 95 % BCa interval and the normalised score per policy and set), ``seeds.md`` (seeds
-and paired differences to the best tuned baseline), ``episodes.csv`` (every episode),
+and paired differences to the best tuned baseline), ``headroom.md`` (with ``--task``: the
+headroom each policy closes against the task's oracle file, :mod:`clutch_env.oracle`),
+``episodes.csv`` (every episode),
 ``nominal_trajectories.png`` (clamp load, bearing position and speeds of each policy on the
 nominal plant, like the paper's Figs. 7-8) and ``distributions.png`` (metric distributions
 over the randomised plants).
@@ -177,12 +180,11 @@ class Policy:
         model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
         with open(os.path.join(run_dir, "run.json")) as f:
             run = json.load(f)
-        sb3 = _extras.require("stable_baselines3", "train", "evaluating a trained run")
+        _extras.require("stable_baselines3", "train", "evaluating a trained run")
 
         # The label is the run directory's name: two runs are never merged into one column.
         self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
         self.group = run_group(run)
-        del sb3
         from .train import algorithm_class
 
         self.model = algorithm_class(run["algo"], run.get("backend", "sb3")).load(model_path, device="cpu")
