@@ -37,7 +37,6 @@ def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
     """``act(obs) -> action`` over ``episodes`` episodes of ``env_id`` (seeds from ``seed``)."""
     env = gym.make(env_id)
     succ, costs, returns = [], [], []
-    per_episode = costs
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         while True:
@@ -49,7 +48,7 @@ def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
         costs.append(info["cost"])
     env.close()
     return {"success_rate": float(np.mean(succ)), "mean_return": float(np.mean(returns)),
-            "mean_cost": float(np.mean(costs)), "costs": list(per_episode)}
+            "mean_cost": float(np.mean(costs)), "costs": costs}
 
 
 def main() -> None:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -34,18 +33,18 @@ CONFIGS = {
 def measure(name: str, n_envs: int, n_steps: int, updates: int, sim_threads: int) -> float:
     """Agent steps per second of configuration ``name`` (run in this process)."""
     algo, backend, history, _ = CONFIGS[name]
+    from clutch_env import train
+
     if backend == "sbx":
-        os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+        train.one_xla_thread()
     import numpy as np
     import torch
 
-    from clutch_env import tune
     from clutch_env.sb3 import ClutchVecEnv
-    from clutch_env.train import algorithm_class
 
     torch.set_num_threads(1)
-    options = {"task": "upshift", "randomization": "task", "action_mode": "residual", "action_repeat": 5,
-               "threads": sim_threads, **tune.over_tuned("upshift", "slip_control")}
+    options = {"action_mode": "residual", "action_repeat": 5, "threads": sim_threads,
+               **train.task_options("upshift", "slip_control:tuned")}
     venv = ClutchVecEnv(n_envs, seed=0, **options)
     if algo is None:
         venv.reset()
@@ -60,13 +59,13 @@ def measure(name: str, n_envs: int, n_steps: int, updates: int, sim_threads: int
         from clutch_env.history import VecHistory
 
         venv = VecHistory(venv, history)
-    kwargs = dict(n_steps=n_steps, batch_size=min(4096, n_envs * n_steps), n_epochs=5, gamma=1.0,
-                  policy_kwargs=dict(net_arch=[64, 64], log_std_init=-3.5), verbose=0, seed=0)
+    policy_kwargs = dict(net_arch=[64, 64], log_std_init=-3.5)
     if algo == "recurrent_ppo":
-        kwargs["policy_kwargs"]["lstm_hidden_size"] = 64
-    if backend == "sbx":
-        kwargs["policy_kwargs"]["ortho_init"] = True
-    model = algorithm_class(algo, backend)("MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy", venv, **kwargs)
+        policy_kwargs["lstm_hidden_size"] = 64
+    kwargs = dict(n_steps=n_steps, batch_size=min(4096, n_envs * n_steps), n_epochs=5, gamma=1.0,
+                  policy_kwargs=train.backend_policy_kwargs(algo, backend, policy_kwargs), verbose=0, seed=0)
+    model = train.algorithm_class(algo, backend)("MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy",
+                                                 venv, **kwargs)
     model.learn(n_envs * n_steps)  # warm-up: compilation, buffers
     t = time.perf_counter()
     model.learn(n_envs * n_steps * updates, reset_num_timesteps=False)

@@ -9,7 +9,7 @@ import sys
 #: The sub-commands: name -> (module, help).
 COMMANDS = {
     "demo": ("demo", "one engagement through gymnasium.make with the backstepping policy"),
-    "train": ("train", "train a stable-baselines3 agent (needs the [train] extra)"),
+    "train": ("train", "train an agent: SB3, sb3-contrib's RecurrentPPO or sbx-rl (needs the [train] extra)"),
     "evaluate": ("evaluate", "compare policies on the held-out set"),
     "fit": ("fit", "fit the plant's parameters to a measured trace (CMA-ES; needs the [fit] extra)"),
     "tune": ("tune", "tune a baseline's settings on a training plant set (CMA-ES; needs the [fit] extra)"),

@@ -146,17 +146,7 @@ class Policy:
     or ``module:Class``; :mod:`clutch_env.controller`) or a trained model."""
 
     def __init__(self, spec: Any, task: str | None = None):
-        self.spec = spec
-        self.model = None
-        #: A trained run's observation history length (0: none) and LSTM state.
-        self.history = 0
-        self.recurrent = False
-        self._lstm_state: Any = None
-        self.controller: controller.ControllerPolicy | None = None
-        self.vecnormalize_path = None
-        self.classical = False
-        #: Runs of one training configuration (algorithm-mode) form a group: seeds.
-        self.group: str | None = None
+        self._defaults(spec)
         if not isinstance(spec, (str, os.PathLike)) or controller.is_target(str(spec)):
             factory = controller.load(spec) if isinstance(spec, str) else spec
             self.controller = controller.ControllerPolicy(factory)
@@ -167,7 +157,7 @@ class Policy:
         base, _, variant = spec.partition(":")
         if base in BASELINES and variant in ("", "paper", "tuned"):
             self.classical = True
-            self.options: dict[str, Any] = {"action_mode": "residual", "residual_controller": base}
+            self.options = {"action_mode": "residual", "residual_controller": base}
             self.name = base if task is None else f"{base} (paper)"
             self.tuned = variant == "tuned"
             if self.tuned:
@@ -194,6 +184,24 @@ class Policy:
         vn = os.path.join(run_dir, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
 
+    def _defaults(self, spec: Any) -> None:
+        """Every attribute at its default (a constructor then sets what its kind has)."""
+        self.spec = spec
+        self.name = str(spec)
+        self.options: dict[str, Any] = {}
+        self.model = None
+        #: A trained run's observation history length (0: none) and LSTM state.
+        self.history = 0
+        self.recurrent = False
+        self._lstm_state: Any = None
+        self.controller: controller.ControllerPolicy | None = None
+        self.vecnormalize_path = None
+        #: A training ``VecNormalize`` whose observation statistics a model in training acts on.
+        self._normalizer: Any = None
+        self.classical = False
+        #: Runs of one training configuration (algorithm-mode) form a group: seeds.
+        self.group: str | None = None
+
     @classmethod
     def of_model(cls, model: Any, name: str, options: dict[str, Any], *, history: int = 0,
                  normalizer: Any = None) -> "Policy":
@@ -201,9 +209,8 @@ class Policy:
         observation ``history`` and the training ``VecNormalize`` whose observation
         statistics it acts on (copied at each :meth:`make_env`)."""
         policy = cls.__new__(cls)
-        policy.__init__(BASELINES[0])  # every attribute at its default, then the model's
-        policy.classical = False
-        policy.model, policy.name = model, name
+        policy._defaults(name)
+        policy.model = model
         policy.options = {k: v for k, v in options.items() if k != "randomization"}
         policy.history = history
         policy.recurrent = type(model).__name__ == "RecurrentPPO"
@@ -231,7 +238,7 @@ class Policy:
             venv = VecNormalize.load(self.vecnormalize_path, venv)
             venv.training = False
             venv.norm_reward = False
-        elif getattr(self, "_normalizer", None) is not None:
+        elif self._normalizer is not None:
             import copy
 
             source = self._normalizer
@@ -403,6 +410,24 @@ def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
     return changes
 
 
+def _randomised_costs(episodes: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Policy → held-out scenario → cost, over the randomised plants (families left out)."""
+    by_policy: dict[str, dict[str, float]] = {}
+    for e in episodes:
+        if e["randomized"] and not e.get("family"):
+            by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    return by_policy
+
+
+def _seeded_groups(groups: dict[str, str]) -> dict[str, list[str]]:
+    """Training configuration → its runs (``groups``: run label → configuration), for the
+    configurations with at least two runs (seeds)."""
+    members: dict[str, list[str]] = {}
+    for name, group in groups.items():
+        members.setdefault(group, []).append(name)
+    return {g: m for g, m in members.items() if len(m) >= 2}
+
+
 def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str], compared: tuple[str, ...] = ()) -> str:
     """Markdown: per training configuration (``groups``: run label → configuration) with at
     least 2 runs (seeds), the mean cost over the randomised plants as the mean over seeds with a
@@ -410,16 +435,10 @@ def seed_table(episodes: list[dict[str, Any]], groups: dict[str, str], compared:
     best tuned classical baseline with a paired bootstrap 95 % interval; then every other tuned
     classical baseline's and every ``compared`` policy's (the Python controllers) paired
     difference to the best. Empty when there is none of them."""
-    randomised = [e for e in episodes if e["randomized"] and not e.get("family")]
-    by_policy: dict[str, dict[str, float]] = {}
-    for e in randomised:
-        by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    by_policy = _randomised_costs(episodes)
     classical = [n for n in by_policy if n not in groups and n not in compared and n.split(" ")[0] != "ramp"]
     tuned = [n for n in classical if n.endswith("(tuned)")] or classical
-    members: dict[str, list[str]] = {}
-    for name, group in groups.items():
-        members.setdefault(group, []).append(name)
-    members = {g: m for g, m in members.items() if len(m) >= 2}
+    members = _seeded_groups(groups)
     if not tuned:
         return ""
     best = min(tuned, key=lambda n: float(np.mean(list(by_policy[n].values()))))
@@ -457,24 +476,16 @@ def headroom_table(episodes: list[dict[str, Any]], record: dict[str, Any], group
     bootstrap 95 % interval, beside ΔJ to the base; the base is the oracle's (its ``J_base``).
     Empty when the evaluation shares fewer than two randomised plants with the record."""
     oracle_rows = {r["scenario"]: r for r in record["results"] if r["randomized"]}
-    by_policy: dict[str, dict[str, float]] = {}
-    for e in episodes:
-        if e["randomized"] and not e.get("family") and e["scenario"] in oracle_rows:
-            by_policy.setdefault(e["policy"], {})[e["scenario"]] = e["cost"]
+    by_policy = _randomised_costs(episodes)
     plants = sorted(set(oracle_rows).intersection(*[set(v) for v in by_policy.values()])) if by_policy else []
     if len(plants) < 2:
         return ""
     base = [oracle_rows[p]["j_base"] for p in plants]
     bound = [oracle_rows[p]["j_oracle"] for p in plants]
     rows = {name: [costs[p] for p in plants] for name, costs in by_policy.items()}
-    members: dict[str, list[str]] = {}
-    for name, group in groups.items():
-        if name in rows:
-            members.setdefault(group, []).append(name)
-    for group, names in members.items():
-        if len(names) >= 2:
-            rows[f"{group} (mean of {len(names)} seeds)"] = [float(np.mean([rows[n][k] for n in names]))
-                                                             for k in range(len(plants))]
+    for group, names in _seeded_groups({n: g for n, g in groups.items() if n in rows}).items():
+        rows[f"{group} (mean of {len(names)} seeds)"] = [float(np.mean([rows[n][k] for n in names]))
+                                                         for k in range(len(plants))]
     budget = record["budget"]
     lines = [
         f"Headroom closed on {len(plants)} held-out plants: (J_base − J) / (J_base − J_oracle), paired bootstrap "
@@ -488,16 +499,12 @@ def headroom_table(episodes: list[dict[str, Any]], record: dict[str, Any], group
         closed = stats.headroom_closed(base, costs, bound, seed=0)
         pct = f"{100 * closed.estimate:.1f} % [{100 * closed.low:.1f}, {100 * closed.high:.1f}]"
         lines.append(f"| {name} | {np.mean(costs):.4g} | {diff} | {pct} |")
-    # The oracle as a third anchor of the normalised score (0 = ramp, 100 = best tuned classical).
-    ramp = next((n for n in by_policy if n.split(" ")[0] == "ramp"), None)
-    tuned = [n for n in by_policy if n.endswith("(tuned)") and n.split(" ")[0] in BASELINES]
-    if ramp is not None and tuned:
-        j = {n: float(np.mean(rows[n])) for n in (ramp, *tuned)}
-        best = min(tuned, key=j.__getitem__)
-        if j[ramp] - j[best] >= SCORE_MIN_GAP * abs(j[best]):
-            score = 100.0 * (j[ramp] - float(np.mean(bound))) / (j[ramp] - j[best])
-            lines.append(f"\nOn the normalised score of these plants (0 = {ramp}, 100 = {best}) the oracle scores "
-                         f"{score:.1f}.")
+    # The oracle as a third anchor of the normalised score, on these plants.
+    means = {name: {"cost": (float(np.mean(costs)),)} for name, costs in rows.items()}
+    score = normalised_scores({**means, "oracle": {"cost": (float(np.mean(bound)),)}}).get("oracle")
+    if score is not None:
+        lines.append(f"\nOn the normalised score of these plants (0 = the ramp, 100 = the best tuned classical "
+                     f"baseline) the oracle scores {score:.1f}.")
     return "\n".join(lines) + "\n"
 
 

@@ -64,6 +64,21 @@ def algorithm_class(algo: str, backend: str = "sb3") -> Any:
         raise ImportError(f"--algo {algo} --backend {backend} needs {package}: pip install \"./env-py[train]\"") from e
 
 
+def one_xla_thread() -> None:
+    """Keeps sbx's learner on one thread (XLA's CPU client otherwise uses every core); takes
+    effect only before ``jax`` is imported."""
+    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+
+
+def backend_policy_kwargs(algo: str, backend: str, policy_kwargs: dict[str, Any] | None) -> dict[str, Any] | None:
+    """``policy_kwargs`` with the backend's defaults: sbx's PPO actor initialised as SB3's
+    (orthogonal, gain 0.01), so that the mean starts at 0, i.e. at the base controller (sbx's
+    own default starts it tenths of an action away); an explicit ``ortho_init`` wins."""
+    if backend == "sbx" and algo == "ppo":
+        return {"ortho_init": True, **(policy_kwargs or {})}
+    return policy_kwargs
+
+
 def task_options(task: str | None, base: str | None) -> dict[str, Any]:
     """The environment options of ``--task`` (the task and its randomisation) and ``--base``
     (``NAME`` with its paper settings or ``NAME:tuned`` with the task's shipped tuned ones)."""
@@ -186,8 +201,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
 
         check_length(history)
     if backend == "sbx" and args.torch_threads == 1:
-        # One learner thread (XLA's CPU client otherwise uses every core), set before jax loads.
-        os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+        one_xla_thread()
     algo_cls = algorithm_class(args.algo, backend)
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
@@ -206,10 +220,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
-    if backend == "sbx" and args.algo == "ppo":
-        # The actor's last layer as SB3 initialises it (orthogonal, gain 0.01): the mean starts
-        # at 0, i.e. at the base controller; sbx's default starts it tenths of an action away.
-        hp["policy_kwargs"] = {"ortho_init": True, **(hp.get("policy_kwargs") or {})}
+    hp["policy_kwargs"] = backend_policy_kwargs(args.algo, backend, hp.get("policy_kwargs"))
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
     # The batch writes Monitor's episode records itself (no VecMonitor).
