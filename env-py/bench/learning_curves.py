@@ -66,12 +66,13 @@ def validation_curve(run: Path) -> tuple[list[int], list[float]]:
     return [int(r["timesteps"]) for r in rows], [float(r["mean_cost"]) for r in rows]
 
 
-def base_cost(task: str, base: str, plants: int = 16, seed: int = 4242) -> float:
+def base_cost(task: str, base: str) -> float:
     """The mean cost of ``base`` on the validation draw of ``task``."""
     from clutch_env import evaluate
+    from clutch_env.train import VALIDATION_PLANTS, VALIDATION_SEED
 
-    episodes, _ = evaluate.run_policy(evaluate.Policy(base, task), evaluate.task_scenarios(task, plants, seed), task)
-    return sum(e["cost"] for e in episodes) / len(episodes)
+    scenarios = evaluate.task_scenarios(task, VALIDATION_PLANTS, VALIDATION_SEED)
+    return evaluate.mean_cost(evaluate.Policy(base, task), scenarios, task)[0]
 
 
 def main() -> None:

@@ -21,10 +21,9 @@ import re
 import shutil
 from pathlib import Path
 
-import numpy as np
 
 from clutch_env import evaluate
-from clutch_env.train import algorithm_class
+from clutch_env.train import VALIDATION_PLANTS, VALIDATION_SEED, algorithm_class
 
 
 def candidates(run: Path) -> list[tuple[int, Path, Path | None]]:
@@ -53,8 +52,7 @@ def select(run: Path, best: Path, plants: int, seed: int) -> dict:
     for steps, model, norm in candidates(run):
         policy.model = cls.load(str(model), device="cpu")
         policy.vecnormalize_path = None if norm is None else str(norm)
-        episodes, _ = evaluate.run_policy(policy, scenarios, task)
-        scores.append((float(np.mean([e["cost"] for e in episodes])), steps, model, norm))
+        scores.append((evaluate.mean_cost(policy, scenarios, task)[0], steps, model, norm))
     cost, steps, model, norm = min(scores, key=lambda s: s[0])
     best.mkdir(parents=True, exist_ok=True)
     shutil.copy(model, best / "model.zip")
@@ -72,8 +70,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--root", type=Path, required=True, help="the study's root: <root>/<task>/<agent>/seed<k>")
     p.add_argument("--out", type=Path, required=True, help="where the selected runs go: <out>/<task>/<agent>-s<k>")
-    p.add_argument("--plants", type=int, default=16)
-    p.add_argument("--seed", type=int, default=4242)
+    p.add_argument("--plants", type=int, default=VALIDATION_PLANTS)
+    p.add_argument("--seed", type=int, default=VALIDATION_SEED)
     args = p.parse_args()
     for run in sorted(args.root.glob("*/*/seed*")):
         task, agent, seed = run.parts[-3], run.parts[-2], run.name.removeprefix("seed")

@@ -332,6 +332,12 @@ def run_policy(
     return [e for e in episodes if e is not None], {k: np.asarray(v) for k, v in trace.items()}
 
 
+def mean_cost(policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None) -> tuple[float, float]:
+    """Mean cost J and success rate of ``policy``, one episode per scenario (of ``task``)."""
+    episodes, _ = run_policy(policy, scenarios, task)
+    return (sum(e["cost"] for e in episodes) / len(episodes), sum(e["success"] for e in episodes) / len(episodes))
+
+
 def cost_interval(episodes: list[dict[str, Any]]) -> stats.Interval | None:
     """Mean cost with its 95 % BCa bootstrap interval over the plants (seeded: reproducible)."""
     costs = [e["cost"] for e in episodes]

@@ -33,6 +33,12 @@ from typing import Any
 
 from . import _options
 
+#: The validation draw of ``--validate-every`` (and of the study's model selection): the task's
+#: nominal plant and this many plants drawn with this seed (neither the tuner's 0 nor evaluate's
+#: held-out 777).
+VALIDATION_PLANTS = 16
+VALIDATION_SEED = 4242
+
 ALGOS = ("ppo", "sac", "recurrent_ppo")
 MODES = ("residual", "direct")
 BACKENDS = ("sb3", "sbx")
@@ -373,9 +379,7 @@ def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[
             normalizer = env if isinstance(env, VecNormalize) else None
             policy = evaluate.Policy.of_model(self.model, "validation", options, history=history,
                                               normalizer=normalizer)
-            episodes, _ = evaluate.run_policy(policy, self._scenarios, task if task != "engagement" else None)
-            cost = sum(e["cost"] for e in episodes) / len(episodes)
-            success = sum(e["success"] for e in episodes) / len(episodes)
+            cost, success = evaluate.mean_cost(policy, self._scenarios, task if task != "engagement" else None)
             self.logger.record("validation/mean_cost", cost)
             with open(path, "a") as f:
                 f.write(f"{self.model.num_timesteps},{cost:.6f},{success:.4f}\n")
@@ -435,7 +439,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--torch-threads", type=int, default=1, help="learner threads (PyTorch; with --backend sbx: 1 = one XLA thread)")
     p.add_argument("--validate-every", type=int, default=0, metavar="STEPS",
                    help="score the deterministic policy every STEPS steps on a fixed validation draw (validation.csv)")
-    p.add_argument("--validation-plants", type=int, default=16, help="randomised plants of the validation draw")
-    p.add_argument("--validation-seed", type=int, default=4242, help="seed of the validation draw")
+    p.add_argument("--validation-plants", type=int, default=VALIDATION_PLANTS, help="randomised plants of the validation draw")
+    p.add_argument("--validation-seed", type=int, default=VALIDATION_SEED, help="seed of the validation draw")
     p.add_argument("--max-minutes", type=float, default=None, help="stop training after this wall time")
     p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=True)
