@@ -370,6 +370,41 @@ impl PyVecEnv {
         Ok(matrix(py, &data, names.len(), n))
     }
 
+    /// The parameters of the plants of `envs` (every env by default) as JSON, one text each:
+    /// the plant each env's episode drew (randomisation, `fixed_plants`), for a privileged
+    /// critic and analysis. An episode keeps its plant, so this changes only at a reset.
+    #[pyo3(signature = (envs = None))]
+    fn params_json(&mut self, py: Python<'_>, envs: Option<Vec<i64>>) -> PyResult<Vec<String>> {
+        let env = self.env(py)?;
+        let n = env.num_envs();
+        let envs = match envs {
+            None => (0..n).collect(),
+            Some(list) if list.len() > n => {
+                return Err(env_core::Error::input(
+                    "envs",
+                    format!("{} indices: at most num_envs = {n}", list.len()),
+                ))
+                .py_result(py)
+            }
+            Some(list) => list
+                .into_iter()
+                .map(|i| {
+                    usize::try_from(i).ok().filter(|&i| i < n).ok_or_else(|| {
+                        env_core::Error::input("envs", format!("{i}: not an env index of 0..{n}"))
+                    })
+                })
+                .collect::<env_core::Result<Vec<usize>>>()
+                .py_result(py)?,
+        };
+        envs.into_iter()
+            .map(|i| {
+                serde_json::to_string(env.batch().model(i).params())
+                    .map_err(|e| BindError::from(env_core::Error::input("params", e.to_string())))
+                    .py_result(py)
+            })
+            .collect()
+    }
+
     /// The complete state (plants, generators, episode state, controllers, last outputs) as
     /// JSON, to continue later with `restore_json` on an env of the same options and size.
     fn snapshot_json(&mut self, py: Python<'_>) -> PyResult<String> {

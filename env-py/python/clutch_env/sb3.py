@@ -26,10 +26,21 @@ from ._seeding import Seeding, check_seed
 from ._spec import Batch, Spec
 from .render import RENDER_MODES, BatchRender, render_fps
 
-__all__ = ["BatchVecEnv", "ClutchVecEnv", "SB3_AUTORESET"]
+__all__ = ["BatchVecEnv", "ClutchVecEnv", "SB3_AUTORESET", "native_batch"]
 
 #: SB3's autoreset rule: an env resets in the step that ends its episode.
 SB3_AUTORESET = _options.AUTORESET_OPTIONS[AutoresetMode.SAME_STEP]
+
+
+def native_batch(venv: Any) -> Batch:
+    """The batch under a stack of SB3 ``VecEnvWrapper``s (``VecNormalize``, ``VecHistory``,
+    ...) of a :class:`BatchVecEnv`."""
+    while not hasattr(venv, "_batch"):
+        if not hasattr(venv, "venv"):
+            raise _options.invalid_type("venv", f"{type(venv).__name__}: not a clutch_env batch or a wrapper of one")
+        venv = venv.venv
+    return venv._batch
+
 
 #: Attributes every env shares, fixed at construction (``get_attr`` returns them).
 _FIXED = (
