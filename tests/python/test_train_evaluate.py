@@ -10,7 +10,7 @@ import pytest
 
 import clutch_env
 from clutch_env import __main__ as cli
-from clutch_env import evaluate, train
+from clutch_env import evaluate, policy, train
 
 
 def test_hyperparams_ship_for_every_algo_and_mode():
@@ -18,7 +18,7 @@ def test_hyperparams_ship_for_every_algo_and_mode():
         for mode in train.MODES:
             hp = train.load_hyperparams(algo, mode)
             assert hp["env_options"]["action_mode"] == mode
-            assert isinstance(train._parse_policy_kwargs(hp["policy_kwargs"]), dict)
+            assert isinstance(policy.parse_policy_kwargs(hp["policy_kwargs"]), dict)
     with pytest.raises(ValueError, match="no entry `sideways`"):
         train.load_hyperparams("ppo", "sideways")
 

@@ -128,7 +128,7 @@ def plot(traces: dict[str, dict[str, np.ndarray]], results: dict[str, list[dict[
 
 def demo(plants: int = 8, seed: int = 777, out: str | None = "out", task: str = "upshift") -> str:
     """Runs the comparison; writes ``out/upshift.png`` (unless ``out`` is ``None``) and returns the table."""
-    from .evaluate import task_scenarios
+    from .heldout import task_scenarios
 
     scenarios = [s["params"] for s in task_scenarios(task, plants, seed)]
     results, traces = {}, {}

@@ -26,7 +26,8 @@ limiter time and a charge for a failed engagement, so that no episode is dropped
 **Failed engagement**: an episode that does not end in a held, settled lock-up: stall,
 over-pressure, non-finite state, or no lock-up within the time limit.
 Runs of one training configuration (algorithm, backend, action mode, observation history, base
-controller and every hyperparameter that differs from the shipped entry: :func:`run_group`)
+controller and every hyperparameter that differs from the shipped entry:
+:func:`clutch_env.policy.run_group`)
 are grouped as seeds.
 
 Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate, mean
@@ -43,17 +44,19 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
-from importlib import resources
 from typing import Any
 
 import numpy as np
 
-from . import _extras, _options, _progress, controller, stats, tune
+from . import _extras, _options, _progress, oracle, stats, tune
 from ._infos import COST_TERMS
-from ._native import BASELINES, VecEnv, distribution, task_randomization_json
+from ._native import BASELINES, distribution
+# The held-out sets and the policies live in their own modules (which train, the oracle and
+# the demo import without the report); their names stay importable from here too.
+from .heldout import FAMILIES, family_options, load_family, load_scenarios, task_scenarios  # noqa: F401
+from .policy import Policy, run_group  # noqa: F401
 
 METRICS = (
     ("cost", "engagement cost J [-]"),
@@ -72,213 +75,15 @@ METRICS = (
 TRACE = ("t", "n_c", "x_c1", "omega_e", "omega_c2")
 
 
-def load_scenarios(path: str | None, limit: int | None) -> list[dict[str, Any]]:
-    """The held-out scenarios (``limit`` keeps the nominal plant and the first ``limit`` others)."""
-    if path is None:
-        text = resources.files("clutch_env").joinpath("scenarios/heldout.json").read_text()
-    else:
-        with open(path) as f:
-            text = f.read()
-    scenarios = json.loads(text)["scenarios"]
-    if limit is not None:
-        nominal = [s for s in scenarios if not s["randomized"]]
-        scenarios = nominal + [s for s in scenarios if s["randomized"]][:limit]
-    return scenarios
-
-
-#: The held-out scenario families (``scenarios/families/<name>.json``): each an overlay of
-#: environment options on the task (``randomization`` ranges and ``params`` change the plants
-#: drawn; the other options, e.g. ``sensors``, the environment the policies run in).
-FAMILIES = (
-    "cold_oil",
-    "glazed_lining",
-    "heavy_vehicle",
-    "sensor_noise_delay",
-    "kiss_point_start",
-    "high_engine_torque",
-    "worn_lining",
-    "judder_prone_lining",
-)
-
-
-def load_family(name: str) -> dict[str, Any]:
-    """The family file ``name``."""
-    if name not in FAMILIES:
-        raise _options.invalid_input("families", f"{name!r}: one of {', '.join(FAMILIES)}")
-    return json.loads(resources.files("clutch_env").joinpath("scenarios", "families", f"{name}.json").read_text())
-
-
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
-def family_options(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The family's plant overlay (``params``, ``randomization``) and environment overlay."""
-    options = load_family(name)["options"]
-    plant = {k: v for k, v in options.items() if k in ("params", "randomization")}
-    return plant, {k: v for k, v in options.items() if k not in plant}
-
-
-def task_scenarios(
-    task: str, plants: int, seed: int, overlay: dict[str, Any] | None = None
-) -> list[dict[str, Any]]:
-    """The held-out set of ``task``: its nominal plant, then ``plants`` plants drawn from the
-    task's randomisation with ``seed`` (the tuner's training plants use other seeds); a
-    family's ``overlay`` (``params``, ``randomization``) changes both."""
-    overlay = overlay or {}
-    nominal = _merge({"task": task, "threads": 1}, {k: v for k, v in overlay.items() if k == "params"})
-    cfg = json.loads(VecEnv(json.dumps(nominal), 1, 0).config_json)
-    out = [{"name": "nominal", "randomized": False, "params": cfg["params"]}]
-    options = _merge({"task": task, "threads": 1, "randomization": json.loads(task_randomization_json(task))}, overlay)
-    env = VecEnv(json.dumps(options), plants, seed)
-    env.reset(seed)
-    # The plants the reset drew (the snapshot holds each env's complete parameters).
-    for k, p in enumerate(json.loads(env.snapshot_json())["batch"]["params"]):
-        out.append({"name": f"{task}-{seed}-{k}", "randomized": True, "params": p})
-    return out
-
-
-class Policy:
-    """A policy under evaluation: a native baseline, a Python controller (a class or factory,
-    or ``module:Class``; :mod:`clutch_env.controller`) or a trained model."""
-
-    def __init__(self, spec: Any, task: str | None = None):
-        self._defaults(spec)
-        if not isinstance(spec, (str, os.PathLike)) or controller.is_target(str(spec)):
-            factory = controller.load(spec) if isinstance(spec, str) else spec
-            self.controller = controller.ControllerPolicy(factory)
-            self.name = self.controller.name
-            self.options = self.controller.options()
-            return
-        spec = os.fspath(spec)
-        base, _, variant = spec.partition(":")
-        if base in BASELINES and variant in ("", "paper", "tuned"):
-            self.classical = True
-            self.options = {"action_mode": "residual", "residual_controller": base}
-            self.name = base if task is None else f"{base} (paper)"
-            self.tuned = variant == "tuned"
-            if self.tuned:
-                if task is None:
-                    raise _options.invalid_input("policies", f"{spec}: tuned settings need --task")
-                self.options["residual_settings"] = tune.tuned_settings(task, base, "policies", f"{spec}: ")
-                self.name = f"{base} (tuned)"
-            return
-        run_dir = spec if os.path.isdir(spec) else os.path.dirname(spec)
-        model_path = os.path.join(spec, "model.zip") if os.path.isdir(spec) else spec
-        with open(os.path.join(run_dir, "run.json")) as f:
-            run = json.load(f)
-        _extras.require("stable_baselines3", "train", "evaluating a trained run")
-
-        # The label is the run directory's name: two runs are never merged into one column.
-        self.name = os.path.basename(os.path.normpath(run_dir)) or f"{run['algo']}-{run['mode']}"
-        self.group = run_group(run)
-        from .train import algorithm_class
-
-        self.model = algorithm_class(run["algo"], run.get("backend", "sb3")).load(model_path, device="cpu")
-        self.recurrent = run["algo"] == "recurrent_ppo"
-        self.history = int(run.get("history", 0) or 0)
-        self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
-        vn = os.path.join(run_dir, "vecnormalize.pkl")
-        self.vecnormalize_path = vn if os.path.exists(vn) else None
-
-    def _defaults(self, spec: Any) -> None:
-        """Every attribute at its default (a constructor then sets what its kind has)."""
-        self.spec = spec
-        self.name = str(spec)
-        self.options: dict[str, Any] = {}
-        self.model = None
-        #: A trained run's observation history length (0: none) and LSTM state.
-        self.history = 0
-        self.recurrent = False
-        self._lstm_state: Any = None
-        self.controller: controller.ControllerPolicy | None = None
-        self.vecnormalize_path = None
-        #: A training ``VecNormalize`` whose observation statistics a model in training acts on.
-        self._normalizer: Any = None
-        self.classical = False
-        #: Runs of one training configuration (algorithm-mode) form a group: seeds.
-        self.group: str | None = None
-
-    @classmethod
-    def of_model(cls, model: Any, name: str, options: dict[str, Any], *, history: int = 0,
-                 normalizer: Any = None) -> "Policy":
-        """A model in training (``train``'s validation curve): its environment ``options``,
-        observation ``history`` and the training ``VecNormalize`` whose observation
-        statistics it acts on (copied at each :meth:`make_env`)."""
-        policy = cls.__new__(cls)
-        policy._defaults(name)
-        policy.model = model
-        policy.options = {k: v for k, v in options.items() if k != "randomization"}
-        policy.history = history
-        policy.recurrent = type(model).__name__ == "RecurrentPPO"
-        policy._normalizer = normalizer
-        return policy
-
-    def make_env(self, plants: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None):
-        """A vector env running one episode on each plant (of ``task`` if given), with the
-        environment overlay ``env`` of a scenario family."""
-        _extras.require("stable_baselines3", "train", "evaluate")
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        from .sb3 import ClutchVecEnv
-
-        options = _merge(dict(self.options), env or {})
-        if task is not None:
-            options["task"] = task
-        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
-        if self.history:
-            from .history import VecHistory
-
-            venv = VecHistory(venv, self.history)
-        self._lstm_state = None
-        if self.vecnormalize_path is not None:
-            venv = VecNormalize.load(self.vecnormalize_path, venv)
-            venv.training = False
-            venv.norm_reward = False
-        elif self._normalizer is not None:
-            import copy
-
-            source = self._normalizer
-            venv = VecNormalize(venv, training=False, norm_obs=source.norm_obs, norm_reward=False,
-                                clip_obs=source.clip_obs, epsilon=source.epsilon)
-            venv.obs_rms = copy.deepcopy(source.obs_rms)
-        if self.controller is not None:
-            self.controller.start(_native(venv))
-        return venv
-
-    def act(self, obs: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
-        """Actions for the batch ``obs``; ``starts``: envs whose episode begins with this
-        observation (all at the first step)."""
-        if self.controller is not None:
-            return self.controller.act(obs, np.ones(len(obs), bool) if starts is None else starts)
-        if self.model is None:
-            return np.zeros((len(obs), 1), dtype=np.float32)
-        if self.recurrent:
-            starts = np.ones(len(obs), bool) if starts is None else starts
-            action, self._lstm_state = self.model.predict(obs, state=self._lstm_state, episode_start=starts,
-                                                          deterministic=True)
-            return action
-        action, _ = self.model.predict(obs, deterministic=True)
-        return action
-
-
-def _native(venv):
-    """The native batch under SB3 wrappers (``VecNormalize``)."""
-    while not hasattr(venv, "_batch"):
-        venv = venv.venv
-    return venv._batch
-
-
 def run_policy(
     policy: Policy, scenarios: list[dict[str, Any]], task: str | None = None, env: dict[str, Any] | None = None
 ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One episode per scenario; returns the episodes and the nominal plant's trajectory."""
     plants = [s["params"] for s in scenarios]
     venv = policy.make_env(plants, task, env)
-    native = _native(venv)
+    from .sb3 import native_batch  # SB3 is the train extra's: loaded with the env
+
+    native = native_batch(venv)
     obs = venv.reset()
     episodes: list[dict[str, Any] | None] = [None] * len(plants)
     trace = {k: [] for k in (*TRACE, "n_cd")}
@@ -367,53 +172,6 @@ def normalised_scores(per_policy: dict[str, dict[str, Any]]) -> dict[str, float]
     if j[ramp] - best < SCORE_MIN_GAP * abs(best):
         return {}
     return {n: 100.0 * (j[ramp] - v) / (j[ramp] - best) for n, v in j.items()}
-
-
-def run_group(run: dict[str, Any]) -> str:
-    """The training configuration of a run (``run.json``), whose seeds form one group:
-    ``algo-mode``, the backend when it is not SB3, the observation history, the base controller when it has other settings than the paper's (the tuned
-    ones), and ``[key=value, ...]`` of every hyperparameter that differs from the shipped entry
-    of the algorithm and mode (``clutch_env/hyperparams``), so that runs of other
-    hyperparameters are never pooled with the shipped ones."""
-    group = f"{run['algo']}-{run['mode']}"
-    if run.get("backend", "sb3") != "sb3":
-        group += f" ({run['backend']})"
-    if run.get("history"):
-        group += f" history {run['history']}"
-    if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
-        base = run["env_options"].get("residual_controller", "backstepping")
-        group += f" over {base} (tuned)"
-    changes = hyperparameter_changes(run)
-    return f"{group} [{', '.join(changes)}]" if changes else group
-
-
-def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
-    """``key=value`` of each hyperparameter of ``run`` (``run.json``) that differs from the
-    shipped entry of its algorithm and mode (``policy_kwargs`` compared key by key)."""
-    import ast
-
-    from .train import _parse_policy_kwargs, load_hyperparams
-
-    shipped = load_hyperparams(run["algo"], run["mode"])
-    for key in ("n_envs", "n_timesteps", "env_options"):
-        shipped.pop(key, None)
-    shipped.setdefault("policy", "MlpPolicy")
-    shipped.setdefault("normalize", True)
-    used = dict(run.get("hyperparams", {}))
-
-    def policy_kwargs(value: Any) -> dict[str, Any]:
-        if isinstance(value, str):
-            value = ast.literal_eval(value) if not value.startswith("dict(") else _parse_policy_kwargs(value)
-        value = dict(value or {})
-        value.pop("use_sde", None)  # SB3's SAC copies its own use_sde into the policy's kwargs
-        return value
-
-    kw_shipped = policy_kwargs(shipped.pop("policy_kwargs", None))
-    kw_used = policy_kwargs(used.pop("policy_kwargs", None))
-    changes = [f"{k}={used.get(k)}" for k in sorted(set(shipped) | set(used)) if shipped.get(k) != used.get(k)]
-    changes += [f"{k}={kw_used.get(k)}" for k in sorted(set(kw_shipped) | set(kw_used))
-                if kw_shipped.get(k) != kw_used.get(k)]
-    return changes
 
 
 def _randomised_costs(episodes: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
@@ -688,8 +446,6 @@ def oracle_record(task: str | None, path: str | None = None) -> dict[str, Any] |
     without a task or a file)."""
     if task is None:
         return None
-    from . import oracle
-
     return oracle.load(task, path)
 
 

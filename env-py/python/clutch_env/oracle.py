@@ -1,6 +1,6 @@
 """``python -m clutch_env oracle``: the achievable bound of a task's held-out plants.
 
-For each plant of a task's held-out set (:func:`clutch_env.evaluate.task_scenarios`: the
+For each plant of a task's held-out set (:func:`clutch_env.heldout.task_scenarios`: the
 nominal plant and ``--plants`` plants drawn with ``--seed``), CMA-ES (the ``cma`` package)
 optimises an open-loop action profile *knowing the plant*:
 
@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from . import _native, _options, _progress, tune
+from .heldout import task_scenarios
 
 MODES = ("residual", "direct")
 
@@ -163,7 +164,6 @@ def run(
     nominal plant): the file that ``python -m clutch_env oracle`` writes."""
     import cma
 
-    from .evaluate import task_scenarios
 
     if not 0 <= plants <= 1000:
         raise _options.invalid_input("plants", f"{plants}: must be within 0..1000")

@@ -23,15 +23,14 @@ Needs the ``train`` extra: ``pip install "./env-py[train]"``.
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import os
 import platform
 import time
-from importlib import resources
 from typing import Any
 
 from . import _options
+from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs
 
 #: The validation draw of ``--validate-every`` (and of the study's model selection): the task's
 #: nominal plant and this many plants drawn with this seed (neither the tuner's 0 nor evaluate's
@@ -39,35 +38,7 @@ from . import _options
 VALIDATION_PLANTS = 16
 VALIDATION_SEED = 4242
 
-ALGOS = ("ppo", "sac", "recurrent_ppo")
 MODES = ("residual", "direct")
-BACKENDS = ("sb3", "sbx")
-
-
-def algorithm_class(algo: str, backend: str = "sb3") -> Any:
-    """The model class of ``algo`` on ``backend`` (``InvalidInputError`` naming the pair
-    that does not exist; an install hint when the backend's package is missing)."""
-    if algo not in ALGOS:
-        raise _options.invalid_input("algo", f"{algo!r}: one of {', '.join(ALGOS)}")
-    if backend not in BACKENDS:
-        raise _options.invalid_input("backend", f"{backend!r}: one of {', '.join(BACKENDS)}")
-    try:
-        if backend == "sbx":
-            if algo == "recurrent_ppo":
-                raise _options.invalid_input("backend", "sbx has no recurrent PPO: use --backend sb3 (sb3-contrib)")
-            import sbx
-
-            return {"ppo": sbx.PPO, "sac": sbx.SAC}[algo]
-        if algo == "recurrent_ppo":
-            import sb3_contrib
-
-            return sb3_contrib.RecurrentPPO
-        import stable_baselines3 as sb3
-
-        return {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
-    except ImportError as e:
-        package = {"sbx": "sbx-rl"}.get(backend, "sb3-contrib" if algo == "recurrent_ppo" else "stable-baselines3")
-        raise ImportError(f"--algo {algo} --backend {backend} needs {package}: pip install \"./env-py[train]\"") from e
 
 
 def one_xla_thread() -> None:
@@ -103,23 +74,6 @@ def task_options(task: str | None, base: str | None) -> dict[str, Any]:
 
             options.update(over_tuned(task, name))
     return options
-
-
-def load_hyperparams(algo: str, mode: str, path: str | None = None) -> dict[str, Any]:
-    """The hyperparameters of ``algo`` in ``mode`` from ``path`` or the shipped file."""
-    import yaml
-
-    if path is None:
-        text = resources.files("clutch_env").joinpath(f"hyperparams/{algo}.yml").read_text()
-        where = f"clutch_env/hyperparams/{algo}.yml"
-    else:
-        with open(path) as f:
-            text = f.read()
-        where = path
-    table = yaml.safe_load(text)
-    if not isinstance(table, dict) or mode not in table:
-        raise ValueError(f"{where}: no entry `{mode}` (entries: {sorted(table or {})})")
-    return dict(table[mode])
 
 
 def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list[str] | None, history: int = 0):
@@ -225,7 +179,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     normalize = bool(hp.pop("normalize", True))
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):
-        hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
+        hp["policy_kwargs"] = parse_policy_kwargs(hp["policy_kwargs"])
     hp["policy_kwargs"] = backend_policy_kwargs(args.algo, backend, hp.get("policy_kwargs"))
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
@@ -404,14 +358,6 @@ def WallClockLimit(seconds: float):
             return time.time() < self._deadline
 
     return _Limit()
-
-
-def _parse_policy_kwargs(text: str) -> dict[str, Any]:
-    """``"dict(net_arch=[64, 64], log_std_init=-1)"`` (zoo style) as a dict, without eval."""
-    tree = ast.parse(text.strip(), mode="eval").body
-    if not (isinstance(tree, ast.Call) and getattr(tree.func, "id", None) == "dict" and not tree.args):
-        raise ValueError(f"policy_kwargs `{text}`: expected dict(key=value, ...)")
-    return {kw.arg: ast.literal_eval(kw.value) for kw in tree.keywords}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -25,7 +25,7 @@ def for_sb3(algo: str, env_id: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """The entry of ``env_id`` in ``<algo>.yml`` split as stable-baselines3 takes it: the
     run's settings (``n_envs``, ``n_timesteps``, ``policy``, ``normalize``) and the keyword
     arguments of the algorithm's constructor (``policy_kwargs`` parsed into a dict)."""
-    from ..train import _parse_policy_kwargs
+    from ..policy import parse_policy_kwargs
 
     table = load(algo)
     if env_id not in table:
@@ -34,5 +34,5 @@ def for_sb3(algo: str, env_id: str) -> tuple[dict[str, Any], dict[str, Any]]:
     entry = dict(table[env_id])
     settings = {k: entry.pop(k) for k in ZOO_KEYS if k in entry}
     if isinstance(entry.get("policy_kwargs"), str):
-        entry["policy_kwargs"] = _parse_policy_kwargs(entry["policy_kwargs"])
+        entry["policy_kwargs"] = parse_policy_kwargs(entry["policy_kwargs"])
     return settings, entry
