@@ -13,13 +13,15 @@
 //! decoding and every other check happens in the thread that owns the state it guards, and
 //! any failure is answered with an error reply without touching that state.
 //!
-//! Modules: `routing` (the Zenoh declarations, routing by key and operation, the session
-//! table, limits, reaping), `session` (one session's worker: its `VecEnv` and the answers
-//! to its operations), `answer` (decoding a query's request, sending replies).
+//! Modules: `routing` (the Zenoh declarations, routing by key and operation, filling the
+//! session table, limits, reaping), `session` (one session's worker: its `VecEnv` and the
+//! answers to its operations), `shared` (below both: the session table and what an entry
+//! hands its worker), `answer` (decoding a query's request, sending replies).
 
 mod answer;
 mod routing;
 mod session;
+mod shared;
 
 pub use routing::Server;
 

@@ -3,8 +3,9 @@
 //! session table and the reaping of idle sessions.
 
 use super::answer::{self, send_error};
-use super::session::{self, Job, Seq, SessionWorker};
-use super::{check_prefix, lock, valid_chunk, Limits, ServerError, ServerOptions};
+use super::session::{self, SessionWorker};
+use super::shared::{Job, Seq, SessionHandle, Shared};
+use super::{check_prefix, lock, valid_chunk, ServerError, ServerOptions};
 use crate::protocol::{self, ErrorCode, MsgType, ProtoError, Request, SessionKey};
 use std::collections::HashMap;
 use std::hash::BuildHasher;
@@ -40,61 +41,6 @@ impl std::fmt::Debug for Server {
         f.debug_struct("Server")
             .field("id", &self.shared.id)
             .finish()
-    }
-}
-
-/// What the server's threads share.
-pub(super) struct Shared {
-    id: String,
-    base: String,
-    pub(super) limits: Limits,
-    started: Instant,
-    /// The session table: id to where its requests run.
-    pub(super) sessions: Mutex<HashMap<String, SessionHandle>>,
-    stop: AtomicBool,
-    /// Steps served and the time spent in `VecEnv::step` for them [ns] (for `info`).
-    pub(super) steps: AtomicU64,
-    pub(super) step_nanos: AtomicU64,
-    /// Keyed hash of the requests (retransmission check), keys random per server.
-    pub(super) hasher: std::collections::hash_map::RandomState,
-    /// The last open counter of each client key (replayed opens are refused).
-    clients: Mutex<HashMap<String, u64>>,
-    /// Bytes of requests received since the allocator last gave memory back.
-    received: AtomicU64,
-}
-
-impl Shared {
-    fn now_ms(&self) -> u64 {
-        self.started.elapsed().as_millis() as u64
-    }
-
-    /// Removes session `sid` from the table.
-    pub(super) fn remove_session(&self, sid: &str) {
-        lock(&self.sessions).remove(sid);
-    }
-}
-
-/// An entry of the session table.
-pub(super) struct SessionHandle {
-    /// The session's worker thread.
-    tx: SyncSender<Job>,
-    /// The key of the session's token: its requests must carry its tag.
-    key: SessionKey,
-    last_active: Arc<AtomicU64>,
-    /// The client's key from the (signed) open request (`None`: anonymous), for the
-    /// per-client quota.
-    client: Option<String>,
-    /// The sequence of the session's requests, shared with its worker.
-    seq: Arc<Mutex<Seq>>,
-    /// Whether the client's liveliness token `…/<session>/client` has appeared.
-    claimed: Arc<AtomicBool>,
-    /// When the session opened [ms since the server started].
-    opened_ms: u64,
-}
-
-impl SessionHandle {
-    fn stop(self, why: &'static str) {
-        let _ = self.tx.try_send(Job::Stop(why));
     }
 }
 

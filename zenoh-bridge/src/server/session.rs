@@ -3,7 +3,7 @@
 
 use super::answer::{self, invalid, send_error, Auth};
 use super::lock;
-use super::routing::Shared;
+use super::shared::{Job, Last, Seq, Shared};
 use crate::protocol::{
     self, ErrorCode, Header, MsgType, OpenRequest, ProtoError, Request, SessionKey,
 };
@@ -28,33 +28,6 @@ pub(super) fn open_env(open: &OpenRequest) -> Result<VecEnv, ProtoError> {
 /// The number of envs of a step request's `actions` with `action_dim` entries each.
 fn h_n(actions: &[f32], action_dim: usize) -> usize {
     actions.len() / action_dim.max(1)
-}
-
-/// What a session's worker thread receives.
-pub(super) enum Job {
-    /// An authenticated request on the key of an operation, with its payload and its
-    /// transmission counter.
-    Request(MsgType, Query, Vec<u8>, u64),
-    /// Stop (server shutdown, idle timeout, client gone, never claimed).
-    Stop(&'static str),
-}
-
-/// The last executed request of a session: its id, a keyed hash of its bytes, its reply.
-pub(super) struct Last {
-    pub(super) id: u64,
-    pub(super) hash: u64,
-    pub(super) reply: Vec<u8>,
-}
-
-/// What the queryable's callback and a session's worker share of the session's sequence
-/// (PROTOCOL.md § Ordering): the callback refuses replayed transmissions and answers a
-/// retry of the last executed request from its reply, both without taking a queue slot.
-#[derive(Default)]
-pub(super) struct Seq {
-    /// The largest transmission counter accepted.
-    pub(super) counter: u64,
-    /// The last executed request, published by the worker.
-    pub(super) last: Option<Arc<Last>>,
 }
 
 /// One session: its env and request sequencing, owned by its worker thread.
