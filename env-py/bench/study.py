@@ -27,11 +27,15 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           # Issue 33: residual over the tuned base on the fast path (sbx-rl, 256 envs), with an
           # observation history, and recurrent (sb3-contrib RecurrentPPO).
           "fast_mlp": ("ppo", "residual", True), "fast_history": ("ppo", "residual", True),
-          "recurrent": ("recurrent_ppo", "residual", True)}
+          "recurrent": ("recurrent_ppo", "residual", True),
+          # ... and the asymmetric actor-critic: the critic also sees the drawn plant.
+          "asym_mlp": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
-       "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml")}
+       "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml")}
+#: Agents whose critic sees the drawn plant (``train --privileged``).
+PRIVILEGED = {"asym_mlp"}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 
 
@@ -63,6 +67,8 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
         backend, history, file = OWN[agent]
         cmd += ["--backend", backend, "--history", str(history),
                 "--hyperparams", str(HYPERPARAMS / file.format(task="_launch" if task == "launch" else ""))]
+        if agent in PRIVILEGED:
+            cmd.append("--privileged")
     elif args.hyperparams is not None:
         cmd += ["--hyperparams", str(args.hyperparams)]
     if args.validate_every:

@@ -77,3 +77,30 @@ def test_the_actor_ignores_the_privileged_entries_and_the_critic_reads_them():
     np.testing.assert_array_equal(a, b)
     values = [model.policy.predict_values(model.policy.obs_to_tensor(o)[0]).detach().numpy() for o in (obs, other)]
     assert not np.allclose(*values)
+
+
+def test_train_privileged_saves_a_run_that_evaluate_scores(tmp_path):
+    from clutch_env import __main__ as cli
+    from clutch_env import evaluate, heldout
+
+    out = tmp_path / "run"
+    cli.main(["train", "--algo", "ppo", "--privileged", "--task", "upshift", "--base", "slip_control:tuned",
+              "--total-steps", "512", "--n-envs", "4", "--validate-every", "256", "--validation-plants", "1",
+              "--out", str(out), "--no-progress-bar"])
+    run = json.loads((out / "run.json").read_text())
+    assert run["privileged"] is True and run["hyperparams"]["policy"] == "AsymmetricActorCriticPolicy"
+    # The validation curve scored the model in training through the same wrapper.
+    assert len((out / "validation.csv").read_text().splitlines()) >= 3
+    policy = evaluate.Policy(str(out))
+    assert policy.privileged and "privileged critic" in policy.group
+    cost, success = evaluate.mean_cost(policy, heldout.task_scenarios("upshift", 2, 777), "upshift")
+    assert np.isfinite(cost) and success == 1.0
+
+
+def test_privileged_is_refused_where_no_asymmetric_policy_exists():
+    from clutch_env import __main__ as cli
+
+    for extra in (["--backend", "sbx"], ["--algo", "sac"]):
+        with pytest.raises(clutch_env.InvalidInputError, match="privileged"):
+            cli.main(["train", *extra, "--privileged", "--total-steps", "64", "--out", "/nonexistent/x",
+                      "--no-progress-bar"])

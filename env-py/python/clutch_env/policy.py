@@ -83,6 +83,8 @@ def run_group(run: dict[str, Any]) -> str:
         group += f" ({run['backend']})"
     if run.get("history"):
         group += f" history {run['history']}"
+    if run.get("privileged"):
+        group += " privileged critic"
     if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
         base = run["env_options"].get("residual_controller", "backstepping")
         group += f" over {base} (tuned)"
@@ -152,6 +154,7 @@ class Policy:
         self.model = algorithm_class(run["algo"], run.get("backend", "sb3")).load(model_path, device="cpu")
         self.recurrent = run["algo"] == "recurrent_ppo"
         self.history = int(run.get("history", 0) or 0)
+        self.privileged = bool(run.get("privileged", False))
         self.options = {k: v for k, v in run["env_options"].items() if k != "randomization"}
         vn = os.path.join(directory, "vecnormalize.pkl")
         self.vecnormalize_path = vn if os.path.exists(vn) else None
@@ -164,6 +167,9 @@ class Policy:
         self.model = None
         #: A trained run's observation history length (0: none) and LSTM state.
         self.history = 0
+        #: A trained run's critic saw the drawn plant: its observations carry it (the actor
+        #: ignores it, :mod:`clutch_env.privileged`).
+        self.privileged = False
         self.recurrent = False
         self._lstm_state: Any = None
         self.controller: controller.ControllerPolicy | None = None
@@ -175,7 +181,7 @@ class Policy:
         self.group: str | None = None
 
     @classmethod
-    def of_model(cls, model: Any, name: str, options: dict[str, Any], *, history: int = 0,
+    def of_model(cls, model: Any, name: str, options: dict[str, Any], *, history: int = 0, privileged: bool = False,
                  normalizer: Any = None) -> "Policy":
         """A model in training (``train``'s validation curve): its environment ``options``,
         observation ``history`` and the training ``VecNormalize`` whose observation
@@ -185,6 +191,7 @@ class Policy:
         policy.model = model
         policy.options = {k: v for k, v in options.items() if k != "randomization"}
         policy.history = history
+        policy.privileged = privileged
         policy.recurrent = type(model).__name__ == "RecurrentPPO"
         policy._normalizer = normalizer
         return policy
@@ -205,6 +212,10 @@ class Policy:
             from .history import VecHistory
 
             venv = VecHistory(venv, self.history)
+        if self.privileged:
+            from .privileged import VecPrivileged
+
+            venv = VecPrivileged(venv)
         self._lstm_state = None
         if self.vecnormalize_path is not None:
             venv = VecNormalize.load(self.vecnormalize_path, venv)

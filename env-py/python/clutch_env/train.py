@@ -5,8 +5,9 @@ Algorithms (``--algo``): ``ppo`` and ``sac``, and ``recurrent_ppo`` (sb3-contrib
 sb3-contrib on PyTorch, the reference) or ``sbx`` (sbx-rl, the JAX Stable Baselines, same
 API, for PPO and SAC: the fast path for large batches). ``--history K`` gives the policy the
 last K observations and actions (:mod:`clutch_env.history`), so that a feedforward policy can
-identify the plant. ``--task`` trains on a vehicle task's randomisation and ``--base
-NAME[:tuned]`` sets the residual action's base controller.
+identify the plant; ``--privileged`` trains an asymmetric actor-critic whose critic also sees
+the drawn plant (:mod:`clutch_env.privileged`; SB3's PPO). ``--task`` trains on a vehicle
+task's randomisation and ``--base NAME[:tuned]`` sets the residual action's base controller.
 
 The hyperparameters come from a YAML file in the style of rl-baselines3-zoo (one entry per
 action mode, shipped defaults in ``clutch_env/hyperparams/{ppo,sac,recurrent_ppo}.yml``); the
@@ -76,9 +77,11 @@ def task_options(task: str | None, base: str | None) -> dict[str, Any]:
     return options
 
 
-def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list[str] | None, history: int = 0):
+def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list[str] | None, history: int = 0,
+                 privileged: bool = False):
     """The training vector env: native, or sharded over Zenoh servers; with ``history`` > 0
-    its observations are the last ``history`` observations and actions."""
+    its observations are the last ``history`` observations and actions; with ``privileged``
+    they carry the drawn plant for the critic (:mod:`clutch_env.privileged`)."""
     if remote:
         from .remote import RemoteVecEnv
 
@@ -91,6 +94,10 @@ def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list
         from .history import VecHistory
 
         venv = VecHistory(venv, history)
+    if privileged:
+        from .privileged import VecPrivileged
+
+        venv = VecPrivileged(venv)
     return venv
 
 
@@ -160,6 +167,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         from .history import check_length
 
         check_length(history)
+    privileged = bool(getattr(args, "privileged", False))
+    if privileged and (backend, args.algo) != ("sb3", "ppo"):
+        raise _options.invalid_input("privileged", f"the privileged critic is SB3's PPO (--backend sb3 --algo ppo), not {backend} {args.algo}")
     if backend == "sbx" and args.torch_threads == 1:
         one_xla_thread()
     algo_cls = algorithm_class(args.algo, backend)
@@ -178,13 +188,17 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     hp.pop("n_timesteps", None)
     normalize = bool(hp.pop("normalize", True))
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
+    if privileged:
+        from .privileged import AsymmetricActorCriticPolicy
+
+        policy = AsymmetricActorCriticPolicy
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = parse_policy_kwargs(hp["policy_kwargs"])
     hp["policy_kwargs"] = backend_policy_kwargs(args.algo, backend, hp.get("policy_kwargs"))
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
     # The batch writes Monitor's episode records itself (no VecMonitor).
-    venv = make_vec_env(n_envs, args.seed, env_options, args.remote, history)
+    venv = make_vec_env(n_envs, args.seed, env_options, args.remote, history, privileged)
     tb = os.path.join(out, "tb")
     resumed_from = None
     if args.resume:
@@ -208,7 +222,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     callbacks = [checkpoints, EngagementMetrics()]
     if getattr(args, "validate_every", 0):
         callbacks.append(ValidationCurve(out, args.validate_every, args.validation_plants,
-                                         args.validation_seed, env_options, history))
+                                         args.validation_seed, env_options, history, privileged))
     if args.max_minutes is not None:
         callbacks.append(WallClockLimit(60.0 * args.max_minutes))
     remaining = max(0, total - int(model.num_timesteps)) if args.resume else total
@@ -222,6 +236,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "algo": args.algo,
         "backend": backend,
         "history": history,
+        "privileged": privileged,
         "mode": args.mode,
         "seed": args.seed,
         "total_timesteps": int(model.num_timesteps),
@@ -230,7 +245,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "wall_time_s": round(wall, 1),
         "resumed_from": resumed_from,
         "env_options": env_options,
-        "hyperparams": {**hp, "policy": policy, "normalize": normalize, "policy_kwargs": str(hp.get("policy_kwargs"))},
+        "hyperparams": {**hp, "policy": policy if isinstance(policy, str) else policy.__name__, "normalize": normalize, "policy_kwargs": str(hp.get("policy_kwargs"))},
         "remote": args.remote,
         "versions": versions(),
         "git_commit": git_commit(),
@@ -293,7 +308,8 @@ def EngagementMetrics():
     return _Metrics()
 
 
-def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[str, Any], history: int):
+def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[str, Any], history: int,
+                    privileged: bool = False):
     """A callback that scores the deterministic policy every ``every`` environment steps (and
     at the end) on a fixed validation draw: the task's nominal plant and ``plants`` plants
     drawn with ``seed`` (neither the tuner's seed 0 nor evaluate's held-out 777), and appends
@@ -332,7 +348,7 @@ def ValidationCurve(out: str, every: int, plants: int, seed: int, options: dict[
             env = self.model.get_env()
             normalizer = env if isinstance(env, VecNormalize) else None
             policy = evaluate.Policy.of_model(self.model, "validation", options, history=history,
-                                              normalizer=normalizer)
+                                              privileged=privileged, normalizer=normalizer)
             cost, success = evaluate.mean_cost(policy, self._scenarios, task if task != "engagement" else None)
             self.logger.record("validation/mean_cost", cost)
             with open(path, "a") as f:
@@ -367,6 +383,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sb3: stable-baselines3/sb3-contrib (PyTorch, the reference); sbx: sbx-rl (JAX, fast path)")
     p.add_argument("--history", type=int, default=0, metavar="K",
                    help="observation history: the last K observations and actions (0: the observation alone)")
+    p.add_argument("--privileged", action="store_true",
+                   help="asymmetric actor-critic: the critic also sees the drawn plant (SB3 PPO; clutch_env.privileged)")
     p.add_argument("--task", default=None, choices=("upshift", "downshift", "launch"),
                    help="train on this vehicle task with its randomisation (else the hyperparameters' env_options)")
     p.add_argument("--base", default=None, metavar="NAME[:tuned]",

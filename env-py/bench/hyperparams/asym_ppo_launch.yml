@@ -1,0 +1,18 @@
+# asym_ppo.yml for the launch: 3.5 s episodes accumulate the noise's current variation, so
+# exp(-5) = 2.5 mA of noise (as fast_ppo_launch.yml).
+residual:
+  n_envs: 256
+  n_timesteps: 10000000
+  normalize: true
+  learning_rate: 1.0e-4
+  n_steps: 128
+  batch_size: 8192
+  n_epochs: 5
+  gamma: 1.0
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-5.0, ortho_init=True)"
+  env_options:
+    action_mode: residual
+    action_repeat: 5
