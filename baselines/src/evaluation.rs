@@ -1,8 +1,11 @@
-//! Running baselines over sets of plants, and summarising their metrics.
+//! Running baselines over sets of plants, and the report of a set of episodes: its rows
+//! ([`rows`], from the episode record), their statistics ([`Distribution`], [`Report`]) and
+//! its table ([`markdown_table`]). `clutch-sim compare` and Python's `evaluate` (through
+//! `clutch_env._native`) both report with these.
 
 use crate::make_env;
 use env_core::metrics::METRICS;
-use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Result};
+use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Error, Result};
 use serde::Serialize;
 
 /// Runs one episode in each of `num_envs` envs of `config` with `controller` alone (residual
@@ -76,7 +79,66 @@ impl Distribution {
     }
 }
 
-/// Success rate and metric distributions of a set of episodes.
+/// A row of the report: the engagement cost `J`, then every metric of the episode record that
+/// the record shows (its `shown` column, `env_core::metrics::METRICS`), in its report unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The value's name in the report unit: the metric's, with `_<unit>` appended when the
+    /// report divides it out of its SI unit (`dissipated_energy_kj`); `cost` for `J`.
+    pub key: String,
+    /// The row's label with its unit (`dissipated energy [kJ]`).
+    pub label: String,
+    /// The summary column it reads (`cost` or the metric's name, in SI units).
+    pub column: &'static str,
+    /// The divisor from the SI value to the report unit.
+    pub scale: f64,
+    /// The metric's index in `METRICS` (`None`: the cost).
+    metric: Option<usize>,
+}
+
+impl Row {
+    /// The value of episode `e` in the report unit (`None`: the episode has none).
+    pub fn value(&self, e: &EpisodeSummary) -> Option<f64> {
+        match self.metric {
+            None => Some(e.cost.total),
+            Some(k) => e.metrics.numbers()[k].map(|x| x / self.scale),
+        }
+    }
+}
+
+/// The rows of every report, in their order.
+pub fn rows() -> Vec<Row> {
+    let cost = Row {
+        key: "cost".into(),
+        label: "engagement cost J [-]".into(),
+        column: "cost",
+        scale: 1.0,
+        metric: None,
+    };
+    let metrics = METRICS.iter().enumerate().filter_map(|(k, m)| {
+        let (unit, scale) = m.report_unit()?;
+        let si = scale == 1.0;
+        Some(Row {
+            key: if si {
+                m.name.to_string()
+            } else {
+                format!("{}_{}", m.name, unit.to_lowercase())
+            },
+            label: if unit.is_empty() {
+                m.label.to_string()
+            } else {
+                format!("{} [{unit}]", m.label)
+            },
+            column: m.name,
+            scale,
+            metric: Some(k),
+        })
+    });
+    std::iter::once(cost).chain(metrics).collect()
+}
+
+/// Success rate, failure rate and the distribution of every row's values ([`rows`]) over a
+/// set of episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
     /// Episodes.
@@ -85,40 +147,65 @@ pub struct Report {
     pub success_rate: f64,
     /// Fraction that failed (stall, over-pressure, non-finite).
     pub failure_rate: f64,
-    /// Named metric distributions (over the episodes that have the metric).
+    /// Each row's label and distribution, in [`rows`] order (over the episodes with a finite
+    /// value; `None`: none has one).
     pub metrics: Vec<(String, Option<Distribution>)>,
 }
 
 impl Report {
     /// Summarises `episodes`.
     pub fn of(episodes: &[EpisodeSummary]) -> Self {
-        let n = episodes.len().max(1) as f64;
-        // The engagement cost J of env-core (failures included, charged), then the reported
-        // metrics of the episode record (`env_core::metrics::METRICS`) in its order.
-        let cost: Vec<f64> = episodes.iter().map(|e| e.cost.total).collect();
-        let mut metrics = vec![("engagement cost J [-]".to_string(), cost)];
-        let numbers: Vec<_> = episodes.iter().map(|e| e.metrics.numbers()).collect();
-        for (k, metric) in METRICS.iter().enumerate() {
-            let Some((unit, scale)) = metric.report_unit() else {
-                continue;
-            };
-            let label = if unit.is_empty() {
-                metric.label.to_string()
-            } else {
-                format!("{} [{unit}]", metric.label)
-            };
-            let values = numbers.iter().filter_map(|n| n[k]).map(|x| x / scale);
-            metrics.push((label, values.collect()));
+        let values: Vec<Vec<f64>> = rows()
+            .iter()
+            .map(|r| episodes.iter().filter_map(|e| r.value(e)).collect())
+            .collect();
+        let successes = episodes.iter().filter(|e| e.success).count();
+        let failures = episodes.iter().filter(|e| e.failure.is_some()).count();
+        Self::of_values(episodes.len(), successes, failures, &values)
+            .expect("one value list per row, counts within the episodes")
+    }
+
+    /// The report of `episodes` episodes, `successes` of them successful and `failures`
+    /// failed, with `values[k]` the values of row `k` of [`rows`] in its report unit (a
+    /// non-finite value counts as none). An error names the argument that does not fit.
+    pub fn of_values(
+        episodes: usize,
+        successes: usize,
+        failures: usize,
+        values: &[Vec<f64>],
+    ) -> Result<Self> {
+        let rows = rows();
+        if values.len() != rows.len() {
+            let reason = format!(
+                "{} lists: one per report row ({})",
+                values.len(),
+                rows.len()
+            );
+            return Err(Error::input("values", reason));
         }
-        Self {
-            episodes: episodes.len(),
-            success_rate: episodes.iter().filter(|e| e.success).count() as f64 / n,
-            failure_rate: episodes.iter().filter(|e| e.failure.is_some()).count() as f64 / n,
-            metrics: metrics
+        for (field, count) in [("successes", successes), ("failures", failures)] {
+            if count > episodes {
+                let reason = format!("{count}: more than the {episodes} episodes");
+                return Err(Error::input(field, reason));
+            }
+        }
+        let rate = |count: usize| count as f64 / episodes.max(1) as f64;
+        let finite = |v: &[f64]| {
+            v.iter()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect::<Vec<_>>()
+        };
+        Ok(Self {
+            episodes,
+            success_rate: rate(successes),
+            failure_rate: rate(failures),
+            metrics: rows
                 .into_iter()
-                .map(|(k, v)| (k, Distribution::of(&v)))
+                .zip(values)
+                .map(|(r, v)| (r.label, Distribution::of(&finite(v))))
                 .collect(),
-        }
+        })
     }
 }
 
@@ -142,20 +229,29 @@ pub fn markdown_table(reports: &[(&str, Report)]) -> String {
     for (_, r) in reports {
         s.push_str(&format!(" {:.1} % |", 100.0 * r.failure_rate));
     }
-    for (k, (metric, _)) in reports[0].1.metrics.iter().enumerate() {
+    let Some((_, first)) = reports.first() else {
+        return s + "\n";
+    };
+    for (k, (metric, _)) in first.metrics.iter().enumerate() {
         s.push_str(&format!("\n| {metric} |"));
         for (_, r) in reports {
-            s.push_str(&match &r.metrics[k].1 {
-                Some(d) if d.count == 1 => format!(" {} |", fmt(d.mean)),
-                Some(d) => format!(" {} / {} / {} |", fmt(d.mean), fmt(d.median), fmt(d.p95)),
-                None => " – |".into(),
-            });
+            s.push_str(&format!(" {} |", cell(r.metrics[k].1.as_ref())));
         }
     }
     s.push('\n');
     s
 }
 
+/// A report cell: `mean / median / p95`, the value alone for a single one, `–` for none.
+pub fn cell(d: Option<&Distribution>) -> String {
+    match d {
+        Some(d) if d.count == 1 => fmt(d.mean),
+        Some(d) => format!("{} / {} / {}", fmt(d.mean), fmt(d.median), fmt(d.p95)),
+        None => "–".into(),
+    }
+}
+
+/// Three significant figures or so: no decimals from 100, two from 1, three below.
 fn fmt(x: f64) -> String {
     if x.abs() >= 100.0 {
         format!("{x:.0}")
@@ -175,5 +271,48 @@ mod tests {
         let d = Distribution::of(&[4.0, 1.0, 3.0, 2.0]).unwrap();
         assert_eq!((d.mean, d.median, d.p95), (2.5, 2.5, 4.0));
         assert!(Distribution::of(&[]).is_none());
+    }
+
+    #[test]
+    fn rows_follow_the_episode_record() {
+        let rows = rows();
+        assert_eq!((rows[0].key.as_str(), rows[0].column), ("cost", "cost"));
+        let energy = rows
+            .iter()
+            .find(|r| r.column == "dissipated_energy")
+            .unwrap();
+        assert_eq!(
+            (energy.key.as_str(), energy.label.as_str(), energy.scale),
+            ("dissipated_energy_kj", "dissipated energy [kJ]", 1e3)
+        );
+        // Every shown metric, once, in the record's order; the hidden ones not.
+        let shown: Vec<_> = METRICS
+            .iter()
+            .filter(|m| m.report_unit().is_some())
+            .map(|m| m.name)
+            .collect();
+        assert_eq!(
+            rows[1..].iter().map(|r| r.column).collect::<Vec<_>>(),
+            shown
+        );
+        assert!(rows.iter().all(|r| r.column != "locked"));
+    }
+
+    #[test]
+    fn values_leave_out_non_finite_ones_and_bad_counts_are_named() {
+        let mut values = vec![vec![]; rows().len()];
+        values[0] = vec![3.0, f64::NAN, 1.0];
+        let r = Report::of_values(3, 2, 1, &values).unwrap();
+        assert_eq!((r.success_rate, r.failure_rate), (2.0 / 3.0, 1.0 / 3.0));
+        assert_eq!(r.metrics[0].1.unwrap().count, 2);
+        assert!(r.metrics[1].1.is_none());
+        assert_eq!(cell(r.metrics[0].1.as_ref()), "2.00 / 2.00 / 3.00");
+        assert_eq!(cell(None), "–");
+        let e = Report::of_values(3, 4, 0, &values).unwrap_err().to_string();
+        assert!(e.contains("successes") && e.contains("4"), "{e}");
+        let e = Report::of_values(3, 0, 0, &values[1..])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("values"), "{e}");
     }
 }

@@ -11,6 +11,7 @@ pub mod config;
 pub mod error;
 pub mod policy;
 pub mod remote;
+pub mod report;
 
 use error::{BindError, IntoPyResult};
 use numpy::PyArray1;
@@ -130,14 +131,6 @@ fn bench_native(
     })
 }
 
-/// `(count, mean, median, p95)` of `values`, `None` if empty: the statistics of
-/// `clutch-sim compare`'s report (`baselines::evaluation::Distribution`: the 95th percentile
-/// is the nearest rank, an observed value), so that every report computes them the same way.
-#[pyfunction]
-fn distribution(values: Vec<f64>) -> Option<(usize, f64, f64, f64)> {
-    baselines::evaluation::Distribution::of(&values).map(|d| (d.count, d.mean, d.median, d.p95))
-}
-
 /// Every option with its default, as JSON (the fields of `env_core::EnvConfig`).
 #[pyfunction]
 fn default_config_json() -> String {
@@ -195,15 +188,18 @@ mod _native {
     #[pymodule_export]
     use super::remote::{remote_codes, remote_default_endpoint, PyRemoteShards};
     #[pymodule_export]
+    use super::report::{distribution, report_table, PyReport};
+    #[pymodule_export]
     use super::{
-        baseline_settings_json, bench_native, default_config_json, distribution,
-        nominal_randomization_json, observation_signals, simulate, task_randomization_json,
+        baseline_settings_json, bench_native, default_config_json, nominal_randomization_json,
+        observation_signals, simulate, task_randomization_json,
     };
     use pyo3::prelude::*;
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         crate::error::register(m)?;
+        crate::report::register(m)?;
         m.add("BASELINES", baselines::BASELINES.to_vec())?;
         // Failure codes of the summaries' `failure` arrays: index = code, 0 = none.
         let failures = env_core::Failure::ALL.iter().map(|f| f.name());

@@ -140,7 +140,8 @@ def test_train_extra_brings_what_the_cli_imports():
 def test_summarize_uses_clutch_sims_statistics():
     """One definition of mean / median / p95 (``baselines::evaluation::Distribution``): the p95
     is the nearest rank, an observed value, not NumPy's interpolation (9.55 here)."""
-    episodes = [{"success": True, **{key: float(k) for key, _ in evaluate.METRICS}} for k in range(10, 0, -1)]
+    episodes = [{"success": True, "failure": "none", **{key: float(k) for key, _ in evaluate.METRICS}}
+                for k in range(10, 0, -1)]
     episodes[0]["shuffle"] = float("nan")  # an episode without the metric: left out
     s = evaluate.summarize(episodes)
     assert s["cost"] == (5.5, 5.5, 10.0)

@@ -30,8 +30,10 @@ controller and every hyperparameter that differs from the shipped entry:
 :func:`clutch_env.policy.run_group`)
 are grouped as seeds.
 
-Outputs in ``--out``: ``results.md`` and ``results.csv`` (mean, median, p95, success rate, mean
-J with its 95 % BCa interval and the normalised score per policy and set), ``seeds.md`` (seeds
+Outputs in ``--out``: ``results.md`` and ``results.csv`` (per policy and set: ``clutch-sim
+compare``'s report, i.e. success and failure rates and mean / median / p95 of J and of every
+metric the episode record shows, one implementation for both; then mean J with its 95 % BCa
+interval and the normalised score), ``seeds.md`` (seeds
 and paired differences to the best tuned baseline), ``headroom.md`` (with ``--task``: the
 headroom each policy closes against the task's oracle file, :mod:`clutch_env.oracle`),
 ``episodes.csv`` (every episode),
@@ -52,26 +54,15 @@ import numpy as np
 
 from . import _extras, _options, _progress, oracle, stats, tune
 from ._infos import COST_TERMS
-from ._native import BASELINES, distribution
+from ._native import BASELINES, REPORT_ROWS, Report, report_table
 # The held-out sets and the policies live in their own modules (which train, the oracle and
 # the demo import without the report); their names stay importable from here too.
 from .heldout import FAMILIES, family_options, load_family, load_scenarios, task_scenarios  # noqa: F401
 from .policy import Policy, run_group  # noqa: F401
 
-METRICS = (
-    ("cost", "engagement cost J [-]"),
-    ("engagement_time", "engagement time [s]"),
-    ("dissipated_energy_kj", "dissipated energy [kJ]"),
-    ("rms_jerk", "RMS jerk [m/s³]"),
-    ("peak_jerk", "peak jerk [m/s³]"),
-    ("shuffle", "shuffle [%]"),
-    ("lurch", "lurch [m/s²]"),
-    ("min_engine_speed", "min engine speed [rad/s]"),
-    ("time_above_limiter", "time above the limiter [s]"),
-    ("current_variation", "coil-current variation [A]"),
-    ("clamp_load_travel_kn", "non-monotone clamp-load travel [kN]"),
-    ("clamp_load_reversals", "clamp-load reversals"),
-)
+#: The report's rows, ``(key, label)``: the engagement cost J, then every metric the episode
+#: record shows, in its report unit (``_native.REPORT_ROWS``, clutch-sim compare's rows).
+METRICS = tuple((key, label) for key, label, _, _ in REPORT_ROWS)
 TRACE = ("t", "n_c", "x_c1", "omega_e", "omega_c2")
 
 
@@ -116,19 +107,9 @@ def run_policy(
                     "family": "",
                     "success": bool(d["success"]),
                     "failure": d["failure"],
-                    "engagement_time": d.get("engagement_time", math.nan),
-                    "dissipated_energy_kj": d["dissipated_energy"] / 1e3,
-                    "rms_jerk": d["rms_jerk"],
-                    "peak_jerk": d["peak_jerk"],
-                    "shuffle": d.get("shuffle", math.nan),
-                    "lurch": d.get("lurch", math.nan),
-                    "min_engine_speed": d["min_engine_speed"],
-                    "time_above_limiter": d["time_above_limiter"],
-                    "current_variation": d["current_variation"],
-                    "clamp_load_travel_kn": d["clamp_load_travel"] / 1e3,
-                    "clamp_load_reversals": d["clamp_load_reversals"],
-                    # The engagement cost of env-core (failures charged), never recomputed here.
-                    "cost": d["cost"],
+                    # Each report row in its unit (NaN: the episode has none); the cost is
+                    # env-core's (failures charged), never recomputed here.
+                    **{key: d.get(column, math.nan) / scale for key, _, column, scale in REPORT_ROWS},
                     **{k: d[k] for k in COST_TERMS},
                     "episode_return": d["episode_return"],
                 }
@@ -273,21 +254,16 @@ def headroom_table(episodes: list[dict[str, Any]], record: dict[str, Any], group
 
 
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate and mean / median / p95 of every metric (over the episodes that have it)."""
-    out: dict[str, Any] = {"episodes": len(episodes), "success_rate": float(np.mean([e["success"] for e in episodes]))}
-    out["failures"] = sum(not e["success"] for e in episodes)
-    out["cost_ci"] = cost_interval(episodes)
-    for key, _ in METRICS:
-        v = np.array([e[key] for e in episodes], dtype=float)
-        v = v[np.isfinite(v)]
-        # clutch-sim's statistics (one definition; the p95 is the nearest rank, an observed value).
-        d = distribution(v.tolist())
+    """clutch-sim's report of ``episodes`` (``report``: :class:`clutch_env._native.Report`; its
+    success rate and, per row of :data:`METRICS`, ``(mean, median, p95)`` over the episodes with
+    a finite value, ``None`` without one) and the cost's 95 % interval (``cost_ci``)."""
+    report = Report([e["success"] for e in episodes], [e["failure"] != "none" for e in episodes],
+                    [[e[key] for e in episodes] for key, _ in METRICS])
+    out: dict[str, Any] = {"episodes": report.episodes, "success_rate": report.success_rate, "report": report,
+                           "cost_ci": cost_interval(episodes)}
+    for (key, _), (_, d) in zip(METRICS, report.metrics):
         out[key] = None if d is None else d[1:]
     return out
-
-
-def _fmt(x: float) -> str:
-    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.2f}" if abs(x) >= 1 else f"{x:.3f}"
 
 
 def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> None:
@@ -298,15 +274,8 @@ def write_tables(results: dict[str, dict[str, dict[str, Any]]], out: str) -> Non
         names = list(per_policy)
         ranked = sorted(names, key=lambda n: (per_policy[n]["cost"] or (math.inf,))[0])
         lines.append(f"### {set_name}\n")
-        lines.append("| metric | " + " | ".join(names) + " |")
-        lines.append("|---|" + "---|" * len(names))
-        lines.append("| success rate | " + " | ".join(f"{100 * per_policy[n]['success_rate']:.1f} % ({per_policy[n]['episodes']})" for n in names) + " |")
-        for key, label in METRICS:
-            cells = []
-            for n in names:
-                v = per_policy[n][key]
-                cells.append("–" if v is None else " / ".join(_fmt(x) for x in v) if per_policy[n]["episodes"] > 1 else _fmt(v[0]))
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        # clutch-sim compare's table, then evaluate's rows.
+        lines.append(report_table([(n, per_policy[n]["report"]) for n in names]).rstrip("\n"))
         ci = [per_policy[n]["cost_ci"] for n in names]
         lines.append("| J mean [95 % CI] | " + " | ".join("–" if c is None else str(c) for c in ci) + " |")
         scores = normalised_scores(per_policy)
