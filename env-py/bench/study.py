@@ -29,11 +29,14 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           "fast_mlp": ("ppo", "residual", True), "fast_history": ("ppo", "residual", True),
           "recurrent": ("recurrent_ppo", "residual", True),
           # ... and the asymmetric actor-critic: the critic also sees the drawn plant.
-          "asym_mlp": ("ppo", "residual", True)}
+          "asym_mlp": ("ppo", "residual", True),
+          # ... and the fast MLP whose mean starts exactly at the base (train.start_at_base).
+          "fast_zero": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
-       "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml")}
+       "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml"),
+       "fast_zero": ("sbx", 0, "fast_zero{task}.yml")}
 #: Agents whose critic sees the drawn plant (``train --privileged``).
 PRIVILEGED = {"asym_mlp"}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"

@@ -100,6 +100,7 @@ def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
         shipped.pop(key, None)
     shipped.setdefault("policy", "MlpPolicy")
     shipped.setdefault("normalize", True)
+    shipped.setdefault("start_at_base", False)
     used = dict(run.get("hyperparams", {}))
 
     def kwargs_of(value: Any) -> dict[str, Any]:

@@ -57,6 +57,28 @@ def backend_policy_kwargs(algo: str, backend: str, policy_kwargs: dict[str, Any]
     return policy_kwargs
 
 
+def start_at_base(model: Any, backend: str) -> None:
+    """Zeroes the output layer of the policy's mean (weights and bias), so that a new policy's
+    mean action is 0 for every observation: with the residual action, exactly the base
+    controller. An orthogonal layer of gain 0.01 (``ortho_init``) starts the mean near 0
+    only for O(1) inputs; on its first observations the normaliser has not seen the pressure
+    entry (tens of bar) yet, and the mean starts a sizeable correction away (validation J at
+    step 0 up to 38 % above the base's in the fast-MLP study). The gradient still reaches the
+    layer (it is the outer product of the error and the hidden features), so it learns."""
+    if backend == "sbx":
+        state = model.policy.actor_state
+        params = dict(state.params["params"])
+        head = max((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+        params[head] = {k: v * 0 for k, v in params[head].items()}
+        model.policy.actor_state = state.replace(params={**state.params, "params": params})
+        return
+    import torch
+
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+
+
 def task_options(task: str | None, base: str | None) -> dict[str, Any]:
     """The environment options of ``--task`` (the task and its randomisation) and ``--base``
     (``NAME`` with its paper settings or ``NAME:tuned`` with the task's shipped tuned ones)."""
@@ -187,6 +209,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     total = int(args.total_steps or hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
     normalize = bool(hp.pop("normalize", True))
+    zero_head = bool(hp.pop("start_at_base", False))
+    if zero_head and (args.mode != "residual" or args.algo == "sac"):
+        raise _options.invalid_input("start_at_base", f"a zero mean starts at the base of the residual mode's PPO, not {args.algo} {args.mode}")
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if privileged:
         from .privileged import AsymmetricActorCriticPolicy
@@ -212,6 +237,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         if normalize:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
         model = algo_cls(policy, venv, seed=args.seed, verbose=0, tensorboard_log=tb, **hp)
+        if zero_head:
+            start_at_base(model, backend)
     checkpoints = CheckpointCallback(
         save_freq=max(1, args.checkpoint_every // n_envs),
         save_path=os.path.join(out, "checkpoints"),
@@ -245,7 +272,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "wall_time_s": round(wall, 1),
         "resumed_from": resumed_from,
         "env_options": env_options,
-        "hyperparams": {**hp, "policy": policy if isinstance(policy, str) else policy.__name__, "normalize": normalize, "policy_kwargs": str(hp.get("policy_kwargs"))},
+        "hyperparams": {**hp, "policy": policy if isinstance(policy, str) else policy.__name__, "normalize": normalize,
+                        "start_at_base": zero_head, "policy_kwargs": str(hp.get("policy_kwargs"))},
         "remote": args.remote,
         "versions": versions(),
         "git_commit": git_commit(),
