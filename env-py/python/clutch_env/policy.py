@@ -100,8 +100,9 @@ def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
         shipped.pop(key, None)
     shipped.setdefault("policy", "MlpPolicy")
     shipped.setdefault("normalize", True)
-    shipped.setdefault("start_at_base", False)
     used = dict(run.get("hyperparams", {}))
+    for defaults in (shipped, used):  # runs and files without the key did not zero the head
+        defaults.setdefault("start_at_base", False)
 
     def kwargs_of(value: Any) -> dict[str, Any]:
         if isinstance(value, str):
