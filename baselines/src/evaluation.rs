@@ -4,7 +4,7 @@
 //! `clutch_env._native`) both report with these.
 
 use crate::make_env;
-use env_core::metrics::METRICS;
+use env_core::metrics::{Shown, METRICS};
 use env_core::{ActionMode, AutoReset, EnvConfig, EpisodeSummary, Error, Result};
 use serde::Serialize;
 
@@ -117,9 +117,8 @@ pub fn rows() -> Vec<Row> {
     };
     let metrics = METRICS.iter().enumerate().filter_map(|(k, m)| {
         let (unit, scale) = m.report_unit()?;
-        let si = scale == 1.0;
         Some(Row {
-            key: if si {
+            key: if m.shown == Shown::Si {
                 m.name.to_string()
             } else {
                 format!("{}_{}", m.name, unit.to_lowercase())
