@@ -51,6 +51,15 @@ pub enum Error {
     },
 }
 
+/// `x` as written in a file: exponent notation far from 1 (`1e300`, not 301 digits).
+pub(crate) fn show(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 fn join(errors: &[FieldError]) -> String {
     errors
         .iter()

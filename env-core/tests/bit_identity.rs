@@ -11,7 +11,7 @@
 //! The vector steps its plants in groups of four lanes (`env_core::lanes`), the rest one by
 //! one: N = 1 steps alone, N = 7 one group and a remainder of three, N = 33 eight groups and
 //! one, N = 64 sixteen groups, N = 256 sixty-four in four chunks; the stream offsets put an
-//! env in another lane or in the remainder. `lanes.rs` checks a group whose lanes settle at different periods.
+//! env in another lane or in the remainder. `tests/lanes.rs` checks a group whose lanes settle at different periods.
 
 use env_core::params::Task;
 use env_core::spec::ObservationSet;

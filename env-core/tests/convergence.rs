@@ -1,5 +1,5 @@
 //! Step-size convergence of the plant integrator on the Fig. 6 open-loop profile (docs/MODEL.md §3,
-//! the model-validation run; the scheme is described in `plant.rs`).
+//! the model-validation run; the scheme is described in `env-core/src/plant/mod.rs`).
 //!
 //! The same profile is run with the default sub-step `h`, with `h/2` and with `h/16`. For every
 //! CSV signal the largest deviation over the trajectory, relative to the signal's range in the

@@ -1,5 +1,5 @@
 //! Property test of numerical robustness (docs/MODEL.md §2 integration requirements; domain
-//! randomisation of `randomization.rs`): over more than 10⁶ admissible control periods of
+//! randomisation of `scenario/randomization.rs`): over more than 10⁶ admissible control periods of
 //! randomised plants, from random initial actuator states, under random coil currents (up to
 //! 0.5 A outside the range, which the plant clips) held for random durations, no state value
 //! ever becomes NaN or infinite (and the hard limits, end stops and `p_2 ≥ p_0`, hold).

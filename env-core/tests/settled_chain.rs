@@ -1,4 +1,4 @@
-//! The settled actuation chain (`numerics.settle_tolerance`, `plant.rs`): once a period's
+//! The settled actuation chain (`numerics.settle_tolerance`, `env-core/src/plant/settle.rs`): once a period's
 //! first sub-step moves no chain value (solenoid to plate) by more than the tolerance, the
 //! chain is held for the rest of the period and only the driveline and engine are stepped.
 //!

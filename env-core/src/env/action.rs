@@ -2,7 +2,7 @@
 //! baseline policies that drive a direct-mode environment).
 
 use super::config::{ActionMode, EnvConfig};
-use crate::params::SolenoidParams;
+use crate::parts::solenoid::SolenoidParams;
 
 /// Maps actions to coil currents for one plant's current range.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,7 +64,7 @@ impl ActionMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Params;
+    use crate::scenario::params::Params;
 
     #[test]
     fn action_inverts_current() {

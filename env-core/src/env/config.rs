@@ -3,11 +3,12 @@
 
 use super::reward::{FailureLimits, RewardWeights};
 use super::sensors::SensorModel;
+use super::spec::{self, ObservationSet, Signal, ACTION_HIGH, ACTION_LOW};
 use crate::error::{Error, Result, Validator};
 use crate::metrics::LockCriteria;
-use crate::params::{Params, Task};
-use crate::randomization::Randomization;
-use crate::spec::{self, ObservationSet, Signal};
+use crate::scenario::params::Params;
+use crate::scenario::randomization::Randomization;
+use crate::scenario::task::Task;
 use serde::{Deserialize, Serialize};
 
 /// How the action becomes a coil current.
@@ -249,7 +250,7 @@ impl EnvConfig {
             );
         }
         if self.action_mode == ActionMode::Coordinated
-            && self.params.engine.model != crate::params::EngineModel::Map
+            && self.params.engine.model != crate::parts::engine::EngineModel::Map
         {
             v.fail(
                 "action_mode",
@@ -302,9 +303,23 @@ impl EnvConfig {
         spec::observation_signals_for(self.observation, self.time_limit, &self.params)
     }
 
-    /// The action entries of this configuration.
+    /// The action entries of this configuration (`scale`: amperes per unit action).
     pub fn action_signals(&self) -> Vec<Signal> {
-        spec::action_signals(self)
+        let s = &self.params.solenoid;
+        let signal = |name: &str, scale: f64| Signal {
+            name: name.into(),
+            unit: "normalised".into(),
+            scale,
+            low: f64::from(ACTION_LOW),
+            high: f64::from(ACTION_HIGH),
+        };
+        let current = 0.5 * (s.current_max - s.current_min);
+        match self.action_mode {
+            ActionMode::Direct => vec![signal("i_c", current)],
+            ActionMode::Residual => vec![signal("delta_i_c", self.residual_scale)],
+            // The request's scale is its pedal span: half a pedal per unit action.
+            ActionMode::Coordinated => vec![signal("i_c", current), signal("pedal", 0.5)],
+        }
     }
 }
 
@@ -370,13 +385,13 @@ mod tests {
     #[test]
     fn randomised_gears_are_bounded_and_repeats_validated_once() {
         let mut c = EnvConfig::default();
-        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS + 1]);
+        c.randomization.gears = Some(vec![2; crate::scenario::randomization::MAX_GEARS + 1]);
         let e = c.validate().unwrap_err().to_string();
         assert!(
             e.contains("randomization.gears") && e.contains("at most 64"),
             "{e}"
         );
-        c.randomization.gears = Some(vec![2; crate::randomization::MAX_GEARS]);
+        c.randomization.gears = Some(vec![2; crate::scenario::randomization::MAX_GEARS]);
         c.validate().unwrap();
     }
 }

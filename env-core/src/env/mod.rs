@@ -38,11 +38,14 @@
 
 mod action;
 mod config;
+pub mod controller;
 mod outputs;
 mod reward;
 pub mod sensors;
+mod signal;
 mod slot;
 mod snapshot;
+pub mod spec;
 
 pub use action::ActionMap;
 pub use config::{
@@ -54,15 +57,15 @@ pub use reward::{Failure, FailureLimits, RewardWeights};
 pub use sensors::{SensorModel, Sensors};
 pub use snapshot::EnvSnapshot;
 
-use crate::batch::Batch;
-use crate::controller::ControllerFactory;
 use crate::error::{check_entries, Error, Result};
+use crate::plant::batch::Batch;
 use crate::plant::PlantModel;
 use crate::rng::env_rng;
-use crate::spec::{self, ObservationSet, Signal};
+use controller::ControllerFactory;
 use outputs::Columns;
 use slot::{Context, Slot, SlotState};
 use snapshot::SlotSnapshot;
+use spec::{ObservationSet, Signal};
 
 /// Largest number of envs of one vector.
 pub const MAX_ENVS: usize = 1 << 20;

@@ -2,10 +2,10 @@
 //! what the baselines see), its imperfections ([`SensorModel`]: noise, quantisation, delay)
 //! and its observation entries, declared once in the `sensors!` table.
 
+use super::signal::Signal;
 use crate::error::Validator;
 use crate::plant::PlantState;
 use crate::rng::EnvRng;
-use crate::spec::Signal;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;

@@ -4,14 +4,14 @@
 
 use super::action::ActionMap;
 use super::config::{ActionMode, AutoReset, EnvConfig};
+use super::controller::{ControlInput, Controller};
 use super::outputs::{EpisodeSummary, StepRow};
 use super::reward::{Failure, StepEnd};
 use super::sensors::{self, Sensors};
-use crate::controller::{ControlInput, Controller};
+use super::spec::{self, ObservationSet, Signal};
 use crate::metrics::{CostWeights, MetricsAccumulator, Sample};
 use crate::plant::{PlantModel, PlantState};
 use crate::rng::EnvRng;
-use crate::spec::{self, ObservationSet, Signal};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 

@@ -2,8 +2,8 @@
 
 use super::config::EnvConfig;
 use super::slot::SlotState;
-use crate::batch::BatchSnapshot;
 use crate::error::{Error, Result};
+use crate::plant::batch::BatchSnapshot;
 use serde::{Deserialize, Serialize};
 
 /// Complete, serialisable state of a [`VecEnv`](super::VecEnv) (see

@@ -3,7 +3,7 @@
 //! - full-load curve `T_max(ω_e)` (table) and motoring drag `T_f = a + b·ω_e`;
 //! - the engine control unit, run once per control period ([`Engine::control`]): the command
 //!   `T_cmd = clamp(T_req + T_gov, −T_f, T_max)` from the torque request `T_req` (the TCU's,
-//!   [`crate::tcu`], or the agent's) and the idle governor `T_gov`, a PI loop on
+//!   [`super::tcu`], or the agent's) and the idle governor `T_gov`, a PI loop on
 //!   `ω_idle − ω_e` with output and integral limited to `[0, T_gov,max]` (anti-windup); the rev
 //!   limiter cuts the fuel above `ω_cut` and restores it below `ω_restore` (hysteresis);
 //! - the torque response ([`TorqueLag::step`], every half driveline sub-step `H/2`): the
@@ -14,9 +14,84 @@
 //!
 //! With [`EngineModel::Held`] the delivered torque is `scenario.engine_torque` throughout.
 
-use crate::lanes::{gather_fields, Real};
-use crate::params::{EngineModel, Params};
-use crate::table::Table;
+use crate::numeric::{gather_fields, Real, Table};
+use serde::{Deserialize, Serialize};
+
+/// Which engine model drives the flywheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineModel {
+    /// `T_e = scenario.engine_torque`, held during the whole episode (the paper's bench; the
+    /// default). The other engine parameters are not used.
+    #[default]
+    Held,
+    /// The engine of docs/MODEL.md §6 (this module): full-load curve, motoring drag, first-order
+    /// torque response, rev limiter with fuel cut and idle governor, driven by the torque
+    /// request of the TCU ([`TorqueManagementParams`](super::tcu::TorqueManagementParams)) or of the agent (`coordinated` action).
+    Map,
+}
+
+/// The engine (docs/MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EngineParams {
+    /// Engine model. Default `held` (today's scenario, bit for bit).
+    pub model: EngineModel,
+    /// `T_max(ω_e)` \[N m over rad/s\], full-load (net) torque curve, linear between points and
+    /// constant beyond them. Default 120 N m at 85 rad/s, 180 N m over 250-450 rad/s,
+    /// 140 N m at 650 rad/s (R).
+    pub full_load: Table,
+    /// `T_f = a + b·ω_e` motoring drag: `a` \[N m\]. Default 10 (R).
+    pub drag_constant: f64,
+    /// `T_f = a + b·ω_e` motoring drag: `b` \[N m s/rad\]. Default 0.02 (R).
+    pub drag_slope: f64,
+    /// Time constant of the torque response when the command rises \[s\] (manifold filling).
+    /// Default 0.15 (L).
+    pub rise_time_constant: f64,
+    /// Time constant of the torque response when the command falls \[s\] (spark retard).
+    /// Default 0.02 (L).
+    pub fall_time_constant: f64,
+    /// Rev limiter: fuel cut above this speed \[rad/s\]. Default 680 (L: 6500 rpm). Also the
+    /// threshold of the `time_above_limiter` metric, for every engine model.
+    pub limiter_cut_speed: f64,
+    /// Rev limiter: fuel restored below this speed \[rad/s\]. Default 660 (L).
+    pub limiter_restore_speed: f64,
+    /// Idle governor set-point \[rad/s\]. Default 84 (L: 800 rpm).
+    pub idle_speed: f64,
+    /// Idle governor proportional gain \[N m s/rad\]. Default 1.2 (R: with the integral gain,
+    /// ≈ 4 rad/s closed-loop bandwidth on `J_e` = 0.2 kg m² through the 0.15 s torque lag).
+    pub idle_gain: f64,
+    /// Idle governor integral gain \[N m/rad\]. Default 4 (R).
+    pub idle_integral_gain: f64,
+    /// Largest torque the idle governor adds \[N m\]. Default 60 (L).
+    pub idle_torque_max: f64,
+    /// Speed below which the engine stalls \[rad/s\]; the tasks with the map engine use it as
+    /// the stall failure limit. Default 50 (L).
+    pub stall_speed: f64,
+}
+
+impl Default for EngineParams {
+    fn default() -> Self {
+        Self {
+            model: EngineModel::Held,
+            full_load: Table::new(
+                vec![85.0, 250.0, 450.0, 650.0],
+                vec![120.0, 180.0, 180.0, 140.0],
+            ),
+            drag_constant: 10.0,
+            drag_slope: 0.02,
+            rise_time_constant: 0.15,
+            fall_time_constant: 0.02,
+            limiter_cut_speed: 680.0,
+            limiter_restore_speed: 660.0,
+            idle_speed: 84.0,
+            idle_gain: 1.2,
+            idle_integral_gain: 4.0,
+            idle_torque_max: 60.0,
+            stall_speed: 50.0,
+        }
+    }
+}
 
 /// The engine's evolving values (stored in [`crate::PlantState`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -62,12 +137,12 @@ pub struct Engine {
 }
 
 impl Engine {
-    /// The engine of `p`, stepped every half driveline sub-step `h2 = H/2` \[s\].
-    pub fn new(p: &Params, h2: f64) -> Self {
-        let e = &p.engine;
+    /// The engine of `e` (holding `held_torque` \[N m\], `scenario.engine_torque`, if it is
+    /// the held one), stepped every half driveline sub-step `h2 = H/2` \[s\].
+    pub fn new(e: &EngineParams, held_torque: f64, h2: f64) -> Self {
         Self {
             model: e.model,
-            held_torque: p.scenario.engine_torque,
+            held_torque,
             full_load: e.full_load.clone(),
             drag_constant: e.drag_constant,
             drag_slope: e.drag_slope,

@@ -5,10 +5,10 @@
 //! mismatch, as it would on a real car.
 
 use crate::error::Result;
-use crate::params::Params;
 use crate::plant::PlantState;
+use crate::scenario::params::Params;
 
-pub use crate::env::sensors::Sensors;
+pub use super::sensors::Sensors;
 
 /// Input of a controller for one control period.
 #[derive(Debug, Clone, Copy)]

@@ -11,12 +11,64 @@
 //!
 //! Chamber: `ṗ_2 = β/(V_0 + A_c·x_c1)·(q_2 − A_c·v_c1)`, explicit with the line flow and
 //! the piston's displacement over the step (the plant's scheme pairs it symplectically with
-//! the bearing, see `plant.rs`). No cavitation model: `p_2` is clamped at the tank pressure
+//! the bearing, see `crate::plant`). No cavitation model: `p_2` is clamped at the tank pressure
 //! `p_0`.
 
-use crate::lanes::{gather_fields, Real};
-use crate::params::{ActuatorParams, FluidParams};
-use crate::table::TablePair;
+use super::fluid::FluidParams;
+use crate::numeric::{gather_fields, Real, Table, TablePair};
+use serde::{Deserialize, Serialize};
+
+/// Slave chamber, release bearing and Belleville (diaphragm) spring, all at the bearing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActuatorParams {
+    /// `A_c` \[m²\], piston area. Default 7e-4 (R: 30 mm bore).
+    pub piston_area: f64,
+    /// `V_0` \[m³\], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
+    pub dead_volume: f64,
+    /// `m_c1` \[kg\], moving mass of piston and bearing. Default 0.5 (R).
+    pub bearing_mass: f64,
+    /// `b_c1` \[N s/m\], bearing damping. Default 100 (R).
+    pub bearing_damping: f64,
+    /// `x_c1,max` \[m\], bearing travel; end stops at 0 and here. Default 9e-3 (R).
+    pub bearing_travel: f64,
+    /// `f_be(x_c1)` \[N over m\], Belleville force while the bearing moves in `+x` (opening).
+    /// Default: the Almen-László disc-spring shape `x·((h−x)(h−x/2)+t²)` with h = 7.1 mm,
+    /// t = 4.3 mm, scaled to a 2.2 kN peak near 5 mm (1.9 kN at 9 mm), sampled every 0.5 mm (R).
+    pub belleville_engage: Table,
+    /// `f_bc(x_c1)` \[N over m\], Belleville force while the bearing moves in `−x` (closing).
+    /// Default 85 % of `f_be` (R).
+    pub belleville_disengage: Table,
+    /// `c_r` \[-\], lever ratio from bearing force to plate force. Default 4 (R).
+    pub lever_ratio: f64,
+}
+
+/// Breakpoints \[m\] of the default Belleville tables.
+fn belleville_grid() -> Vec<f64> {
+    (0..19).map(|i| i as f64 * 0.5e-3).collect()
+}
+
+/// Default engage curve \[N\] at [`belleville_grid`] (see [`ActuatorParams::belleville_engage`]).
+const BELLEVILLE_ENGAGE_N: [f64; 19] = [
+    0.0, 497.8, 918.3, 1267.2, 1550.5, 1774.1, 1943.6, 2065.2, 2144.5, 2187.5, 2200.0, 2187.9,
+    2157.0, 2113.2, 2062.4, 2010.5, 1963.2, 1926.5, 1906.1,
+];
+
+impl Default for ActuatorParams {
+    fn default() -> Self {
+        let engage = Table::new(belleville_grid(), BELLEVILLE_ENGAGE_N.to_vec());
+        Self {
+            piston_area: 7e-4,
+            dead_volume: 1e-5,
+            bearing_mass: 0.5,
+            bearing_damping: 100.0,
+            bearing_travel: 9e-3,
+            belleville_disengage: engage.scaled(0.85),
+            belleville_engage: engage,
+            lever_ratio: 4.0,
+        }
+    }
+}
 
 /// Bearing position, velocity and the Belleville force it feels (build it with
 /// [`Actuator::bearing`]).

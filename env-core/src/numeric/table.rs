@@ -5,8 +5,8 @@
 //! Piecewise-linear keeps the measured points exact, never overshoots between them, and
 //! allows the non-monotonic Belleville curve without spurious wiggles that a spline would add.
 
+use super::number::{Lanes, Number, SameBits};
 use crate::error::Validator;
-use crate::lanes::{Lanes, Real, SameBits};
 use serde::{Deserialize, Serialize};
 
 /// Most breakpoints a table may hold: measured curves have tens (the bound keeps a plant's
@@ -243,8 +243,8 @@ impl TablePair {
                 // `(((x − x_0)/Δx) as usize).min(n − 2)` of the scalar look-up: clamped in
                 // lanes first (NaN and below to 0), so that the conversion is a plain one.
                 let at = (x - Lanes::splat(x0)) * Lanes::splat(inv_dx);
-                let at = Real::min(
-                    Real::max(at, Lanes::splat(0.0)),
+                let at = Number::min(
+                    Number::max(at, Lanes::splat(0.0)),
                     Lanes::splat((n - 2) as f64),
                 );
                 // Through `i32` without `as`'s saturation and NaN test, which AVX2 converts
@@ -389,7 +389,8 @@ fn ends<const W: usize>(grid: &[f64], x: Lanes<W>, (y, inside): (&[f64], Lanes<W
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lanes::PerLane;
+    use crate::numeric::number::PerLane;
+    use crate::numeric::real::Real;
 
     #[test]
     fn interpolates_and_clamps() {

@@ -11,15 +11,88 @@
 //! (the rolling term is saturated linearly below 0.1 m/s so that it vanishes at rest).
 //!
 //! Scheme: [`Driveline::step`] is semi-implicit (symplectic) Euler: speeds from the torques
-//! of the current state, the clutch torque solved implicitly ([`crate::friction`]), then
+//! of the current state, the clutch torque solved implicitly ([`super::friction`]), then
 //! twists from the new speeds; [`Driveline::step_adjoint`] is the reverse, and the plant runs
 //! one then the other over half sub-steps (Störmer-Verlet). The fastest mode (disc on the main
 //! shaft, ≈ 450 rad/s) spans ≈ 560 default sub-steps.
 
-use crate::friction::Friction;
-use crate::lanes::{gather_fields, Real};
-use crate::params::{Params, GRAVITY};
+use super::friction::Friction;
+use crate::numeric::{gather_fields, Real};
 use serde::{Deserialize, Serialize};
+
+/// Standard gravity \[m/s²\] (L).
+pub const GRAVITY: f64 = 9.80665;
+
+/// Driveline and vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DrivelineParams {
+    /// `J_e` \[kg m²\], engine and flywheel. Default 0.2 (S).
+    pub engine_inertia: f64,
+    /// `J_c2` \[kg m²\], clutch disc. Default 0.01 (S).
+    pub disc_inertia: f64,
+    /// `J_g` \[kg m²\], gearbox, at its input shaft. Default 0.02 (R).
+    pub gearbox_inertia: f64,
+    /// `b_g` \[N m s/rad\], gearbox viscous loss at its input shaft. Default 0.01 (R).
+    pub gearbox_damping: f64,
+    /// `k_cg` \[N m/rad\], main shaft (torsional damper) stiffness. Default 2000 (S).
+    pub main_shaft_stiffness: f64,
+    /// `b_cg` \[N m s/rad\], main shaft damping. Default 35 (S).
+    pub main_shaft_damping: f64,
+    /// `k_gw` \[N m/rad\], drive shaft stiffness (at the wheel). Default 15e3 (R).
+    pub drive_shaft_stiffness: f64,
+    /// `b_gw` \[N m s/rad\], drive shaft damping. Default 50 (R).
+    pub drive_shaft_damping: f64,
+    /// Gear ratios \[-\], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
+    pub gear_ratios: Vec<f64>,
+    /// Final drive ratio \[-\]. Default 4.0 (R).
+    pub final_drive: f64,
+    /// Wheels, axles and brakes \[kg m²\], added to the vehicle's `m·r_w²`. Default 4 (R).
+    pub wheel_inertia: f64,
+    /// `r_w` \[m\], tyre rolling radius. Default 0.30 (R).
+    pub tyre_radius: f64,
+    /// `m` \[kg\], vehicle mass. Default 1300 (R).
+    pub vehicle_mass: f64,
+    /// `f_r` \[-\], rolling resistance coefficient. Default 0.012 (R).
+    pub rolling_coefficient: f64,
+    /// `C_d·A` \[m²\], aerodynamic drag area. Default 0.65 (R).
+    pub drag_area: f64,
+    /// Air density \[kg/m³\]. Default 1.2 (L).
+    pub air_density: f64,
+    /// Road grade \[rad\], positive uphill. Default 0.
+    pub grade: f64,
+}
+
+impl Default for DrivelineParams {
+    fn default() -> Self {
+        Self {
+            engine_inertia: 0.2,
+            disc_inertia: 0.01,
+            gearbox_inertia: 0.02,
+            gearbox_damping: 0.01,
+            main_shaft_stiffness: 2000.0,
+            main_shaft_damping: 35.0,
+            drive_shaft_stiffness: 15e3,
+            drive_shaft_damping: 50.0,
+            gear_ratios: vec![3.9, 2.2, 1.4, 1.03, 0.8],
+            final_drive: 4.0,
+            wheel_inertia: 4.0,
+            tyre_radius: 0.30,
+            vehicle_mass: 1300.0,
+            rolling_coefficient: 0.012,
+            drag_area: 0.65,
+            air_density: 1.2,
+            grade: 0.0,
+        }
+    }
+}
+
+impl DrivelineParams {
+    /// `J_w` [kg m²]: vehicle mass at the tyre radius plus the wheels.
+    pub fn wheel_side_inertia(&self) -> f64 {
+        self.vehicle_mass * self.tyre_radius * self.tyre_radius + self.wheel_inertia
+    }
+}
 
 /// Speeds \[rad/s\] and twists \[rad\] of the driveline.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -113,9 +186,9 @@ gather_fields!(Driveline {
 });
 
 impl Driveline {
-    /// Derived constants for the scenario's gear.
-    pub fn new(p: &Params) -> Self {
-        let d = &p.driveline;
+    /// Derived constants of `d` in the gear of overall ratio `ratio` (gear times final drive,
+    /// `Params::overall_ratio`).
+    pub fn new(d: &DrivelineParams, ratio: f64) -> Self {
         let weight = d.vehicle_mass * GRAVITY;
         Self {
             j_e: d.engine_inertia,
@@ -126,13 +199,13 @@ impl Driveline {
             inv_j_c2: 1.0 / d.disc_inertia,
             inv_j_g: 1.0 / d.gearbox_inertia,
             inv_j_w: 1.0 / d.wheel_side_inertia(),
-            inv_ratio: 1.0 / p.overall_ratio(),
+            inv_ratio: 1.0 / ratio,
             b_g: d.gearbox_damping,
             k_cg: d.main_shaft_stiffness,
             b_cg: d.main_shaft_damping,
             k_gw: d.drive_shaft_stiffness,
             b_gw: d.drive_shaft_damping,
-            ratio: p.overall_ratio(),
+            ratio,
             tyre_radius: d.tyre_radius,
             rolling_force: weight * d.rolling_coefficient * d.grade.cos(),
             grade_force: weight * d.grade.sin(),

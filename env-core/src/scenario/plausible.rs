@@ -1,6 +1,6 @@
 //! The physically plausible range of every plant parameter: one table, one check.
 //!
-//! [`Params::validate`] checks signs, definitions and the relations between fields (a dead
+//! `Params::validate` checks signs, definitions and the relations between fields (a dead
 //! zone inside the stroke, stall below idle, ...); this module adds, once, that every number
 //! lies in a range a real clutch, line, engine or vehicle could have. The ranges are generous
 //! (roughly a tenth to ten times the default for scales, physical limits for temperatures and
@@ -12,9 +12,8 @@
 //! without a row is a programming error caught by the tests of this module, which walk the
 //! default parameters and every task preset.
 
-use crate::error::{Error, Result, Validator};
-use crate::params::Params;
-use crate::plant::PlantState;
+use crate::error::{show, Validator};
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
@@ -78,7 +77,7 @@ pub const RANGES: &[Range] = &[
     // Line.
     r("line.length", 0.05, 10.0, "m", "default 1; clutch lines of 0.2-3 m"),
     r("line.inner_radius", 2e-4, 2e-2, "m", "default 2e-3"),
-    r("line.modes", 1.0, crate::params::MAX_LINE_MODES as f64, "-", "default 6; the modal line model holds at most 8 modes"),
+    r("line.modes", 1.0, crate::parts::line::MAX_LINE_MODES as f64, "-", "default 6; the modal line model holds at most 8 modes"),
     // Actuator.
     r("actuator.piston_area", 7e-5, 7e-3, "m²", "default 7e-4 (30 mm bore)"),
     r("actuator.dead_volume", 1e-7, 1e-3, "m³", "default 1e-5"),
@@ -268,17 +267,8 @@ impl Range {
     }
 }
 
-/// `x` as written in a file: exponent notation far from 1 (`1e300`, not 301 digits).
-fn show(x: f64) -> String {
-    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        x.to_string()
-    }
-}
-
 /// Every numeric leaf of `params` with its dotted path (list entries as `name[i]`).
-pub fn numeric_leaves(params: &Params) -> Vec<(String, f64)> {
+pub fn numeric_leaves(params: &impl Serialize) -> Vec<(String, f64)> {
     let mut out = Vec::new();
     for_each_leaf(params, |path, _, x| out.push((path.to_string(), x)));
     out
@@ -289,7 +279,7 @@ pub fn numeric_leaves(params: &Params) -> Vec<(String, f64)> {
 /// serde sees them (names, flags and non-finite numbers are skipped: `validate` reports the
 /// latter as not finite). A serializer that builds only the path, not a JSON tree: the check
 /// runs at every validation, thousands of times when randomisation ranges are checked.
-pub fn for_each_leaf(params: &Params, f: impl FnMut(&str, &str, f64)) {
+pub fn for_each_leaf(params: &impl Serialize, f: impl FnMut(&str, &str, f64)) {
     let mut walker = leaves::Walker {
         path: String::with_capacity(64),
         generic: String::with_capacity(64),
@@ -510,7 +500,7 @@ mod leaves {
 
 /// Records every numeric field of `params` outside its plausible range in `v` (whose scope
 /// must be the parameters' root), skipping the fields `v` has already failed.
-pub(crate) fn check(params: &Params, v: &mut Validator) {
+pub(crate) fn check(params: &impl Serialize, v: &mut Validator) {
     for_each_leaf(params, |path, generic, value| match row(path, generic) {
         Some(range) if range.contains(value) => {}
         _ if v.failed(path) => {}
@@ -519,7 +509,7 @@ pub(crate) fn check(params: &Params, v: &mut Validator) {
         None => v.fail(
             path,
             value,
-            "has no plausible range (env-core/src/plausible.rs)",
+            "has no plausible range (env-core/src/scenario/plausible.rs)",
         ),
     });
 }
@@ -537,111 +527,11 @@ pub(crate) fn check_range(v: &mut Validator, name: &str, [lo, hi]: [f64; 2], pat
     }
 }
 
-/// The plausible range `(lo, hi, unit and why)` of the state variable `name`
-/// ([`PlantState::NAMES`]) of a plant with parameters `p`: the hard limits the plant keeps
-/// (end stops, the current range, no cavitation in the chamber) and otherwise bounds far beyond
-/// anything an engagement reaches. `None` for a name without a row (a test catches it).
-pub fn state_range(name: &str, p: &Params) -> Option<(f64, f64, &'static str)> {
-    let (v, a, e) = (&p.valve, &p.actuator, &p.plate);
-    let pressure_max = 10.0 * v.supply_pressure + 1e7;
-    Some(match name {
-        "t" => (0.0, 1e9, "s, simulated time"),
-        "i_c" => (
-            p.solenoid.current_min,
-            p.solenoid.current_max,
-            "A, the coil current range",
-        ),
-        "f_m" => (-1e5, 1e5, "N"),
-        "x_v" => (
-            -v.stroke,
-            v.stroke,
-            "m, between the spool's end stops ±stroke",
-        ),
-        "v_v" | "v_c1" | "v_c2" => (-100.0, 100.0, "m/s"),
-        "q_1" | "q_2" => (-1.0, 1.0, "m³/s"),
-        "p_1" => (-1e7, pressure_max, "Pa, far below vapour to 10 × supply"),
-        "p_2" => (
-            v.tank_pressure,
-            pressure_max,
-            "Pa, from tank pressure (no cavitation) to 10 × supply",
-        ),
-        "x_c1" => (0.0, a.bearing_travel, "m, between the bearing's end stops"),
-        "f_b" => (-1e6, 1e6, "N"),
-        "x_c2" => (-e.lift_stop, e.lift_stop, "m, below the lift stop"),
-        "n_c" => (0.0, 1e8, "N, a clamp load"),
-        "mu" => (-10.0, 10.0, "-"),
-        "T_c" | "T_e" | "T_req" | "T_air" | "governor" | "tcu_ramp_from" => (-1e5, 1e5, "N m"),
-        "omega_e" | "omega_c2" | "omega_g" | "omega_w" => (-1e4, 1e4, "rad/s (95 000 rpm)"),
-        "theta_cg" | "theta_gw" => (-1e3, 1e3, "rad"),
-        "wheel_accel" => (-1e7, 1e7, "rad/s²"),
-        "engine_work" | "friction_loss" | "damping_loss" | "road_work" | "heat_convected" => {
-            (-1e12, 1e12, "J")
-        }
-        "fuel_cut" => (0.0, 1.0, "-, a flag"),
-        "tcu_lock_time" => (0.0, 1e9, "s"),
-        "tcu_since_lock" => (-1.0, 1e9, "s (-1 before lock-up)"),
-        "temp_surface" | "temp_body" => (-60.0, 1200.0, "°C, below cast iron's melting point"),
-        _ => return None,
-    })
-}
-
-/// The range of a line mode beyond `line.modes`: the plant keeps those entries at zero.
-const UNUSED_MODE: (f64, f64, &str) = (0.0, 0.0, "(a mode beyond line.modes)");
-
-/// Checks a plant state as a new one would be (a restored snapshot): every value finite and
-/// within [`state_range`], the line's modal states within the same pressure and flow bounds
-/// (exactly zero beyond `line.modes`).
-/// The error names the variable (`x_v`, `line_p[2]`) and says its range.
-pub fn check_state(s: &PlantState, p: &Params) -> Result<()> {
-    let out = |name: &str, value: f64, (lo, hi, why): (f64, f64, &str)| {
-        Error::input(
-            name,
-            format!(
-                "{} is outside its plausible range [{lo}, {hi}] {why}",
-                show(value)
-            ),
-        )
-    };
-    let scalars = PlantState::NAMES.len();
-    let pressure_max = 10.0 * p.valve.supply_pressure + 1e7;
-    let mut result = Ok(());
-    s.write(|k, value| {
-        if result.is_err() {
-            return;
-        }
-        let (name, range) = if k < scalars {
-            let name = PlantState::NAMES[k].to_string();
-            let range = state_range(&name, p).expect("a row per state variable");
-            (name, range)
-        } else if k < scalars + crate::params::MAX_LINE_MODES {
-            let i = k - scalars;
-            let range = if i < p.line.modes {
-                (-1e7, pressure_max, "Pa")
-            } else {
-                UNUSED_MODE
-            };
-            (format!("line_p[{i}]"), range)
-        } else {
-            let i = k - scalars - crate::params::MAX_LINE_MODES;
-            let range = if i < p.line.modes {
-                (-1.0, 1.0, "m³/s")
-            } else {
-                UNUSED_MODE
-            };
-            (format!("line_q[{i}]"), range)
-        };
-        // NaN fails the comparison too.
-        if !(range.0..=range.1).contains(&value) {
-            result = Err(out(&name, value, range));
-        }
-    });
-    result
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Task;
+    use crate::scenario::params::Params;
+    use crate::scenario::task::Task;
 
     fn presets() -> Vec<Params> {
         let mut all = vec![Params::default()];
@@ -724,71 +614,6 @@ mod tests {
             .filter(|e| e.field == "valve.spool_mass")
             .count();
         assert_eq!(n, 1, "{errors:?}");
-    }
-
-    #[test]
-    fn every_state_variable_has_a_range() {
-        let p = Params::default();
-        for name in PlantState::NAMES {
-            let (lo, hi, why) = state_range(name, &p).unwrap_or_else(|| panic!("{name}"));
-            assert!(lo < hi && !why.is_empty(), "{name}");
-        }
-    }
-
-    /// The states of real episodes (every task, each actuator start, randomised plants) are
-    /// plausible; absurd ones are not, with the variable named.
-    #[test]
-    fn reached_states_pass_and_absurd_ones_are_named() {
-        use crate::params::InitialActuator;
-        use crate::plant::PlantModel;
-        use crate::randomization::Randomization;
-        let mut rng = crate::rng::env_rng(3, 0);
-        for task in [
-            Task::Engagement,
-            Task::Upshift,
-            Task::Downshift,
-            Task::Launch,
-        ] {
-            for initial in [
-                InitialActuator::Closed,
-                InitialActuator::Open,
-                InitialActuator::KissPoint,
-            ] {
-                let mut p = Randomization::for_task(task)
-                    .sample(&Params::for_task(task), &mut rng)
-                    .unwrap();
-                p.scenario.initial_actuator = initial;
-                let m = PlantModel::new(p.clone(), 1e-3).unwrap();
-                let mut s = m.initial_state();
-                for k in 0..1500 {
-                    // Fill, hold, dump: every stop and the pressure extremes.
-                    let i_c = [1.5, 0.75, 0.0][(k / 100) % 3];
-                    m.step(&mut s, i_c);
-                    check_state(&s, &p).unwrap_or_else(|e| panic!("{task:?} {k}: {e}"));
-                }
-            }
-        }
-        let p = Params::default();
-        let s = PlantModel::new(p.clone(), 1e-3).unwrap().initial_state();
-        for (edit, needle) in [
-            (
-                (|s: &mut PlantState| s.omega_e = 1e308) as fn(&mut PlantState),
-                "omega_e",
-            ),
-            (|s| s.x_v = 0.01, "x_v"),
-            (|s| s.p_2 = -50e5, "p_2"),
-            (|s| s.temp_surface = 5000.0, "temp_surface"),
-            (|s| s.omega_w = -2e4, "omega_w"),
-            (|s| s.line.p[3] = 1e300, "line_p[3]"),
-            // The default line has 6 modes: entries 6 and 7 must stay zero.
-            (|s| s.line.q[7] = 1e-9, "line_q[7]"),
-            (|s| s.t = -1.0, "`t`"),
-        ] {
-            let mut bad = s;
-            edit(&mut bad);
-            let e = check_state(&bad, &p).unwrap_err().to_string();
-            assert!(e.contains(needle) && e.contains("plausible range"), "{e}");
-        }
     }
 
     #[test]

@@ -7,10 +7,11 @@
 //! set is declared in [`crate::env::sensors`], the full set derives from
 //! [`PlantState::VARIABLES`].
 
-use crate::env::sensors::{self, Sensors};
-use crate::env::{ActionMode, EnvConfig};
-use crate::params::{Params, MAX_LINE_MODES};
+use super::sensors::{self, Sensors};
+pub use super::signal::Signal;
+use crate::parts::line::MAX_LINE_MODES;
 use crate::plant::{Part, PlantState, LINE_MODE_UNITS};
+use crate::scenario::params::Params;
 use serde::{Deserialize, Serialize};
 
 /// Which observation an environment returns.
@@ -23,21 +24,6 @@ pub enum ObservationSet {
     Sensors,
     /// The whole plant state, for privileged training (no noise, no delay).
     Full,
-}
-
-/// One observation or action entry.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Signal {
-    /// Name (docs/MODEL.md symbol).
-    pub name: String,
-    /// Unit of the scaled entry.
-    pub unit: String,
-    /// SI value per unit of the entry.
-    pub scale: f64,
-    /// Lower bound of the entry.
-    pub low: f64,
-    /// Upper bound of the entry.
-    pub high: f64,
 }
 
 /// Bound for the entries of the full state that have no tighter physical limit.
@@ -194,25 +180,6 @@ pub fn decode_observation(
 pub const ACTION_LOW: f32 = -1.0;
 /// Upper bound of the action.
 pub const ACTION_HIGH: f32 = 1.0;
-
-/// The action entries of a configuration (`scale`: amperes per unit action).
-pub fn action_signals(config: &EnvConfig) -> Vec<Signal> {
-    let s = &config.params.solenoid;
-    let signal = |name: &str, scale: f64| Signal {
-        name: name.into(),
-        unit: "normalised".into(),
-        scale,
-        low: f64::from(ACTION_LOW),
-        high: f64::from(ACTION_HIGH),
-    };
-    let current = 0.5 * (s.current_max - s.current_min);
-    match config.action_mode {
-        ActionMode::Direct => vec![signal("i_c", current)],
-        ActionMode::Residual => vec![signal("delta_i_c", config.residual_scale)],
-        // The request's scale is its pedal span: half a pedal per unit action.
-        ActionMode::Coordinated => vec![signal("i_c", current), signal("pedal", 0.5)],
-    }
-}
 
 #[cfg(test)]
 mod tests {

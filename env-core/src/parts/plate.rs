@@ -14,9 +14,65 @@
 //! sub-steps) steps it without ringing; the lift stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
 //! plate never reaches (the load there, `k_2`, is three times the cushion preload).
 
-use crate::lanes::{gather_fields, Real};
-use crate::params::PlateParams;
-use crate::table::Table;
+use crate::numeric::{gather_fields, Real, Table};
+use serde::{Deserialize, Serialize};
+
+/// Pressure plate, cushion (clamp) spring and lining contact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlateParams {
+    /// `m_c2` \[kg\], pressure plate mass. Default 3 (R).
+    pub mass: f64,
+    /// `b_c2` \[N s/m\], plate damping. Default 1000 (R).
+    pub damping: f64,
+    /// `x_c2,max` \[m\], lift stop. Default 2e-3 (R).
+    pub lift_stop: f64,
+    /// `f_cu(x_c2)` \[N over m\], cushion spring pushing the plate closed.
+    /// Default `4.5e3 N + 0.5e6 N/m · x_c2` on 0..2 mm (R).
+    pub cushion: Table,
+    /// `k_1` \[N/m\], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
+    /// `x_c2 < x_kiss`. Default 2e7 (R).
+    pub lining_stiffness: f64,
+    /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (docs/MODEL.md).
+    pub kiss_travel: f64,
+    /// `b_cu` \[N s/m\], damping of the lining contact (the hysteresis of the cushion
+    /// segments), acting on the plate only while it touches (`x_c2 < x_kiss`), in addition to
+    /// `b_c2`. Default 8e3 (R: ζ ≈ 0.5 at `k_1`, `2·0.5·sqrt(k_1·m_c2)` = 7.7e3; without it the
+    /// plate lands at ≈ 0.3 m/s on a contact of ζ ≈ 0.065 and bounces).
+    pub contact_damping: f64,
+    /// Kiss-point offset from lining wear \[m\]: the lining contact starts at
+    /// `x_kiss + offset` instead of `x_kiss` (positive: the plate touches earlier on closing).
+    /// Default 0 (R; randomised as `kiss_point_offset`, −0.3 … +0.3 mm). The baselines' nominal
+    /// model does not know it.
+    pub kiss_point_offset: f64,
+}
+
+impl Default for PlateParams {
+    fn default() -> Self {
+        Self {
+            mass: 3.0,
+            damping: 1000.0,
+            lift_stop: 2e-3,
+            cushion: Table::new(vec![0.0, 2e-3], vec![4.5e3, 4.5e3 + 0.5e6 * 2e-3]),
+            lining_stiffness: 2e7,
+            kiss_travel: 0.7e-3,
+            contact_damping: 8e3,
+            kiss_point_offset: 0.0,
+        }
+    }
+}
+
+impl PlateParams {
+    /// `k_2 = k_1·x_kiss` \[N\], the clamp load at `x_c2 = 0`.
+    pub fn k2(&self) -> f64 {
+        self.lining_stiffness * self.kiss_travel
+    }
+
+    /// `x_kiss + offset` \[m\], where the lining contact starts.
+    pub fn contact_position(&self) -> f64 {
+        self.kiss_travel + self.kiss_point_offset
+    }
+}
 
 /// Penetration \[m\] over which the contact damping rises from 0 to `b_cu` (R: small against
 /// the 0.7 mm kiss travel and the ≈ 0.1 mm penetration of a landing at 0.3 m/s).

@@ -11,14 +11,16 @@
 //! chunk, the envs are taken four at a time, those whose chain was held in their last period
 //! first (so that settled envs share a group that skips the chain, [`Chunk::step_plants`]), and
 //! each four whose plants share their number of sub-steps, engine model and settling rule is
-//! stepped in lanes (one env per lane, [`crate::lanes`]); the others one by one. Every env's
+//! stepped in lanes (one env per lane, [`crate::numeric`]); the others one by one. Every env's
 //! step depends only on its own model and state, and a lane computes what the env alone
 //! computes, so results are bit-identical whatever the thread count, batch size or grouping.
 
+use super::lane_group::{LaneGroup, LANES};
+use super::model::PlantModel;
+use super::settle::ChainStep;
+use super::state::{check_state, PlantState};
 use crate::error::{check_entries, Error, Result};
-use crate::params::Params;
-use crate::plant::{ChainStep, LaneGroup, PlantModel, PlantState};
-use crate::simd::LANES;
+use crate::scenario::params::Params;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -341,7 +343,7 @@ impl Batch {
         let mut batch = Self::new(snapshot.params.clone(), snapshot.control_period, threads)?;
         // Each state as a new one would be: within the plant's plausible ranges.
         for (i, (s, p)) in snapshot.states.iter().zip(&snapshot.params).enumerate() {
-            crate::plausible::check_state(s, p).map_err(|e| match e {
+            check_state(s, p).map_err(|e| match e {
                 Error::InvalidInput { field, reason } => {
                     Error::input(format!("snapshot.states[{i}].{field}"), reason)
                 }

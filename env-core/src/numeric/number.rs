@@ -1,28 +1,25 @@
 //! Numbers of one env (`f64`) or of a group of envs stepped by the same instructions
 //! ([`Lanes`]).
 //!
-//! The plant's sub-step is written once, generic over [`Real`], and runs either for one env
-//! or for `W` envs at a time, one env per lane. Every operation of [`Lanes`] is the `f64`
-//! operation applied to each lane in the same order (IEEE 754 add, multiply, divide, square
-//! root, min/max, sign), and nothing is fused or reassociated, so a lane's result is bit for
-//! bit the result of the same env stepped alone: the results do not depend on the lane
-//! width, the grouping of envs or the thread count. A branch of the plant becomes a
-//! [`Real::select`]: both sides are computed and a mask picks one per lane. Per-env objects
-//! that are not numbers (a table of the Belleville force, the cushion spring) are held once
-//! per lane ([`Real::Each`]) and evaluated lane by lane, or, where every lane holds the same
-//! table, for all lanes at once ([`Real::lookup`]: the segment search per lane, the interpolation
-//! in lanes, the same operations as one env's look-up).
+//! The plant's sub-step is written once, generic over [`Real`](super::real::Real) (a
+//! [`Number`] that also looks up tables), and runs either for one env or for `W` envs at a
+//! time, one env per lane. Every operation of [`Lanes`] is the `f64` operation applied to each
+//! lane in the same order (IEEE 754 add, multiply, divide, square root, min/max, sign), and
+//! nothing is fused or reassociated, so a lane's result is bit for bit the result of the same
+//! env stepped alone: the results do not depend on the lane width, the grouping of envs or the
+//! thread count. A branch of the plant becomes a [`Number::select`]: both sides are computed
+//! and a mask picks one per lane. Per-env objects that are not numbers (a table of the
+//! Belleville force, the cushion spring) are held once per lane ([`Number::Each`]).
 //!
 //! The lanes are plain arrays; the compiler turns their per-lane loops into vector
 //! instructions (checked in the generated code, BENCHMARKS.md), for the widest instruction
-//! set the CPU offers when the caller is compiled for it (see `crate::batch`).
+//! set the CPU offers when the caller is compiled for it (see `crate::plant::lane_group`).
 
-use crate::table::{one_segment_lanes, KeptSegments, Table, TablePair};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// A number of one env (`f64`) or of `W` envs at a time ([`Lanes`]).
-pub trait Real:
+pub trait Number:
     Copy
     + Debug
     + Default
@@ -45,8 +42,6 @@ pub trait Real:
         + Not<Output = Self::Mask>;
     /// One `X` per env (a table, for example).
     type Each<X: Clone + Debug + PartialEq + SameBits>: Clone + Debug + PartialEq;
-    /// What a pair look-up keeps for the next (one env: nothing).
-    type KeptPair: Copy + Debug + Default;
 
     /// Envs per value: 1 for `f64`, `W` for [`Lanes<W>`].
     const WIDTH: usize;
@@ -83,23 +78,9 @@ pub trait Real:
     fn any(mask: Self::Mask) -> bool;
     /// Whether the mask holds in every lane.
     fn all(mask: Self::Mask) -> bool;
-    /// [`Table::eval`] per lane with the lane's own table.
-    fn lookup(tables: &Self::Each<Table>, x: Self) -> Self;
-    /// [`TablePair::eval`] per lane with the lane's own pair.
-    #[inline(always)]
-    fn lookup_pair(tables: &Self::Each<TablePair>, x: Self) -> (Self, Self) {
-        Self::lookup_pair_kept(tables, x, &mut Self::KeptPair::default())
-    }
-    /// [`Real::lookup_pair`], reusing the segment values `kept` from the last look-up where
-    /// every lane is in the same segment again (the same values and bits).
-    fn lookup_pair_kept(
-        tables: &Self::Each<TablePair>,
-        x: Self,
-        kept: &mut Self::KeptPair,
-    ) -> (Self, Self);
 }
 
-/// [`Real::clamp`] of one value: `f64::clamp` without its check of the bounds (the plant's
+/// [`Number::clamp`] of one value: `f64::clamp` without its check of the bounds (the plant's
 /// bounds are ordered by validation).
 #[inline(always)]
 fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
@@ -113,7 +94,7 @@ fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
     x
 }
 
-impl Real for f64 {
+impl Number for f64 {
     const WIDTH: usize = 1;
     type Mask = bool;
     type Each<X: Clone + Debug + PartialEq + SameBits> = X;
@@ -186,15 +167,6 @@ impl Real for f64 {
     fn all(mask: bool) -> bool {
         mask
     }
-    #[inline(always)]
-    fn lookup(table: &Table, x: Self) -> Self {
-        table.eval(x)
-    }
-    type KeptPair = ();
-    #[inline(always)]
-    fn lookup_pair_kept(pair: &TablePair, x: Self, _: &mut ()) -> (Self, Self) {
-        pair.eval(x)
-    }
 }
 
 /// `W` envs' values of one quantity, one per lane.
@@ -233,7 +205,7 @@ impl<X: SameBits, const W: usize> PerLane<X, W> {
 
     /// The object of every lane, where they are all the same.
     #[inline(always)]
-    fn shared(&self) -> Option<&X> {
+    pub(crate) fn shared(&self) -> Option<&X> {
         self.shared.then(|| &self.items[0])
     }
 }
@@ -352,7 +324,7 @@ impl<const W: usize> Not for LaneMask<W> {
     }
 }
 
-impl<const W: usize> Real for Lanes<W> {
+impl<const W: usize> Number for Lanes<W> {
     const WIDTH: usize = W;
     type Mask = LaneMask<W>;
     type Each<X: Clone + Debug + PartialEq + SameBits> = PerLane<X, W>;
@@ -430,123 +402,7 @@ impl<const W: usize> Real for Lanes<W> {
     fn all(mask: LaneMask<W>) -> bool {
         mask.0.iter().fold(u64::MAX, |all, &m| all & m) != 0
     }
-    #[inline(always)]
-    fn lookup(tables: &PerLane<Table, W>, x: Self) -> Self {
-        match tables.shared() {
-            Some(table) => table.eval_lanes(x),
-            None => {
-                // Lanes of their own one-segment tables (a randomised cushion spring): in lanes.
-                let ends: [Option<[f64; 4]>; W] =
-                    std::array::from_fn(|l| tables.lane(l).one_segment());
-                if ends.iter().all(Option::is_some) {
-                    let end = |i: usize| Self::from_fn(|l| ends[l].map_or(0.0, |e| e[i]));
-                    one_segment_lanes([end(0), end(1), end(2), end(3)], x)
-                } else {
-                    Self::from_fn(|l| tables.lane(l).eval(x.0[l]))
-                }
-            }
-        }
-    }
-    type KeptPair = KeptSegments<W>;
-    #[inline(always)]
-    fn lookup_pair_kept(
-        pairs: &PerLane<TablePair, W>,
-        x: Self,
-        kept: &mut KeptSegments<W>,
-    ) -> (Self, Self) {
-        match pairs.shared() {
-            Some(pair) => pair.eval_lanes_kept(x, kept),
-            None => {
-                let each: [(f64, f64); W] = std::array::from_fn(|l| pairs.lane(l).eval(x.0[l]));
-                (Self::from_fn(|l| each[l].0), Self::from_fn(|l| each[l].1))
-            }
-        }
-    }
 }
-
-/// Values of one env that gather into the lanes of `W` envs and scatter back.
-pub trait Gather: Sized {
-    /// The same value for `W` envs.
-    type Lanes<const W: usize>;
-    /// Lane `l` holds `each[l]`.
-    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W>;
-    /// The value of lane `l`.
-    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self;
-}
-
-impl Gather for f64 {
-    type Lanes<const W: usize> = Lanes<W>;
-    #[inline(always)]
-    fn gather<const W: usize>(each: [&Self; W]) -> Lanes<W> {
-        Lanes::from_fn(|l| *each[l])
-    }
-    #[inline(always)]
-    fn scatter<const W: usize>(lanes: &Lanes<W>, l: usize) -> Self {
-        lanes.0[l]
-    }
-}
-
-impl Gather for bool {
-    type Lanes<const W: usize> = LaneMask<W>;
-    #[inline(always)]
-    fn gather<const W: usize>(each: [&Self; W]) -> LaneMask<W> {
-        LaneMask::from_fn(|l| *each[l])
-    }
-    #[inline(always)]
-    fn scatter<const W: usize>(lanes: &LaneMask<W>, l: usize) -> Self {
-        lanes.lane(l)
-    }
-}
-
-impl<X: Gather, const M: usize> Gather for [X; M] {
-    type Lanes<const W: usize> = [X::Lanes<W>; M];
-    #[inline(always)]
-    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
-        std::array::from_fn(|i| X::gather(each.map(|e| &e[i])))
-    }
-    #[inline(always)]
-    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
-        std::array::from_fn(|i| X::scatter(&lanes[i], l))
-    }
-}
-
-impl<A: Gather, B: Gather> Gather for (A, B) {
-    type Lanes<const W: usize> = (A::Lanes<W>, B::Lanes<W>);
-    #[inline(always)]
-    fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
-        (A::gather(each.map(|e| &e.0)), B::gather(each.map(|e| &e.1)))
-    }
-    #[inline(always)]
-    fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
-        (A::scatter(&lanes.0, l), B::scatter(&lanes.1, l))
-    }
-}
-
-/// Implements [`Gather`] for a struct generic over its number type: `$name<f64>` gathers into
-/// `$name<Lanes<W>>` field by field. Fields listed after `;` are per-env objects
-/// ([`Real::Each`]): cloned into a [`PerLane`], and `scatter` clones lane `l`'s.
-macro_rules! gather_fields {
-    ($name:ident { $($field:ident),* $(,)? $(; $($each:ident),* $(,)?)? }) => {
-        impl $crate::lanes::Gather for $name<f64> {
-            type Lanes<const W: usize> = $name<$crate::lanes::Lanes<W>>;
-            #[inline(always)]
-            fn gather<const W: usize>(each: [&Self; W]) -> Self::Lanes<W> {
-                $name {
-                    $( $field: $crate::lanes::Gather::gather(each.map(|e| &e.$field)), )*
-                    $($( $each: $crate::lanes::PerLane::new(each.map(|e| e.$each.clone())), )*)?
-                }
-            }
-            #[inline(always)]
-            fn scatter<const W: usize>(lanes: &Self::Lanes<W>, l: usize) -> Self {
-                $name {
-                    $( $field: $crate::lanes::Gather::scatter(&lanes.$field, l), )*
-                    $($( $each: lanes.$each.lane(l).clone(), )*)?
-                }
-            }
-        }
-    };
-}
-pub(crate) use gather_fields;
 
 #[cfg(test)]
 mod tests {
@@ -581,11 +437,11 @@ mod tests {
                 (a - b, |x, y| x - y),
                 (a * b, |x, y| x * y),
                 (a / b, |x, y| x / y),
-                (Real::max(a, b), |x, y| Real::max(x, y)),
-                (Real::min(a, b), |x, y| Real::min(x, y)),
-                (Real::copysign(a, b), |x, y| Real::copysign(x, y)),
-                (Real::select(a.lt(b), a, b), |x, y| {
-                    Real::select(x < y, x, y)
+                (Number::max(a, b), |x, y| Number::max(x, y)),
+                (Number::min(a, b), |x, y| Number::min(x, y)),
+                (Number::copysign(a, b), |x, y| Number::copysign(x, y)),
+                (Number::select(a.lt(b), a, b), |x, y| {
+                    Number::select(x < y, x, y)
                 }),
             ];
             for (k, (lanes, one)) in cases.iter().enumerate() {
@@ -593,7 +449,7 @@ mod tests {
                     assert!(same(lanes.0[l], one(a.0[l], b.0[l])), "op {k} lane {l}");
                 }
             }
-            let last = Real::select(a.ge(b) | a.eq(c), b, a);
+            let last = Number::select(a.ge(b) | a.eq(c), b, a);
             for l in 0..4 {
                 let one = if a.0[l] >= b.0[l] || a.0[l] == c.0[l] {
                     b.0[l]
@@ -606,22 +462,9 @@ mod tests {
                 assert!(same(a.signum().0[l], a.0[l].signum()));
                 let (lo, hi) = (b.0[l].min(c.0[l]), b.0[l].max(c.0[l]));
                 let clamped = a.clamp(Lanes::splat(lo), Lanes::splat(hi));
-                assert!(same(clamped.0[l], Real::clamp(a.0[l], lo, hi)));
+                assert!(same(clamped.0[l], Number::clamp(a.0[l], lo, hi)));
                 assert!(same((-a).0[l], -a.0[l]));
             }
         }
-    }
-
-    #[test]
-    fn gather_and_scatter_are_inverse() {
-        let each = [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]];
-        let lanes = <[f64; 2]>::gather([&each[0], &each[1], &each[2]]);
-        assert_eq!(lanes[1].0, [2.0, 4.0, 6.0]);
-        for (l, e) in each.iter().enumerate() {
-            assert_eq!(<[f64; 2]>::scatter(&lanes, l), *e);
-        }
-        let mask = LaneMask::<3>::from_fn(|l| l != 1);
-        assert!(mask.lane(0) && !mask.lane(1) && mask.lane(2));
-        assert!(Lanes::<3>::any(mask) && !Lanes::<3>::all(mask) && Lanes::<3>::all(!!mask | !mask));
     }
 }

@@ -6,7 +6,7 @@
 //!
 //! | field | range | what it changes |
 //! |---|---|---|
-//! | `oil_temperature` \[°C\] | −20 … 100 | `fluid.temperature`: the viscosity by the Walther law through the base's 40 and 100 °C points (VG 10: 197 cSt at −20 °C, 20× the 40 °C value; 2.7 cSt at 100 °C) and both bulk moduli `β = β_40·exp(−k_β·(T − 40))` ([`crate::params::FluidParams`]) |
+//! | `oil_temperature` \[°C\] | −20 … 100 | `fluid.temperature`: the viscosity by the Walther law through the base's 40 and 100 °C points (VG 10: 197 cSt at −20 °C, 20× the 40 °C value; 2.7 cSt at 100 °C) and both bulk moduli `β = β_40·exp(−k_β·(T − 40))` ([`crate::parts::fluid::FluidParams`]) |
 //! | `friction_scale` \[-\] | 0.85 … 1.15 | multiplier on `μ` (lining wear, temperature) |
 //! | `clamp_spring_scale` \[-\] | 0.92 … 1.08 | multiplier on the cushion spring `f_cu` |
 //! | `engine_torque` \[N m\] | 50 … 150 | `T_e` |
@@ -33,13 +33,14 @@
 //! lining's `friction_slope` last), one uniform number per present range, so a given seed and
 //! index always give the same plant (and absent ranges draw nothing).
 
+use super::params::Params;
+use super::task::Task;
 use crate::error::{Result, Validator};
-use crate::params::{Params, Task};
 use crate::rng::EnvRng;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-pub use crate::params::REFERENCE_TEMPERATURE;
+pub use crate::parts::fluid::REFERENCE_TEMPERATURE;
 
 /// Most entries of [`Randomization::gears`]: every gear is validated at every corner of the
 /// ranges, so the list bounds that work (a gearbox has at most 16 gears; repeats weight them).
@@ -228,7 +229,7 @@ impl Randomization {
                 ),
             ] {
                 if let Some(r) = range.filter(|r| r.iter().all(|x| x.is_finite())) {
-                    crate::plausible::check_range(v, name, r, path);
+                    super::plausible::check_range(v, name, r, path);
                 }
             }
             for (name, r) in [

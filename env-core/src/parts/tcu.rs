@@ -2,8 +2,50 @@
 //! run once per control period: it turns the driver's demand into the engine's torque
 //! request ([`TorqueManagementParams`] documents the phases and the ramp).
 
-use crate::engine::Engine;
-use crate::params::{Params, TorqueManagementParams};
+use super::engine::Engine;
+use serde::{Deserialize, Serialize};
+
+/// The TCU's torque management around the engagement (docs/MODEL.md §6), evaluated once per control
+/// period; used by the map engine only. The driver's demand is a pedal position `d` in
+/// \[0, 1\] between closed throttle and full load: `T_d = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`.
+///
+/// With `intervention`, the request is `cut_torque` while the clutch is open before lock-up
+/// (`n_c = 0`), `sync_torque` while it slips under load, and after the TCU has seen lock-up
+/// (`|ω_rel| < lock_slip` held `lock_hold`) it ramps linearly from the request at lock-up to
+/// the driver's demand over `restore_time`. Without it, the request is the driver's demand.
+/// Requests below `−T_f` ask for no fuel: the engine delivers its drag.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TorqueManagementParams {
+    /// Torque intervention on (cut, synchronising request, restoration). Default true.
+    pub intervention: bool,
+    /// Request while the clutch is open before lock-up \[N m\]. Default −30 (R: a fuel cut,
+    /// below the drag at every speed).
+    pub cut_torque: f64,
+    /// Request while the clutch slips under load before lock-up \[N m\]. Default −30 (R: an
+    /// upshift pulls the engine down, so the request stays low).
+    pub sync_torque: f64,
+    /// Slip below which the TCU counts the clutch as locked \[rad/s\]. Default 1 (R).
+    pub lock_slip: f64,
+    /// How long the slip must stay below `lock_slip` \[s\]. Default 0.05 (R).
+    pub lock_hold: f64,
+    /// Duration of the restoration ramp to the driver's demand after lock-up \[s\].
+    /// Default 0.25 (R: 0.2-0.3 s).
+    pub restore_time: f64,
+}
+
+impl Default for TorqueManagementParams {
+    fn default() -> Self {
+        Self {
+            intervention: true,
+            cut_torque: -30.0,
+            sync_torque: -30.0,
+            lock_slip: 1.0,
+            lock_hold: 0.05,
+            restore_time: 0.25,
+        }
+    }
+}
 
 /// The TCU's evolving values (stored in [`crate::PlantState`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,12 +90,13 @@ pub struct TcuInput {
 }
 
 impl Tcu {
-    /// The TCU of `p`.
-    pub fn new(p: &Params) -> Self {
+    /// The TCU of `p` under the driver's `demand` \[-\], reached over `rise_time` \[s\]
+    /// (`scenario.demand`, `scenario.demand_rise_time`).
+    pub fn new(p: &TorqueManagementParams, demand: f64, rise_time: f64) -> Self {
         Self {
-            p: p.tcu.clone(),
-            demand: p.scenario.demand,
-            rise_time: p.scenario.demand_rise_time,
+            p: p.clone(),
+            demand,
+            rise_time,
         }
     }
 

@@ -25,10 +25,35 @@
 //! computed with `nalgebra` once per plant. In the scaled states `(p_i, Z_0·q_i)` each block is
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
-use crate::lanes::{gather_fields, Gather, Lanes, Real};
-use crate::params::{FluidParams, LineParams, MAX_LINE_MODES};
+use super::fluid::FluidParams;
+use crate::numeric::{gather_fields, Gather, Lanes, Real};
 use nalgebra::{DMatrix, Matrix5};
 use serde::{Deserialize, Serialize};
+
+/// Largest number of modes of the fluid line.
+pub const MAX_LINE_MODES: usize = 8;
+
+/// Fluid line (dissipative modal model, Yang & Tobler 1991).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LineParams {
+    /// `l` \[m\], line length. Default 1.0 (R).
+    pub length: f64,
+    /// `r_0` \[m\], inner radius. Default 2e-3 (R).
+    pub inner_radius: f64,
+    /// `j` \[-\], number of modes, 1..=8. Default 6 (docs/MODEL.md).
+    pub modes: usize,
+}
+
+impl Default for LineParams {
+    fn default() -> Self {
+        Self {
+            length: 1.0,
+            inner_radius: 2e-3,
+            modes: 6,
+        }
+    }
+}
 
 /// Modal states of the line \[Pa and m³/s\]; entries past the mode count stay 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

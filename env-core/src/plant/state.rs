@@ -1,0 +1,389 @@
+//! The plant state declared once: the `plant_state!` table (name, SI unit, observation unit and
+//! scale, part) from which [`PlantState`], its storage order and the full observation derive.
+
+use crate::error::{show, Error, Result};
+use crate::parts::driveline::{DrivelineState, EnergyLedger};
+use crate::parts::engine::EngineModel;
+use crate::parts::line::{LineState, MAX_LINE_MODES};
+use crate::scenario::params::Params;
+use serde::{Deserialize, Serialize};
+
+macro_rules! plant_state {
+    ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident, )*) => {
+        /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
+        ///
+        /// Scalars are listed in [`PlantState::NAMES`] (docs/MODEL.md symbols) and described, with
+        /// units and observation scales, in [`PlantState::VARIABLES`]; the line's modal states
+        /// follow as `line_p{i}` and `line_q{i}`.
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        #[serde(default)]
+        pub struct PlantState {
+            $( #[doc = $doc] pub $field: f64, )*
+            /// Modal states of the fluid line.
+            pub line: LineState,
+        }
+
+        impl PlantState {
+            /// Names of the scalar fields, in storage order.
+            pub const NAMES: &'static [&'static str] = &[$($sym),*];
+            /// The scalar fields in storage order: name, SI unit, observation unit and scale.
+            /// The one table from which the full observation set and `clutch-sim`'s CSV
+            /// columns derive.
+            pub const VARIABLES: &'static [StateVariable] = &[
+                $( StateVariable { name: $sym, unit: $unit, observed: $obs, part: Part::$part }, )*
+            ];
+            /// Number of stored values: scalars then `2 × MAX_LINE_MODES` line states.
+            pub const LEN: usize = Self::NAMES.len() + 2 * MAX_LINE_MODES;
+
+            /// Builds a state from its values in storage order.
+            #[inline]
+            pub fn read(mut value: impl FnMut(usize) -> f64) -> Self {
+                let mut k = 0;
+                let mut next = || { k += 1; value(k - 1) };
+                let mut s = Self { $( $field: next(), )* line: LineState::default() };
+                for i in 0..MAX_LINE_MODES { s.line.p[i] = next(); }
+                for i in 0..MAX_LINE_MODES { s.line.q[i] = next(); }
+                s
+            }
+
+            /// Visits every value in storage order.
+            #[inline]
+            pub fn write(&self, mut put: impl FnMut(usize, f64)) {
+                let mut k = 0;
+                $( put(k, self.$field); k += 1; )*
+                for i in 0..MAX_LINE_MODES { put(k + i, self.line.p[i]); }
+                for i in 0..MAX_LINE_MODES { put(k + MAX_LINE_MODES + i, self.line.q[i]); }
+            }
+        }
+    };
+}
+
+/// One scalar of [`PlantState`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateVariable {
+    /// Name (docs/MODEL.md symbol).
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Unit and scale (SI value per unit) of its entry in the full observation and in the
+    /// trajectory CSV; `None` for the bookkeeping outputs (energy ledger, wheel acceleration).
+    pub observed: Option<(&'static str, f64)>,
+    /// The part of the model it belongs to: the optional parts' variables are observed (and
+    /// written to the CSV) only when the part is enabled.
+    pub part: Part,
+}
+
+/// Parts of the model whose state variables are observed only when enabled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// Always present.
+    Core,
+    /// The map engine and the TCU (`engine.model = "map"`).
+    Engine,
+}
+
+impl Part {
+    /// Whether the part is enabled in `params`.
+    pub fn enabled(self, params: &Params) -> bool {
+        match self {
+            Part::Core => true,
+            Part::Engine => params.engine.model == EngineModel::Map,
+        }
+    }
+}
+
+/// Units and scales of the line's modal states `line_p{i}`, `line_q{i}` (SI unit,
+/// observation unit, scale).
+pub const LINE_MODE_UNITS: [(&str, &str, &str, f64); 2] = [
+    ("line_p", "Pa", "bar", 1e5),
+    ("line_q", "m³/s", "1e-4 m³/s", 1e-4),
+];
+
+plant_state! {
+    /// `t` \[s\], simulated time.
+    t => "t", "s", Some(("s", 1.0)), Core,
+    /// `i_c` \[A\], coil current applied over the last period (clipped to the range).
+    i_c => "i_c", "A", Some(("A", 1.0)), Core,
+    /// `f_m` \[N\], magnet force.
+    f_m => "f_m", "N", Some(("10 N", 10.0)), Core,
+    /// `x_v` \[m\], spool position (positive towards fill).
+    x_v => "x_v", "m", Some(("mm", 1e-3)), Core,
+    /// `v_v` \[m/s\], spool velocity.
+    v_v => "v_v", "m/s", Some(("m/s", 1.0)), Core,
+    /// `q_1` \[m³/s\], valve flow into the line.
+    q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
+    /// `p_1` \[Pa\], line inlet pressure.
+    p_1 => "p_1", "Pa", Some(("bar", 1e5)), Core,
+    /// `q_2` \[m³/s\], line flow into the chamber.
+    q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
+    /// `p_2` \[Pa\], chamber pressure.
+    p_2 => "p_2", "Pa", Some(("bar", 1e5)), Core,
+    /// `x_c1` \[m\], bearing position (positive opening).
+    x_c1 => "x_c1", "m", Some(("mm", 1e-3)), Core,
+    /// `v_c1` \[m/s\], bearing velocity.
+    v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)), Core,
+    /// `f_b` \[N\], Belleville force at the bearing.
+    f_b => "f_b", "N", Some(("kN", 1e3)), Core,
+    /// `x_c2` \[m\], pressure-plate lift (0 = fully clamped).
+    x_c2 => "x_c2", "m", Some(("mm", 1e-3)), Core,
+    /// `v_c2` \[m/s\], plate velocity.
+    v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)), Core,
+    /// `n_c` \[N\], clamp load.
+    n_c => "n_c", "N", Some(("kN", 1e3)), Core,
+    /// `μ` \[-\], friction coefficient.
+    mu => "mu", "-", Some(("-", 1.0)), Core,
+    /// `T_c` \[N m\], clutch torque.
+    t_c => "T_c", "N m", Some(("100 N m", 100.0)), Core,
+    /// `ω_e` \[rad/s\], engine speed.
+    omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)), Core,
+    /// `ω_c2` \[rad/s\], disc speed.
+    omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)), Core,
+    /// `ω_g` \[rad/s\], gearbox input speed.
+    omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)), Core,
+    /// `ω_w` \[rad/s\], wheel speed.
+    omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)), Core,
+    /// `θ_cg` \[rad\], main-shaft twist.
+    theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)), Core,
+    /// `θ_gw` \[rad\], drive-shaft twist.
+    theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)), Core,
+    /// `ω̇_w` \[rad/s²\], wheel acceleration over the last driveline sub-step `H`.
+    wheel_accel => "wheel_accel", "rad/s²", None, Core,
+    /// `∫T_e·ω_e dt` \[J\].
+    engine_work => "engine_work", "J", None, Core,
+    /// `∫T_c·ω_rel dt` \[J\].
+    friction_loss => "friction_loss", "J", None, Core,
+    /// Viscous losses of shafts and gearbox \[J\].
+    damping_loss => "damping_loss", "J", None, Core,
+    /// Work against the road load \[J\].
+    road_work => "road_work", "J", None, Core,
+    /// `T_e` \[N m\], delivered engine torque (held: `scenario.engine_torque`).
+    t_e => "T_e", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_req` \[N m\], engine torque request of the last period (TCU or agent).
+    t_req => "T_req", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_air` \[N m\], air-path torque of the engine (the lagged command).
+    t_air => "T_air", "N m", Some(("100 N m", 100.0)), Engine,
+    /// Fuel cut by the rev limiter (1) or not (0).
+    fuel_cut => "fuel_cut", "-", Some(("-", 1.0)), Engine,
+    /// Integral part of the idle governor \[N m\].
+    governor => "governor", "N m", Some(("100 N m", 100.0)), Engine,
+    /// How long the TCU has seen the slip below its lock threshold \[s\].
+    tcu_lock_time => "tcu_lock_time", "s", Some(("s", 1.0)), Engine,
+    /// Time since the TCU confirmed lock-up \[s\] (−1 before).
+    tcu_since_lock => "tcu_since_lock", "s", Some(("s", 1.0)), Engine,
+    /// Start of the TCU's restoration ramp \[N m\].
+    tcu_ramp_from => "tcu_ramp_from", "N m", Some(("100 N m", 100.0)), Engine,
+    /// `T_s` \[°C\], temperature of the friction surfaces.
+    temp_surface => "temp_surface", "°C", Some(("100 °C", 100.0)), Core,
+    /// `T_b` \[°C\], temperature of pressure plate and flywheel.
+    temp_body => "temp_body", "°C", Some(("100 °C", 100.0)), Core,
+    /// Heat convected from the body node to the housing \[J\].
+    heat_convected => "heat_convected", "J", None, Core,
+}
+
+impl PlantState {
+    /// Index of a scalar by its name in [`PlantState::NAMES`].
+    pub fn index_of(name: &str) -> Option<usize> {
+        Self::NAMES.iter().position(|n| *n == name)
+    }
+
+    /// The driveline part.
+    pub fn driveline(&self) -> DrivelineState {
+        DrivelineState {
+            omega_e: self.omega_e,
+            omega_c2: self.omega_c2,
+            omega_g: self.omega_g,
+            omega_w: self.omega_w,
+            theta_cg: self.theta_cg,
+            theta_gw: self.theta_gw,
+        }
+    }
+
+    /// The energy ledger part.
+    pub fn ledger(&self) -> EnergyLedger {
+        EnergyLedger {
+            engine_work: self.engine_work,
+            friction_loss: self.friction_loss,
+            damping_loss: self.damping_loss,
+            road_work: self.road_work,
+        }
+    }
+
+    /// Whether every value is finite.
+    pub fn is_finite(&self) -> bool {
+        let mut ok = true;
+        self.write(|_, v| ok &= v.is_finite());
+        ok
+    }
+}
+
+/// The plausible range `(lo, hi, unit and why)` of the state variable `name`
+/// ([`PlantState::NAMES`]) of a plant with parameters `p`: the hard limits the plant keeps
+/// (end stops, the current range, no cavitation in the chamber) and otherwise bounds far beyond
+/// anything an engagement reaches. `None` for a name without a row (a test catches it).
+pub fn state_range(name: &str, p: &Params) -> Option<(f64, f64, &'static str)> {
+    let (v, a, e) = (&p.valve, &p.actuator, &p.plate);
+    let pressure_max = 10.0 * v.supply_pressure + 1e7;
+    Some(match name {
+        "t" => (0.0, 1e9, "s, simulated time"),
+        "i_c" => (
+            p.solenoid.current_min,
+            p.solenoid.current_max,
+            "A, the coil current range",
+        ),
+        "f_m" => (-1e5, 1e5, "N"),
+        "x_v" => (
+            -v.stroke,
+            v.stroke,
+            "m, between the spool's end stops ±stroke",
+        ),
+        "v_v" | "v_c1" | "v_c2" => (-100.0, 100.0, "m/s"),
+        "q_1" | "q_2" => (-1.0, 1.0, "m³/s"),
+        "p_1" => (-1e7, pressure_max, "Pa, far below vapour to 10 × supply"),
+        "p_2" => (
+            v.tank_pressure,
+            pressure_max,
+            "Pa, from tank pressure (no cavitation) to 10 × supply",
+        ),
+        "x_c1" => (0.0, a.bearing_travel, "m, between the bearing's end stops"),
+        "f_b" => (-1e6, 1e6, "N"),
+        "x_c2" => (-e.lift_stop, e.lift_stop, "m, below the lift stop"),
+        "n_c" => (0.0, 1e8, "N, a clamp load"),
+        "mu" => (-10.0, 10.0, "-"),
+        "T_c" | "T_e" | "T_req" | "T_air" | "governor" | "tcu_ramp_from" => (-1e5, 1e5, "N m"),
+        "omega_e" | "omega_c2" | "omega_g" | "omega_w" => (-1e4, 1e4, "rad/s (95 000 rpm)"),
+        "theta_cg" | "theta_gw" => (-1e3, 1e3, "rad"),
+        "wheel_accel" => (-1e7, 1e7, "rad/s²"),
+        "engine_work" | "friction_loss" | "damping_loss" | "road_work" | "heat_convected" => {
+            (-1e12, 1e12, "J")
+        }
+        "fuel_cut" => (0.0, 1.0, "-, a flag"),
+        "tcu_lock_time" => (0.0, 1e9, "s"),
+        "tcu_since_lock" => (-1.0, 1e9, "s (-1 before lock-up)"),
+        "temp_surface" | "temp_body" => (-60.0, 1200.0, "°C, below cast iron's melting point"),
+        _ => return None,
+    })
+}
+
+/// The range of a line mode beyond `line.modes`: the plant keeps those entries at zero.
+const UNUSED_MODE: (f64, f64, &str) = (0.0, 0.0, "(a mode beyond line.modes)");
+
+/// Checks a plant state as a new one would be (a restored snapshot): every value finite and
+/// within [`state_range`], the line's modal states within the same pressure and flow bounds
+/// (exactly zero beyond `line.modes`).
+/// The error names the variable (`x_v`, `line_p[2]`) and says its range.
+pub fn check_state(s: &PlantState, p: &Params) -> Result<()> {
+    let out = |name: &str, value: f64, (lo, hi, why): (f64, f64, &str)| {
+        Error::input(
+            name,
+            format!(
+                "{} is outside its plausible range [{lo}, {hi}] {why}",
+                show(value)
+            ),
+        )
+    };
+    let scalars = PlantState::NAMES.len();
+    let pressure_max = 10.0 * p.valve.supply_pressure + 1e7;
+    let mut result = Ok(());
+    s.write(|k, value| {
+        if result.is_err() {
+            return;
+        }
+        let (name, range) = if k < scalars {
+            let name = PlantState::NAMES[k].to_string();
+            let range = state_range(&name, p).expect("a row per state variable");
+            (name, range)
+        } else if k < scalars + MAX_LINE_MODES {
+            let i = k - scalars;
+            let range = if i < p.line.modes {
+                (-1e7, pressure_max, "Pa")
+            } else {
+                UNUSED_MODE
+            };
+            (format!("line_p[{i}]"), range)
+        } else {
+            let i = k - scalars - MAX_LINE_MODES;
+            let range = if i < p.line.modes {
+                (-1.0, 1.0, "m³/s")
+            } else {
+                UNUSED_MODE
+            };
+            (format!("line_q[{i}]"), range)
+        };
+        // NaN fails the comparison too.
+        if !(range.0..=range.1).contains(&value) {
+            result = Err(out(&name, value, range));
+        }
+    });
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::task::Task;
+
+    #[test]
+    fn every_state_variable_has_a_range() {
+        let p = Params::default();
+        for name in PlantState::NAMES {
+            let (lo, hi, why) = state_range(name, &p).unwrap_or_else(|| panic!("{name}"));
+            assert!(lo < hi && !why.is_empty(), "{name}");
+        }
+    }
+
+    /// The states of real episodes (every task, each actuator start, randomised plants) are
+    /// plausible; absurd ones are not, with the variable named.
+    #[test]
+    fn reached_states_pass_and_absurd_ones_are_named() {
+        use crate::plant::model::PlantModel;
+        use crate::scenario::randomization::Randomization;
+        use crate::scenario::task::InitialActuator;
+        let mut rng = crate::rng::env_rng(3, 0);
+        for task in [
+            Task::Engagement,
+            Task::Upshift,
+            Task::Downshift,
+            Task::Launch,
+        ] {
+            for initial in [
+                InitialActuator::Closed,
+                InitialActuator::Open,
+                InitialActuator::KissPoint,
+            ] {
+                let mut p = Randomization::for_task(task)
+                    .sample(&Params::for_task(task), &mut rng)
+                    .unwrap();
+                p.scenario.initial_actuator = initial;
+                let m = PlantModel::new(p.clone(), 1e-3).unwrap();
+                let mut s = m.initial_state();
+                for k in 0..1500 {
+                    // Fill, hold, dump: every stop and the pressure extremes.
+                    let i_c = [1.5, 0.75, 0.0][(k / 100) % 3];
+                    m.step(&mut s, i_c);
+                    check_state(&s, &p).unwrap_or_else(|e| panic!("{task:?} {k}: {e}"));
+                }
+            }
+        }
+        let p = Params::default();
+        let s = PlantModel::new(p.clone(), 1e-3).unwrap().initial_state();
+        for (edit, needle) in [
+            (
+                (|s: &mut PlantState| s.omega_e = 1e308) as fn(&mut PlantState),
+                "omega_e",
+            ),
+            (|s| s.x_v = 0.01, "x_v"),
+            (|s| s.p_2 = -50e5, "p_2"),
+            (|s| s.temp_surface = 5000.0, "temp_surface"),
+            (|s| s.omega_w = -2e4, "omega_w"),
+            (|s| s.line.p[3] = 1e300, "line_p[3]"),
+            // The default line has 6 modes: entries 6 and 7 must stay zero.
+            (|s| s.line.q[7] = 1e-9, "line_q[7]"),
+            (|s| s.t = -1.0, "`t`"),
+        ] {
+            let mut bad = s;
+            edit(&mut bad);
+            let e = check_state(&bad, &p).unwrap_err().to_string();
+            assert!(e.contains(needle) && e.contains("plausible range"), "{e}");
+        }
+    }
+}
