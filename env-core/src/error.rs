@@ -185,6 +185,19 @@ impl Validator {
         }
     }
 
+    /// Whether field `name` of the current scope has failed already.
+    pub fn failed_here(&self, name: &str) -> bool {
+        self.failed(&self.path(name))
+    }
+
+    /// Records that field `name` breaks a relation with another field, unless it has failed
+    /// already (a field is reported once: its own range first).
+    pub fn broken(&mut self, name: &str, value: impl fmt::Display, reason: impl Into<String>) {
+        if !self.failed_here(name) {
+            self.fail(name, value, reason);
+        }
+    }
+
     /// Whether the field at the absolute dotted path `field` has failed already.
     pub fn failed(&self, field: &str) -> bool {
         self.errors.iter().any(|e| e.field == field)

@@ -20,6 +20,7 @@
 //! and fades `μ`.
 #![warn(missing_docs)]
 
+pub mod declare;
 pub mod env;
 pub mod error;
 pub mod metrics;
@@ -38,7 +39,7 @@ pub use parts::{
     actuator, driveline, engine, fluid, friction, line, plate, solenoid, tcu, thermal, valve,
 };
 pub use plant::batch;
-pub use scenario::{params, plausible, randomization};
+pub use scenario::{params, randomization};
 
 /// Coil-current profiles ([`scenario::profile`]) and the open-loop runs under them
 /// ([`plant::open_loop`]).

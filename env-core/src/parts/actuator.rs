@@ -15,32 +15,61 @@
 //! `p_0`.
 
 use super::fluid::FluidParams;
+use crate::declare::{parameters, range, table, within};
 use crate::numeric::{gather_fields, Real, Table, TablePair};
-use serde::{Deserialize, Serialize};
 
-/// Slave chamber, release bearing and Belleville (diaphragm) spring, all at the bearing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ActuatorParams {
-    /// `A_c` \[m²\], piston area. Default 7e-4 (R: 30 mm bore).
-    pub piston_area: f64,
-    /// `V_0` \[m³\], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
-    pub dead_volume: f64,
-    /// `m_c1` \[kg\], moving mass of piston and bearing. Default 0.5 (R).
-    pub bearing_mass: f64,
-    /// `b_c1` \[N s/m\], bearing damping. Default 100 (R).
-    pub bearing_damping: f64,
-    /// `x_c1,max` \[m\], bearing travel; end stops at 0 and here. Default 9e-3 (R).
-    pub bearing_travel: f64,
-    /// `f_be(x_c1)` \[N over m\], Belleville force while the bearing moves in `+x` (opening).
-    /// Default: the Almen-László disc-spring shape `x·((h−x)(h−x/2)+t²)` with h = 7.1 mm,
-    /// t = 4.3 mm, scaled to a 2.2 kN peak near 5 mm (1.9 kN at 9 mm), sampled every 0.5 mm (R).
-    pub belleville_engage: Table,
-    /// `f_bc(x_c1)` \[N over m\], Belleville force while the bearing moves in `−x` (closing).
-    /// Default 85 % of `f_be` (R).
-    pub belleville_disengage: Table,
-    /// `c_r` \[-\], lever ratio from bearing force to plate force. Default 4 (R).
-    pub lever_ratio: f64,
+parameters! {
+    /// Slave chamber, release bearing and Belleville (diaphragm) spring, all at the bearing.
+    pub struct ActuatorParams {
+        /// `A_c` \[m²\], piston area. Default 7e-4 (R: 30 mm bore).
+        piston_area: f64 = 7e-4, "R",
+            range(7e-5, 7e-3, "m²", "default 7e-4 (30 mm bore)");
+        /// `V_0` \[m³\], chamber dead volume at `x_c1 = 0`. Default 1e-5 (R).
+        dead_volume: f64 = 1e-5, "R",
+            range(1e-7, 1e-3, "m³", "default 1e-5");
+        /// `m_c1` \[kg\], moving mass of piston and bearing. Default 0.5 (R).
+        bearing_mass: f64 = 0.5, "R",
+            range(0.05, 5.0, "kg", "default 0.5");
+        /// `b_c1` \[N s/m\], bearing damping. Default 100 (R).
+        bearing_damping: f64 = 100.0, "R",
+            range(0.0, 1e4, "N s/m", "default 100");
+        /// `x_c1,max` \[m\], bearing travel; end stops at 0 and here. Default 9e-3 (R).
+        bearing_travel: f64 = 9e-3, "R",
+            range(1e-3, 0.05, "m", "default 9e-3; release travels of 5-15 mm");
+        /// `f_be(x_c1)` \[N over m\], Belleville force while the bearing moves in `+x` (opening).
+        /// Default: the Almen-László disc-spring shape `x·((h−x)(h−x/2)+t²)` with h = 7.1 mm,
+        /// t = 4.3 mm, scaled to a 2.2 kN peak near 5 mm (1.9 kN at 9 mm), sampled every 0.5 mm (R).
+        belleville_engage: Table = default_belleville_engage(), "R",
+            table(
+                within(-0.01, 0.05, "m", "bearing positions: travels of at most 50 mm"),
+                within(-1e4, 1e5, "N", "default peak 2.2 kN; diaphragm springs of 1-20 kN"),
+            );
+        /// `f_bc(x_c1)` \[N over m\], Belleville force while the bearing moves in `−x` (closing).
+        /// Default 85 % of `f_be` (R).
+        belleville_disengage: Table = default_belleville_engage().scaled(0.85), "R",
+            table(
+                within(-0.01, 0.05, "m", "bearing positions: travels of at most 50 mm"),
+                within(-1e4, 1e5, "N", "default peak 1.9 kN; diaphragm springs of 1-20 kN"),
+            );
+        /// `c_r` \[-\], lever ratio from bearing force to plate force. Default 4 (R).
+        lever_ratio: f64 = 4.0, "R",
+            range(0.5, 20.0, "-", "default 4; diaphragm levers of 3-5");
+    }
+    relations(s, v) {
+        let (e, c) = (&s.belleville_engage, &s.belleville_disengage);
+        if v.errors_empty() {
+            for (i, &x) in e.x.iter().chain(&c.x).enumerate() {
+                if c.eval(x) > e.eval(x) + 1e-9 {
+                    v.fail(
+                        "belleville_disengage",
+                        format!("{} N at x = {x} m (point {i})", c.eval(x)),
+                        format!("must not exceed belleville_engage = {} N there", e.eval(x)),
+                    );
+                    break;
+                }
+            }
+        }
+    }
 }
 
 /// Breakpoints \[m\] of the default Belleville tables.
@@ -54,20 +83,9 @@ const BELLEVILLE_ENGAGE_N: [f64; 19] = [
     2157.0, 2113.2, 2062.4, 2010.5, 1963.2, 1926.5, 1906.1,
 ];
 
-impl Default for ActuatorParams {
-    fn default() -> Self {
-        let engage = Table::new(belleville_grid(), BELLEVILLE_ENGAGE_N.to_vec());
-        Self {
-            piston_area: 7e-4,
-            dead_volume: 1e-5,
-            bearing_mass: 0.5,
-            bearing_damping: 100.0,
-            bearing_travel: 9e-3,
-            belleville_disengage: engage.scaled(0.85),
-            belleville_engage: engage,
-            lever_ratio: 4.0,
-        }
-    }
+/// The default engage curve (see [`ActuatorParams::belleville_engage`]).
+fn default_belleville_engage() -> Table {
+    Table::new(belleville_grid(), BELLEVILLE_ENGAGE_N.to_vec())
 }
 
 /// Bearing position, velocity and the Belleville force it feels (build it with

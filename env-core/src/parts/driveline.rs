@@ -17,72 +17,71 @@
 //! shaft, ≈ 450 rad/s) spans ≈ 560 default sub-steps.
 
 use super::friction::Friction;
+use crate::declare::{parameters, range};
 use crate::numeric::{gather_fields, Real};
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity \[m/s²\] (L).
 pub const GRAVITY: f64 = 9.80665;
 
-/// Driveline and vehicle.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DrivelineParams {
-    /// `J_e` \[kg m²\], engine and flywheel. Default 0.2 (S).
-    pub engine_inertia: f64,
-    /// `J_c2` \[kg m²\], clutch disc. Default 0.01 (S).
-    pub disc_inertia: f64,
-    /// `J_g` \[kg m²\], gearbox, at its input shaft. Default 0.02 (R).
-    pub gearbox_inertia: f64,
-    /// `b_g` \[N m s/rad\], gearbox viscous loss at its input shaft. Default 0.01 (R).
-    pub gearbox_damping: f64,
-    /// `k_cg` \[N m/rad\], main shaft (torsional damper) stiffness. Default 2000 (S).
-    pub main_shaft_stiffness: f64,
-    /// `b_cg` \[N m s/rad\], main shaft damping. Default 35 (S).
-    pub main_shaft_damping: f64,
-    /// `k_gw` \[N m/rad\], drive shaft stiffness (at the wheel). Default 15e3 (R).
-    pub drive_shaft_stiffness: f64,
-    /// `b_gw` \[N m s/rad\], drive shaft damping. Default 50 (R).
-    pub drive_shaft_damping: f64,
-    /// Gear ratios \[-\], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
-    pub gear_ratios: Vec<f64>,
-    /// Final drive ratio \[-\]. Default 4.0 (R).
-    pub final_drive: f64,
-    /// Wheels, axles and brakes \[kg m²\], added to the vehicle's `m·r_w²`. Default 4 (R).
-    pub wheel_inertia: f64,
-    /// `r_w` \[m\], tyre rolling radius. Default 0.30 (R).
-    pub tyre_radius: f64,
-    /// `m` \[kg\], vehicle mass. Default 1300 (R).
-    pub vehicle_mass: f64,
-    /// `f_r` \[-\], rolling resistance coefficient. Default 0.012 (R).
-    pub rolling_coefficient: f64,
-    /// `C_d·A` \[m²\], aerodynamic drag area. Default 0.65 (R).
-    pub drag_area: f64,
-    /// Air density \[kg/m³\]. Default 1.2 (L).
-    pub air_density: f64,
-    /// Road grade \[rad\], positive uphill. Default 0.
-    pub grade: f64,
-}
-
-impl Default for DrivelineParams {
-    fn default() -> Self {
-        Self {
-            engine_inertia: 0.2,
-            disc_inertia: 0.01,
-            gearbox_inertia: 0.02,
-            gearbox_damping: 0.01,
-            main_shaft_stiffness: 2000.0,
-            main_shaft_damping: 35.0,
-            drive_shaft_stiffness: 15e3,
-            drive_shaft_damping: 50.0,
-            gear_ratios: vec![3.9, 2.2, 1.4, 1.03, 0.8],
-            final_drive: 4.0,
-            wheel_inertia: 4.0,
-            tyre_radius: 0.30,
-            vehicle_mass: 1300.0,
-            rolling_coefficient: 0.012,
-            drag_area: 0.65,
-            air_density: 1.2,
-            grade: 0.0,
+parameters! {
+    /// Driveline and vehicle.
+    pub struct DrivelineParams {
+        /// `J_e` \[kg m²\], engine and flywheel. Default 0.2 (S).
+        engine_inertia: f64 = 0.2, "S",
+            range(0.02, 1e3, "kg m²", "default 0.2; up to a dynamometer's 1000 kg m²");
+        /// `J_c2` \[kg m²\], clutch disc. Default 0.01 (S).
+        disc_inertia: f64 = 0.01, "S",
+            range(1e-3, 1.0, "kg m²", "default 0.01");
+        /// `J_g` \[kg m²\], gearbox, at its input shaft. Default 0.02 (R).
+        gearbox_inertia: f64 = 0.02, "R",
+            range(1e-3, 1.0, "kg m²", "default 0.02");
+        /// `b_g` \[N m s/rad\], gearbox viscous loss at its input shaft. Default 0.01 (R).
+        gearbox_damping: f64 = 0.01, "R",
+            range(0.0, 10.0, "N m s/rad", "default 0.01");
+        /// `k_cg` \[N m/rad\], main shaft (torsional damper) stiffness. Default 2000 (S).
+        main_shaft_stiffness: f64 = 2000.0, "S",
+            range(100.0, 1e6, "N m/rad", "default 2000");
+        /// `b_cg` \[N m s/rad\], main shaft damping. Default 35 (S).
+        main_shaft_damping: f64 = 35.0, "S",
+            range(0.0, 1e4, "N m s/rad", "default 35");
+        /// `k_gw` \[N m/rad\], drive shaft stiffness (at the wheel). Default 15e3 (R).
+        drive_shaft_stiffness: f64 = 15e3, "R",
+            range(1e3, 1e7, "N m/rad", "default 15e3");
+        /// `b_gw` \[N m s/rad\], drive shaft damping. Default 50 (R).
+        drive_shaft_damping: f64 = 50.0, "R",
+            range(0.0, 1e4, "N m s/rad", "default 50");
+        /// Gear ratios \[-\], first gear first. Default 3.9 / 2.2 / 1.4 / 1.03 / 0.8 (R).
+        gear_ratios: Vec<f64> = vec![3.9, 2.2, 1.4, 1.03, 0.8], "R",
+            range(0.2, 20.0, "-", "default 3.9 … 0.8; truck crawler gears ≤ 15");
+        /// Final drive ratio \[-\]. Default 4.0 (R).
+        final_drive: f64 = 4.0, "R",
+            range(1.0, 15.0, "-", "default 4");
+        /// Wheels, axles and brakes \[kg m²\], added to the vehicle's `m·r_w²`. Default 4 (R).
+        wheel_inertia: f64 = 4.0, "R",
+            range(0.0, 100.0, "kg m²", "default 4");
+        /// `r_w` \[m\], tyre rolling radius. Default 0.30 (R).
+        tyre_radius: f64 = 0.30, "R",
+            range(0.1, 1.0, "m", "default 0.30");
+        /// `m` \[kg\], vehicle mass. Default 1300 (R).
+        vehicle_mass: f64 = 1300.0, "R",
+            range(100.0, 1e5, "kg", "default 1300; up to a 60 t truck and trailer");
+        /// `f_r` \[-\], rolling resistance coefficient. Default 0.012 (R).
+        rolling_coefficient: f64 = 0.012, "R",
+            range(0.0, 0.1, "-", "default 0.012; tyres on asphalt 0.007-0.015");
+        /// `C_d·A` \[m²\], aerodynamic drag area. Default 0.65 (R).
+        drag_area: f64 = 0.65, "R",
+            range(0.0, 20.0, "m²", "default 0.65; trucks ≈ 6");
+        /// Air density \[kg/m³\]. Default 1.2 (L).
+        air_density: f64 = 1.2, "L",
+            range(0.0, 2.0, "kg/m³", "default 1.2; 1.5 at -40 °C");
+        /// Road grade \[rad\], positive uphill. Default 0.
+        grade: f64 = 0.0, "–",
+            range(-0.5, 0.5, "rad", "default 0; roads are steeper than 30 % only off-road");
+    }
+    relations(s, v) {
+        if s.gear_ratios.is_empty() {
+            v.fail("gear_ratios", "[]", "needs at least one gear");
         }
     }
 }

@@ -14,6 +14,7 @@
 //!
 //! With [`EngineModel::Held`] the delivered torque is `scenario.engine_torque` throughout.
 
+use crate::declare::{parameters, range, table, within, ANY};
 use crate::numeric::{gather_fields, Real, Table};
 use serde::{Deserialize, Serialize};
 
@@ -30,65 +31,71 @@ pub enum EngineModel {
     /// request of the TCU ([`TorqueManagementParams`](super::tcu::TorqueManagementParams)) or of the agent (`coordinated` action).
     Map,
 }
+crate::declare::any_value!(EngineModel);
 
-/// The engine (docs/MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct EngineParams {
-    /// Engine model. Default `held` (today's scenario, bit for bit).
-    pub model: EngineModel,
-    /// `T_max(ω_e)` \[N m over rad/s\], full-load (net) torque curve, linear between points and
-    /// constant beyond them. Default 120 N m at 85 rad/s, 180 N m over 250-450 rad/s,
-    /// 140 N m at 650 rad/s (R).
-    pub full_load: Table,
-    /// `T_f = a + b·ω_e` motoring drag: `a` \[N m\]. Default 10 (R).
-    pub drag_constant: f64,
-    /// `T_f = a + b·ω_e` motoring drag: `b` \[N m s/rad\]. Default 0.02 (R).
-    pub drag_slope: f64,
-    /// Time constant of the torque response when the command rises \[s\] (manifold filling).
-    /// Default 0.15 (L).
-    pub rise_time_constant: f64,
-    /// Time constant of the torque response when the command falls \[s\] (spark retard).
-    /// Default 0.02 (L).
-    pub fall_time_constant: f64,
-    /// Rev limiter: fuel cut above this speed \[rad/s\]. Default 680 (L: 6500 rpm). Also the
-    /// threshold of the `time_above_limiter` metric, for every engine model.
-    pub limiter_cut_speed: f64,
-    /// Rev limiter: fuel restored below this speed \[rad/s\]. Default 660 (L).
-    pub limiter_restore_speed: f64,
-    /// Idle governor set-point \[rad/s\]. Default 84 (L: 800 rpm).
-    pub idle_speed: f64,
-    /// Idle governor proportional gain \[N m s/rad\]. Default 1.2 (R: with the integral gain,
-    /// ≈ 4 rad/s closed-loop bandwidth on `J_e` = 0.2 kg m² through the 0.15 s torque lag).
-    pub idle_gain: f64,
-    /// Idle governor integral gain \[N m/rad\]. Default 4 (R).
-    pub idle_integral_gain: f64,
-    /// Largest torque the idle governor adds \[N m\]. Default 60 (L).
-    pub idle_torque_max: f64,
-    /// Speed below which the engine stalls \[rad/s\]; the tasks with the map engine use it as
-    /// the stall failure limit. Default 50 (L).
-    pub stall_speed: f64,
-}
-
-impl Default for EngineParams {
-    fn default() -> Self {
-        Self {
-            model: EngineModel::Held,
-            full_load: Table::new(
-                vec![85.0, 250.0, 450.0, 650.0],
-                vec![120.0, 180.0, 180.0, 140.0],
-            ),
-            drag_constant: 10.0,
-            drag_slope: 0.02,
-            rise_time_constant: 0.15,
-            fall_time_constant: 0.02,
-            limiter_cut_speed: 680.0,
-            limiter_restore_speed: 660.0,
-            idle_speed: 84.0,
-            idle_gain: 1.2,
-            idle_integral_gain: 4.0,
-            idle_torque_max: 60.0,
-            stall_speed: 50.0,
+parameters! {
+    /// The engine (docs/MODEL.md §6; all values R for a 1.6 l petrol engine unless marked L).
+    pub struct EngineParams {
+        /// Engine model. Default `held` (today's scenario, bit for bit).
+        model: EngineModel = EngineModel::Held, "–",
+            ANY;
+        /// `T_max(ω_e)` \[N m over rad/s\], full-load (net) torque curve, linear between points and
+        /// constant beyond them. Default 120 N m at 85 rad/s, 180 N m over 250-450 rad/s,
+        /// 140 N m at 650 rad/s (R).
+        full_load: Table = Table::new(vec![85.0, 250.0, 450.0, 650.0], vec![120.0, 180.0, 180.0, 140.0]), "R",
+            table(
+                within(0.0, 2000.0, "rad/s", "engine speeds: at most 19 000 rpm"),
+                within(0.0, 5000.0, "N m", "torques must be ≥ 0; default peak 180, trucks ≤ 3500"),
+            );
+        /// `T_f = a + b·ω_e` motoring drag: `a` \[N m\]. Default 10 (R).
+        drag_constant: f64 = 10.0, "R",
+            range(0.0, 200.0, "N m", "default 10");
+        /// `T_f = a + b·ω_e` motoring drag: `b` \[N m s/rad\]. Default 0.02 (R).
+        drag_slope: f64 = 0.02, "R",
+            range(0.0, 1.0, "N m s/rad", "default 0.02");
+        /// Time constant of the torque response when the command rises \[s\] (manifold filling).
+        /// Default 0.15 (L).
+        rise_time_constant: f64 = 0.15, "L",
+            range(1e-3, 2.0, "s", "default 0.15 (manifold filling)");
+        /// Time constant of the torque response when the command falls \[s\] (spark retard).
+        /// Default 0.02 (L).
+        fall_time_constant: f64 = 0.02, "L",
+            range(1e-3, 1.0, "s", "default 0.02 (spark retard)");
+        /// Rev limiter: fuel cut above this speed \[rad/s\]. Default 680 (L: 6500 rpm). Also the
+        /// threshold of the `time_above_limiter` metric, for every engine model.
+        limiter_cut_speed: f64 = 680.0, "L",
+            range(50.0, 2000.0, "rad/s", "default 680 (6500 rpm)");
+        /// Rev limiter: fuel restored below this speed \[rad/s\]. Default 660 (L).
+        limiter_restore_speed: f64 = 660.0, "L",
+            range(50.0, 2000.0, "rad/s", "default 660");
+        /// Idle governor set-point \[rad/s\]. Default 84 (L: 800 rpm).
+        idle_speed: f64 = 84.0, "L",
+            range(20.0, 300.0, "rad/s", "default 84 (800 rpm)");
+        /// Idle governor proportional gain \[N m s/rad\]. Default 1.2 (R: with the integral gain,
+        /// ≈ 4 rad/s closed-loop bandwidth on `J_e` = 0.2 kg m² through the 0.15 s torque lag).
+        idle_gain: f64 = 1.2, "R",
+            range(0.0, 50.0, "N m s/rad", "default 1.2");
+        /// Idle governor integral gain \[N m/rad\]. Default 4 (R).
+        idle_integral_gain: f64 = 4.0, "R",
+            range(0.0, 200.0, "N m/rad", "default 4");
+        /// Largest torque the idle governor adds \[N m\]. Default 60 (L).
+        idle_torque_max: f64 = 60.0, "L",
+            range(0.0, 1000.0, "N m", "default 60");
+        /// Speed below which the engine stalls \[rad/s\]; the tasks with the map engine use it as
+        /// the stall failure limit. Default 50 (L).
+        stall_speed: f64 = 50.0, "L",
+            range(0.0, 300.0, "rad/s", "default 50");
+    }
+    relations(s, v) {
+        if s.limiter_cut_speed <= s.limiter_restore_speed {
+            v.broken(
+                "limiter_cut_speed",
+                s.limiter_cut_speed,
+                "must exceed limiter_restore_speed (hysteresis)",
+            );
+        }
+        if s.stall_speed >= s.idle_speed {
+            v.broken("stall_speed", s.stall_speed, "must be below idle_speed");
         }
     }
 }

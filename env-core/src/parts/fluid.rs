@@ -1,7 +1,7 @@
 //! The hydraulic oil: density, viscosity by the Walther law and bulk moduli, taken at the
 //! oil's temperature (docs/MODEL.md §6.4). Shared by the valve, the line and the chamber.
 
-use serde::{Deserialize, Serialize};
+use crate::declare::{parameters, range};
 
 /// Reference temperature of the oil's 40 °C properties \[°C\] (ISO 3448's grading point).
 pub const REFERENCE_TEMPERATURE: f64 = 40.0;
@@ -21,44 +21,49 @@ pub fn walther(points: [(f64, f64); 2], temperature: f64) -> f64 {
     (10f64.powf(10f64.powf(v)) - 0.7) * 1e-6
 }
 
-/// Hydraulic oil. The viscosity and the bulk moduli are given at 40 °C and taken at the oil's
-/// `temperature` ([`FluidParams::viscosity`], [`FluidParams::bulk_modulus_factor`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FluidParams {
-    /// Oil temperature \[°C\]. Default 40 (R: a warm transmission; the reference of the
-    /// other fields, so that a file without it keeps its plant bit for bit).
-    pub temperature: f64,
-    /// `ρ` \[kg/m³\], density. Default 860 (R: ATF/hydraulic oil at 40 °C).
-    pub density: f64,
-    /// `ν_40` \[m²/s\], kinematic viscosity at 40 °C. Default 1.0e-5 (R: 10 cSt, ISO VG 10).
-    pub kinematic_viscosity: f64,
-    /// `ν_100` \[m²/s\], kinematic viscosity at 100 °C, the second point of the Walther law.
-    /// Default 2.7e-6 (R: 2.7 cSt, a VG 10-class mineral fluid of viscosity index ≈ 100).
-    pub kinematic_viscosity_100: f64,
-    /// `β_e` \[Pa\], effective bulk modulus in the line at 40 °C (hose compliance lowers it).
-    /// Default 0.8e9 (R).
-    pub line_bulk_modulus: f64,
-    /// `β` \[Pa\], bulk modulus in the chamber at 40 °C. Default 1.0e9 (R).
-    pub chamber_bulk_modulus: f64,
-    /// `k_β` \[1/K\], temperature coefficient of both bulk moduli:
-    /// `β(T) = β_40·exp(−k_β·(T − 40 °C))`. Default 5e-3 (L: the logarithm of a mineral oil's
-    /// bulk modulus falls linearly with temperature, ≈ 0.4-0.6 % per K, Klaus and O'Brien
-    /// 1964; applied to the line's effective modulus as well, whose hose share is taken to
-    /// soften alike).
-    pub bulk_modulus_temperature_coefficient: f64,
-}
-
-impl Default for FluidParams {
-    fn default() -> Self {
-        Self {
-            temperature: REFERENCE_TEMPERATURE,
-            density: 860.0,
-            kinematic_viscosity: 1.0e-5,
-            kinematic_viscosity_100: 2.7e-6,
-            line_bulk_modulus: 0.8e9,
-            chamber_bulk_modulus: 1.0e9,
-            bulk_modulus_temperature_coefficient: 5e-3,
+parameters! {
+    /// Hydraulic oil. The viscosity and the bulk moduli are given at 40 °C and taken at the oil's
+    /// `temperature` ([`FluidParams::viscosity`], [`FluidParams::bulk_modulus_factor`]).
+    pub struct FluidParams {
+        /// Oil temperature \[°C\]. Default 40 (R: a warm transmission; the reference of the
+        /// other fields, so that a file without it keeps its plant bit for bit).
+        temperature: f64 = REFERENCE_TEMPERATURE, "R",
+            range(-40.0, 150.0, "°C", "a transmission between a cold start and overheating");
+        /// `ρ` \[kg/m³\], density. Default 860 (R: ATF/hydraulic oil at 40 °C).
+        density: f64 = 860.0, "R",
+            range(600.0, 1200.0, "kg/m³", "default 860; mineral oils 820-900, water glycol 1070");
+        /// `ν_40` \[m²/s\], kinematic viscosity at 40 °C. Default 1.0e-5 (R: 10 cSt, ISO VG 10).
+        kinematic_viscosity: f64 = 1.0e-5, "R",
+            range(1e-6, 1e-3, "m²/s", "default 1e-5 (10 cSt); ISO VG 2-680 at 40 °C");
+        /// `ν_100` \[m²/s\], kinematic viscosity at 100 °C, the second point of the Walther law.
+        /// Default 2.7e-6 (R: 2.7 cSt, a VG 10-class mineral fluid of viscosity index ≈ 100).
+        kinematic_viscosity_100: f64 = 2.7e-6, "R",
+            range(0.5e-6, 1e-4, "m²/s", "default 2.7e-6; the Walther law needs > 0.3 cSt");
+        /// `β_e` \[Pa\], effective bulk modulus in the line at 40 °C (hose compliance lowers it).
+        /// Default 0.8e9 (R).
+        line_bulk_modulus: f64 = 0.8e9, "R",
+            range(1e7, 2.5e9, "Pa", "default 0.8e9; hoses soften it, oil alone is ≤ 2 GPa");
+        /// `β` \[Pa\], bulk modulus in the chamber at 40 °C. Default 1.0e9 (R).
+        chamber_bulk_modulus: f64 = 1.0e9, "R",
+            range(1e7, 2.5e9, "Pa", "default 1e9; mineral oil ≤ 2 GPa");
+        /// `k_β` \[1/K\], temperature coefficient of both bulk moduli:
+        /// `β(T) = β_40·exp(−k_β·(T − 40 °C))`. Default 5e-3 (L: the logarithm of a mineral oil's
+        /// bulk modulus falls linearly with temperature, ≈ 0.4-0.6 % per K, Klaus and O'Brien
+        /// 1964; applied to the line's effective modulus as well, whose hose share is taken to
+        /// soften alike).
+        bulk_modulus_temperature_coefficient: f64 = 5e-3, "L",
+            range(0.0, 0.02, "1/K", "mineral oils: ≈ 0.005");
+    }
+    relations(s, v) {
+        if s.kinematic_viscosity_100 >= s.kinematic_viscosity {
+            v.broken(
+                "kinematic_viscosity_100",
+                s.kinematic_viscosity_100,
+                format!(
+                    "must be below kinematic_viscosity = {} m²/s (oil thins when hot)",
+                    s.kinematic_viscosity
+                ),
+            );
         }
     }
 }

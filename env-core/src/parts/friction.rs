@@ -13,63 +13,73 @@
 //! [`MIN_FADED_MU`]; the plant takes the surface temperature at the start of each control period
 //! ([`Friction::faded`]), so the law stays a function of the slip within the period.
 
+use crate::declare::{entries, parameters, range, within, ANY};
 use crate::numeric::{gather_fields, Real, SameBits};
-use serde::{Deserialize, Serialize};
 
-/// Friction torque of the dry clutch.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FrictionParams {
-    /// `R` \[m\], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
-    pub radius: f64,
-    /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` \[m/s\]
-    /// (capped at `max_sliding_speed`);
-    /// units \[-\], \[s/m\], \[s²/m²\], \[s³/m³\]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
-    /// monotonically from 0.28 at rest to 0.37 at 32 m/s (R; a rising μ(v) avoids judder).
-    pub coefficients: [f64; 4],
-    /// `ω_0` \[rad/s\], half-width of the stick band. Default 1 (R).
-    pub stick_speed: f64,
-    /// Use the paper's `T_c = sgn(ω_rel)·min(T_e, R·μ·n_c)` cap instead of plain Coulomb
-    /// friction. Default false (the cap stops the clutch from ever braking the engine).
-    pub paper_torque_cap: bool,
-    /// Multiplier on `μ`, for domain randomisation of the lining. Default 1.
-    pub scale: f64,
-    /// Sliding speed \[m/s\] up to which the polynomial holds; beyond it `μ` keeps its value
-    /// there (the default polynomial is fitted over 0-40 m/s and would grow without bound).
-    /// Default 40 (R).
-    pub max_sliding_speed: f64,
-    /// `dμ/dv` \[1/(m/s)\], a slope added to the polynomial, `μ += slope·v` (same `v`, capped
-    /// alike). Default 0 (neutral). A negative slope is a glazed or contaminated lining
-    /// (−0.002 … 0, L; docs/MODEL.md §6.5): it feeds energy into the driveline's torsional
-    /// modes while slipping (judder).
-    pub slope: f64,
-    /// `T_fade` \[°C\], surface temperature above which the lining fades. Default 200 (L:
-    /// organic linings).
-    pub fade_temperature: f64,
-    /// `k_fade` \[1/K\], fade: `μ −= s_μ·k_fade·(T_s − T_fade)` above `T_fade`, down to
-    /// [`MIN_FADED_MU`]. Default 1e-3 (L: organic linings lose ≈ 0.1 of μ per 100 K).
-    pub fade_rate: f64,
+parameters! {
+    /// Friction torque of the dry clutch.
+    pub struct FrictionParams {
+        /// `R` \[m\], effective friction radius, both faces (2 × 0.09 m mean radius). Default 0.18 (S).
+        radius: f64 = 0.18, "S",
+            range(0.02, 1.0, "m", "default 0.18 (both faces); clutch discs of 180-430 mm");
+        /// `[c_1, c_2, c_3, c_4]`: `μ = c_4·v³ + c_3·v² + c_2·v + c_1` with `v = R·|ω_rel|` \[m/s\]
+        /// (capped at `max_sliding_speed`);
+        /// units \[-\], \[s/m\], \[s²/m²\], \[s³/m³\]. Default [0.28, 8e-3, −2.4e-4, 2.5e-6]: μ rises
+        /// monotonically from 0.28 at rest to 0.37 at 32 m/s (R; a rising μ(v) avoids judder).
+        coefficients: [f64; 4] = [0.28, 8e-3, -2.4e-4, 2.5e-6], "R",
+            entries(&[
+                within(0.05, 1.0, "-", "default 0.28; dry linings: μ of 0.2-0.5"),
+                within(-0.1, 0.1, "s/m", "default 8e-3"),
+                within(-0.01, 0.01, "s²/m²", "default -2.4e-4"),
+                within(-1e-3, 1e-3, "s³/m³", "default 2.5e-6"),
+            ]);
+        /// `ω_0` \[rad/s\], half-width of the stick band. Default 1 (R).
+        stick_speed: f64 = 1.0, "R",
+            range(0.01, 10.0, "rad/s", "default 1");
+        /// Use the paper's `T_c = sgn(ω_rel)·min(T_e, R·μ·n_c)` cap instead of plain Coulomb
+        /// friction. Default false (the cap stops the clutch from ever braking the engine).
+        paper_torque_cap: bool = false, "–",
+            ANY;
+        /// Multiplier on `μ`, for domain randomisation of the lining. Default 1.
+        scale: f64 = 1.0, "–",
+            range(0.1, 3.0, "-", "default 1; randomised 0.6-1.15");
+        /// Sliding speed \[m/s\] up to which the polynomial holds; beyond it `μ` keeps its value
+        /// there (the default polynomial is fitted over 0-40 m/s and would grow without bound).
+        /// Default 40 (R).
+        max_sliding_speed: f64 = 40.0, "R",
+            range(1.0, 200.0, "m/s", "default 40");
+        /// `dμ/dv` \[1/(m/s)\], a slope added to the polynomial, `μ += slope·v` (same `v`, capped
+        /// alike). Default 0 (neutral). A negative slope is a glazed or contaminated lining
+        /// (−0.002 … 0, L; docs/MODEL.md §6.5): it feeds energy into the driveline's torsional
+        /// modes while slipping (judder).
+        slope: f64 = 0.0, "L",
+            range(-0.02, 0.02, "1/(m/s)", "glazed linings: -0.002 … 0");
+        /// `T_fade` \[°C\], surface temperature above which the lining fades. Default 200 (L:
+        /// organic linings).
+        fade_temperature: f64 = 200.0, "L",
+            range(50.0, 600.0, "°C", "organic linings: ≈ 200");
+        /// `k_fade` \[1/K\], fade: `μ −= s_μ·k_fade·(T_s − T_fade)` above `T_fade`, down to
+        /// [`MIN_FADED_MU`]. Default 1e-3 (L: organic linings lose ≈ 0.1 of μ per 100 K).
+        fade_rate: f64 = 1e-3, "L",
+            range(0.0, 0.01, "1/K", "organic linings: ≈ 0.001");
+    }
+    relations(s, v) {
+        // μ must stay positive over any slip an engagement can reach (0..1000 rad/s).
+        if s.coefficients.iter().all(|c| c.is_finite()) && s.scale.is_finite() {
+            if let Some(w) = (0..=1000).map(f64::from).find(|&w| s.mu(w) <= 0.0) {
+                v.broken(
+                    "coefficients",
+                    format!("{:?}", s.coefficients),
+                    format!("μ ≤ 0 at ω_rel = {w} rad/s"),
+                );
+            }
+        }
+    }
 }
 
 /// Smallest friction coefficient a faded lining keeps \[-\] (R: a glowing organic lining still
 /// grips; keeps μ positive at any temperature).
 pub const MIN_FADED_MU: f64 = 0.05;
-
-impl Default for FrictionParams {
-    fn default() -> Self {
-        Self {
-            radius: 0.18,
-            coefficients: [0.28, 8e-3, -2.4e-4, 2.5e-6],
-            stick_speed: 1.0,
-            paper_torque_cap: false,
-            scale: 1.0,
-            max_sliding_speed: 40.0,
-            slope: 0.0,
-            fade_temperature: 200.0,
-            fade_rate: 1e-3,
-        }
-    }
-}
 
 impl FrictionParams {
     /// `μ(ω_rel)`, the friction coefficient at slip speed `|ω_rel|` \[rad/s\].

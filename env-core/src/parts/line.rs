@@ -26,6 +26,7 @@
 //! `[[0, ∓ω_i], [±ω_i, −σ]]`, well conditioned for the exponential.
 
 use super::fluid::FluidParams;
+use crate::declare::{parameters, range};
 use crate::numeric::{gather_fields, Gather, Lanes, Real};
 use nalgebra::{DMatrix, Matrix5};
 use serde::{Deserialize, Serialize};
@@ -33,25 +34,18 @@ use serde::{Deserialize, Serialize};
 /// Largest number of modes of the fluid line.
 pub const MAX_LINE_MODES: usize = 8;
 
-/// Fluid line (dissipative modal model, Yang & Tobler 1991).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LineParams {
-    /// `l` \[m\], line length. Default 1.0 (R).
-    pub length: f64,
-    /// `r_0` \[m\], inner radius. Default 2e-3 (R).
-    pub inner_radius: f64,
-    /// `j` \[-\], number of modes, 1..=8. Default 6 (docs/MODEL.md).
-    pub modes: usize,
-}
-
-impl Default for LineParams {
-    fn default() -> Self {
-        Self {
-            length: 1.0,
-            inner_radius: 2e-3,
-            modes: 6,
-        }
+parameters! {
+    /// Fluid line (dissipative modal model, Yang & Tobler 1991).
+    pub struct LineParams {
+        /// `l` \[m\], line length. Default 1.0 (R).
+        length: f64 = 1.0, "R",
+            range(0.05, 10.0, "m", "default 1; clutch lines of 0.2-3 m");
+        /// `r_0` \[m\], inner radius. Default 2e-3 (R).
+        inner_radius: f64 = 2e-3, "R",
+            range(2e-4, 2e-2, "m", "default 2e-3");
+        /// `j` \[-\], number of modes, 1..=8. Default 6 (docs/MODEL.md).
+        modes: usize = 6, "–",
+            range(1.0, crate::parts::line::MAX_LINE_MODES as f64, "-", "default 6; the modal line model holds at most 8 modes");
     }
 }
 

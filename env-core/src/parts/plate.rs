@@ -14,50 +14,55 @@
 //! sub-steps) steps it without ringing; the lift stop is inelastic. The contact law is continued linearly below `x_c2 = 0`, which the
 //! plate never reaches (the load there, `k_2`, is three times the cushion preload).
 
+use crate::declare::{parameters, range, table, within};
 use crate::numeric::{gather_fields, Real, Table};
-use serde::{Deserialize, Serialize};
 
-/// Pressure plate, cushion (clamp) spring and lining contact.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PlateParams {
-    /// `m_c2` \[kg\], pressure plate mass. Default 3 (R).
-    pub mass: f64,
-    /// `b_c2` \[N s/m\], plate damping. Default 1000 (R).
-    pub damping: f64,
-    /// `x_c2,max` \[m\], lift stop. Default 2e-3 (R).
-    pub lift_stop: f64,
-    /// `f_cu(x_c2)` \[N over m\], cushion spring pushing the plate closed.
-    /// Default `4.5e3 N + 0.5e6 N/m · x_c2` on 0..2 mm (R).
-    pub cushion: Table,
-    /// `k_1` \[N/m\], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
-    /// `x_c2 < x_kiss`. Default 2e7 (R).
-    pub lining_stiffness: f64,
-    /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (docs/MODEL.md).
-    pub kiss_travel: f64,
-    /// `b_cu` \[N s/m\], damping of the lining contact (the hysteresis of the cushion
-    /// segments), acting on the plate only while it touches (`x_c2 < x_kiss`), in addition to
-    /// `b_c2`. Default 8e3 (R: ζ ≈ 0.5 at `k_1`, `2·0.5·sqrt(k_1·m_c2)` = 7.7e3; without it the
-    /// plate lands at ≈ 0.3 m/s on a contact of ζ ≈ 0.065 and bounces).
-    pub contact_damping: f64,
-    /// Kiss-point offset from lining wear \[m\]: the lining contact starts at
-    /// `x_kiss + offset` instead of `x_kiss` (positive: the plate touches earlier on closing).
-    /// Default 0 (R; randomised as `kiss_point_offset`, −0.3 … +0.3 mm). The baselines' nominal
-    /// model does not know it.
-    pub kiss_point_offset: f64,
-}
-
-impl Default for PlateParams {
-    fn default() -> Self {
-        Self {
-            mass: 3.0,
-            damping: 1000.0,
-            lift_stop: 2e-3,
-            cushion: Table::new(vec![0.0, 2e-3], vec![4.5e3, 4.5e3 + 0.5e6 * 2e-3]),
-            lining_stiffness: 2e7,
-            kiss_travel: 0.7e-3,
-            contact_damping: 8e3,
-            kiss_point_offset: 0.0,
+parameters! {
+    /// Pressure plate, cushion (clamp) spring and lining contact.
+    pub struct PlateParams {
+        /// `m_c2` \[kg\], pressure plate mass. Default 3 (R).
+        mass: f64 = 3.0, "R",
+            range(0.3, 30.0, "kg", "default 3");
+        /// `b_c2` \[N s/m\], plate damping. Default 1000 (R).
+        damping: f64 = 1000.0, "R",
+            range(0.0, 1e5, "N s/m", "default 1000");
+        /// `x_c2,max` \[m\], lift stop. Default 2e-3 (R).
+        lift_stop: f64 = 2e-3, "R",
+            range(2e-4, 2e-2, "m", "default 2e-3");
+        /// `f_cu(x_c2)` \[N over m\], cushion spring pushing the plate closed.
+        /// Default `4.5e3 N + 0.5e6 N/m · x_c2` on 0..2 mm (R).
+        cushion: Table = Table::new(vec![0.0, 2e-3], vec![4.5e3, 4.5e3 + 0.5e6 * 2e-3]), "R",
+            table(
+                within(-0.01, 0.05, "m", "plate lifts: at most a few mm"),
+                within(-1e4, 1e5, "N", "default 4.5-5.5 kN; clamp loads of 2-30 kN"),
+            );
+        /// `k_1` \[N/m\], lining contact stiffness: `n_c = k_1·(x_kiss − x_c2)` for
+        /// `x_c2 < x_kiss`. Default 2e7 (R).
+        lining_stiffness: f64 = 2e7, "R",
+            range(2e5, 2e9, "N/m", "default 2e7");
+        /// `x_kiss = k_2/k_1` \[m\], travel over which the clamp load builds up. Default 0.7e-3 (docs/MODEL.md).
+        kiss_travel: f64 = 0.7e-3, "P",
+            range(5e-5, 5e-3, "m", "default 0.7e-3");
+        /// `b_cu` \[N s/m\], damping of the lining contact (the hysteresis of the cushion
+        /// segments), acting on the plate only while it touches (`x_c2 < x_kiss`), in addition to
+        /// `b_c2`. Default 8e3 (R: ζ ≈ 0.5 at `k_1`, `2·0.5·sqrt(k_1·m_c2)` = 7.7e3; without it the
+        /// plate lands at ≈ 0.3 m/s on a contact of ζ ≈ 0.065 and bounces).
+        contact_damping: f64 = 8e3, "R",
+            range(0.0, 1e6, "N s/m", "ζ ≈ 0.5 at k_1 is ≈ 8e3");
+        /// Kiss-point offset from lining wear \[m\]: the lining contact starts at
+        /// `x_kiss + offset` instead of `x_kiss` (positive: the plate touches earlier on closing).
+        /// Default 0 (R; randomised as `kiss_point_offset`, −0.3 … +0.3 mm). The baselines' nominal
+        /// model does not know it.
+        kiss_point_offset: f64 = 0.0, "R",
+            range(-0.5e-3, 0.5e-3, "m", "wear moves the kiss point by ≈ ±0.3 mm");
+    }
+    relations(s, v) {
+        if s.lift_stop <= s.contact_position() {
+            v.broken(
+                "lift_stop",
+                s.lift_stop,
+                "must exceed kiss_travel (the plate must lift clear)",
+            );
         }
     }
 }

@@ -2,34 +2,32 @@
 //!
 //! Linear and first order: stepped exactly with the current held over the sub-step.
 
+use crate::declare::{parameters, range};
 use crate::numeric::{gather_fields, Real};
-use serde::{Deserialize, Serialize};
 
-/// Solenoid: `ḟ_m = (K_fc·i_c − f_m)/τ_c`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SolenoidParams {
-    /// `K_fc` \[N/A\], force constant. Default 13 (R: 0 A puts the spool on its dump stop,
-    /// 0.75 A near centre, 1.5 A on its fill stop).
-    pub force_constant: f64,
-    /// `τ_c` \[s\], time constant of the coil force. Default 5e-3 (R).
-    pub time_constant: f64,
-    /// `r` \[Ω\], coil resistance (reported, used for the drive voltage). Default 7 (S).
-    pub resistance: f64,
-    /// Lower end of the current range \[A\]. Default 0 (R).
-    pub current_min: f64,
-    /// Upper end of the current range \[A\]. Default 1.5 (R).
-    pub current_max: f64,
-}
-
-impl Default for SolenoidParams {
-    fn default() -> Self {
-        Self {
-            force_constant: 13.0,
-            time_constant: 5e-3,
-            resistance: 7.0,
-            current_min: 0.0,
-            current_max: 1.5,
+parameters! {
+    /// Solenoid: `ḟ_m = (K_fc·i_c − f_m)/τ_c`.
+    pub struct SolenoidParams {
+        /// `K_fc` \[N/A\], force constant. Default 13 (R: 0 A puts the spool on its dump stop,
+        /// 0.75 A near centre, 1.5 A on its fill stop).
+        force_constant: f64 = 13.0, "R",
+            range(1.0, 130.0, "N/A", "default 13; proportional solenoids of 1-100 N/A");
+        /// `τ_c` \[s\], time constant of the coil force. Default 5e-3 (R).
+        time_constant: f64 = 5e-3, "R",
+            range(5e-4, 5e-2, "s", "default 5e-3; coil force lags of 1-20 ms");
+        /// `r` \[Ω\], coil resistance (reported, used for the drive voltage). Default 7 (S).
+        resistance: f64 = 7.0, "S",
+            range(0.5, 70.0, "Ω", "default 7; 12 V coils of 1-50 Ω");
+        /// Lower end of the current range \[A\]. Default 0 (R).
+        current_min: f64 = 0.0, "R",
+            range(-5.0, 5.0, "A", "default 0; proportional valves run 0-3 A");
+        /// Upper end of the current range \[A\]. Default 1.5 (R).
+        current_max: f64 = 1.5, "R",
+            range(-5.0, 5.0, "A", "default 1.5; proportional valves run 0-3 A");
+    }
+    relations(s, v) {
+        if s.current_max <= s.current_min {
+            v.broken("current_max", s.current_max, "must exceed current_min");
         }
     }
 }

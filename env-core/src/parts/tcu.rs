@@ -3,47 +3,40 @@
 //! request ([`TorqueManagementParams`] documents the phases and the ramp).
 
 use super::engine::Engine;
-use serde::{Deserialize, Serialize};
+use crate::declare::{parameters, range, ANY};
 
-/// The TCU's torque management around the engagement (docs/MODEL.md §6), evaluated once per control
-/// period; used by the map engine only. The driver's demand is a pedal position `d` in
-/// \[0, 1\] between closed throttle and full load: `T_d = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`.
-///
-/// With `intervention`, the request is `cut_torque` while the clutch is open before lock-up
-/// (`n_c = 0`), `sync_torque` while it slips under load, and after the TCU has seen lock-up
-/// (`|ω_rel| < lock_slip` held `lock_hold`) it ramps linearly from the request at lock-up to
-/// the driver's demand over `restore_time`. Without it, the request is the driver's demand.
-/// Requests below `−T_f` ask for no fuel: the engine delivers its drag.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TorqueManagementParams {
-    /// Torque intervention on (cut, synchronising request, restoration). Default true.
-    pub intervention: bool,
-    /// Request while the clutch is open before lock-up \[N m\]. Default −30 (R: a fuel cut,
-    /// below the drag at every speed).
-    pub cut_torque: f64,
-    /// Request while the clutch slips under load before lock-up \[N m\]. Default −30 (R: an
-    /// upshift pulls the engine down, so the request stays low).
-    pub sync_torque: f64,
-    /// Slip below which the TCU counts the clutch as locked \[rad/s\]. Default 1 (R).
-    pub lock_slip: f64,
-    /// How long the slip must stay below `lock_slip` \[s\]. Default 0.05 (R).
-    pub lock_hold: f64,
-    /// Duration of the restoration ramp to the driver's demand after lock-up \[s\].
-    /// Default 0.25 (R: 0.2-0.3 s).
-    pub restore_time: f64,
-}
-
-impl Default for TorqueManagementParams {
-    fn default() -> Self {
-        Self {
-            intervention: true,
-            cut_torque: -30.0,
-            sync_torque: -30.0,
-            lock_slip: 1.0,
-            lock_hold: 0.05,
-            restore_time: 0.25,
-        }
+parameters! {
+    /// The TCU's torque management around the engagement (docs/MODEL.md §6), evaluated once per control
+    /// period; used by the map engine only. The driver's demand is a pedal position `d` in
+    /// \[0, 1\] between closed throttle and full load: `T_d = d·T_max(ω_e) − (1 − d)·T_f(ω_e)`.
+    ///
+    /// With `intervention`, the request is `cut_torque` while the clutch is open before lock-up
+    /// (`n_c = 0`), `sync_torque` while it slips under load, and after the TCU has seen lock-up
+    /// (`|ω_rel| < lock_slip` held `lock_hold`) it ramps linearly from the request at lock-up to
+    /// the driver's demand over `restore_time`. Without it, the request is the driver's demand.
+    /// Requests below `−T_f` ask for no fuel: the engine delivers its drag.
+    pub struct TorqueManagementParams {
+        /// Torque intervention on (cut, synchronising request, restoration). Default true.
+        intervention: bool = true, "–",
+            ANY;
+        /// Request while the clutch is open before lock-up \[N m\]. Default −30 (R: a fuel cut,
+        /// below the drag at every speed).
+        cut_torque: f64 = -30.0, "R",
+            range(-1000.0, 1000.0, "N m", "default -30");
+        /// Request while the clutch slips under load before lock-up \[N m\]. Default −30 (R: an
+        /// upshift pulls the engine down, so the request stays low).
+        sync_torque: f64 = -30.0, "R",
+            range(-1000.0, 1000.0, "N m", "default -30");
+        /// Slip below which the TCU counts the clutch as locked \[rad/s\]. Default 1 (R).
+        lock_slip: f64 = 1.0, "R",
+            range(1e-3, 50.0, "rad/s", "default 1");
+        /// How long the slip must stay below `lock_slip` \[s\]. Default 0.05 (R).
+        lock_hold: f64 = 0.05, "R",
+            range(0.0, 2.0, "s", "default 0.05");
+        /// Duration of the restoration ramp to the driver's demand after lock-up \[s\].
+        /// Default 0.25 (R: 0.2-0.3 s).
+        restore_time: f64 = 0.25, "R",
+            range(0.0, 5.0, "s", "default 0.25 (0.2-0.3 s)");
     }
 }
 

@@ -16,40 +16,33 @@
 //! periods, so a per-period update costs nothing measurable in accuracy (the convergence test
 //! covers it) and little in time (a 2×2 multiply per period).
 
-use serde::{Deserialize, Serialize};
+use crate::declare::{parameters, range};
 
-/// Lining heat: friction surfaces and pressure plate + flywheel as two thermal nodes
-/// (docs/MODEL.md §6.5; all R, for a 228 mm single-plate clutch).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ThermalParams {
-    /// `C_s` \[J/K\], heat capacity of the friction surfaces (linings and the faces they heat
-    /// within a second). Default 300 (R).
-    pub surface_capacity: f64,
-    /// `C_b` \[J/K\], heat capacity of pressure plate and flywheel. Default 4000 (R: ≈ 9 kg of
-    /// cast iron).
-    pub body_capacity: f64,
-    /// `G` \[W/K\], conductance from the surfaces into the body. Default 40 (R).
-    pub conductance: f64,
-    /// `H` \[W/K\], convection from the body to the bell housing. Default 10 (R).
-    pub convection: f64,
-    /// `T_h` \[°C\], bell-housing air temperature. Default 60 (R).
-    pub housing_temperature: f64,
-    /// Temperature of both nodes at the start of an episode \[°C\] (unless the environment
-    /// carries them over, `carry_temperatures`). Default 60 (R: in equilibrium with the housing).
-    pub initial_temperature: f64,
-}
-
-impl Default for ThermalParams {
-    fn default() -> Self {
-        Self {
-            surface_capacity: 300.0,
-            body_capacity: 4000.0,
-            conductance: 40.0,
-            convection: 10.0,
-            housing_temperature: 60.0,
-            initial_temperature: 60.0,
-        }
+parameters! {
+    /// Lining heat: friction surfaces and pressure plate + flywheel as two thermal nodes
+    /// (docs/MODEL.md §6.5; all R, for a 228 mm single-plate clutch).
+    pub struct ThermalParams {
+        /// `C_s` \[J/K\], heat capacity of the friction surfaces (linings and the faces they heat
+        /// within a second). Default 300 (R).
+        surface_capacity: f64 = 300.0, "R",
+            range(1.0, 1e5, "J/K", "≈ 300 J/K");
+        /// `C_b` \[J/K\], heat capacity of pressure plate and flywheel. Default 4000 (R: ≈ 9 kg of
+        /// cast iron).
+        body_capacity: f64 = 4000.0, "R",
+            range(10.0, 1e6, "J/K", "≈ 4000 J/K");
+        /// `G` \[W/K\], conductance from the surfaces into the body. Default 40 (R).
+        conductance: f64 = 40.0, "R",
+            range(0.0, 1e4, "W/K", "≈ 40 W/K");
+        /// `H` \[W/K\], convection from the body to the bell housing. Default 10 (R).
+        convection: f64 = 10.0, "R",
+            range(0.0, 1e4, "W/K", "≈ 10 W/K");
+        /// `T_h` \[°C\], bell-housing air temperature. Default 60 (R).
+        housing_temperature: f64 = 60.0, "R",
+            range(-40.0, 150.0, "°C", "≈ 60 °C");
+        /// Temperature of both nodes at the start of an episode \[°C\] (unless the environment
+        /// carries them over, `carry_temperatures`). Default 60 (R: in equilibrium with the housing).
+        initial_temperature: f64 = 60.0, "R",
+            range(-40.0, 600.0, "°C", "≈ 60 °C");
     }
 }
 

@@ -12,65 +12,79 @@
 //! [`Valve::inlet_flow_implicit`].
 
 use super::fluid::FluidParams;
+use crate::declare::{parameters, range};
 use crate::numeric::{gather_fields, Real};
-use serde::{Deserialize, Serialize};
 
-/// Spool valve: `m_v·ẍ_v = f_m − k_v·x_v − b_v·ẋ_v − F_0 − f_flow`, and its orifices.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ValveParams {
-    /// `m_v` \[kg\], spool mass. Default 8e-3 (R: ≈250 Hz with `k_v`).
-    pub spool_mass: f64,
-    /// `k_v` \[N/m\], spool spring rate. Default 2e4 (R).
-    pub spring_rate: f64,
-    /// `F_0` \[N\], spring preload towards the dump side. Default 10 (R).
-    pub preload: f64,
-    /// `b_v` \[N s/m\], spool damping. Default 10 (R: ζ ≈ 0.4).
-    pub damping: f64,
-    /// `x_v,max` \[m\], end stops at `±x_v,max`. Default 0.5e-3 (R).
-    pub stroke: f64,
-    /// `x_fill` \[m\], overlap on the fill side (the fill port opens for `x_v > x_fill`).
-    /// Default 0.1e-3 (R).
-    pub fill_overlap: f64,
-    /// `x_dump` \[m\], overlap edge on the dump side (negative; the dump port opens for
-    /// `x_v < x_dump`). Default −0.1e-3 (R).
-    pub dump_overlap: f64,
-    /// `w` \[m\], area gradient of both ports: `A = w·opening`. Default 4e-3 (R).
-    pub area_gradient: f64,
-    /// `A_max` \[m²\], full port area (cap of `A`). Default 2e-6 (R).
-    pub port_area_max: f64,
-    /// `C_d` \[-\], discharge coefficient. Default 0.65 (S).
-    pub discharge_coefficient: f64,
-    /// `C_dv` \[-\], flow-force coefficient `2·C_d·cos 69°`. Default 0.466 (L: Merritt's jet angle).
-    pub flow_force_coefficient: f64,
-    /// `p_s` \[Pa\], supply pressure (gauge). Default 45e5 (S: AMT units run 40-55 bar).
-    pub supply_pressure: f64,
-    /// `p_0` \[Pa\], tank pressure (gauge). Default 0 (S).
-    pub tank_pressure: f64,
-    /// `Δp_tr` \[Pa\], regularisation of `sqrt|Δp|`: below it the orifice law is laminar,
-    /// `q = C_d·A·sqrt(2/ρ)·Δp/sqrt(Δp_tr)`, which meets the turbulent law at `Δp_tr` with a
-    /// finite slope. Default 1e4 (R: 0.1 bar, below every pressure drop of interest).
-    pub laminar_pressure: f64,
-}
-
-impl Default for ValveParams {
-    fn default() -> Self {
-        let cd = 0.65;
-        Self {
-            spool_mass: 8e-3,
-            spring_rate: 2e4,
-            preload: 10.0,
-            damping: 10.0,
-            stroke: 0.5e-3,
-            fill_overlap: 0.1e-3,
-            dump_overlap: -0.1e-3,
-            area_gradient: 4e-3,
-            port_area_max: 2e-6,
-            discharge_coefficient: cd,
-            flow_force_coefficient: 2.0 * cd * 69f64.to_radians().cos(),
-            supply_pressure: 45e5,
-            tank_pressure: 0.0,
-            laminar_pressure: 1e4,
+parameters! {
+    /// Spool valve: `m_v·ẍ_v = f_m − k_v·x_v − b_v·ẋ_v − F_0 − f_flow`, and its orifices.
+    pub struct ValveParams {
+        /// `m_v` \[kg\], spool mass. Default 8e-3 (R: ≈250 Hz with `k_v`).
+        spool_mass: f64 = 8e-3, "R",
+            range(1e-3, 0.1, "kg", "default 8e-3; spools of 2-50 g");
+        /// `k_v` \[N/m\], spool spring rate. Default 2e4 (R).
+        spring_rate: f64 = 2e4, "R",
+            range(2e3, 2e5, "N/m", "default 2e4");
+        /// `F_0` \[N\], spring preload towards the dump side. Default 10 (R).
+        preload: f64 = 10.0, "R",
+            range(-100.0, 100.0, "N", "default 10; below the solenoid's force");
+        /// `b_v` \[N s/m\], spool damping. Default 10 (R: ζ ≈ 0.4).
+        damping: f64 = 10.0, "R",
+            range(0.0, 200.0, "N s/m", "default 10 (ζ ≈ 0.4)");
+        /// `x_v,max` \[m\], end stops at `±x_v,max`. Default 0.5e-3 (R).
+        stroke: f64 = 0.5e-3, "R",
+            range(5e-5, 5e-3, "m", "default 0.5e-3; spool strokes of 0.2-3 mm");
+        /// `x_fill` \[m\], overlap on the fill side (the fill port opens for `x_v > x_fill`).
+        /// Default 0.1e-3 (R).
+        fill_overlap: f64 = 0.1e-3, "R",
+            range(-5e-3, 5e-3, "m", "default 0.1e-3; inside the stroke");
+        /// `x_dump` \[m\], overlap edge on the dump side (negative; the dump port opens for
+        /// `x_v < x_dump`). Default −0.1e-3 (R).
+        dump_overlap: f64 = -0.1e-3, "R",
+            range(-5e-3, 5e-3, "m", "default -0.1e-3; inside the stroke");
+        /// `w` \[m\], area gradient of both ports: `A = w·opening`. Default 4e-3 (R).
+        area_gradient: f64 = 4e-3, "R",
+            range(4e-4, 4e-2, "m", "default 4e-3; port widths of 1-30 mm");
+        /// `A_max` \[m²\], full port area (cap of `A`). Default 2e-6 (R).
+        port_area_max: f64 = 2e-6, "R",
+            range(2e-7, 2e-5, "m²", "default 2e-6; ports of 0.5-5 mm bore");
+        /// `C_d` \[-\], discharge coefficient. Default 0.65 (S).
+        discharge_coefficient: f64 = 0.65, "S",
+            range(1e-3, 1.0, "-", "default 0.65; an orifice passes at most its ideal flow");
+        /// `C_dv` \[-\], flow-force coefficient `2·C_d·cos 69°`. Default 0.466 (L: Merritt's jet angle).
+        flow_force_coefficient: f64 = 2.0 * 0.65 * 69f64.to_radians().cos(), "L",
+            range(0.0, 2.0, "-", "default 0.466 = 2·C_d·cos 69°, at most 2");
+        /// `p_s` \[Pa\], supply pressure (gauge). Default 45e5 (S: AMT units run 40-55 bar).
+        supply_pressure: f64 = 45e5, "S",
+            range(1e5, 5e7, "Pa", "default 45e5; AMT units run 40-55 bar, hydraulics at most 500 bar");
+        /// `p_0` \[Pa\], tank pressure (gauge). Default 0 (S).
+        tank_pressure: f64 = 0.0, "S",
+            range(-1e5, 1e6, "Pa", "default 0 (gauge); not below vacuum");
+        /// `Δp_tr` \[Pa\], regularisation of `sqrt|Δp|`: below it the orifice law is laminar,
+        /// `q = C_d·A·sqrt(2/ρ)·Δp/sqrt(Δp_tr)`, which meets the turbulent law at `Δp_tr` with a
+        /// finite slope. Default 1e4 (R: 0.1 bar, below every pressure drop of interest).
+        laminar_pressure: f64 = 1e4, "R",
+            range(1e2, 1e6, "Pa", "default 1e4; below every pressure drop of interest");
+    }
+    relations(s, v) {
+        if s.dump_overlap > s.fill_overlap {
+            v.broken(
+                "dump_overlap",
+                s.dump_overlap,
+                format!(
+                    "dead zone inverted: must not exceed fill_overlap = {}",
+                    s.fill_overlap
+                ),
+            );
+        }
+        if s.fill_overlap >= s.stroke || s.dump_overlap <= -s.stroke {
+            v.broken(
+                "fill_overlap",
+                format!("[{}, {}]", s.dump_overlap, s.fill_overlap),
+                format!("dead zone must lie inside the stroke ±{}", s.stroke),
+            );
+        }
+        if s.supply_pressure <= s.tank_pressure {
+            v.broken("supply_pressure", s.supply_pressure, "must exceed tank_pressure");
         }
     }
 }

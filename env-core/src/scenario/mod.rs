@@ -1,9 +1,8 @@
 //! The scenario: the parameters of a plant assembled from its parts' ([`params`]), the tasks
-//! ([`task`]), the domain randomisation ([`randomization`]), the plausible ranges of the
-//! parameters ([`plausible`]) and the coil-current profiles of open-loop runs ([`profile`]).
+//! ([`task`]), the domain randomisation ([`randomization`]) and the coil-current profiles of
+//! open-loop runs ([`profile`]).
 
 pub mod params;
-pub mod plausible;
 pub mod profile;
 pub mod randomization;
 pub mod task;

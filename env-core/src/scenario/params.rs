@@ -1,12 +1,15 @@
 //! All parameters of one plant and its scenario, assembled from the parts' own ([`Params`]),
 //! with the file formats, the task presets and the validation of the whole.
 //!
-//! Each part declares its parameters beside its model (`crate::parts`); every field documents its symbol in `docs/MODEL.md`, its unit, its default and where the default
-//! comes from: **S** read in a public source, **L** textbook value, **R** physically reasoned
-//! estimate (kept because the behaviour it yields is sensible; see the consistency tests).
+//! Each part declares its parameters once, as a table beside its model (`crate::parts`, the
+//! macro of [`crate::declare`]): every field with its symbol in `docs/MODEL.md`, its unit, its
+//! default, its plausible range and where the default comes from: **S** read in a public
+//! source, **L** textbook value, **R** physically reasoned estimate (kept because the
+//! behaviour it yields is sensible; see the consistency tests), **P** the paper.
 //! Files (TOML or JSON) may give any subset of fields; the rest keep their defaults. Unknown
 //! fields are rejected, and [`Params::validate`] reports every bad field with its reason.
 
+use crate::declare::{parameters, range, Field, Range};
 use crate::error::{Error, Result, Validator};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -27,72 +30,89 @@ pub use crate::parts::tcu::TorqueManagementParams;
 pub use crate::parts::thermal::ThermalParams;
 pub use crate::parts::valve::ValveParams;
 
-/// All parameters of one plant and its scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default, deny_unknown_fields)]
-pub struct Params {
-    /// Proportional solenoid (docs/MODEL.md eq. 6).
-    pub solenoid: SolenoidParams,
-    /// Spool valve and orifices (eqs. 1-2, 7).
-    pub valve: ValveParams,
-    /// Hydraulic fluid.
-    pub fluid: FluidParams,
-    /// Fluid line between valve and chamber (eq. 8).
-    pub line: LineParams,
-    /// Slave chamber, release bearing and Belleville spring (eqs. 9, 10, 12).
-    pub actuator: ActuatorParams,
-    /// Pressure plate, cushion spring and lining contact (eqs. 11, 13).
-    pub plate: PlateParams,
-    /// Friction torque (eqs. 14-16), with its speed slope and fade (docs/MODEL.md §6.5).
-    pub friction: FrictionParams,
-    /// Lining heat: two thermal nodes (docs/MODEL.md §6.5).
-    pub thermal: ThermalParams,
-    /// Driveline and vehicle (eqs. 30-31).
-    pub driveline: DrivelineParams,
-    /// Engine (docs/MODEL.md §6): held torque (default, the paper's bench) or the engine map.
-    pub engine: EngineParams,
-    /// Torque management of the TCU around the engagement (docs/MODEL.md §6; map engine only).
-    pub tcu: TorqueManagementParams,
-    /// Initial condition and engine torque of the engagement.
-    pub scenario: ScenarioParams,
-    /// Integration settings.
-    pub numerics: NumericsParams,
-}
-
-/// Integration settings (the scheme: `crate::plant`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct NumericsParams {
-    /// Largest sub-step \[s\]; a control period is split into `ceil(period/substep)` equal steps.
-    /// Default 2.5e-5: the largest round divisor of 1 ms at which halving the step changes
-    /// every Fig. 6 signal by < 0.1 % of its range (measured 0.067 %, see `crate::plant`).
-    pub max_substep: f64,
-    /// Settling tolerance of the actuation chain \[-\], relative to each chain variable's
-    /// observation scale (`PlantState::VARIABLES`; e.g. 1 bar for pressures, 1 mm for
-    /// positions). When the first sub-step of a period moves none of the chain's states
-    /// (solenoid to plate) by more than this, the chain is settled: it is held for the rest of
-    /// the period and only the driveline and engine are stepped (the chain does not depend on
-    /// them). 0 steps the chain in every sub-step. Default 1e-9: the held chain then departs
-    /// from the stepped one by at most `(n − 1)·1e-9` scales per period (measured effect in
-    /// `tests/settled_chain.rs`).
-    pub settle_tolerance: f64,
-    /// Largest driveline sub-step `H` \[s\]: the driveline and the engine are stepped with
-    /// `H = k·h`, `k` the largest divisor of the period's sub-step count with `k·h` at most
-    /// this, under the mean clamp load of the `k` actuation-chain sub-steps it spans (the
-    /// chain does not depend on them). A value at or below `max_substep` steps them with the
-    /// chain (`k = 1`, the single-rate scheme). Default 5e-5 (`k = 2` at the default `h`):
-    /// against `k = 1` no Fig. 6 or upshift signal moves by more than 0.035 % of its range;
-    /// 1e-4 (`k = 4`) still converges but moves `T_c` at lock-up by 0.11 % (`crate::plant`).
-    pub max_driveline_substep: f64,
-}
-
-impl Default for NumericsParams {
-    fn default() -> Self {
-        Self {
-            max_substep: 2.5e-5,
-            settle_tolerance: 1e-9,
-            max_driveline_substep: 5e-5,
+/// Declares [`Params`] from its sections (field, type, doc): the struct and what is derived
+/// from the sections' own declarations, the check of every section in its scope and the
+/// lookup of a declared field.
+macro_rules! sections {
+    ($( #[doc = $doc:literal] $name:ident: $ty:ty, )*) => {
+        /// All parameters of one plant and its scenario.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct Params {
+            $( #[doc = $doc] pub $name: $ty, )*
         }
+
+        impl Params {
+            /// Every section's name and declared fields, in file order (what the docs check
+            /// reads).
+            pub fn sections() -> Vec<(&'static str, &'static [Field])> {
+                vec![$( (stringify!($name), <$ty>::FIELDS), )*]
+            }
+
+            /// Records in `v` every bad field of every section (its own range and relations).
+            fn check_sections(&self, v: &mut Validator) {
+                $( v.scope(stringify!($name), |v| self.$name.check(v)); )*
+            }
+        }
+    };
+}
+
+sections! {
+    /// Proportional solenoid (docs/MODEL.md eq. 6).
+    solenoid: SolenoidParams,
+    /// Spool valve and orifices (eqs. 1-2, 7).
+    valve: ValveParams,
+    /// Hydraulic fluid.
+    fluid: FluidParams,
+    /// Fluid line between valve and chamber (eq. 8).
+    line: LineParams,
+    /// Slave chamber, release bearing and Belleville spring (eqs. 9, 10, 12).
+    actuator: ActuatorParams,
+    /// Pressure plate, cushion spring and lining contact (eqs. 11, 13).
+    plate: PlateParams,
+    /// Friction torque (eqs. 14-16), with its speed slope and fade (docs/MODEL.md §6.5).
+    friction: FrictionParams,
+    /// Lining heat: two thermal nodes (docs/MODEL.md §6.5).
+    thermal: ThermalParams,
+    /// Driveline and vehicle (eqs. 30-31).
+    driveline: DrivelineParams,
+    /// Engine (docs/MODEL.md §6): held torque (default, the paper's bench) or the engine map.
+    engine: EngineParams,
+    /// Torque management of the TCU around the engagement (docs/MODEL.md §6; map engine only).
+    tcu: TorqueManagementParams,
+    /// Initial condition and engine torque of the engagement.
+    scenario: ScenarioParams,
+    /// Integration settings.
+    numerics: NumericsParams,
+}
+
+parameters! {
+    /// Integration settings (the scheme: `crate::plant`).
+    pub struct NumericsParams {
+        /// Largest sub-step \[s\]; a control period is split into `ceil(period/substep)` equal steps.
+        /// Default 2.5e-5: the largest round divisor of 1 ms at which halving the step changes
+        /// every Fig. 6 signal by < 0.1 % of its range (measured 0.067 %, see `crate::plant`).
+        max_substep: f64 = 2.5e-5, "–",
+            range(1e-7, 1e-3, "s", "default 2.5e-5; converged below 5e-5");
+        /// Settling tolerance of the actuation chain \[-\], relative to each chain variable's
+        /// observation scale (`PlantState::VARIABLES`; e.g. 1 bar for pressures, 1 mm for
+        /// positions). When the first sub-step of a period moves none of the chain's states
+        /// (solenoid to plate) by more than this, the chain is settled: it is held for the rest of
+        /// the period and only the driveline and engine are stepped (the chain does not depend on
+        /// them). 0 steps the chain in every sub-step. Default 1e-9: the held chain then departs
+        /// from the stepped one by at most `(n − 1)·1e-9` scales per period (measured effect in
+        /// `tests/settled_chain.rs`).
+        settle_tolerance: f64 = 1e-9, "–",
+            range(0.0, 1e-6, "-", "default 1e-9; 0 = never hold the chain");
+        /// Largest driveline sub-step `H` \[s\]: the driveline and the engine are stepped with
+        /// `H = k·h`, `k` the largest divisor of the period's sub-step count with `k·h` at most
+        /// this, under the mean clamp load of the `k` actuation-chain sub-steps it spans (the
+        /// chain does not depend on them). A value at or below `max_substep` steps them with the
+        /// chain (`k = 1`, the single-rate scheme). Default 5e-5 (`k = 2` at the default `h`):
+        /// against `k = 1` no Fig. 6 or upshift signal moves by more than 0.035 % of its range;
+        /// 1e-4 (`k = 4`) still converges but moves `T_c` at lock-up by 0.11 % (`crate::plant`).
+        max_driveline_substep: f64 = 5e-5, "–",
+            range(1e-7, 1e-3, "s", "default 5e-5; 1e-4 converges, 2e-4 does not");
     }
 }
 
@@ -223,289 +243,166 @@ impl Params {
         p
     }
 
-    /// Checks every field; reports all bad ones at once: signs, definitions and relations
-    /// here, the physically plausible range of every number in [`super::plausible`].
+    /// Checks every field; reports all bad ones at once: each section's fields against their
+    /// declared plausible ranges and the section's own relations, then the relations of the
+    /// scenario with the other sections.
     pub fn validate(&self) -> Result<()> {
         let mut v = Validator::new();
-        v.scope("solenoid", |v| {
-            let s = &self.solenoid;
-            v.positive("force_constant", s.force_constant);
-            v.positive("time_constant", s.time_constant);
-            v.positive("resistance", s.resistance);
-            v.finite("current_min", s.current_min);
-            if v.finite("current_max", s.current_max) && s.current_max <= s.current_min {
-                v.fail("current_max", s.current_max, "must exceed current_min");
+        self.check_sections(&mut v);
+        v.scope("scenario", |v| self.check_scenario(v));
+        v.finish()
+    }
+
+    /// The scenario against the gearbox and the task.
+    fn check_scenario(&self, v: &mut Validator) {
+        let s = &self.scenario;
+        let gears = self.driveline.gear_ratios.len();
+        if s.gear == 0 || s.gear > gears {
+            v.broken("gear", s.gear, format!("must lie in 1..={gears}"));
+        }
+        match s.task {
+            Task::Upshift if s.gear < 2 => {
+                v.fail("gear", s.gear, "an upshift ends in gear 2 or higher");
             }
-        });
-        v.scope("valve", |v| {
-            let s = &self.valve;
-            v.positive("spool_mass", s.spool_mass);
-            v.positive("spring_rate", s.spring_rate);
-            v.finite("preload", s.preload);
-            v.non_negative("damping", s.damping);
-            v.positive("stroke", s.stroke);
-            v.finite("fill_overlap", s.fill_overlap);
-            v.finite("dump_overlap", s.dump_overlap);
-            if s.dump_overlap > s.fill_overlap {
-                v.fail(
-                    "dump_overlap",
-                    s.dump_overlap,
-                    format!(
-                        "dead zone inverted: must not exceed fill_overlap = {}",
-                        s.fill_overlap
-                    ),
-                );
-            }
-            if s.fill_overlap >= s.stroke || s.dump_overlap <= -s.stroke {
-                v.fail(
-                    "fill_overlap",
-                    format!("[{}, {}]", s.dump_overlap, s.fill_overlap),
-                    format!("dead zone must lie inside the stroke ±{}", s.stroke),
-                );
-            }
-            v.positive("area_gradient", s.area_gradient);
-            v.positive("port_area_max", s.port_area_max);
-            v.finite("discharge_coefficient", s.discharge_coefficient);
-            v.finite("flow_force_coefficient", s.flow_force_coefficient);
-            v.finite("tank_pressure", s.tank_pressure);
-            if v.finite("supply_pressure", s.supply_pressure)
-                && s.supply_pressure <= s.tank_pressure
-            {
-                v.fail(
-                    "supply_pressure",
-                    s.supply_pressure,
-                    "must exceed tank_pressure",
-                );
-            }
-            v.positive("laminar_pressure", s.laminar_pressure);
-        });
-        v.scope("fluid", |v| {
-            let s = &self.fluid;
-            v.finite("temperature", s.temperature);
-            v.positive("density", s.density);
-            v.positive("kinematic_viscosity", s.kinematic_viscosity);
-            // Its lower bound (the Walther law's) is in the plausible table.
-            if v.finite("kinematic_viscosity_100", s.kinematic_viscosity_100)
-                && s.kinematic_viscosity_100 >= s.kinematic_viscosity
-            {
-                v.fail(
-                    "kinematic_viscosity_100",
-                    s.kinematic_viscosity_100,
-                    format!(
-                        "must be below kinematic_viscosity = {} m²/s (oil thins when hot)",
-                        s.kinematic_viscosity
-                    ),
-                );
-            }
-            v.positive("line_bulk_modulus", s.line_bulk_modulus);
-            v.positive("chamber_bulk_modulus", s.chamber_bulk_modulus);
-            v.finite(
-                "bulk_modulus_temperature_coefficient",
-                s.bulk_modulus_temperature_coefficient,
-            );
-        });
-        v.scope("line", |v| {
-            let s = &self.line;
-            v.positive("length", s.length);
-            v.positive("inner_radius", s.inner_radius);
-        });
-        v.scope("actuator", |v| {
-            let s = &self.actuator;
-            v.positive("piston_area", s.piston_area);
-            v.positive("dead_volume", s.dead_volume);
-            v.positive("bearing_mass", s.bearing_mass);
-            v.non_negative("bearing_damping", s.bearing_damping);
-            v.positive("bearing_travel", s.bearing_travel);
-            v.positive("lever_ratio", s.lever_ratio);
-            s.belleville_engage.validate(v, "belleville_engage");
-            s.belleville_disengage.validate(v, "belleville_disengage");
-            let (e, c) = (&s.belleville_engage, &s.belleville_disengage);
-            if v.errors_empty() {
-                for (i, &x) in e.x.iter().chain(&c.x).enumerate() {
-                    if c.eval(x) > e.eval(x) + 1e-9 {
-                        v.fail(
-                            "belleville_disengage",
-                            format!("{} N at x = {x} m (point {i})", c.eval(x)),
-                            format!("must not exceed belleville_engage = {} N there", e.eval(x)),
-                        );
-                        break;
-                    }
-                }
-            }
-        });
-        v.scope("plate", |v| {
-            let s = &self.plate;
-            v.positive("mass", s.mass);
-            v.non_negative("damping", s.damping);
-            v.positive("lining_stiffness", s.lining_stiffness);
-            v.positive("kiss_travel", s.kiss_travel);
-            v.finite("contact_damping", s.contact_damping);
-            v.finite("kiss_point_offset", s.kiss_point_offset);
-            if v.finite("lift_stop", s.lift_stop) && s.lift_stop <= s.contact_position() {
-                v.fail(
-                    "lift_stop",
-                    s.lift_stop,
-                    "must exceed kiss_travel (the plate must lift clear)",
-                );
-            }
-            s.cushion.validate(v, "cushion");
-        });
-        v.scope("friction", |v| {
-            let s = &self.friction;
-            v.positive("radius", s.radius);
-            v.positive("stick_speed", s.stick_speed);
-            v.positive("scale", s.scale);
-            v.positive("max_sliding_speed", s.max_sliding_speed);
-            v.finite("slope", s.slope);
-            v.finite("fade_temperature", s.fade_temperature);
-            v.finite("fade_rate", s.fade_rate);
-            for (i, c) in s.coefficients.iter().enumerate() {
-                v.finite(&format!("coefficients[{i}]"), *c);
-            }
-            // μ must stay positive over any slip an engagement can reach (0..1000 rad/s).
-            if s.coefficients.iter().all(|c| c.is_finite()) && s.scale.is_finite() {
-                if let Some(w) = (0..=1000).map(f64::from).find(|&w| s.mu(w) <= 0.0) {
-                    v.fail(
-                        "coefficients",
-                        format!("{:?}", s.coefficients),
-                        format!("μ ≤ 0 at ω_rel = {w} rad/s"),
-                    );
-                }
-            }
-        });
-        v.scope("thermal", |v| {
-            let t = &self.thermal;
-            for (name, value) in [
-                ("surface_capacity", t.surface_capacity),
-                ("body_capacity", t.body_capacity),
-                ("conductance", t.conductance),
-                ("convection", t.convection),
-                ("housing_temperature", t.housing_temperature),
-                ("initial_temperature", t.initial_temperature),
-            ] {
-                v.finite(name, value);
-            }
-        });
-        v.scope("driveline", |v| {
-            let s = &self.driveline;
-            v.positive("engine_inertia", s.engine_inertia);
-            v.positive("disc_inertia", s.disc_inertia);
-            v.positive("gearbox_inertia", s.gearbox_inertia);
-            v.non_negative("gearbox_damping", s.gearbox_damping);
-            v.positive("main_shaft_stiffness", s.main_shaft_stiffness);
-            v.non_negative("main_shaft_damping", s.main_shaft_damping);
-            v.positive("drive_shaft_stiffness", s.drive_shaft_stiffness);
-            v.non_negative("drive_shaft_damping", s.drive_shaft_damping);
-            if s.gear_ratios.is_empty() {
-                v.fail("gear_ratios", "[]", "needs at least one gear");
-            }
-            for (i, r) in s.gear_ratios.iter().enumerate() {
-                v.positive(&format!("gear_ratios[{i}]"), *r);
-            }
-            v.positive("final_drive", s.final_drive);
-            v.non_negative("wheel_inertia", s.wheel_inertia);
-            v.positive("tyre_radius", s.tyre_radius);
-            v.positive("vehicle_mass", s.vehicle_mass);
-            v.non_negative("rolling_coefficient", s.rolling_coefficient);
-            v.non_negative("drag_area", s.drag_area);
-            v.non_negative("air_density", s.air_density);
-            v.finite("grade", s.grade);
-        });
-        v.scope("scenario", |v| {
-            let s = &self.scenario;
-            if s.gear == 0 || s.gear > self.driveline.gear_ratios.len() {
+            Task::Downshift if s.gear >= gears => {
                 v.fail(
                     "gear",
                     s.gear,
-                    format!("must lie in 1..={}", self.driveline.gear_ratios.len()),
+                    format!("a downshift ends below the top gear {gears}"),
                 );
             }
-            v.finite("engine_torque", s.engine_torque);
-            v.positive("engine_speed", s.engine_speed);
-            v.finite("demand", s.demand);
-            v.finite("demand_rise_time", s.demand_rise_time);
-            v.finite("vehicle_speed", s.vehicle_speed);
-            let gears = self.driveline.gear_ratios.len();
-            match s.task {
-                Task::Upshift if s.gear < 2 => {
-                    v.fail("gear", s.gear, "an upshift ends in gear 2 or higher");
-                }
-                Task::Downshift if s.gear >= gears => {
-                    v.fail(
-                        "gear",
-                        s.gear,
-                        format!("a downshift ends below the top gear {gears}"),
-                    );
-                }
-                Task::Upshift | Task::Downshift if s.vehicle_speed <= 0.0 => {
-                    v.fail(
-                        "vehicle_speed",
-                        s.vehicle_speed,
-                        "a shift needs a moving vehicle (> 0)",
-                    );
-                }
-                _ => {}
-            }
-            if s.task == Task::Engagement
-                && v.finite("slip_speed", s.slip_speed)
-                && s.engine_speed - s.slip_speed <= 0.0
-            {
+            Task::Upshift | Task::Downshift if s.vehicle_speed <= 0.0 => {
                 v.fail(
-                    "slip_speed",
-                    s.slip_speed,
-                    "disc speed engine_speed - slip_speed must be > 0",
+                    "vehicle_speed",
+                    s.vehicle_speed,
+                    "a shift needs a moving vehicle (> 0)",
                 );
             }
-        });
-        v.scope("engine", |v| {
-            let e = &self.engine;
-            e.full_load.validate(v, "full_load");
-            v.non_negative("drag_constant", e.drag_constant);
-            v.non_negative("drag_slope", e.drag_slope);
-            v.positive("rise_time_constant", e.rise_time_constant);
-            v.positive("fall_time_constant", e.fall_time_constant);
-            v.positive("limiter_restore_speed", e.limiter_restore_speed);
-            if v.finite("limiter_cut_speed", e.limiter_cut_speed)
-                && e.limiter_cut_speed <= e.limiter_restore_speed
-            {
-                v.fail(
-                    "limiter_cut_speed",
-                    e.limiter_cut_speed,
-                    "must exceed limiter_restore_speed (hysteresis)",
-                );
-            }
-            v.positive("idle_speed", e.idle_speed);
-            v.non_negative("idle_gain", e.idle_gain);
-            v.non_negative("idle_integral_gain", e.idle_integral_gain);
-            v.non_negative("idle_torque_max", e.idle_torque_max);
-            v.non_negative("stall_speed", e.stall_speed);
-            if e.stall_speed >= e.idle_speed {
-                v.fail("stall_speed", e.stall_speed, "must be below idle_speed");
-            }
-        });
-        v.scope("tcu", |v| {
-            let t = &self.tcu;
-            v.finite("cut_torque", t.cut_torque);
-            v.finite("sync_torque", t.sync_torque);
-            v.positive("lock_slip", t.lock_slip);
-            v.non_negative("lock_hold", t.lock_hold);
-            v.non_negative("restore_time", t.restore_time);
-        });
-        v.scope("numerics", |v| {
-            v.finite("max_substep", self.numerics.max_substep);
-            v.non_negative("settle_tolerance", self.numerics.settle_tolerance);
-            v.finite("max_driveline_substep", self.numerics.max_driveline_substep);
-        });
-        // Every number within its physically plausible range (one table), except the fields
-        // already reported above.
-        super::plausible::check(self, &mut v);
-        v.finish()
+            _ => {}
+        }
+        if s.task == Task::Engagement && s.engine_speed - s.slip_speed <= 0.0 {
+            v.broken(
+                "slip_speed",
+                s.slip_speed,
+                "disc speed engine_speed - slip_speed must be > 0",
+            );
+        }
+    }
+
+    /// The plausible range of the number at the dotted `path` of the files
+    /// (`valve.spool_mass`, `driveline.gear_ratios[2]`, `engine.full_load.y[0]`).
+    pub fn range_of(path: &str) -> Option<Range> {
+        let (section, rest) = path.split_once('.')?;
+        let end = rest.find(['.', '[']).unwrap_or(rest.len());
+        let (field, sub) = rest.split_at(end);
+        let (_, fields) = Self::sections().into_iter().find(|(s, _)| *s == section)?;
+        fields.iter().find(|f| f.name == field)?.range_at(sub)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::declare::Plausible;
+
+    fn presets() -> Vec<Params> {
+        let mut all = vec![Params::default()];
+        all.extend(
+            [
+                Task::Engagement,
+                Task::Upshift,
+                Task::Downshift,
+                Task::Launch,
+            ]
+            .map(Params::for_task),
+        );
+        all
+    }
+
+    /// Every preset lies inside the declared ranges, every range is a range with a reason, and
+    /// only the flags and names take any value.
+    #[test]
+    fn every_preset_lies_inside_its_declared_ranges() {
+        for p in presets() {
+            p.validate().unwrap();
+        }
+        let mut any = Vec::new();
+        for (section, fields) in Params::sections() {
+            for f in fields {
+                let ranges = match f.plausible {
+                    Plausible::Any => {
+                        any.push(format!("{section}.{}", f.name));
+                        vec![]
+                    }
+                    Plausible::In(r) => vec![r],
+                    Plausible::Entries(rs) => rs.to_vec(),
+                    Plausible::Table { x, y } => vec![x, y],
+                };
+                for r in ranges {
+                    assert!(r.lo < r.hi && !r.why.is_empty(), "{section}.{}", f.name);
+                }
+            }
+        }
+        assert_eq!(
+            any,
+            [
+                "friction.paper_torque_cap",
+                "engine.model",
+                "tcu.intervention",
+                "scenario.initial_actuator",
+                "scenario.task"
+            ]
+        );
+    }
+
+    #[test]
+    fn absurd_values_are_refused_with_range_unit_and_reason() {
+        let mut p = Params::default();
+        p.valve.supply_pressure = 1e300;
+        p.valve.spool_mass = 1e6;
+        p.driveline.gear_ratios[1] = 500.0;
+        p.actuator.belleville_engage.y[3] = 1e9;
+        p.numerics.max_driveline_substep = 0.5;
+        let e = p.validate().unwrap_err().to_string();
+        for needle in [
+            "valve.supply_pressure = 1e300: must lie in [100000, 50000000] Pa (default 45e5",
+            "valve.spool_mass = 1e6: must lie in [0.001, 0.1] kg (default 8e-3",
+            "driveline.gear_ratios[1] = 500: must lie in [0.2, 20] (default",
+            "actuator.belleville_engage.y[3] = 1e9: must lie in",
+            "numerics.max_driveline_substep = 0.5: must lie in",
+        ] {
+            assert!(e.contains(needle), "missing {needle:?} in {e}");
+        }
+    }
+
+    /// A field that fails its sign check is not reported again as out of range.
+    #[test]
+    fn a_field_is_reported_once() {
+        let mut p = Params::default();
+        p.valve.spool_mass = -1.0;
+        let Err(crate::Error::InvalidParams(errors)) = p.validate() else {
+            panic!("invalid")
+        };
+        let n = errors
+            .iter()
+            .filter(|e| e.field == "valve.spool_mass")
+            .count();
+        assert_eq!(n, 1, "{errors:?}");
+    }
+
+    #[test]
+    fn list_entries_use_their_own_range_first() {
+        let range = |path: &str| Params::range_of(path);
+        assert_eq!(range("friction.coefficients[2]").unwrap().unit, "s²/m²");
+        assert_eq!(
+            range("driveline.gear_ratios[7]"),
+            range("driveline.gear_ratios[0]")
+        );
+        assert_eq!(range("engine.full_load.y[3]").unwrap().unit, "N m");
+        assert_eq!(range("valve.spool_mass").unwrap().unit, "kg");
+        assert!(range("valve.spool_mas").is_none());
+        assert!(range("friction.coefficients[4]").is_none());
+    }
 
     #[test]
     fn default_is_valid_and_roundtrips() {
@@ -534,7 +431,7 @@ mod tests {
         p.scenario.gear = 9;
         let msg = p.validate().unwrap_err().to_string();
         for needle in [
-            "valve.spool_mass = -1: must be > 0",
+            "valve.spool_mass = -1: must lie in [0.001, 0.1] kg",
             "valve.dump_overlap",
             "dead zone inverted",
             "fluid.density = NaN: must be finite",

@@ -204,7 +204,7 @@ impl Randomization {
                     );
                 }
             }
-            // The ranges that set a parameter: inside its plausible range (one table).
+            // The ranges that set a parameter: inside its plausible range (declared with it).
             for (name, range, path) in [
                 ("oil_temperature", self.oil_temperature, "fluid.temperature"),
                 (
@@ -228,8 +228,16 @@ impl Randomization {
                     "plate.kiss_point_offset",
                 ),
             ] {
-                if let Some(r) = range.filter(|r| r.iter().all(|x| x.is_finite())) {
-                    super::plausible::check_range(v, name, r, path);
+                let Some([lo, hi]) = range.filter(|r| r.iter().all(|x| x.is_finite())) else {
+                    continue;
+                };
+                let plausible = Params::range_of(path).expect("a declared parameter");
+                if !(plausible.contains(lo) && plausible.contains(hi)) {
+                    v.fail(
+                        name,
+                        format!("[{lo}, {hi}]"),
+                        format!("sets {path}, which {}", plausible.reason()),
+                    );
                 }
             }
             for (name, r) in [

@@ -1,5 +1,6 @@
 //! The named scenarios (tasks) and the scenario parameters: where an episode starts.
 
+use crate::declare::{parameters, range, ANY};
 use serde::{Deserialize, Serialize};
 
 /// The named scenarios (docs/MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
@@ -21,6 +22,7 @@ pub enum Task {
     /// governor's set-point, driver demand rising over `demand_rise_time`.
     Launch,
 }
+crate::declare::any_value!(Task);
 
 /// Where the actuator starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -35,46 +37,40 @@ pub enum InitialActuator {
     /// the lining (`x_c2 = x_kiss`, `n_c = 0`), as AMTs do during synchronisation.
     KissPoint,
 }
+crate::declare::any_value!(InitialActuator);
 
-/// The engagement scenario: last phase of a gearshift.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ScenarioParams {
-    /// Engaged gear, 1-based index into `driveline.gear_ratios`. Default 2 (after a 1→2 upshift).
-    pub gear: usize,
-    /// `T_e` \[N m\], engine torque held during the engagement. Default 100 (R: 50-150).
-    pub engine_torque: f64,
-    /// `ω_e(0)` \[rad/s\], engine speed at the start. Default 450 (R: 4300 rpm).
-    pub engine_speed: f64,
-    /// `ω_rel(0) = ω_e − ω_c2` \[rad/s\]; positive after an upshift. Default 165 (R: 150-180).
-    pub slip_speed: f64,
-    /// Initial actuator state. Default `open`.
-    pub initial_actuator: InitialActuator,
-    /// The scenario. Default `engagement` (the paper's; the fields below are not used).
-    pub task: Task,
-    /// `v` \[m/s\], vehicle speed at the start of a shift (`upshift`, `downshift`).
-    /// Default 15 (R: 54 km/h).
-    pub vehicle_speed: f64,
-    /// Driver demand `d` \[-\], pedal position in \[0, 1\] (see [`TorqueManagementParams`](crate::parts::tcu::TorqueManagementParams));
-    /// map engine only. Default 0.6 (R: 30-100 %).
-    pub demand: f64,
-    /// Time over which the demand rises linearly from 0 to `demand` \[s\]; 0 = held from the
-    /// start. Default 0 (R; the launch uses 0.2).
-    pub demand_rise_time: f64,
-}
-
-impl Default for ScenarioParams {
-    fn default() -> Self {
-        Self {
-            gear: 2,
-            engine_torque: 100.0,
-            engine_speed: 450.0,
-            slip_speed: 165.0,
-            initial_actuator: InitialActuator::Open,
-            task: Task::Engagement,
-            vehicle_speed: 15.0,
-            demand: 0.6,
-            demand_rise_time: 0.0,
-        }
+parameters! {
+    /// The engagement scenario: last phase of a gearshift.
+    pub struct ScenarioParams {
+        /// Engaged gear, 1-based index into `driveline.gear_ratios`. Default 2 (after a 1→2 upshift).
+        gear: usize = 2, "–",
+            range(1.0, 16.0, "-", "default 2; gearboxes have at most 16 gears");
+        /// `T_e` \[N m\], engine torque held during the engagement. Default 100 (R: 50-150).
+        engine_torque: f64 = 100.0, "R",
+            range(-1000.0, 2000.0, "N m", "default 100; cars 50-400, trucks ≤ 2000");
+        /// `ω_e(0)` \[rad/s\], engine speed at the start. Default 450 (R: 4300 rpm).
+        engine_speed: f64 = 450.0, "R",
+            range(1.0, 2000.0, "rad/s", "default 450 (4300 rpm)");
+        /// `ω_rel(0) = ω_e − ω_c2` \[rad/s\]; positive after an upshift. Default 165 (R: 150-180).
+        slip_speed: f64 = 165.0, "R",
+            range(-2000.0, 2000.0, "rad/s", "default 165; within the engine's speeds");
+        /// Initial actuator state. Default `open`.
+        initial_actuator: InitialActuator = InitialActuator::Open, "–",
+            ANY;
+        /// The scenario. Default `engagement` (the paper's; the fields below are not used).
+        task: Task = Task::Engagement, "–",
+            ANY;
+        /// `v` \[m/s\], vehicle speed at the start of a shift (`upshift`, `downshift`).
+        /// Default 15 (R: 54 km/h).
+        vehicle_speed: f64 = 15.0, "R",
+            range(0.0, 100.0, "m/s", "default 15; 360 km/h at most");
+        /// Driver demand `d` \[-\], pedal position in \[0, 1\] (see [`TorqueManagementParams`](crate::parts::tcu::TorqueManagementParams));
+        /// map engine only. Default 0.6 (R: 30-100 %).
+        demand: f64 = 0.6, "R",
+            range(0.0, 1.0, "-", "a pedal position");
+        /// Time over which the demand rises linearly from 0 to `demand` \[s\]; 0 = held from the
+        /// start. Default 0 (R; the launch uses 0.2).
+        demand_rise_time: f64 = 0.0, "R",
+            range(0.0, 10.0, "s", "default 0; the launch uses 0.2");
     }
 }
