@@ -1,5 +1,6 @@
 //! The plant state declared once: the `plant_state!` table (name, SI unit, observation unit and
-//! scale, part) from which [`PlantState`], its storage order and the full observation derive.
+//! scale, part, plausible range) from which [`PlantState`], its storage order, the full
+//! observation and the check of a restored state ([`check_state`]) derive.
 
 use crate::error::{show, Error, Result};
 use crate::parts::driveline::{DrivelineState, EnergyLedger};
@@ -9,7 +10,11 @@ use crate::scenario::params::Params;
 use serde::{Deserialize, Serialize};
 
 macro_rules! plant_state {
-    ($( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident, )*) => {
+    (
+        params $p:ident;
+        $( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident,
+           in [$lo:expr, $hi:expr] $why:literal, )*
+    ) => {
         /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
         ///
         /// Scalars are listed in [`PlantState::NAMES`] (docs/MODEL.md symbols) and described, with
@@ -32,8 +37,18 @@ macro_rules! plant_state {
             pub const VARIABLES: &'static [StateVariable] = &[
                 $( StateVariable { name: $sym, unit: $unit, observed: $obs, part: Part::$part }, )*
             ];
+            /// Number of scalars.
+            pub const SCALARS: usize = [$($sym),*].len();
             /// Number of stored values: scalars then `2 × MAX_LINE_MODES` line states.
-            pub const LEN: usize = Self::NAMES.len() + 2 * MAX_LINE_MODES;
+            pub const LEN: usize = Self::SCALARS + 2 * MAX_LINE_MODES;
+
+            /// The plausible range `(lo, hi, unit and why)` of every scalar, in storage order,
+            /// of a plant with parameters `p`: the hard limits the plant keeps (end stops, the
+            /// current range, no cavitation in the chamber) and otherwise bounds far beyond
+            /// anything an engagement reaches.
+            pub fn ranges($p: &Params) -> [(f64, f64, &'static str); Self::SCALARS] {
+                [$( ($lo, $hi, $why), )*]
+            }
 
             /// Builds a state from its values in storage order.
             #[inline]
@@ -100,84 +115,124 @@ pub const LINE_MODE_UNITS: [(&str, &str, &str, f64); 2] = [
 ];
 
 plant_state! {
+    params p;
     /// `t` \[s\], simulated time.
     t => "t", "s", Some(("s", 1.0)), Core,
+        in [0.0, 1e9] "s, simulated time",
     /// `i_c` \[A\], coil current applied over the last period (clipped to the range).
     i_c => "i_c", "A", Some(("A", 1.0)), Core,
+        in [p.solenoid.current_min, p.solenoid.current_max] "A, the coil current range",
     /// `f_m` \[N\], magnet force.
     f_m => "f_m", "N", Some(("10 N", 10.0)), Core,
+        in [-1e5, 1e5] "N",
     /// `x_v` \[m\], spool position (positive towards fill).
     x_v => "x_v", "m", Some(("mm", 1e-3)), Core,
+        in [-p.valve.stroke, p.valve.stroke] "m, between the spool's end stops ±stroke",
     /// `v_v` \[m/s\], spool velocity.
     v_v => "v_v", "m/s", Some(("m/s", 1.0)), Core,
+        in [-100.0, 100.0] "m/s",
     /// `q_1` \[m³/s\], valve flow into the line.
     q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
+        in [-1.0, 1.0] "m³/s",
     /// `p_1` \[Pa\], line inlet pressure.
     p_1 => "p_1", "Pa", Some(("bar", 1e5)), Core,
+        in [-1e7, pressure_max(p)] "Pa, far below vapour to 10 × supply",
     /// `q_2` \[m³/s\], line flow into the chamber.
     q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
+        in [-1.0, 1.0] "m³/s",
     /// `p_2` \[Pa\], chamber pressure.
     p_2 => "p_2", "Pa", Some(("bar", 1e5)), Core,
+        in [p.valve.tank_pressure, pressure_max(p)] "Pa, from tank pressure (no cavitation) to 10 × supply",
     /// `x_c1` \[m\], bearing position (positive opening).
     x_c1 => "x_c1", "m", Some(("mm", 1e-3)), Core,
+        in [0.0, p.actuator.bearing_travel] "m, between the bearing's end stops",
     /// `v_c1` \[m/s\], bearing velocity.
     v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)), Core,
+        in [-100.0, 100.0] "m/s",
     /// `f_b` \[N\], Belleville force at the bearing.
     f_b => "f_b", "N", Some(("kN", 1e3)), Core,
+        in [-1e6, 1e6] "N",
     /// `x_c2` \[m\], pressure-plate lift (0 = fully clamped).
     x_c2 => "x_c2", "m", Some(("mm", 1e-3)), Core,
+        in [-p.plate.lift_stop, p.plate.lift_stop] "m, below the lift stop",
     /// `v_c2` \[m/s\], plate velocity.
     v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)), Core,
+        in [-100.0, 100.0] "m/s",
     /// `n_c` \[N\], clamp load.
     n_c => "n_c", "N", Some(("kN", 1e3)), Core,
+        in [0.0, 1e8] "N, a clamp load",
     /// `μ` \[-\], friction coefficient.
     mu => "mu", "-", Some(("-", 1.0)), Core,
+        in [-10.0, 10.0] "-",
     /// `T_c` \[N m\], clutch torque.
     t_c => "T_c", "N m", Some(("100 N m", 100.0)), Core,
+        in [-1e5, 1e5] "N m",
     /// `ω_e` \[rad/s\], engine speed.
     omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)), Core,
+        in [-1e4, 1e4] "rad/s (95 000 rpm)",
     /// `ω_c2` \[rad/s\], disc speed.
     omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)), Core,
+        in [-1e4, 1e4] "rad/s (95 000 rpm)",
     /// `ω_g` \[rad/s\], gearbox input speed.
     omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)), Core,
+        in [-1e4, 1e4] "rad/s (95 000 rpm)",
     /// `ω_w` \[rad/s\], wheel speed.
     omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)), Core,
+        in [-1e4, 1e4] "rad/s (95 000 rpm)",
     /// `θ_cg` \[rad\], main-shaft twist.
     theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)), Core,
+        in [-1e3, 1e3] "rad",
     /// `θ_gw` \[rad\], drive-shaft twist.
     theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)), Core,
+        in [-1e3, 1e3] "rad",
     /// `ω̇_w` \[rad/s²\], wheel acceleration over the last driveline sub-step `H`.
     wheel_accel => "wheel_accel", "rad/s²", None, Core,
+        in [-1e7, 1e7] "rad/s²",
     /// `∫T_e·ω_e dt` \[J\].
     engine_work => "engine_work", "J", None, Core,
+        in [-1e12, 1e12] "J",
     /// `∫T_c·ω_rel dt` \[J\].
     friction_loss => "friction_loss", "J", None, Core,
+        in [-1e12, 1e12] "J",
     /// Viscous losses of shafts and gearbox \[J\].
     damping_loss => "damping_loss", "J", None, Core,
+        in [-1e12, 1e12] "J",
     /// Work against the road load \[J\].
     road_work => "road_work", "J", None, Core,
+        in [-1e12, 1e12] "J",
     /// `T_e` \[N m\], delivered engine torque (held: `scenario.engine_torque`).
     t_e => "T_e", "N m", Some(("100 N m", 100.0)), Engine,
+        in [-1e5, 1e5] "N m",
     /// `T_req` \[N m\], engine torque request of the last period (TCU or agent).
     t_req => "T_req", "N m", Some(("100 N m", 100.0)), Engine,
+        in [-1e5, 1e5] "N m",
     /// `T_air` \[N m\], air-path torque of the engine (the lagged command).
     t_air => "T_air", "N m", Some(("100 N m", 100.0)), Engine,
+        in [-1e5, 1e5] "N m",
     /// Fuel cut by the rev limiter (1) or not (0).
     fuel_cut => "fuel_cut", "-", Some(("-", 1.0)), Engine,
+        in [0.0, 1.0] "-, a flag",
     /// Integral part of the idle governor \[N m\].
     governor => "governor", "N m", Some(("100 N m", 100.0)), Engine,
+        in [-1e5, 1e5] "N m",
     /// How long the TCU has seen the slip below its lock threshold \[s\].
     tcu_lock_time => "tcu_lock_time", "s", Some(("s", 1.0)), Engine,
+        in [0.0, 1e9] "s",
     /// Time since the TCU confirmed lock-up \[s\] (−1 before).
     tcu_since_lock => "tcu_since_lock", "s", Some(("s", 1.0)), Engine,
+        in [-1.0, 1e9] "s (-1 before lock-up)",
     /// Start of the TCU's restoration ramp \[N m\].
     tcu_ramp_from => "tcu_ramp_from", "N m", Some(("100 N m", 100.0)), Engine,
+        in [-1e5, 1e5] "N m",
     /// `T_s` \[°C\], temperature of the friction surfaces.
     temp_surface => "temp_surface", "°C", Some(("100 °C", 100.0)), Core,
+        in [-60.0, 1200.0] "°C, below cast iron's melting point",
     /// `T_b` \[°C\], temperature of pressure plate and flywheel.
     temp_body => "temp_body", "°C", Some(("100 °C", 100.0)), Core,
+        in [-60.0, 1200.0] "°C, below cast iron's melting point",
     /// Heat convected from the body node to the housing \[J\].
     heat_convected => "heat_convected", "J", None, Core,
+        in [-1e12, 1e12] "J",
 }
 
 impl PlantState {
@@ -216,102 +271,44 @@ impl PlantState {
     }
 }
 
-/// The plausible range `(lo, hi, unit and why)` of the state variable `name`
-/// ([`PlantState::NAMES`]) of a plant with parameters `p`: the hard limits the plant keeps
-/// (end stops, the current range, no cavitation in the chamber) and otherwise bounds far beyond
-/// anything an engagement reaches. `None` for a name without a row (a test catches it).
-pub fn state_range(name: &str, p: &Params) -> Option<(f64, f64, &'static str)> {
-    let (v, a, e) = (&p.valve, &p.actuator, &p.plate);
-    let pressure_max = 10.0 * v.supply_pressure + 1e7;
-    Some(match name {
-        "t" => (0.0, 1e9, "s, simulated time"),
-        "i_c" => (
-            p.solenoid.current_min,
-            p.solenoid.current_max,
-            "A, the coil current range",
-        ),
-        "f_m" => (-1e5, 1e5, "N"),
-        "x_v" => (
-            -v.stroke,
-            v.stroke,
-            "m, between the spool's end stops ±stroke",
-        ),
-        "v_v" | "v_c1" | "v_c2" => (-100.0, 100.0, "m/s"),
-        "q_1" | "q_2" => (-1.0, 1.0, "m³/s"),
-        "p_1" => (-1e7, pressure_max, "Pa, far below vapour to 10 × supply"),
-        "p_2" => (
-            v.tank_pressure,
-            pressure_max,
-            "Pa, from tank pressure (no cavitation) to 10 × supply",
-        ),
-        "x_c1" => (0.0, a.bearing_travel, "m, between the bearing's end stops"),
-        "f_b" => (-1e6, 1e6, "N"),
-        "x_c2" => (-e.lift_stop, e.lift_stop, "m, below the lift stop"),
-        "n_c" => (0.0, 1e8, "N, a clamp load"),
-        "mu" => (-10.0, 10.0, "-"),
-        "T_c" | "T_e" | "T_req" | "T_air" | "governor" | "tcu_ramp_from" => (-1e5, 1e5, "N m"),
-        "omega_e" | "omega_c2" | "omega_g" | "omega_w" => (-1e4, 1e4, "rad/s (95 000 rpm)"),
-        "theta_cg" | "theta_gw" => (-1e3, 1e3, "rad"),
-        "wheel_accel" => (-1e7, 1e7, "rad/s²"),
-        "engine_work" | "friction_loss" | "damping_loss" | "road_work" | "heat_convected" => {
-            (-1e12, 1e12, "J")
-        }
-        "fuel_cut" => (0.0, 1.0, "-, a flag"),
-        "tcu_lock_time" => (0.0, 1e9, "s"),
-        "tcu_since_lock" => (-1.0, 1e9, "s (-1 before lock-up)"),
-        "temp_surface" | "temp_body" => (-60.0, 1200.0, "°C, below cast iron's melting point"),
-        _ => return None,
-    })
+/// Largest plausible pressure \[Pa\] in the line and the chamber: 10 × supply, plus 100 bar.
+fn pressure_max(p: &Params) -> f64 {
+    10.0 * p.valve.supply_pressure + 1e7
 }
 
 /// The range of a line mode beyond `line.modes`: the plant keeps those entries at zero.
 const UNUSED_MODE: (f64, f64, &str) = (0.0, 0.0, "(a mode beyond line.modes)");
 
 /// Checks a plant state as a new one would be (a restored snapshot): every value finite and
-/// within [`state_range`], the line's modal states within the same pressure and flow bounds
+/// within its range ([`PlantState::ranges`]), the line's modal states within the same pressure and flow bounds
 /// (exactly zero beyond `line.modes`).
 /// The error names the variable (`x_v`, `line_p[2]`) and says its range.
 pub fn check_state(s: &PlantState, p: &Params) -> Result<()> {
-    let out = |name: &str, value: f64, (lo, hi, why): (f64, f64, &str)| {
-        Error::input(
-            name,
-            format!(
-                "{} is outside its plausible range [{lo}, {hi}] {why}",
-                show(value)
-            ),
-        )
-    };
-    let scalars = PlantState::NAMES.len();
-    let pressure_max = 10.0 * p.valve.supply_pressure + 1e7;
+    let scalars = PlantState::ranges(p);
+    let n = PlantState::SCALARS;
+    let mode = |i: usize, range| if i < p.line.modes { range } else { UNUSED_MODE };
     let mut result = Ok(());
     s.write(|k, value| {
-        if result.is_err() {
-            return;
-        }
-        let (name, range) = if k < scalars {
-            let name = PlantState::NAMES[k].to_string();
-            let range = state_range(&name, p).expect("a row per state variable");
-            (name, range)
-        } else if k < scalars + MAX_LINE_MODES {
-            let i = k - scalars;
-            let range = if i < p.line.modes {
-                (-1e7, pressure_max, "Pa")
-            } else {
-                UNUSED_MODE
-            };
-            (format!("line_p[{i}]"), range)
-        } else {
-            let i = k - scalars - MAX_LINE_MODES;
-            let range = if i < p.line.modes {
-                (-1.0, 1.0, "m³/s")
-            } else {
-                UNUSED_MODE
-            };
-            (format!("line_q[{i}]"), range)
+        let range = match k {
+            k if k < n => scalars[k],
+            k if k < n + MAX_LINE_MODES => mode(k - n, (-1e7, pressure_max(p), "Pa")),
+            k => mode(k - n - MAX_LINE_MODES, (-1.0, 1.0, "m³/s")),
         };
         // NaN fails the comparison too.
-        if !(range.0..=range.1).contains(&value) {
-            result = Err(out(&name, value, range));
+        if result.is_ok() && !(range.0..=range.1).contains(&value) {
+            let name = match k {
+                k if k < n => PlantState::NAMES[k].to_string(),
+                k if k < n + MAX_LINE_MODES => format!("line_p[{}]", k - n),
+                k => format!("line_q[{}]", k - n - MAX_LINE_MODES),
+            };
+            let (lo, hi, why) = range;
+            result = Err(Error::input(
+                name,
+                format!(
+                    "{} is outside its plausible range [{lo}, {hi}] {why}",
+                    show(value)
+                ),
+            ));
         }
     });
     result
@@ -325,8 +322,7 @@ mod tests {
     #[test]
     fn every_state_variable_has_a_range() {
         let p = Params::default();
-        for name in PlantState::NAMES {
-            let (lo, hi, why) = state_range(name, &p).unwrap_or_else(|| panic!("{name}"));
+        for (name, (lo, hi, why)) in PlantState::NAMES.iter().zip(PlantState::ranges(&p)) {
             assert!(lo < hi && !why.is_empty(), "{name}");
         }
     }
