@@ -11,11 +11,11 @@ use crate::parts::driveline::Driveline;
 use crate::parts::engine::{Engine, EngineState};
 use crate::parts::friction::Friction;
 use crate::parts::line::{LineModel, MAX_LINE_MODES};
-use crate::parts::plate::{Plate, PlateState};
+use crate::parts::plate::Plate;
 use crate::parts::solenoid::Solenoid;
 use crate::parts::tcu::{Tcu, TcuInput, TcuState};
 use crate::parts::thermal::{Thermal, ThermalState};
-use crate::parts::valve::{SpoolState, Valve};
+use crate::parts::valve::Valve;
 use crate::scenario::params::Params;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -261,39 +261,29 @@ impl PlantModel {
 
 impl Work {
     pub(super) fn from_state(s: &PlantState, model: &PlantModel) -> Self {
-        // The unused modes start each period at exact zero: a lane group does not step them
-        // (`LineStep`), so whatever a state held there must not reach one env's sums alone.
-        let mut line = s.line;
-        for i in model.line_model.modes..MAX_LINE_MODES {
-            (line.p[i], line.q[i]) = (0.0, 0.0);
-        }
-        Self {
-            f_m: s.f_m,
-            spool: SpoolState { x: s.x_v, v: s.v_v },
-            line,
-            p_1: s.p_1,
-            p_2: s.p_2,
-            q_1: s.q_1,
-            q_2: s.q_2,
+        let mut w = Self {
             // Banded at the period's start (`SubStep::period`): in a lane group with the
             // group's table, which the sub-steps keep in the L1 cache, not each env's own.
             bearing: BearingState::unbanded(s.x_c1, s.v_c1, s.f_b),
-            plate: PlateState {
-                x: s.x_c2,
-                v: s.v_c2,
-            },
-            dl: s.driveline(),
-            ledger: s.ledger(),
+            line: s.line,
             omega_w_start: s.omega_w,
             engine: EngineState {
                 delivered: s.t_e,
                 air: s.t_air,
                 command: s.t_air,
                 fuel_cut: s.fuel_cut > 0.5,
-                governor: s.governor,
                 drag: model.engine.drag(s.omega_e),
+                ..Default::default()
             },
+            ..Default::default()
+        };
+        s.store(&mut w);
+        // The unused modes start each period at exact zero: a lane group does not step them
+        // (`LineStep`), so whatever a state held there must not reach one env's sums alone.
+        for i in model.line_model.modes..MAX_LINE_MODES {
+            (w.line.p[i], w.line.q[i]) = (0.0, 0.0);
         }
+        w
     }
 
     /// The state at the end of the period; the outputs of the last sub-step (clamp load,
@@ -319,49 +309,26 @@ impl Work {
             (t, t, t)
         };
         let t_c = friction.torque(slip, n_c, t_e);
-        PlantState {
+        let mut s = PlantState {
             t,
             i_c,
-            f_m: self.f_m,
-            x_v: self.spool.x,
-            v_v: self.spool.v,
-            q_1: self.q_1,
-            p_1: self.p_1,
-            q_2: self.q_2,
-            p_2: self.p_2,
-            x_c1: self.bearing.x,
-            v_c1: self.bearing.v,
-            f_b: self.bearing.f_b,
-            x_c2: self.plate.x,
-            v_c2: self.plate.v,
             n_c,
             mu: friction.mu(dl.omega_e - dl.omega_c2),
             t_c,
-            omega_e: dl.omega_e,
-            omega_c2: dl.omega_c2,
-            omega_g: dl.omega_g,
-            omega_w: dl.omega_w,
-            theta_cg: dl.theta_cg,
-            theta_gw: dl.theta_gw,
             wheel_accel: (dl.omega_w - self.omega_w_start) / model.sub.driveline_substep,
-            engine_work: self.ledger.engine_work,
-            friction_loss: self.ledger.friction_loss,
-            damping_loss: self.ledger.damping_loss,
-            road_work: self.ledger.road_work,
             line: self.line,
             t_e,
             t_req,
             t_air,
             fuel_cut: if self.engine.fuel_cut { 1.0 } else { 0.0 },
-            governor: self.engine.governor,
             tcu_lock_time: tcu.lock_time,
             tcu_since_lock: tcu.since_lock,
             tcu_ramp_from: tcu.ramp_from,
-            // Set by the caller.
-            temp_surface: 0.0,
-            temp_body: 0.0,
-            heat_convected: 0.0,
-        }
+            // The temperatures and the heat are set by the caller.
+            ..Default::default()
+        };
+        s.load(self);
+        s
     }
 }
 

@@ -1,7 +1,10 @@
 //! The plant state declared once: the `plant_state!` table (name, SI unit, observation unit and
-//! scale, part, plausible range) from which [`PlantState`], its storage order, the full
-//! observation and the check of a restored state ([`check_state`]) derive.
+//! scale, part, plausible range, and for a value the sub-steps evolve its place in the
+//! period's `Work`) from which [`PlantState`], its storage order, the full observation, the
+//! check of a restored state ([`check_state`]) and the state's passage into and out of a
+//! period derive.
 
+use super::work::Work;
 use crate::error::{show, Error, Result};
 use crate::parts::driveline::{DrivelineState, EnergyLedger};
 use crate::parts::engine::EngineModel;
@@ -13,7 +16,7 @@ macro_rules! plant_state {
     (
         params $p:ident;
         $( #[doc = $doc:literal] $field:ident => $sym:literal, $unit:literal, $obs:expr, $part:ident,
-           in [$lo:expr, $hi:expr] $why:literal, )*
+           in [$lo:expr, $hi:expr] $why:literal $(at $($at:ident).+)?, )*
     ) => {
         /// Complete state of one plant, plus the algebraic outputs of its last sub-step.
         ///
@@ -48,6 +51,18 @@ macro_rules! plant_state {
             /// anything an engagement reaches.
             pub fn ranges($p: &Params) -> [(f64, f64, &'static str); Self::SCALARS] {
                 [$( ($lo, $hi, $why), )*]
+            }
+
+            /// Puts the values a period evolves (the rows `at` a place of [`Work`]) into `w`.
+            #[inline]
+            pub(super) fn store(&self, w: &mut Work) {
+                $( $( w.$($at).+ = self.$field; )? )*
+            }
+
+            /// Takes the values a period evolves (the rows `at` a place of [`Work`]) from `w`.
+            #[inline]
+            pub(super) fn load(&mut self, w: &Work) {
+                $( $( self.$field = w.$($at).+; )? )*
             }
 
             /// Builds a state from its values in storage order.
@@ -124,40 +139,40 @@ plant_state! {
         in [p.solenoid.current_min, p.solenoid.current_max] "A, the coil current range",
     /// `f_m` \[N\], magnet force.
     f_m => "f_m", "N", Some(("10 N", 10.0)), Core,
-        in [-1e5, 1e5] "N",
+        in [-1e5, 1e5] "N" at f_m,
     /// `x_v` \[m\], spool position (positive towards fill).
     x_v => "x_v", "m", Some(("mm", 1e-3)), Core,
-        in [-p.valve.stroke, p.valve.stroke] "m, between the spool's end stops ±stroke",
+        in [-p.valve.stroke, p.valve.stroke] "m, between the spool's end stops ±stroke" at spool.x,
     /// `v_v` \[m/s\], spool velocity.
     v_v => "v_v", "m/s", Some(("m/s", 1.0)), Core,
-        in [-100.0, 100.0] "m/s",
+        in [-100.0, 100.0] "m/s" at spool.v,
     /// `q_1` \[m³/s\], valve flow into the line.
     q_1 => "q_1", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
-        in [-1.0, 1.0] "m³/s",
+        in [-1.0, 1.0] "m³/s" at q_1,
     /// `p_1` \[Pa\], line inlet pressure.
     p_1 => "p_1", "Pa", Some(("bar", 1e5)), Core,
-        in [-1e7, pressure_max(p)] "Pa, far below vapour to 10 × supply",
+        in [-1e7, pressure_max(p)] "Pa, far below vapour to 10 × supply" at p_1,
     /// `q_2` \[m³/s\], line flow into the chamber.
     q_2 => "q_2", "m³/s", Some(("1e-4 m³/s", 1e-4)), Core,
-        in [-1.0, 1.0] "m³/s",
+        in [-1.0, 1.0] "m³/s" at q_2,
     /// `p_2` \[Pa\], chamber pressure.
     p_2 => "p_2", "Pa", Some(("bar", 1e5)), Core,
-        in [p.valve.tank_pressure, pressure_max(p)] "Pa, from tank pressure (no cavitation) to 10 × supply",
+        in [p.valve.tank_pressure, pressure_max(p)] "Pa, from tank pressure (no cavitation) to 10 × supply" at p_2,
     /// `x_c1` \[m\], bearing position (positive opening).
     x_c1 => "x_c1", "m", Some(("mm", 1e-3)), Core,
-        in [0.0, p.actuator.bearing_travel] "m, between the bearing's end stops",
+        in [0.0, p.actuator.bearing_travel] "m, between the bearing's end stops" at bearing.x,
     /// `v_c1` \[m/s\], bearing velocity.
     v_c1 => "v_c1", "m/s", Some(("m/s", 1.0)), Core,
-        in [-100.0, 100.0] "m/s",
+        in [-100.0, 100.0] "m/s" at bearing.v,
     /// `f_b` \[N\], Belleville force at the bearing.
     f_b => "f_b", "N", Some(("kN", 1e3)), Core,
-        in [-1e6, 1e6] "N",
+        in [-1e6, 1e6] "N" at bearing.f_b,
     /// `x_c2` \[m\], pressure-plate lift (0 = fully clamped).
     x_c2 => "x_c2", "m", Some(("mm", 1e-3)), Core,
-        in [-p.plate.lift_stop, p.plate.lift_stop] "m, below the lift stop",
+        in [-p.plate.lift_stop, p.plate.lift_stop] "m, below the lift stop" at plate.x,
     /// `v_c2` \[m/s\], plate velocity.
     v_c2 => "v_c2", "m/s", Some(("m/s", 1.0)), Core,
-        in [-100.0, 100.0] "m/s",
+        in [-100.0, 100.0] "m/s" at plate.v,
     /// `n_c` \[N\], clamp load.
     n_c => "n_c", "N", Some(("kN", 1e3)), Core,
         in [0.0, 1e8] "N, a clamp load",
@@ -169,37 +184,37 @@ plant_state! {
         in [-1e5, 1e5] "N m",
     /// `ω_e` \[rad/s\], engine speed.
     omega_e => "omega_e", "rad/s", Some(("100 rad/s", 100.0)), Core,
-        in [-1e4, 1e4] "rad/s (95 000 rpm)",
+        in [-1e4, 1e4] "rad/s (95 000 rpm)" at dl.omega_e,
     /// `ω_c2` \[rad/s\], disc speed.
     omega_c2 => "omega_c2", "rad/s", Some(("100 rad/s", 100.0)), Core,
-        in [-1e4, 1e4] "rad/s (95 000 rpm)",
+        in [-1e4, 1e4] "rad/s (95 000 rpm)" at dl.omega_c2,
     /// `ω_g` \[rad/s\], gearbox input speed.
     omega_g => "omega_g", "rad/s", Some(("100 rad/s", 100.0)), Core,
-        in [-1e4, 1e4] "rad/s (95 000 rpm)",
+        in [-1e4, 1e4] "rad/s (95 000 rpm)" at dl.omega_g,
     /// `ω_w` \[rad/s\], wheel speed.
     omega_w => "omega_w", "rad/s", Some(("100 rad/s", 100.0)), Core,
-        in [-1e4, 1e4] "rad/s (95 000 rpm)",
+        in [-1e4, 1e4] "rad/s (95 000 rpm)" at dl.omega_w,
     /// `θ_cg` \[rad\], main-shaft twist.
     theta_cg => "theta_cg", "rad", Some(("0.1 rad", 0.1)), Core,
-        in [-1e3, 1e3] "rad",
+        in [-1e3, 1e3] "rad" at dl.theta_cg,
     /// `θ_gw` \[rad\], drive-shaft twist.
     theta_gw => "theta_gw", "rad", Some(("0.1 rad", 0.1)), Core,
-        in [-1e3, 1e3] "rad",
+        in [-1e3, 1e3] "rad" at dl.theta_gw,
     /// `ω̇_w` \[rad/s²\], wheel acceleration over the last driveline sub-step `H`.
     wheel_accel => "wheel_accel", "rad/s²", None, Core,
         in [-1e7, 1e7] "rad/s²",
     /// `∫T_e·ω_e dt` \[J\].
     engine_work => "engine_work", "J", None, Core,
-        in [-1e12, 1e12] "J",
+        in [-1e12, 1e12] "J" at ledger.engine_work,
     /// `∫T_c·ω_rel dt` \[J\].
     friction_loss => "friction_loss", "J", None, Core,
-        in [-1e12, 1e12] "J",
+        in [-1e12, 1e12] "J" at ledger.friction_loss,
     /// Viscous losses of shafts and gearbox \[J\].
     damping_loss => "damping_loss", "J", None, Core,
-        in [-1e12, 1e12] "J",
+        in [-1e12, 1e12] "J" at ledger.damping_loss,
     /// Work against the road load \[J\].
     road_work => "road_work", "J", None, Core,
-        in [-1e12, 1e12] "J",
+        in [-1e12, 1e12] "J" at ledger.road_work,
     /// `T_e` \[N m\], delivered engine torque (held: `scenario.engine_torque`).
     t_e => "T_e", "N m", Some(("100 N m", 100.0)), Engine,
         in [-1e5, 1e5] "N m",
@@ -214,7 +229,7 @@ plant_state! {
         in [0.0, 1.0] "-, a flag",
     /// Integral part of the idle governor \[N m\].
     governor => "governor", "N m", Some(("100 N m", 100.0)), Engine,
-        in [-1e5, 1e5] "N m",
+        in [-1e5, 1e5] "N m" at engine.governor,
     /// How long the TCU has seen the slip below its lock threshold \[s\].
     tcu_lock_time => "tcu_lock_time", "s", Some(("s", 1.0)), Engine,
         in [0.0, 1e9] "s",
