@@ -2,6 +2,7 @@
 //! one sample per control period.
 
 use super::record::EngagementMetrics;
+use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -177,15 +178,8 @@ impl MetricsAccumulator {
     /// 0 would make every step a failure), its filter gain derived from that period, every
     /// number finite (the minimum engine speed may still be +∞ before the first sample), times
     /// and counts within the episode. The error names the field (`metrics.<name>`).
-    pub fn check(
-        &self,
-        criteria: &LockCriteria,
-        period: f64,
-        max_periods: f64,
-    ) -> crate::Result<()> {
-        let bad = |name: &str, reason: String| {
-            Err(crate::Error::input(format!("metrics.{name}"), reason))
-        };
+    pub fn check(&self, criteria: &LockCriteria, period: f64, max_periods: f64) -> Result<()> {
+        let bad = |name: &str, reason: String| Err(Error::input(format!("metrics.{name}"), reason));
         if self.period != period {
             return bad(
                 "period",

@@ -100,7 +100,7 @@ parameters! {
     }
 }
 
-/// The engine's evolving values (stored in [`crate::PlantState`]).
+/// The engine's evolving values (stored in the plant state).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EngineState<T: Real = f64> {
     /// `T_e` \[N m\], delivered torque.

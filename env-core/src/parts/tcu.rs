@@ -40,7 +40,7 @@ parameters! {
     }
 }
 
-/// The TCU's evolving values (stored in [`crate::PlantState`]).
+/// The TCU's evolving values (stored in the plant state).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TcuState {
     /// How long the slip has been below the lock threshold \[s\] (until lock-up is confirmed).

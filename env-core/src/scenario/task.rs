@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// The named scenarios (docs/MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
 /// directly); the others derive the initial speeds from the vehicle (see
 /// [`ScenarioParams::vehicle_speed`]) and are meant for the map engine; their complete
-/// presets are [`Params::for_task`](crate::scenario::params::Params::for_task) and [`crate::EnvConfig::for_task`].
+/// presets are [`Params::for_task`](crate::scenario::params::Params::for_task) and `EnvConfig::for_task`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
