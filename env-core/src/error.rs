@@ -51,6 +51,15 @@ pub enum Error {
     },
 }
 
+/// `x` as written in a file: exponent notation far from 1 (`1e300`, not 301 digits).
+pub(crate) fn show(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 fn join(errors: &[FieldError]) -> String {
     errors
         .iter()
@@ -173,6 +182,19 @@ impl Validator {
     pub fn within(&mut self, name: &str, value: f64, lo: f64, hi: f64) {
         if self.finite(name, value) && !(lo..=hi).contains(&value) {
             self.fail(name, value, format!("must lie in [{lo}, {hi}]"));
+        }
+    }
+
+    /// Whether field `name` of the current scope has failed already.
+    pub fn failed_here(&self, name: &str) -> bool {
+        self.failed(&self.path(name))
+    }
+
+    /// Records that field `name` breaks a relation with another field, unless it has failed
+    /// already (a field is reported once: its own range first).
+    pub fn broken(&mut self, name: &str, value: impl fmt::Display, reason: impl Into<String>) {
+        if !self.failed_here(name) {
+            self.fail(name, value, reason);
         }
     }
 
