@@ -12,13 +12,13 @@ for Image-Based Robot Learning", RSS).
 - :class:`VecPrivileged`: a stable-baselines3 ``VecEnv`` wrapper whose observations become
   ``{"observation": obs, "privileged": p}`` (the terminal observation of an ended episode
   carries that episode's plant: a plant is constant within an episode);
-- :class:`AsymmetricActorCriticPolicy`: SB3's
-  ``MultiInputPolicy`` whose actor reads the observation only (its extractor zeroes the
-  privileged entries, so they cannot reach the action) and whose critic reads both.
+- :class:`AsymmetricActorCriticPolicy`: SB3's ``MultiInputPolicy`` whose actor reads the
+  observation only (its extractor zeroes the privileged entries, so they cannot reach the
+  action) and whose critic reads both.
 
 ``python -m clutch_env train --privileged`` trains with them; ``evaluate`` applies the
 wrapper to such a run. A trained actor needs only the sensors: any ``privileged`` input
-gives the same action (tested). The module needs the ``[train]`` extra (stable-baselines3).
+gives the same action (tested). The module needs the ``[sb3]`` extra (stable-baselines3).
 """
 
 from __future__ import annotations
