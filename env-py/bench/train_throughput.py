@@ -33,7 +33,7 @@ CONFIGS = {
 def measure(name: str, n_envs: int, n_steps: int, updates: int, sim_threads: int) -> float:
     """Agent steps per second of configuration ``name`` (run in this process)."""
     algo, backend, history, _ = CONFIGS[name]
-    from clutch_env import train
+    from clutch_env import policy, train
 
     if backend == "sbx":
         train.one_xla_thread()
@@ -55,10 +55,7 @@ def measure(name: str, n_envs: int, n_steps: int, updates: int, sim_threads: int
         for _ in range(n_steps * updates):
             venv.step(a)
         return n_envs * n_steps * updates / (time.perf_counter() - t)
-    if history:
-        from clutch_env.history import VecHistory
-
-        venv = VecHistory(venv, history)
+    venv = policy.wrap_observations(venv, history)
     policy_kwargs = dict(net_arch=[64, 64], log_std_init=-3.5)
     if algo == "recurrent_ppo":
         policy_kwargs["lstm_hidden_size"] = 64

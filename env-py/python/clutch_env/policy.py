@@ -119,6 +119,22 @@ def hyperparameter_changes(run: dict[str, Any]) -> list[str]:
     return changes
 
 
+def wrap_observations(venv: Any, history: int = 0, privileged: bool = False) -> Any:
+    """``venv`` (an SB3 ``VecEnv``) with a run's observation wrappers, in the one order that
+    training and evaluation share: the last ``history`` observations and actions
+    (:mod:`clutch_env.history`), then the drawn plant for a privileged critic
+    (:mod:`clutch_env.privileged`)."""
+    if history:
+        from .history import VecHistory
+
+        venv = VecHistory(venv, history)
+    if privileged:
+        from .privileged import VecPrivileged
+
+        venv = VecPrivileged(venv)
+    return venv
+
+
 class Policy:
     """A policy under evaluation: a native baseline, a Python controller (a class or factory,
     or ``module:Class``; :mod:`clutch_env.controller`) or a trained model."""
@@ -209,15 +225,8 @@ class Policy:
         options = overlaid(dict(self.options), env or {})
         if task is not None:
             options["task"] = task
-        venv = ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options)
-        if self.history:
-            from .history import VecHistory
-
-            venv = VecHistory(venv, self.history)
-        if self.privileged:
-            from .privileged import VecPrivileged
-
-            venv = VecPrivileged(venv)
+        venv = wrap_observations(ClutchVecEnv(len(plants), seed=0, fixed_plants=plants, **options),
+                                 self.history, self.privileged)
         self._lstm_state = None
         if self.vecnormalize_path is not None:
             venv = VecNormalize.load(self.vecnormalize_path, venv)

@@ -31,7 +31,7 @@ import time
 from typing import Any
 
 from . import _options
-from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs
+from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs, wrap_observations
 
 #: The validation draw of ``--validate-every`` (and of the study's model selection): the task's
 #: nominal plant and this many plants drawn with this seed (neither the tuner's 0 nor evaluate's
@@ -112,15 +112,7 @@ def make_vec_env(num_envs: int, seed: int, options: dict[str, Any], remote: list
         from .sb3 import ClutchVecEnv
 
         venv = ClutchVecEnv(num_envs, seed=seed, **options)
-    if history:
-        from .history import VecHistory
-
-        venv = VecHistory(venv, history)
-    if privileged:
-        from .privileged import VecPrivileged
-
-        venv = VecPrivileged(venv)
-    return venv
+    return wrap_observations(venv, history, privileged)
 
 
 def run_dir(args: argparse.Namespace) -> str:
