@@ -81,17 +81,16 @@ impl Default for BacksteppingConfig {
 }
 
 impl BacksteppingConfig {
-    /// The settings for a task: the defaults, except for the `launch`, where the clutch
-    /// waits for the engine to rev up (approach 0.35 s) and takes up the drive more slowly
-    /// (ramp 0.7 s), so that the clamp load does not outgrow the engine torque at idle.
+    /// The settings for a task: the defaults, with the task's take-up (approach and ramp
+    /// times) where its preset has one (the `launch`: see [`Task::preset`]).
     pub fn for_task(task: Task) -> Self {
-        match task {
-            Task::Launch => Self {
-                approach_time: 0.35,
-                ramp_time: 0.7,
+        match task.preset().take_up {
+            Some(t) => Self {
+                approach_time: t.approach_time,
+                ramp_time: t.ramp_time,
                 ..Self::default()
             },
-            Task::Engagement | Task::Upshift | Task::Downshift => Self::default(),
+            None => Self::default(),
         }
     }
 }

@@ -201,6 +201,11 @@ mod _native {
         crate::error::register(m)?;
         crate::report::register(m)?;
         m.add("BASELINES", baselines::BASELINES.to_vec())?;
+        // The vehicle tasks (`env_core::params::Task::preset`): every one gets Gymnasium ids.
+        let tasks = env_core::params::Task::ALL
+            .into_iter()
+            .filter(|t| t.is_vehicle());
+        m.add("VEHICLE_TASKS", tasks.map(|t| t.name()).collect::<Vec<_>>())?;
         // Failure codes of the summaries' `failure` arrays: index = code, 0 = none.
         let failures = env_core::Failure::ALL.iter().map(|f| f.name());
         let names: Vec<String> = std::iter::once("none".to_string())

@@ -76,8 +76,8 @@ enum Command {
         seed: u64,
         /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's; default, or the config file's `task`), upshift,
         /// downshift, launch.
-        #[arg(long, value_enum)]
-        task: Option<TaskArg>,
+        #[arg(long, value_parser = task_arg)]
+        task: Option<Task>,
         /// Draw the plant from the task's randomisation ranges.
         #[arg(long)]
         randomize: bool,
@@ -93,8 +93,8 @@ enum Command {
     Compare {
         /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's, default), upshift,
         /// downshift, launch.
-        #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
-        task: TaskArg,
+        #[arg(long, value_parser = task_arg, default_value = "engagement")]
+        task: Task,
         /// Number of randomised plants.
         #[arg(long, default_value_t = 200)]
         n: usize,
@@ -113,8 +113,8 @@ enum Command {
     Scenarios {
         /// Task (scenario preset, docs/MODEL.md §6): engagement (the paper's, default), upshift,
         /// downshift, launch.
-        #[arg(long, value_enum, default_value_t = TaskArg::Engagement)]
-        task: TaskArg,
+        #[arg(long, value_parser = task_arg, default_value = "engagement")]
+        task: Task,
         /// Number of randomised plants.
         #[arg(long, default_value_t = 100)]
         n: usize,
@@ -127,23 +127,10 @@ enum Command {
     },
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
-enum TaskArg {
-    Engagement,
-    Upshift,
-    Downshift,
-    Launch,
-}
-
-impl TaskArg {
-    fn task(self) -> Task {
-        match self {
-            TaskArg::Engagement => Task::Engagement,
-            TaskArg::Upshift => Task::Upshift,
-            TaskArg::Downshift => Task::Downshift,
-            TaskArg::Launch => Task::Launch,
-        }
-    }
+/// A task by its name (`upshift`, …: [`Task::preset`] declares them); the error lists the
+/// valid names.
+fn task_arg(name: &str) -> Result<Task, String> {
+    env_core::names::parse_name("task", name).map_err(|e| e.to_string())
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -295,7 +282,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             initial,
             out,
         } => {
-            let task_name = task.map(|t| env_core::names::serde_name(&t.task()));
+            let task_name = task.map(|t| t.name());
             let mut cfg = match &config {
                 Some(path) => {
                     let text = read_text(path)?;
@@ -307,7 +294,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     }
                     EnvConfig::from_json(&value.to_string()).map_err(bad)?
                 }
-                None => EnvConfig::for_task(task.map_or(Task::Engagement, TaskArg::task)),
+                None => EnvConfig::for_task(task.unwrap_or_default()),
             };
             if params.is_some() {
                 cfg.params = load_params(params.as_ref())?;
@@ -337,9 +324,9 @@ fn run(cli: Cli) -> Result<(), Error> {
             seed,
             initial,
         } => {
-            let mut base = Params::for_task(task.task());
+            let mut base = Params::for_task(task);
             base.scenario.initial_actuator = initial.actuator();
-            let ranges = Randomization::for_task(task.task());
+            let ranges = Randomization::for_task(task);
             ranges.validate_against(&base)?;
             let mut set =
                 vec![serde_json::json!({"name": "nominal", "randomized": false, "params": base})];
@@ -365,11 +352,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
         } => {
             use baselines::evaluation::{markdown_table, run_baseline, Report};
-            let mut nominal = EnvConfig::for_task(task.task());
+            let mut nominal = EnvConfig::for_task(task);
             nominal.params.scenario.initial_actuator = initial.actuator();
             nominal.threads = 0;
             let mut randomized = nominal.clone();
-            randomized.randomization = Randomization::for_task(task.task());
+            randomized.randomization = Randomization::for_task(task);
             let mut all = Vec::new();
             for (title, cfg, count) in [
                 ("nominal plant", &nominal, 1),

@@ -170,30 +170,19 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    /// The preset of `task` (docs/MODEL.md §6): [`Params::for_task`], the task's randomisation
-    /// ranges ([`Randomization::for_task`]), episode length and stall limit:
-    ///
-    /// | task | time limit | stall below | randomisation |
-    /// |---|---|---|---|
-    /// | `engagement` | 1.5 s | 80 rad/s | none (the defaults) |
-    /// | `upshift` | 1.5 s | 50 rad/s (`engine.stall_speed`) | none |
-    /// | `downshift` | 1.5 s | 50 rad/s | none |
-    /// | `launch` | 3.5 s | 50 rad/s | none |
-    ///
-    /// Every preset has no randomisation, like the default; `Randomization::for_task` gives
-    /// the documented ranges of each task.
+    /// The options of `task` ([`Task::preset`]): [`Params::for_task`], the task's time limit,
+    /// and for a vehicle task the engine's stall speed (`engine.stall_speed`, 50 rad/s) as the
+    /// idle limit (the default's is 80 rad/s). No randomisation, like the default:
+    /// `Randomization::for_task` gives the documented ranges of each task.
     pub fn for_task(task: Task) -> Self {
         let params = Params::for_task(task);
         let mut c = Self {
             task,
+            time_limit: task.preset().time_limit,
             ..Self::default()
         };
-        if task != Task::Engagement {
+        if task.is_vehicle() {
             c.limits.idle_speed = params.engine.stall_speed;
-        }
-        if task == Task::Launch {
-            // The slowest launch of the task's randomisation needs ≈ 1.9 s even when ideal.
-            c.time_limit = 3.5;
         }
         c.params = params;
         c

@@ -5,7 +5,7 @@ use super::model::PlantModel;
 use super::state::PlantState;
 use crate::parts::engine::EngineState;
 use crate::parts::tcu::TcuState;
-use crate::scenario::task::{InitialActuator, Task};
+use crate::scenario::task::{InitialActuator, Start};
 
 impl PlantModel {
     /// The scenario's initial state, at rest in its actuator position (see
@@ -79,9 +79,9 @@ impl PlantModel {
             x_c2,
             v_c2: 0.0,
             n_c,
-            mu: friction.mu(match sc.task {
-                Task::Engagement => sc.slip_speed,
-                _ => omega_e - omega_c2,
+            mu: friction.mu(match sc.task.preset().start {
+                Start::Given => sc.slip_speed,
+                Start::Shift { .. } | Start::Standstill => omega_e - omega_c2,
             }),
             t_c: 0.0,
             omega_e: dl.omega_e,

@@ -350,12 +350,7 @@ mod tests {
         use crate::scenario::randomization::Randomization;
         use crate::scenario::task::InitialActuator;
         let mut rng = crate::rng::env_rng(3, 0);
-        for task in [
-            Task::Engagement,
-            Task::Upshift,
-            Task::Downshift,
-            Task::Launch,
-        ] {
+        for task in Task::ALL {
             for initial in [
                 InitialActuator::Closed,
                 InitialActuator::Open,

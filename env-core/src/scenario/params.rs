@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 // The parts' parameters, under the paths the fronts have always named them by.
-pub use super::task::{InitialActuator, ScenarioParams, Task};
+pub use super::task::{InitialActuator, ScenarioParams, Start, Task};
 pub use crate::parts::actuator::ActuatorParams;
 pub use crate::parts::driveline::{DrivelineParams, GRAVITY};
 pub use crate::parts::engine::{EngineModel, EngineParams};
@@ -189,57 +189,34 @@ impl Params {
     }
 
     /// `(ω_e, ω_c2)` \[rad/s\] at the start of the episode, from the scenario's task (see
-    /// [`Task`]).
+    /// [`Start`]).
     pub fn initial_speeds(&self) -> (f64, f64) {
         let sc = &self.scenario;
         let d = &self.driveline;
         let shaft = |gear: usize| {
             sc.vehicle_speed * d.gear_ratios[gear - 1] * d.final_drive / d.tyre_radius
         };
-        match sc.task {
-            Task::Engagement => (sc.engine_speed, sc.engine_speed - sc.slip_speed),
-            Task::Upshift => (shaft(sc.gear - 1), shaft(sc.gear)),
-            Task::Downshift => (shaft(sc.gear + 1), shaft(sc.gear)),
-            Task::Launch => (self.engine.idle_speed, 0.0),
+        match sc.task.preset().start {
+            Start::Given => (sc.engine_speed, sc.engine_speed - sc.slip_speed),
+            Start::Shift { from } => (shaft(sc.gear.saturating_add_signed(from)), shaft(sc.gear)),
+            Start::Standstill => (self.engine.idle_speed, 0.0),
         }
     }
 
-    /// The preset parameters of a task (docs/MODEL.md §6): the map engine with the TCU, and
-    ///
-    /// | task | gear | start | demand | actuator |
-    /// |---|---|---|---|---|
-    /// | `engagement` | the default parameters (held torque) | | | |
-    /// | `upshift` | 2 → 3 | 15 m/s (ω_e 440, ω_c2 280 rad/s) | 60 %, torque cut and synchronising request −30 N m, restored over 0.25 s | open |
-    /// | `downshift` | 4 → 3 | 15 m/s (ω_e 206, ω_c2 280 rad/s) | 60 % (power-on), no intervention | open |
-    /// | `launch` | 1 | at rest, engine at idle (84 rad/s) | 0 → 70 % in 0.2 s, no intervention | open |
+    /// The preset parameters of a task ([`Task::preset`], docs/MODEL.md §6): the defaults,
+    /// and for a vehicle task the map engine with the TCU and the task's scenario.
     pub fn for_task(task: Task) -> Self {
         let mut p = Params::default();
-        if task == Task::Engagement {
+        let Some(v) = task.preset().vehicle else {
             return p;
-        }
+        };
         p.engine.model = EngineModel::Map;
         p.scenario.task = task;
-        match task {
-            Task::Engagement => {}
-            Task::Upshift => {
-                p.scenario.gear = 3;
-                p.scenario.vehicle_speed = 15.0;
-                p.scenario.demand = 0.6;
-            }
-            Task::Downshift => {
-                p.scenario.gear = 3;
-                p.scenario.vehicle_speed = 15.0;
-                p.scenario.demand = 0.6;
-                p.tcu.intervention = false;
-            }
-            Task::Launch => {
-                p.scenario.gear = 1;
-                p.scenario.vehicle_speed = 0.0;
-                p.scenario.demand = 0.7;
-                p.scenario.demand_rise_time = 0.2;
-                p.tcu.intervention = false;
-            }
-        }
+        p.scenario.gear = v.gear;
+        p.scenario.vehicle_speed = v.vehicle_speed;
+        p.scenario.demand = v.demand;
+        p.scenario.demand_rise_time = v.demand_rise_time;
+        p.tcu.intervention = v.intervention;
         p
     }
 
@@ -260,32 +237,33 @@ impl Params {
         if s.gear == 0 || s.gear > gears {
             v.broken("gear", s.gear, format!("must lie in 1..={gears}"));
         }
-        match s.task {
-            Task::Upshift if s.gear < 2 => {
-                v.fail("gear", s.gear, "an upshift ends in gear 2 or higher");
+        match s.task.preset().start {
+            Start::Shift { from } => {
+                let before = s.gear.checked_add_signed(from).unwrap_or(0);
+                if from < 0 && before < 1 {
+                    v.fail("gear", s.gear, "an upshift ends in gear 2 or higher");
+                } else if from > 0 && before > gears {
+                    v.fail(
+                        "gear",
+                        s.gear,
+                        format!("a downshift ends below the top gear {gears}"),
+                    );
+                } else if s.vehicle_speed <= 0.0 {
+                    v.fail(
+                        "vehicle_speed",
+                        s.vehicle_speed,
+                        "a shift needs a moving vehicle (> 0)",
+                    );
+                }
             }
-            Task::Downshift if s.gear >= gears => {
-                v.fail(
-                    "gear",
-                    s.gear,
-                    format!("a downshift ends below the top gear {gears}"),
+            Start::Given if s.engine_speed - s.slip_speed <= 0.0 => {
+                v.broken(
+                    "slip_speed",
+                    s.slip_speed,
+                    "disc speed engine_speed - slip_speed must be > 0",
                 );
             }
-            Task::Upshift | Task::Downshift if s.vehicle_speed <= 0.0 => {
-                v.fail(
-                    "vehicle_speed",
-                    s.vehicle_speed,
-                    "a shift needs a moving vehicle (> 0)",
-                );
-            }
-            _ => {}
-        }
-        if s.task == Task::Engagement && s.engine_speed - s.slip_speed <= 0.0 {
-            v.broken(
-                "slip_speed",
-                s.slip_speed,
-                "disc speed engine_speed - slip_speed must be > 0",
-            );
+            Start::Given | Start::Standstill => {}
         }
     }
 
@@ -307,15 +285,7 @@ mod tests {
 
     fn presets() -> Vec<Params> {
         let mut all = vec![Params::default()];
-        all.extend(
-            [
-                Task::Engagement,
-                Task::Upshift,
-                Task::Downshift,
-                Task::Launch,
-            ]
-            .map(Params::for_task),
-        );
+        all.extend(Task::ALL.map(Params::for_task));
         all
     }
 

@@ -34,7 +34,7 @@
 //! index always give the same plant (and absent ranges draw nothing).
 
 use super::params::Params;
-use super::task::Task;
+use super::task::{Start, Task};
 use crate::error::{Result, Validator};
 use crate::rng::EnvRng;
 use rand::Rng;
@@ -99,43 +99,25 @@ impl Randomization {
         }
     }
 
-    /// The documented ranges of a task (module docs); `engagement` gives [`Randomization::nominal`].
+    /// The documented ranges of a task (module docs): the common ranges and the task's own
+    /// ([`Task::preset`]); a task without its own gives [`Randomization::nominal`].
     pub fn for_task(task: Task) -> Self {
-        let common = Self {
+        let Some(own) = task.preset().ranges else {
+            return Self::nominal();
+        };
+        Self {
             oil_temperature: Some([-20.0, 100.0]),
             friction_scale: Some([0.85, 1.15]),
             clamp_spring_scale: Some([0.92, 1.08]),
             vehicle_mass: Some([1100.0, 1700.0]),
             friction_slope: Some([-0.002, 0.0]),
             kiss_point_offset: Some([-0.3e-3, 0.3e-3]),
+            gears: Some(own.gears.to_vec()),
+            shift_engine_speed: own.shift_engine_speed,
+            demand: own.demand,
+            grade: own.grade,
+            coasting_probability: own.coasting_probability,
             ..Self::default()
-        };
-        match task {
-            Task::Engagement => Self::nominal(),
-            Task::Upshift => Self {
-                gears: Some(vec![2, 3, 4]),
-                shift_engine_speed: Some([300.0, 600.0]),
-                demand: Some([0.3, 1.0]),
-                ..common
-            },
-            Task::Downshift => Self {
-                gears: Some(vec![2, 3]),
-                shift_engine_speed: Some([150.0, 330.0]),
-                demand: Some([0.3, 1.0]),
-                coasting_probability: Some(0.3),
-                ..common
-            },
-            // Every plant of the box can lock within the time limit: the smallest lock-up time
-            // of an ideal launch (engine held at its best speed, the clutch passing its whole
-            // torque) is 1.9 s at the worst corner (50 %, 6 %, 1700 kg), against 2.5 s for
-            // 20 % on the flat and ∞ (the engine cannot lift the car) for 20-35 % on a 12 %
-            // grade or any second-gear start below 50 % of the earlier box.
-            Task::Launch => Self {
-                gears: Some(vec![1]),
-                demand: Some([0.5, 1.0]),
-                grade: Some([0.0, 0.06]),
-                ..common
-            },
         }
     }
 
@@ -345,10 +327,9 @@ impl Randomization {
         }
         if let Some(w) = value(self.shift_engine_speed) {
             // The gear before the shift: one below (upshift) or above (downshift) the new one.
-            let from = match p.scenario.task {
-                Task::Upshift => gear.checked_sub(1),
-                Task::Downshift => Some(gear + 1),
-                Task::Engagement | Task::Launch => None,
+            let from = match p.scenario.task.preset().start {
+                Start::Shift { from } => gear.checked_add_signed(from),
+                Start::Given | Start::Standstill => None,
             };
             let d = &p.driveline;
             if let Some(r) = from
@@ -403,7 +384,7 @@ mod tests {
 
     #[test]
     fn task_ranges_are_valid_everywhere() {
-        for task in [Task::Upshift, Task::Downshift, Task::Launch] {
+        for task in Task::ALL {
             Randomization::for_task(task)
                 .validate_against(&Params::for_task(task))
                 .unwrap();

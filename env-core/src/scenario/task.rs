@@ -1,12 +1,17 @@
-//! The named scenarios (tasks) and the scenario parameters: where an episode starts.
+//! The named scenarios (tasks), each one preset in one place ([`Task::preset`]), and the
+//! scenario parameters: where an episode starts.
+//!
+//! Adding a task is a variant of [`Task`] and its row in [`Task::preset`]: the parameters
+//! (`Params::for_task`), the randomisation (`Randomization::for_task`), the env's options
+//! (`EnvConfig::for_task`) and the baselines read it from there.
 
 use crate::declare::{parameters, range, ANY};
 use serde::{Deserialize, Serialize};
 
 /// The named scenarios (docs/MODEL.md §3 and §6). `engagement` is the paper's (initial speeds given
 /// directly); the others derive the initial speeds from the vehicle (see
-/// [`ScenarioParams::vehicle_speed`]) and are meant for the map engine; their complete
-/// presets are [`Params::for_task`](crate::scenario::params::Params::for_task) and `EnvConfig::for_task`.
+/// [`ScenarioParams::vehicle_speed`]) and are meant for the map engine. Each one's preset is
+/// [`Task::preset`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
@@ -23,6 +28,190 @@ pub enum Task {
     Launch,
 }
 crate::declare::any_value!(Task);
+
+/// Where an episode's speeds come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// `engine_speed` and `slip_speed` are given (the paper's engagement).
+    Given,
+    /// A shift into `gear` from gear `gear + from` (−1: an upshift, +1: a downshift): the
+    /// engine turns at the vehicle's speed in the gear before, the disc in the new one.
+    Shift {
+        /// The gear before the shift, relative to the new one.
+        from: isize,
+    },
+    /// The vehicle at rest, the engine at the idle governor's set-point.
+    Standstill,
+}
+
+/// What a vehicle task sets beyond the default parameters (with the map engine).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehiclePreset {
+    /// Engaged gear (1-based).
+    pub gear: usize,
+    /// `v` \[m/s\] at the start.
+    pub vehicle_speed: f64,
+    /// Driver demand `d` \[-\].
+    pub demand: f64,
+    /// Rise time of the demand \[s\] (0: held from the start).
+    pub demand_rise_time: f64,
+    /// Whether the TCU cuts and restores the engine torque around the shift.
+    pub intervention: bool,
+}
+
+/// A vehicle task's own randomisation, drawn with the common ranges of
+/// `Randomization::for_task` (oil, friction, clamp spring, mass, lining, kiss point).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskRanges {
+    /// Gears to draw the engaged gear from.
+    pub gears: &'static [usize],
+    /// Engine speed before the shift \[rad/s\].
+    pub shift_engine_speed: Option<[f64; 2]>,
+    /// Driver's pedal position \[-\].
+    pub demand: Option<[f64; 2]>,
+    /// Road grade \[-\].
+    pub grade: Option<[f64; 2]>,
+    /// Probability that the driver is off the pedal.
+    pub coasting_probability: Option<f64>,
+}
+
+/// How a timed baseline (backstepping) takes up the drive on a task, when it differs from its
+/// defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TakeUp {
+    /// Approach time \[s\]: how long the clutch waits before it closes.
+    pub approach_time: f64,
+    /// Ramp time \[s\] of the clamp-load reference.
+    pub ramp_time: f64,
+}
+
+/// Everything a task presets: the scenario, the parameters, the randomisation, the episode and
+/// the baselines' reading of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskPreset {
+    /// Where the speeds come from.
+    pub start: Start,
+    /// The vehicle's preset; `None`: the default parameters (the paper's held torque).
+    pub vehicle: Option<VehiclePreset>,
+    /// The task's own ranges; `None`: the nominal ranges.
+    pub ranges: Option<TaskRanges>,
+    /// Episode time limit \[s\].
+    pub time_limit: f64,
+    /// The timed baselines' take-up; `None`: their defaults.
+    pub take_up: Option<TakeUp>,
+}
+
+impl Task {
+    /// Every task, in declaration order.
+    pub const ALL: [Task; 4] = [
+        Task::Engagement,
+        Task::Upshift,
+        Task::Downshift,
+        Task::Launch,
+    ];
+
+    /// The task's serde name (`upshift`, …).
+    pub fn name(self) -> String {
+        crate::names::serde_name(&self)
+    }
+
+    /// Whether the task is a vehicle task (the map engine with the TCU, speeds from the vehicle).
+    pub fn is_vehicle(self) -> bool {
+        self.preset().vehicle.is_some()
+    }
+
+    /// The preset of the task (docs/MODEL.md §6):
+    ///
+    /// | task | gear | start | demand | time limit | randomisation (besides the common ranges) |
+    /// |---|---|---|---|---|---|
+    /// | `engagement` | the default parameters (held torque) | given | | 1.5 s | the nominal ranges |
+    /// | `upshift` | 2 → 3 | 15 m/s (ω_e 440, ω_c2 280 rad/s) | 60 %, torque cut and synchronising request −30 N m, restored over 0.25 s | 1.5 s | into 2-4, ω_e before 300-600 rad/s, demand 30-100 % |
+    /// | `downshift` | 4 → 3 | 15 m/s (ω_e 206, ω_c2 280 rad/s) | 60 % (power-on), no intervention | 1.5 s | into 2-3, ω_e before 150-330 rad/s, demand 30-100 %, coasting 30 % |
+    /// | `launch` | 1 | at rest, engine at idle (84 rad/s) | 0 → 70 % in 0.2 s, no intervention | 3.5 s | gear 1, demand 50-100 %, grade 0-6 % |
+    ///
+    /// Every task starts with the actuator open.
+    pub fn preset(self) -> TaskPreset {
+        let ranges = TaskRanges {
+            gears: &[],
+            shift_engine_speed: None,
+            demand: None,
+            grade: None,
+            coasting_probability: None,
+        };
+        let shift = VehiclePreset {
+            gear: 3,
+            vehicle_speed: 15.0,
+            demand: 0.6,
+            demand_rise_time: 0.0,
+            intervention: true,
+        };
+        match self {
+            Task::Engagement => TaskPreset {
+                start: Start::Given,
+                vehicle: None,
+                ranges: None,
+                time_limit: 1.5,
+                take_up: None,
+            },
+            Task::Upshift => TaskPreset {
+                start: Start::Shift { from: -1 },
+                vehicle: Some(shift),
+                ranges: Some(TaskRanges {
+                    gears: &[2, 3, 4],
+                    shift_engine_speed: Some([300.0, 600.0]),
+                    demand: Some([0.3, 1.0]),
+                    ..ranges
+                }),
+                time_limit: 1.5,
+                take_up: None,
+            },
+            Task::Downshift => TaskPreset {
+                start: Start::Shift { from: 1 },
+                vehicle: Some(VehiclePreset {
+                    intervention: false,
+                    ..shift
+                }),
+                ranges: Some(TaskRanges {
+                    gears: &[2, 3],
+                    shift_engine_speed: Some([150.0, 330.0]),
+                    demand: Some([0.3, 1.0]),
+                    coasting_probability: Some(0.3),
+                    ..ranges
+                }),
+                time_limit: 1.5,
+                take_up: None,
+            },
+            // Every plant of the box can lock within the time limit: the smallest lock-up time
+            // of an ideal launch (engine held at its best speed, the clutch passing its whole
+            // torque) is 1.9 s at the worst corner (50 %, 6 %, 1700 kg), against 2.5 s for
+            // 20 % on the flat and ∞ (the engine cannot lift the car) for 20-35 % on a 12 %
+            // grade or any second-gear start below 50 % of the earlier box. The clutch waits
+            // for the engine to rev up and takes up the drive slowly, so that the clamp load
+            // does not outgrow the engine torque at idle.
+            Task::Launch => TaskPreset {
+                start: Start::Standstill,
+                vehicle: Some(VehiclePreset {
+                    gear: 1,
+                    vehicle_speed: 0.0,
+                    demand: 0.7,
+                    demand_rise_time: 0.2,
+                    intervention: false,
+                }),
+                ranges: Some(TaskRanges {
+                    gears: &[1],
+                    demand: Some([0.5, 1.0]),
+                    grade: Some([0.0, 0.06]),
+                    ..ranges
+                }),
+                time_limit: 3.5,
+                take_up: Some(TakeUp {
+                    approach_time: 0.35,
+                    ramp_time: 0.7,
+                }),
+            },
+        }
+    }
+}
 
 /// Where the actuator starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

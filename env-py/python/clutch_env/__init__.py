@@ -30,6 +30,7 @@ from ._native import (
     ParseError,
     __version__,
 )
+from ._native import VEHICLE_TASKS as _VEHICLE_TASKS
 from ._infos import FAILURES
 from ._options import DEFAULTS as _DEFAULTS
 from .env import ClutchEnv
@@ -137,15 +138,16 @@ TASKS: dict[str, dict[str, Any]] = {
     "ClutchEngagementDirect-v1": {"action_mode": "direct", "action_repeat": 5, "randomization": "nominal"},
     PAPER_ENV_ID: {},
     "ClutchEngagement-v0": {},
-    # The vehicle tasks (map engine, TCU torque management; issue #11), with their own ranges.
-    "ClutchUpshift-v0": {"task": "upshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
-    "ClutchDownshift-v0": {"task": "downshift", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
-    "ClutchLaunch-v0": {"task": "launch", "action_mode": "residual", "action_repeat": 5, "randomization": "task"},
+    # The vehicle tasks (map engine, TCU torque management; issue #11), with their own ranges,
+    # each declared once in env-core (`Task::preset`).
+    **{f"Clutch{task.capitalize()}-v0": {"task": task, "action_mode": "residual", "action_repeat": 5,
+                                         "randomization": "task"}
+       for task in _VEHICLE_TASKS},
     # The vehicle tasks over their best tuned classical controller (issue #33).
     **{f"Clutch{task.capitalize()}-v1": {"task": task, "action_mode": "residual", "action_repeat": 5,
                                          "randomization": "task", "residual_scale": V1_RESIDUAL_SCALE,
                                          **_over_tuned_slip_control(task)}
-       for task in ("upshift", "downshift", "launch")},
+       for task in _VEHICLE_TASKS},
 }
 TASKS = {TaskId(env_id): options for env_id, options in TASKS.items()}
 

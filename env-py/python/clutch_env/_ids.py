@@ -15,6 +15,8 @@ Gymnasium does, and says so in both versions' histories and in CHANGELOG.md.
 
 from __future__ import annotations
 
+from . import _native
+
 #: The changes of 2026-12-15/23 that changed every id's dynamics or reward without a new
 #: version (before the versioning rule above).
 _UNVERSIONED = (
@@ -141,7 +143,7 @@ IDS: dict[str, dict[str, object]] = {
                 ("v0", "2026-12-15: residual over the paper's backstepping at 0.375 A per unit action."),
             ],
         }
-        for task in ("upshift", "downshift", "launch")
+        for task in _native.VEHICLE_TASKS
     },
 }
 

@@ -8,6 +8,9 @@ import numpy.typing as npt
 
 __version__: str
 BASELINES: list[str]
+#: The vehicle tasks, in declaration order (``env_core::params::Task::preset``): each one has
+#: its Gymnasium ids.
+VEHICLE_TASKS: list[str]
 #: The names of the failure codes of the step summary (code ``k`` is ``FAILURE_NAMES[k]``).
 FAILURE_NAMES: list[str]
 #: The metrics of the episode summary, in its order: ``(name, SI unit, label, kind)``, kind

@@ -30,7 +30,7 @@ import platform
 import time
 from typing import Any
 
-from . import _options
+from . import _native, _options
 from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs, wrap_observations
 
 #: The validation draw of ``--validate-every`` (and of the study's model selection): the task's
@@ -405,7 +405,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="observation history: the last K observations and actions (0: the observation alone)")
     p.add_argument("--privileged", action="store_true",
                    help="asymmetric actor-critic: the critic also sees the drawn plant (SB3 PPO; clutch_env.privileged)")
-    p.add_argument("--task", default=None, choices=("upshift", "downshift", "launch"),
+    p.add_argument("--task", default=None, choices=_native.VEHICLE_TASKS,
                    help="train on this vehicle task with its randomisation (else the hyperparameters' env_options)")
     p.add_argument("--base", default=None, metavar="NAME[:tuned]",
                    help="the residual action's base controller (NAME:tuned: its shipped tuned settings on --task)")

@@ -59,7 +59,8 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     },
     "ramp": {"duration": (0.1, 2.0, False)},
 }
-TASKS = ("upshift", "downshift", "launch")
+#: The vehicle tasks (``env_core``'s ``Task::preset``), each tuned on its own training set.
+TASKS = tuple(_native.VEHICLE_TASKS)
 #: Control periods per step while tuning: the baseline, metrics and termination still run
 #: every period (the residual action is 0), so the costs are those of ``action_repeat = 1``.
 _REPEAT = 10
