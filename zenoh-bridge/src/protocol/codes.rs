@@ -1,4 +1,6 @@
-//! The numbered codes of the wire (message types, error codes) and the error they make.
+//! The numbered codes of the wire: the [`wire_codes!`] macro that makes their tables, the
+//! error codes and the error they make. (The message types' table stands in `operations`,
+//! with the operations it numbers.)
 //!
 //! Each code is listed once, with its number and its name, in a [`wire_codes!`] table: the
 //! enum and every conversion (number, name, both ways) are generated from it, so that the
@@ -51,81 +53,7 @@ macro_rules! wire_codes {
         }
     };
 }
-
-wire_codes! {
-    /// Message types. A reply has the type of its request with the high bit set, or `Error`.
-    /// A request's name is the last chunk of its key.
-    pub enum MsgType: u8, fn from_u8 {
-        /// Open a session (server key `…/open`).
-        Open = 0x01 => "open",
-        /// Reset envs of a session.
-        Reset = 0x02 => "reset",
-        /// Step all envs of a session.
-        Step = 0x03 => "step",
-        /// Spaces, options, protocol version of a session.
-        Spec = 0x04 => "spec",
-        /// Complete state of a session.
-        Snapshot = 0x05 => "snapshot",
-        /// Put a session back to a snapshot.
-        Restore = 0x06 => "restore",
-        /// Close a session.
-        Close = 0x07 => "close",
-        /// Server information (server key `…/info`).
-        Info = 0x08 => "info",
-        /// Reply to `Open`.
-        OpenOk = 0x81 => "open_ok",
-        /// Reply to `Reset`.
-        ResetOk = 0x82 => "reset_ok",
-        /// Reply to `Step`.
-        StepOk = 0x83 => "step_ok",
-        /// Reply to `Spec`.
-        SpecOk = 0x84 => "spec_ok",
-        /// Reply to `Snapshot`.
-        SnapshotOk = 0x85 => "snapshot_ok",
-        /// Reply to `Restore`.
-        RestoreOk = 0x86 => "restore_ok",
-        /// Reply to `Close`.
-        CloseOk = 0x87 => "close_ok",
-        /// Reply to `Info`.
-        InfoOk = 0x88 => "info_ok",
-        /// Error reply to any request.
-        Error = 0xFF => "error",
-    }
-}
-
-/// The bit that makes a request type its reply type.
-const REPLY_BIT: u8 = 0x80;
-
-impl MsgType {
-    /// Whether a client sends this type.
-    pub fn is_request(self) -> bool {
-        (self as u8) & REPLY_BIT == 0
-    }
-
-    /// The success reply of a request type (itself for a reply type).
-    pub fn reply(self) -> Self {
-        Self::from_u8(self as u8 | REPLY_BIT).unwrap_or(MsgType::Error)
-    }
-
-    /// The last key chunk of a request type (`open`, `step`, …); a reply type gives its
-    /// request's, `Error` gives `error`.
-    pub fn op(self) -> &'static str {
-        Self::from_u8(self as u8 & !REPLY_BIT)
-            .unwrap_or(self)
-            .name()
-    }
-
-    /// The request type of a key chunk.
-    pub fn from_op(op: &str) -> Option<Self> {
-        Self::from_name(op).filter(|t| t.is_request())
-    }
-
-    /// Whether the request is addressed to the server (`…/<server>/<op>`) rather than to a
-    /// session (`…/<server>/<session>/<op>`).
-    pub fn is_server_op(self) -> bool {
-        matches!(self, MsgType::Open | MsgType::Info)
-    }
-}
+pub(super) use wire_codes;
 
 wire_codes! {
     /// Error codes of an error reply (PROTOCOL.md § Errors); the name is the reply's `error`.
@@ -205,29 +133,10 @@ mod tests {
 
     #[test]
     fn every_code_round_trips_through_its_number_and_name() {
-        for &t in MsgType::ALL {
-            assert_eq!(MsgType::from_u8(t as u8), Some(t));
-            assert_eq!(MsgType::from_name(t.name()), Some(t));
-        }
         for &c in ErrorCode::ALL {
             assert_eq!(ErrorCode::from_u16(c as u16), Some(c));
             assert_eq!(ErrorCode::from_name(c.name()), Some(c));
         }
-        assert_eq!(MsgType::from_u8(0x09), None);
         assert_eq!(ErrorCode::from_u16(0), None);
-    }
-
-    #[test]
-    fn requests_and_replies_pair_by_the_high_bit() {
-        for &t in MsgType::ALL.iter().filter(|t| t.is_request()) {
-            let r = t.reply();
-            assert!(!r.is_request() && r != MsgType::Error, "{t:?}");
-            assert_eq!((r.op(), t.op()), (t.name(), t.name()));
-            assert_eq!(MsgType::from_op(t.op()), Some(t));
-            assert_eq!(MsgType::from_op(r.name()), None);
-        }
-        assert_eq!(MsgType::Error.op(), "error");
-        assert_eq!(MsgType::Error.reply(), MsgType::Error);
-        assert_eq!(MsgType::from_op("error"), None);
     }
 }

@@ -1,8 +1,12 @@
 //! The frame every message shares: the 32-byte header (magic, version, type, flags, request
 //! id, counts, section lengths), the binary section of raw little-endian arrays and the JSON
 //! section, and the size limit.
+//!
+//! The header's type is a byte here: which bytes are message types is declared with the
+//! operations built on the frame (their `MsgType` table), handed down as the frame's type
+//! parameter ([`TypeByte`]), so that the frame does not depend on the layer above it.
 
-use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
+use super::codes::{malformed, ErrorCode, ProtoError};
 
 /// First four bytes of every message.
 pub const MAGIC: [u8; 4] = *b"CLZB";
@@ -11,13 +15,21 @@ pub const VERSION: u16 = 3;
 /// Header length \[bytes\].
 pub const HEADER_LEN: usize = 32;
 
-/// The fixed header.
+/// The message types a header's type byte holds (the operations' `MsgType`).
+pub trait TypeByte: Copy {
+    /// The type of a byte, `None` for a byte that is none.
+    fn from_byte(byte: u8) -> Option<Self>;
+    /// The byte of a type.
+    fn byte(self) -> u8;
+}
+
+/// The fixed header, of message type `T`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Header {
+pub struct Header<T> {
     /// Protocol version.
     pub version: u16,
     /// Message type.
-    pub msg_type: MsgType,
+    pub msg_type: T,
     /// Flags (meaning per type).
     pub flags: u8,
     /// Request id (echoed by the reply).
@@ -34,16 +46,16 @@ pub struct Header {
 
 /// A decoded message: header and the two sections (borrowed from the input).
 #[derive(Debug, Clone, Copy)]
-pub struct Frame<'a> {
+pub struct Frame<'a, T> {
     /// The header.
-    pub header: Header,
+    pub header: Header<T>,
     /// Binary section.
     pub binary: &'a [u8],
     /// JSON section (UTF-8 not yet checked).
     pub json: &'a [u8],
 }
 
-impl<'a> Frame<'a> {
+impl<'a, T> Frame<'a, T> {
     /// The JSON section as text.
     pub(super) fn json_str(&self) -> Result<&'a str, ProtoError> {
         std::str::from_utf8(self.json)
@@ -81,9 +93,9 @@ pub fn peek_request_id(bytes: &[u8]) -> u64 {
     }
 }
 
-/// Splits a message into header and sections, checking magic, version, type and lengths
-/// (against the message and against `max_len`).
-pub fn decode_frame(bytes: &[u8], max_len: usize) -> Result<Frame<'_>, ProtoError> {
+/// Splits a message into header and sections, checking magic, version, type (a `T`) and
+/// lengths (against the message and against `max_len`).
+pub fn decode_frame<T: TypeByte>(bytes: &[u8], max_len: usize) -> Result<Frame<'_, T>, ProtoError> {
     use ErrorCode::*;
     let len = bytes.len();
     if len > max_len {
@@ -109,7 +121,7 @@ pub fn decode_frame(bytes: &[u8], max_len: usize) -> Result<Frame<'_>, ProtoErro
             format!("protocol version {version} (this side speaks {VERSION})"),
         ));
     }
-    let msg_type = MsgType::from_u8(bytes[6]).ok_or_else(|| {
+    let msg_type = T::from_byte(bytes[6]).ok_or_else(|| {
         ProtoError::new(
             UnknownType,
             format!("unknown message type 0x{:02x}", bytes[6]),
@@ -163,7 +175,7 @@ pub(super) struct Writer {
 impl Writer {
     /// A message of `(n, d)` whose sections will be `bin_len` and `json_len` bytes.
     pub(super) fn new(
-        msg_type: MsgType,
+        msg_type: impl TypeByte,
         flags: u8,
         request_id: u64,
         (n, d): (usize, usize),
@@ -174,7 +186,7 @@ impl Writer {
         let mut out = Vec::with_capacity(len);
         out.extend_from_slice(&MAGIC);
         out.extend_from_slice(&VERSION.to_le_bytes());
-        out.push(msg_type as u8);
+        out.push(msg_type.byte());
         out.push(flags);
         out.extend_from_slice(&request_id.to_le_bytes());
         for v in [n, d, bin_len, json_len] {
@@ -221,7 +233,7 @@ impl Writer {
 
 /// A message from its parts.
 pub fn encode(
-    msg_type: MsgType,
+    msg_type: impl TypeByte,
     flags: u8,
     request_id: u64,
     n: usize,
@@ -244,7 +256,7 @@ pub fn encode(
 
 /// A message without flags, counts or body (the spec, snapshot, close and info requests, the
 /// close reply).
-pub fn encode_empty(msg_type: MsgType, request_id: u64) -> Vec<u8> {
+pub fn encode_empty(msg_type: impl TypeByte, request_id: u64) -> Vec<u8> {
     encode(msg_type, 0, request_id, 0, 0, &[], &[])
 }
 

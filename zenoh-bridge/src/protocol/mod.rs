@@ -15,10 +15,17 @@
 //!     32    …  binary section, then JSON section; nothing after
 //! ```
 //!
-//! One module per part, all re-exported here: the numbered codes ([`MsgType`],
-//! [`ErrorCode`]) and [`ProtoError`]; the frame (header, sections, size limit:
-//! [`decode_frame`], [`encode`]); the requests ([`decode_request`], `encode_*`); the replies
-//! (`encode_*_reply`, [`decode_reply`], [`StepReply::decode`]).
+//! One module per part, all re-exported here; from the bottom up (each uses only modules listed
+//! before it):
+//! - `codes`: the `wire_codes!` macro of the code tables, [`ErrorCode`] and [`ProtoError`];
+//! - `auth`: session tokens and client keys, and the tags and signatures they make;
+//! - `framing`: the frame (header, sections, size limit: [`decode_frame`], [`encode`]), which
+//!   carries the message type as a byte ([`TypeByte`]);
+//! - `operations`: every operation's wire declaration, whole: its request and reply types
+//!   ([`MsgType`], the typed [`Header`] and [`Frame`]), what its request carries
+//!   ([`Request`]), the request's decoding ([`decode_request`]) and encoder (`encode_*`);
+//! - `replies`: the replies' encoders (`encode_*_reply`) and decoders ([`decode_reply`],
+//!   [`StepReply::decode`]).
 //!
 //! Everything here is pure (no I/O) and total: decoders return a [`ProtoError`] with an
 //! [`ErrorCode`] for every input, never panic.
@@ -26,26 +33,26 @@
 mod auth;
 mod codes;
 mod framing;
+mod operations;
 mod replies;
-mod requests;
 
 pub use auth::{
     split_attachment, verify_open, ClientKey, SessionKey, CLIENT_KEY_LEN, COUNTER_LEN,
     OPEN_ATTACHMENT_LEN, REQUEST_ATTACHMENT_LEN, TAG_LEN, TOKEN_LEN,
 };
-pub use codes::{ErrorCode, MsgType, ProtoError};
+pub use codes::{ErrorCode, ProtoError};
 pub use framing::{
-    decode_frame, encode, encode_empty, peek_request_id, Frame, Header, HEADER_LEN, MAGIC, VERSION,
+    decode_frame, encode, encode_empty, peek_request_id, TypeByte, HEADER_LEN, MAGIC, VERSION,
+};
+pub use operations::{
+    decode_request, encode_open, encode_reset, encode_reset_seeds, encode_restore, encode_step,
+    encode_step_entries, Frame, Header, MsgType, OpenRequest, Request, ResetSeeds, MAX_CONFIG_LIST,
+    MAX_OPEN_JSON, RESET_HAS_MASK,
 };
 pub use replies::{
     decode_obs, decode_reply, encode_error, encode_json_reply, encode_obs_reply, encode_step_reply,
     reply_error, spec_json, StepReply, STEP_HAS_FINAL_OBS, STEP_HAS_RESET_IN_STEP,
     STEP_HAS_RESIDUAL,
-};
-pub use requests::{
-    decode_request, encode_open, encode_reset, encode_reset_seeds, encode_restore, encode_step,
-    encode_step_entries, OpenRequest, Request, ResetSeeds, MAX_CONFIG_LIST, MAX_OPEN_JSON,
-    RESET_HAS_MASK,
 };
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! Replies: the encoder of each reply the server sends and the decoders the clients use.
 
-use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
-use super::framing::{decode_frame, encode, f32s, Frame, Reader, Writer, VERSION};
+use super::codes::{malformed, ErrorCode, ProtoError};
+use super::framing::{decode_frame, encode, f32s, Reader, Writer, VERSION};
+use super::operations::{Frame, MsgType};
 use env_core::spec::Signal;
 use env_core::{StepOutputs, VecEnv};
 use serde::Deserialize;

@@ -1,10 +1,115 @@
-//! Requests: what each carries, its encoder, and the decoder that checks every request the
-//! server receives.
+//! The operations, each declared here whole: its message types (its request's and its
+//! reply's, in the [`MsgType`] table), what its request carries ([`Request`]), the request's
+//! decoding ([`decode_request`], the server's check of every request) and its encoder. A new
+//! operation is this file, its handler on the server and its call in the client (and its
+//! reply's encoder and decoder in `replies` if that reply is not JSON).
+//!
+//! The frame below carries a message's type as a byte; [`MsgType`] says which bytes are types
+//! ([`Header`] and [`Frame`] are the frame's, typed).
 
-use super::codes::{malformed, ErrorCode, MsgType, ProtoError};
-use super::framing::{decode_frame, encode, f32s, Frame, Header, Reader, Writer};
+use super::auth::CLIENT_KEY_LEN;
+use super::codes::{malformed, wire_codes, ErrorCode, ProtoError};
+use super::framing::{self, decode_frame, encode, f32s, Reader, TypeByte, Writer};
 use env_core::Seeds;
 use serde::{Deserialize, Serialize};
+
+wire_codes! {
+    /// Message types. A reply has the type of its request with the high bit set, or `Error`.
+    /// A request's name is the last chunk of its key.
+    pub enum MsgType: u8, fn from_u8 {
+        /// Open a session (server key `…/open`).
+        Open = 0x01 => "open",
+        /// Reset envs of a session.
+        Reset = 0x02 => "reset",
+        /// Step all envs of a session.
+        Step = 0x03 => "step",
+        /// Spaces, options, protocol version of a session.
+        Spec = 0x04 => "spec",
+        /// Complete state of a session.
+        Snapshot = 0x05 => "snapshot",
+        /// Put a session back to a snapshot.
+        Restore = 0x06 => "restore",
+        /// Close a session.
+        Close = 0x07 => "close",
+        /// Server information (server key `…/info`).
+        Info = 0x08 => "info",
+        /// Reply to `Open`.
+        OpenOk = 0x81 => "open_ok",
+        /// Reply to `Reset`.
+        ResetOk = 0x82 => "reset_ok",
+        /// Reply to `Step`.
+        StepOk = 0x83 => "step_ok",
+        /// Reply to `Spec`.
+        SpecOk = 0x84 => "spec_ok",
+        /// Reply to `Snapshot`.
+        SnapshotOk = 0x85 => "snapshot_ok",
+        /// Reply to `Restore`.
+        RestoreOk = 0x86 => "restore_ok",
+        /// Reply to `Close`.
+        CloseOk = 0x87 => "close_ok",
+        /// Reply to `Info`.
+        InfoOk = 0x88 => "info_ok",
+        /// Error reply to any request.
+        Error = 0xFF => "error",
+    }
+}
+
+/// The bit that makes a request type its reply type.
+const REPLY_BIT: u8 = 0x80;
+
+impl MsgType {
+    /// Whether a client sends this type.
+    pub fn is_request(self) -> bool {
+        (self as u8) & REPLY_BIT == 0
+    }
+
+    /// The success reply of a request type (itself for a reply type).
+    pub fn reply(self) -> Self {
+        Self::from_u8(self as u8 | REPLY_BIT).unwrap_or(MsgType::Error)
+    }
+
+    /// The last key chunk of a request type (`open`, `step`, …); a reply type gives its
+    /// request's, `Error` gives `error`.
+    pub fn op(self) -> &'static str {
+        Self::from_u8(self as u8 & !REPLY_BIT)
+            .unwrap_or(self)
+            .name()
+    }
+
+    /// The request type of a key chunk.
+    pub fn from_op(op: &str) -> Option<Self> {
+        Self::from_name(op).filter(|t| t.is_request())
+    }
+
+    /// Whether the request is addressed to the server (`…/<server>/<op>`) rather than to a
+    /// session (`…/<server>/<session>/<op>`).
+    pub fn is_server_op(self) -> bool {
+        matches!(self, MsgType::Open | MsgType::Info)
+    }
+
+    /// The request types addressed to the server (`server`) or to a session, in table order.
+    pub fn requests(server: bool) -> impl Iterator<Item = Self> {
+        Self::ALL
+            .iter()
+            .copied()
+            .filter(move |t| t.is_request() && t.is_server_op() == server)
+    }
+}
+
+impl TypeByte for MsgType {
+    fn from_byte(byte: u8) -> Option<Self> {
+        Self::from_u8(byte)
+    }
+
+    fn byte(self) -> u8 {
+        self as u8
+    }
+}
+
+/// The header of a message.
+pub type Header = framing::Header<MsgType>;
+/// A decoded message: header and the two sections (borrowed from the input).
+pub type Frame<'a> = framing::Frame<'a, MsgType>;
 
 /// Reset request flag: the binary section holds a `u8[n]` mask.
 pub const RESET_HAS_MASK: u8 = 0x01;
@@ -26,7 +131,7 @@ pub struct OpenRequest {
     #[serde(default = "empty_object")]
     pub config: serde_json::Value,
     /// The client's id, when it gives one: its Ed25519 public key as 64 hex digits
-    /// ([`ClientKey`](super::ClientKey)). The open request is then signed with that key (in
+    /// ([`ClientKey`](super::auth::ClientKey)). The open request is then signed with that key (in
     /// its attachment), and the server counts the client's sessions against
     /// `--max-sessions-per-client` under it (clients without one share a count).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -40,7 +145,7 @@ pub const MAX_OPEN_JSON: usize = 1 << 20;
 /// decoding): longer ones are `invalid_argument` before the environment sees them.
 pub use env_core::env::MAX_CONFIG_LIST;
 /// Length of the `client` id of an open request (hex digits of an Ed25519 public key).
-const CLIENT_ID_LEN: usize = 2 * super::CLIENT_KEY_LEN;
+const CLIENT_ID_LEN: usize = 2 * CLIENT_KEY_LEN;
 
 fn empty_object() -> serde_json::Value {
     serde_json::Value::Object(Default::default())
@@ -123,7 +228,7 @@ pub enum Request {
 /// Decodes and checks a request (the server's whole input validation short of the
 /// environment's own: see [`Request`]). Total: never panics, whatever the bytes.
 pub fn decode_request(bytes: &[u8], max_len: usize) -> Result<(Header, Request), ProtoError> {
-    let f = decode_frame(bytes, max_len)?;
+    let f: Frame<'_> = decode_frame(bytes, max_len)?;
     let h = f.header;
     let req = match h.msg_type {
         MsgType::Open => decode_open(&f)?,
@@ -326,6 +431,29 @@ mod tests {
     use super::*;
 
     const MAX: usize = 1 << 20;
+
+    #[test]
+    fn every_type_round_trips_through_its_number_and_name() {
+        for &t in MsgType::ALL {
+            assert_eq!(MsgType::from_u8(t as u8), Some(t));
+            assert_eq!(MsgType::from_name(t.name()), Some(t));
+        }
+        assert_eq!(MsgType::from_u8(0x09), None);
+    }
+
+    #[test]
+    fn requests_and_replies_pair_by_the_high_bit() {
+        for &t in MsgType::ALL.iter().filter(|t| t.is_request()) {
+            let r = t.reply();
+            assert!(!r.is_request() && r != MsgType::Error, "{t:?}");
+            assert_eq!((r.op(), t.op()), (t.name(), t.name()));
+            assert_eq!(MsgType::from_op(t.op()), Some(t));
+            assert_eq!(MsgType::from_op(r.name()), None);
+        }
+        assert_eq!(MsgType::Error.op(), "error");
+        assert_eq!(MsgType::Error.reply(), MsgType::Error);
+        assert_eq!(MsgType::from_op("error"), None);
+    }
 
     #[test]
     fn requests_round_trip() {
