@@ -13,12 +13,15 @@
 //! decoding and every other check happens in the thread that owns the state it guards, and
 //! any failure is answered with an error reply without touching that state.
 //!
-//! Modules: `routing` (the Zenoh declarations, routing by key and operation, filling the
-//! session table, limits, reaping), `session` (one session's worker: its `VecEnv` and the
-//! answers to its operations), `shared` (below both: the session table and what an entry
-//! hands its worker), `answer` (decoding a query's request, sending replies).
+//! Modules: `routing` (the Zenoh declarations, routing by key and operation, reaping),
+//! `control` (the server operations' thread: their answers, an open's limits, filling the
+//! session table), `session` (one session's worker: its `VecEnv` and the answers to its
+//! operations), `shared` (below them: the session table and what an entry hands its worker),
+//! `answer` (decoding a query's request, sending replies). A new operation's handler is in
+//! `session`, or in `control` for a server operation.
 
 mod answer;
+mod control;
 mod routing;
 mod session;
 mod shared;

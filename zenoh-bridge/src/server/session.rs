@@ -246,7 +246,9 @@ impl SessionWorker {
                 )
             }
             Request::Close => (protocol::encode_empty(MsgType::CloseOk, rid), true),
-            Request::Open(_) | Request::Info => {
+            // The server operations: not reached (routing queues only the others, by
+            // `MsgType::is_server_op`), and left to that table rather than listed again.
+            _ => {
                 return Err(ProtoError::new(
                     ErrorCode::UnknownType,
                     "not a session request",
