@@ -14,6 +14,8 @@ actions, the losses or the parameters. A benchmark, not a test (BENCHMARKS.md re
     python env-py/bench/second_library.py                        # 3 seeds, 2e5 steps each
     python env-py/bench/second_library.py --seeds 0 --steps 50000
     python env-py/bench/second_library.py --preset naive         # the settings that diverged
+    python env-py/bench/second_library.py --env-options '{"observation_scale": "bounds", "credit": "running"}' \
+        --override observation_key=None                          # O(1) observations, no normaliser
 
 It ends with a markdown table: per seed, NaN yes/no, the policy's mean J, the zero action's mean
 J, the paired ΔJ (policy − zero, episode by episode) with a paired bootstrap 95 % interval
@@ -68,6 +70,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import json
 import math
 import platform
 import tempfile
@@ -199,7 +202,8 @@ def make_agent(env, args, preset: dict) -> WatchedPPO:
         "value": Value(obs_space, act_space, device, hidden=args.hidden),
     }
     scaler = {"observation_preprocessor": None, "state_preprocessor": None}
-    scaler[preset["observation_key"]] = RunningStandardScaler
+    if preset["observation_key"] is not None:  # None: the raw observation (observation_scale="bounds")
+        scaler[preset["observation_key"]] = RunningStandardScaler
     cfg = PPO_CFG(
         rollouts=preset["rollouts"],
         learning_epochs=preset["epochs"],
@@ -233,10 +237,11 @@ def finite_parameters(agent: PPO) -> bool:
     return all(bool(torch.isfinite(p).all()) for m in (agent.policy, agent.value) for p in m.parameters())
 
 
-def evaluate(env_id: str, act, episodes: int) -> np.ndarray:
+def evaluate(env_id: str, act, episodes: int, options: dict | None = None) -> np.ndarray:
     """J (the final info's ``cost``) of ``act(obs) -> action`` on episodes seeded 10000+ (the
-    episode loop of the stock SB3 benchmark, same seeds)."""
-    return np.asarray(stock_sb3.evaluate(act, env_id, episodes, EVAL_SEED)["costs"], dtype=np.float64)
+    episode loop of the stock SB3 benchmark, same seeds) of ``env_id`` with ``options``."""
+    costs = stock_sb3.evaluate(act, env_id, episodes, EVAL_SEED, options)["costs"]
+    return np.asarray(costs, dtype=np.float64)
 
 
 def mean_action(agent: PPO, low: np.ndarray, high: np.ndarray):
@@ -258,7 +263,7 @@ def span(values: tuple[float, float], constant: float) -> str:
 def train_one(seed: int, args, preset: dict) -> dict:
     set_seed(seed)
     venv = gym.make_vec(args.env_id, num_envs=args.n_envs, vectorization_mode="vector_entry_point",
-                        autoreset_mode=preset["autoreset"], threads=args.env_threads)
+                        autoreset_mode=preset["autoreset"], threads=args.env_threads, **args.env_options)
     env = wrap_env(venv, wrapper="gymnasium", verbose=False)
     agent = make_agent(env, args, preset)
     trainer = SequentialTrainer(env=env, agents=agent, cfg={
@@ -279,7 +284,8 @@ def train_one(seed: int, args, preset: dict) -> dict:
     agent.enable_training_mode(False)
     costs = None  # a policy with NaN parameters has no J (the env refuses its actions)
     if finite_parameters(agent):
-        costs = evaluate(args.env_id, mean_action(agent, space.low, space.high), args.eval_episodes)
+        costs = evaluate(args.env_id, mean_action(agent, space.low, space.high), args.eval_episodes,
+                         args.env_options)
     return {"seed": seed, "nan": agent.nan_at, "costs": costs, "wall": wall, "std": agent.std_range, "lr": agent.lr_range,
             "steps": (args.steps // args.n_envs) * args.n_envs}
 
@@ -295,6 +301,8 @@ def main() -> None:
     p.add_argument("--env-id", default=ENV_ID, help="registered vehicle id (the zero action is its base)")
     p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
                    help="replace entries of the preset, e.g. min_log_std=-20 (Python literals)")
+    p.add_argument("--env-options", type=json.loads, default={}, metavar="JSON",
+                   help='options of the id, e.g. \'{"observation_scale": "bounds"}\' (with --override observation_key=None: no normaliser)')
     p.add_argument("--hidden", type=int, default=64, help="width of the two hidden layers")
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--env-threads", type=int, default=1, help="Rust workers of the vector env")
@@ -312,10 +320,10 @@ def main() -> None:
           f"gymnasium {gym.__version__}, Python {platform.python_version()}, {platform.machine()}, "
           f"{torch.get_num_threads()} torch thread(s); {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     shown = {k: getattr(v, "name", v) for k, v in preset.items()}
-    print(f"skrl PPO on {args.env_id} (native vector env, {args.n_envs} envs), preset {args.preset} {shown}, "
+    print(f"skrl PPO on {args.env_id} {args.env_options or ''} (native vector env, {args.n_envs} envs), preset {args.preset} {shown}, "
           f"MLP {args.hidden}x2; {args.steps} steps per seed; evaluation: "
           f"{args.eval_episodes} deterministic episodes, seeds {EVAL_SEED}+", flush=True)
-    zero = evaluate(args.env_id, lambda o: np.zeros(1, np.float32), args.eval_episodes)
+    zero = evaluate(args.env_id, lambda o: np.zeros(1, np.float32), args.eval_episodes, args.env_options)
     rows = []
     with tempfile.TemporaryDirectory() as log_dir:
         args.log_dir = log_dir

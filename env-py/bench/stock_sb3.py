@@ -33,9 +33,10 @@ from stable_baselines3.common.env_util import make_vec_env
 import clutch_env
 
 
-def evaluate(act, env_id: str, episodes: int, seed: int) -> dict[str, float]:
-    """``act(obs) -> action`` over ``episodes`` episodes of ``env_id`` (seeds from ``seed``)."""
-    env = gym.make(env_id)
+def evaluate(act, env_id: str, episodes: int, seed: int, options: dict | None = None) -> dict[str, float]:
+    """``act(obs) -> action`` over ``episodes`` episodes of ``env_id`` with ``options`` (seeds
+    from ``seed``)."""
+    env = gym.make(env_id, **(options or {}))
     succ, costs, returns = [], [], []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)

@@ -1,9 +1,10 @@
 //! Every option of the environment ([`EnvConfig`]) and its validation, run once per
 //! construction.
 
+use super::reward::Credit;
 use super::reward::{FailureLimits, RewardWeights};
 use super::sensors::SensorModel;
-use super::spec::{self, ObservationSet, Signal, ACTION_HIGH, ACTION_LOW};
+use super::spec::{self, ObservationScale, ObservationSet, Signal, ACTION_HIGH, ACTION_LOW};
 use crate::error::{Error, Result, Validator};
 use crate::metrics::LockCriteria;
 use crate::scenario::params::Params;
@@ -48,6 +49,10 @@ pub enum AutoReset {
     SameStep,
     /// Never reset automatically.
     Disabled,
+}
+
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
 }
 
 /// Largest number of stepping threads (each is an OS thread of the env's own pool).
@@ -109,6 +114,10 @@ pub struct EnvConfig {
     pub time_limit: f64,
     /// Observation set. Default `sensors`.
     pub observation: ObservationSet,
+    /// Scaling of the observation's entries. Default `engineering` (not written when it is
+    /// the default, so that configurations and snapshots of earlier builds read back alike).
+    #[serde(skip_serializing_if = "is_default")]
+    pub observation_scale: ObservationScale,
     /// Sensor noise, quantisation, delay.
     pub sensors: SensorModel,
     /// Action mode. Default `direct`.
@@ -123,6 +132,10 @@ pub struct EnvConfig {
     pub residual_settings: serde_json::Value,
     /// Reward weights.
     pub reward: RewardWeights,
+    /// When the reward charges the terms known only at the end of a window. Default `known`
+    /// (not written when it is the default).
+    #[serde(skip_serializing_if = "is_default")]
+    pub credit: Credit,
     /// Lock-up detection.
     pub lock: LockCriteria,
     /// Failure limits.
@@ -152,12 +165,14 @@ impl Default for EnvConfig {
             control_period: 1e-3,
             time_limit: 1.5,
             observation: ObservationSet::Sensors,
+            observation_scale: ObservationScale::Engineering,
             sensors: SensorModel::default(),
             action_mode: ActionMode::Direct,
             residual_scale: 0.375,
             residual_controller: "backstepping".into(),
             residual_settings: serde_json::Value::Null,
             reward: RewardWeights::default(),
+            credit: Credit::Known,
             lock: LockCriteria::default(),
             limits: FailureLimits::default(),
             autoreset: AutoReset::NextStep,
@@ -230,6 +245,15 @@ impl EnvConfig {
             );
         }
         v.scope("sensors", |v| self.sensors.check(v));
+        if self.observation_scale == ObservationScale::Bounds
+            && self.observation != ObservationSet::Sensors
+        {
+            v.fail(
+                "observation_scale",
+                "bounds",
+                "scales the sensors set only (observation = \"sensors\")",
+            );
+        }
         v.non_negative("residual_scale", self.residual_scale);
         if !(self.residual_settings.is_null() || self.residual_settings.is_object()) {
             v.fail(
@@ -289,7 +313,12 @@ impl EnvConfig {
 
     /// The observation entries of this configuration.
     pub fn observation_signals(&self) -> Vec<Signal> {
-        spec::observation_signals_for(self.observation, self.time_limit, &self.params)
+        let signals =
+            spec::observation_signals_for(self.observation, self.time_limit, &self.params);
+        match self.observation_scale {
+            ObservationScale::Engineering => signals,
+            ObservationScale::Bounds => signals.into_iter().map(Signal::over_bounds).collect(),
+        }
     }
 
     /// The action entries of this configuration (`scale`: amperes per unit action).

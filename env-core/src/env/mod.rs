@@ -53,7 +53,7 @@ pub use config::{
     MAX_FIXED_PLANTS, MAX_THREADS,
 };
 pub use outputs::{EpisodeSummary, StepOutputs};
-pub use reward::{Failure, FailureLimits, RewardWeights};
+pub use reward::{Credit, Failure, FailureLimits, RewardWeights};
 pub use sensors::{SensorModel, Sensors};
 pub use snapshot::EnvSnapshot;
 

@@ -40,6 +40,22 @@ impl CostWeights {
     }
 }
 
+/// When the reward charges a cost term that is known only at the end of its window: the
+/// shuffle, at the end of the settle window (≈ 0.65 s, 130 agent steps after the lock-up
+/// that caused it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Credit {
+    /// When it is known. Default (the v0 and v1 ids).
+    #[default]
+    Known,
+    /// As its window fills: the shuffle of the settle window so far is charged step by step,
+    /// and the step that ends the episode settles the account with the final metrics, so
+    /// that the return is still exactly −J. The shuffle's first swing follows the lock-up
+    /// within a few steps, and so does most of its charge.
+    Running,
+}
+
 /// How an environment step ended, for its terminal reward terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct StepEnd {

@@ -16,3 +16,18 @@ pub struct Signal {
     /// Upper bound of the entry.
     pub high: f64,
 }
+
+impl Signal {
+    /// The entry over the largest magnitude of its bounds, so that it lies in \[−1, 1\]
+    /// (`observation_scale = "bounds"`): the unit becomes that many of the old one.
+    pub fn over_bounds(self) -> Self {
+        let k = self.low.abs().max(self.high.abs());
+        Self {
+            unit: format!("{k} {}", self.unit),
+            scale: self.scale * k,
+            low: self.low / k,
+            high: self.high / k,
+            name: self.name,
+        }
+    }
+}

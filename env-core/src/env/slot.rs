@@ -6,7 +6,7 @@ use super::action::ActionMap;
 use super::config::{ActionMode, AutoReset, EnvConfig};
 use super::controller::{ControlInput, Controller};
 use super::outputs::{EpisodeSummary, StepRow};
-use super::reward::{Failure, StepEnd};
+use super::reward::{Credit, Failure, StepEnd};
 use super::sensors::{self, Sensors};
 use super::spec::{self, ObservationSet, Signal};
 use crate::metrics::{CostWeights, MetricsAccumulator, Sample};
@@ -257,9 +257,15 @@ impl Slot {
         let terminated = success || failure.is_some();
         let truncated = !terminated && state.t >= c.time_limit - 1e-9;
         let metrics = st.metrics.finish();
+        // What the step charges: the final metrics at the episode's end, else the so-far ones
+        // of the credit rule.
+        let charged = match c.credit {
+            Credit::Running if !(terminated || truncated) => st.metrics.running(),
+            Credit::Known | Credit::Running => metrics,
+        };
         let (reward, running_cost) = c.reward.step_reward(
             st.running_cost,
-            &metrics,
+            &charged,
             StepEnd {
                 failure,
                 unsuccessful_end: truncated,

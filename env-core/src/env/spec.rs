@@ -26,6 +26,20 @@ pub enum ObservationSet {
     Full,
 }
 
+/// How the observation's entries are scaled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ObservationScale {
+    /// Engineering units (s, mm, bar, 100 rad/s, A): entries up to tens (the pressure in bar).
+    /// Default (the v0 and v1 ids).
+    #[default]
+    Engineering,
+    /// Each entry over the largest magnitude of its bounds, so that every entry lies in
+    /// \[−1, 1\] (a library without an observation normaliser trains on it). The `sensors`
+    /// set only: the full state's entries have no physical bound to scale by.
+    Bounds,
+}
+
 /// Bound for the entries of the full state that have no tighter physical limit.
 const WIDE: f64 = 1e4;
 

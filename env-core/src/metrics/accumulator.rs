@@ -362,8 +362,19 @@ impl MetricsAccumulator {
 
     /// The metrics so far.
     pub fn finish(&self) -> EngagementMetrics {
-        let shuffle = if self.settled() && self.settle.len() >= 3 && self.wheel_at_lock.abs() > 0.0
-        {
+        self.metrics(self.settled())
+    }
+
+    /// The metrics so far, with the shuffle of the settle window so far (before the window
+    /// has ended: a running estimate, which the end of the window replaces).
+    pub fn running(&self) -> EngagementMetrics {
+        self.metrics(self.lock_time.is_some())
+    }
+
+    /// The metrics so far, with the shuffle if `with_shuffle` (and three samples of the
+    /// window exist).
+    fn metrics(&self, with_shuffle: bool) -> EngagementMetrics {
+        let shuffle = if with_shuffle && self.settle.len() >= 3 && self.wheel_at_lock.abs() > 0.0 {
             Some(100.0 * detrended_peak_to_peak(&self.settle) / self.wheel_at_lock.abs())
         } else {
             None

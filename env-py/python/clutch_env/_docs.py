@@ -38,6 +38,9 @@ OPTION_DOCS = {
     "time_limit": "episode time limit [s] (truncation; the env counts it)",
     "observation": "``\"sensors\"`` (what a production AMT measures) or ``\"full\"`` (the "
     "whole plant state, noise-free, for privileged training)",
+    "observation_scale": "``\"engineering\"`` (s, mm, bar, 100 rad/s, A: entries up to tens) or "
+    "``\"bounds\"`` (each entry over the largest magnitude of its bounds, so that it lies in "
+    "[-1, 1]: a library without an observation normaliser trains on it; the sensors set only)",
     "sensors": "measurement noise (standard deviations), quantisation (``*_step``) and "
     "``delay`` [periods]",
     "action_mode": "``\"direct\"`` (the action sets the coil current), ``\"residual\"`` (it "
@@ -52,6 +55,9 @@ OPTION_DOCS = {
     "carry_temperatures": "carry the lining temperatures of an env's episode into its next one "
     "(repeated launches heat the clutch); ``False``: every episode starts at the housing temperature",
     "reward": "the reward weights (see Rewards)",
+    "credit": "when the reward charges the shuffle, known only at the end of the settle window "
+    "(0.65 s after the lock-up): ``\"known\"`` then, or ``\"running\"``: the shuffle of the window "
+    "so far, step by step, settled at the episode's end (the return stays exactly -J)",
     "lock": "lock-up detection: slip threshold [rad/s], hold and settle times [s]",
     "limits": "failure limits: engine idle speed [rad/s], chamber pressure [Pa]",
     "autoreset": "set by the front, not an option: ``autoreset_mode`` of the vector envs, "
