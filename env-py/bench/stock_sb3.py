@@ -11,6 +11,7 @@ A benchmark, not a test (BENCHMARKS.md records its output):
     python env-py/bench/stock_sb3.py                          # the default task, 300k steps
     python env-py/bench/stock_sb3.py --all --steps 300000     # every registered -v1 task
     python env-py/bench/stock_sb3.py --vehicle --seeds 0 1 2  # the -v1 vehicle ids, 3 seeds: a table
+    python env-py/bench/stock_sb3.py --env-id ClutchUpshift-v1 --env-options '{"residual_scale": 0.01}'
 
 With several seeds it ends with a markdown table: per id, the zero action's mean J, stock
 PPO's mean J per seed and the paired difference (episode by episode, the seeds' mean) with a
@@ -20,6 +21,7 @@ paired bootstrap 95 % interval (negative: stock PPO better than the zero action)
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import time
 
@@ -63,6 +65,8 @@ def main() -> None:
     p.add_argument("--vehicle", action="store_true", help="the -v1 vehicle ids (ClutchUpshift-v1, ...)")
     p.add_argument("--eval-episodes", type=int, default=100)
     p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--env-options", type=json.loads, default={}, metavar="JSON",
+                   help='options of the ids, e.g. \'{"residual_scale": 0.01}\'')
     args = p.parse_args()
     torch.set_num_threads(args.torch_threads)
     ids = [i for i in clutch_env.TASKS if i.endswith("-v1")] if args.all else [args.env_id]
@@ -70,19 +74,20 @@ def main() -> None:
         ids = [i for i in clutch_env.TASKS if i.endswith("-v1") and clutch_env.TASKS[i].get("task")]
     print(f"clutch_env {clutch_env.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}, "
           f"Python {platform.python_version()}, {platform.machine()}; PPO('MlpPolicy') with SB3 defaults, "
-          f"n_envs {args.n_envs}, seeds {args.seeds}, {args.steps} steps; evaluation: "
+          f"n_envs {args.n_envs}, seeds {args.seeds}, {args.steps} steps, options {args.env_options}; evaluation: "
           f"{args.eval_episodes} deterministic episodes, seeds 10000+")
     table = []
     for env_id in ids:
-        zero = evaluate(lambda o: np.zeros(1, np.float32), env_id, args.eval_episodes, 10_000)
+        zero = evaluate(lambda o: np.zeros(1, np.float32), env_id, args.eval_episodes, 10_000, args.env_options)
         learnt_costs = []
         for seed in args.seeds:
-            venv = make_vec_env(env_id, n_envs=args.n_envs, seed=seed)
+            venv = make_vec_env(env_id, n_envs=args.n_envs, seed=seed, env_kwargs=args.env_options)
             model = PPO("MlpPolicy", venv, seed=seed, verbose=0)
             start = time.time()
             model.learn(total_timesteps=args.steps)
             wall = time.time() - start
-            learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000)
+            learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000,
+                              args.env_options)
             learnt_costs.append(learnt["costs"])
             print(f"{env_id} seed {seed}: trained {model.num_timesteps} steps in {wall:.0f} s", flush=True)
             for name, r in (("stock PPO", learnt), ("zero action", zero)):

@@ -64,9 +64,9 @@ OPTION_DOCS = {
     "the same step in SB3's, none in ``ClutchEnv``",
     "threads": "worker threads of a step (0 = one per core)",
     "action_repeat": "control periods per step, the action held over them",
-    "task": "the scenario: ``\"engagement\"`` (the paper's last phase of a gearshift), "
-    "``\"upshift\"``, ``\"downshift\"`` or ``\"launch\"``; naming it alone gives that "
-    "task's preset (parameters, time limit, stall limit)",
+    "task": "the scenario: ``\"engagement\"`` (the paper's last phase of a gearshift) or a vehicle "
+    "task (" + ", ".join(f"``\"{t}\"``" for t in _native.VEHICLE_TASKS) + "); naming it alone gives "
+    "that task's preset (parameters, time limit, stall limit)",
     "fixed_plants": "complete plants (``params`` dicts): env ``i`` always runs plant "
     "``i % len`` instead of a random draw (evaluation on a fixed set)",
 }
