@@ -1,6 +1,6 @@
 //! Files of the previous layout load unchanged: an upshift snapshot (three randomised plants,
 //! 40 steps in) and the four task presets written by the build of commit aeb490e, before the
-//! parameters moved beside their parts. The snapshot restores, re-serialises to the same text
+//! parameters moved beside their parts. The snapshot restores, re-serialises to the same content
 //! and continues as it did in that build (the hash of its next 200 steps was printed there).
 
 use env_core::params::Task;
@@ -19,7 +19,15 @@ fn fnv(hash: &mut u64, x: f64) {
 #[test]
 fn a_snapshot_of_the_previous_layout_restores_and_continues_bit_for_bit() {
     let snap = EnvSnapshot::from_json(SNAPSHOT).unwrap();
-    assert_eq!(snap.to_json(), SNAPSHOT, "the layout changed");
+    // It re-serialises to the same content, but for the options added since, at their
+    // defaults (compared as JSON values: the text's key order is the structs').
+    let mut again: serde_json::Value = serde_json::from_str(&snap.to_json()).unwrap();
+    let config = again["config"].as_object_mut().unwrap();
+    for (added, default) in [("observation_scale", "engineering"), ("credit", "known")] {
+        assert_eq!(config.remove(added), Some(default.into()), "{added}");
+    }
+    let before: serde_json::Value = serde_json::from_str(SNAPSHOT).unwrap();
+    assert_eq!(again, before, "the layout changed");
     let mut env = VecEnv::new(snap.config.clone(), snap.num_envs(), 0, None).unwrap();
     env.restore(&snap).unwrap();
     let mut h = 0xcbf2_9ce4_8422_2325u64;

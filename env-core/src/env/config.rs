@@ -51,10 +51,6 @@ pub enum AutoReset {
     Disabled,
 }
 
-fn is_default<T: Default + PartialEq>(value: &T) -> bool {
-    *value == T::default()
-}
-
 /// Largest number of stepping threads (each is an OS thread of the env's own pool).
 pub const MAX_THREADS: usize = 256;
 
@@ -114,9 +110,7 @@ pub struct EnvConfig {
     pub time_limit: f64,
     /// Observation set. Default `sensors`.
     pub observation: ObservationSet,
-    /// Scaling of the observation's entries. Default `engineering` (not written when it is
-    /// the default, so that configurations and snapshots of earlier builds read back alike).
-    #[serde(skip_serializing_if = "is_default")]
+    /// Scaling of the observation's entries. Default `engineering`.
     pub observation_scale: ObservationScale,
     /// Sensor noise, quantisation, delay.
     pub sensors: SensorModel,
@@ -132,9 +126,7 @@ pub struct EnvConfig {
     pub residual_settings: serde_json::Value,
     /// Reward weights.
     pub reward: RewardWeights,
-    /// When the reward charges the terms known only at the end of a window. Default `known`
-    /// (not written when it is the default).
-    #[serde(skip_serializing_if = "is_default")]
+    /// When the reward charges the terms known only at the end of a window. Default `known`.
     pub credit: Credit,
     /// Lock-up detection.
     pub lock: LockCriteria,
