@@ -11,7 +11,7 @@ slip controller alone) on the same episodes; the score is the final info's ``cos
 engagement cost J (lower is better). It records whether any NaN (or infinity) appeared in the
 actions, the losses or the parameters. A benchmark, not a test (BENCHMARKS.md records its output):
 
-    python env-py/bench/second_library.py                        # 3 seeds, 2e5 steps each
+    python env-py/bench/second_library.py                        # 3 seeds, 6e5 steps each
     python env-py/bench/second_library.py --seeds 0 --steps 50000
     python env-py/bench/second_library.py --preset naive         # the settings that diverged
     python env-py/bench/second_library.py --env-options '{"observation_scale": "bounds", "credit": "running"}' \
@@ -293,7 +293,7 @@ def train_one(seed: int, args, preset: dict) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--steps", type=int, default=200_000, help="training budget per seed (agent steps)")
+    p.add_argument("--steps", type=int, default=600_000, help="training budget per seed (agent steps)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--preset", choices=sorted(PRESETS), default="fixed",
                    help="'fixed': the settings of the docstring; 'naive': those that diverged")
