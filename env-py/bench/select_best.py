@@ -8,7 +8,8 @@ plants of ``evaluate`` are seed 777, the tuner's seed 0), and writes the best on
 study's run ``<root>/<task>/<agent>/seed<k>`` as ``<out>/<task>/<agent>-s<k>/`` (``model.zip``,
 ``vecnormalize.pkl``, ``validation.csv`` and ``run.json`` with ``selected``: its step count,
 validation cost and every candidate's). The held-out evaluation then scores these: the
-selection never sees a held-out plant.
+selection never sees a held-out plant. A run already selected is skipped unless it has been
+resumed to more steps since.
 
     .venv/bin/python env-py/bench/select_best.py --root runs/study33 --out env-py/results/study33/runs
 """
@@ -80,8 +81,11 @@ def main() -> None:
             print(f"{run}: not finished, skipped")
             continue
         if (best / "run.json").exists():
-            print(f"{run}: selected already ({best})")
-            continue
+            # A run resumed to more steps since its selection is selected again.
+            trained = json.loads((run / "run.json").read_text())["total_timesteps"]
+            if json.loads((best / "run.json").read_text())["total_timesteps"] >= trained:
+                print(f"{run}: selected already ({best})")
+                continue
         s = select(run, best, args.plants, args.seed)
         first = s["candidates"][0]
         print(f"{run}: best at {s['timesteps']} steps, validation J {s['validation_cost']:.4f} "
