@@ -31,14 +31,18 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           # ... and the asymmetric actor-critic: the critic also sees the drawn plant.
           "asym_mlp": ("ppo", "residual", True),
           # ... and the fast MLP whose mean starts exactly at the base (train.start_at_base).
-          "fast_zero": ("ppo", "residual", True)}
+          "fast_zero": ("ppo", "residual", True),
+          # ... and the fast MLP on the running credit (the shuffle charged as its window fills).
+          "fast_running": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
        "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml"),
-       "fast_zero": ("sbx", 0, "fast_zero{task}.yml")}
+       "fast_zero": ("sbx", 0, "fast_zero{task}.yml"), "fast_running": ("sbx", 0, "fast_ppo{task}.yml")}
 #: Agents whose critic sees the drawn plant (``train --privileged``).
 PRIVILEGED = {"asym_mlp"}
+#: Environment options of an agent's training env beyond the task's (the cost J is the same).
+ENV_OPTIONS = {"fast_running": {"credit": "running"}}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 
 
@@ -55,7 +59,7 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
         if done >= args.steps:
             return None
     algo, mode, over_tuned = AGENTS[agent]
-    options = {"task": task, "randomization": "task", "threads": 1}
+    options = {"task": task, "randomization": "task", "threads": 1, **ENV_OPTIONS.get(agent, {})}
     if over_tuned:
         # The residual action corrects the base controller with its shipped tuned settings.
         from clutch_env.tune import over_tuned as tuned_base

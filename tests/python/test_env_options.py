@@ -120,6 +120,9 @@ def test_every_option_is_reachable(tmp_path):
         "action_repeat": 2,
         "fixed_plants": [{"scenario": {"engine_torque": 70.0}}, {"scenario": {"gear": 3}}],
         "carry_temperatures": True,
+        "credit": "running",
+        # "bounds" scales the sensors set only (test_credit_and_scale.py).
+        "observation_scale": "engineering",
     }
     env = clutch_env.ClutchEnv(**options)
     c = env.config
@@ -127,7 +130,8 @@ def test_every_option_is_reachable(tmp_path):
     assert c["params"]["scenario"]["initial_actuator"] == "kiss_point"
     assert c["randomization"] == clutch_env.nominal_randomization()
     for key in ("task", "control_period", "time_limit", "observation", "action_mode", "residual_scale",
-                "residual_controller", "threads", "action_repeat", "carry_temperatures"):
+                "residual_controller", "threads", "action_repeat", "carry_temperatures", "credit",
+                "observation_scale"):
         assert c[key] == options[key], key
     for key in ("sensors", "reward", "lock", "limits"):
         assert c[key] == options[key], key
