@@ -126,5 +126,9 @@ def test_runs_of_other_hyperparameters_are_their_own_configuration():
     assert evaluate.run_group(quiet) == "ppo-residual [log_std_init=-3.5]"
     quiet["env_options"] = {"residual_controller": "slip_control", "residual_settings": {"k_slip": 1.0}}
     assert evaluate.run_group(quiet) == "ppo-residual over slip_control (tuned) [log_std_init=-3.5]"
+    # Another credit or observation scaling is another training, though J is the same.
+    running = _run()
+    running["env_options"] = {"credit": "running", "observation_scale": "engineering"}
+    assert evaluate.run_group(running) == "ppo-residual credit=running"
     assert evaluate.run_group(_run(learning_rate=1e-4, ent_coef=0.01)) == \
         "ppo-residual [ent_coef=0.01, learning_rate=0.0001]"

@@ -74,7 +74,8 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
 
 def run_group(run: dict[str, Any]) -> str:
     """The training configuration of a run (``run.json``), whose seeds form one group:
-    ``algo-mode``, the backend when it is not SB3, the observation history, the base
+    ``algo-mode``, the backend when it is not SB3, the observation history, the privileged
+    critic, the ``credit`` and ``observation_scale`` options when not the default, the base
     controller when it has other settings than the paper's (the tuned ones), and ``[key=value, ...]`` of every hyperparameter that differs from the shipped entry
     of the algorithm and mode (``clutch_env/hyperparams``), so that runs of other
     hyperparameters are never pooled with the shipped ones."""
@@ -85,6 +86,10 @@ def run_group(run: dict[str, Any]) -> str:
         group += f" history {run['history']}"
     if run.get("privileged"):
         group += " privileged critic"
+    # What the agent is rewarded with or sees, when not the default: the same J, other training.
+    for option, default in (("credit", "known"), ("observation_scale", "engineering")):
+        if run["env_options"].get(option, default) != default:
+            group += f" {option}={run['env_options'][option]}"
     if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
         base = run["env_options"].get("residual_controller", "backstepping")
         group += f" over {base} (tuned)"
