@@ -100,6 +100,7 @@ def test_bounds_scaled_observations_lie_in_unit_range_and_are_the_engineering_on
         assert -1.0 <= b[3] < b[4] <= 1.0
         assert max(abs(b[3]), abs(b[4])) == 1.0
         assert b[2] == pytest.approx(e[2] * max(abs(e[3]), abs(e[4])))
+        assert b[1] == f"{max(abs(e[3]), abs(e[4])):g} × {e[1]}"
     k = np.array([max(abs(e[3]), abs(e[4])) for e in env_e.signals()], np.float32)
     assert np.abs(obs_b).max() <= 1.0
     np.testing.assert_allclose(obs_b * k, obs_e, rtol=1e-5, atol=1e-5)

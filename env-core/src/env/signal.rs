@@ -19,11 +19,12 @@ pub struct Signal {
 
 impl Signal {
     /// The entry over the largest magnitude of its bounds, so that it lies in \[−1, 1\]
-    /// (`observation_scale = "bounds"`): the unit becomes that many of the old one.
+    /// (`observation_scale = "bounds"`): the unit becomes that many of the old one
+    /// (`100 × bar`, `20 × 100 rad/s`).
     pub fn over_bounds(self) -> Self {
         let k = self.low.abs().max(self.high.abs());
         Self {
-            unit: format!("{k} {}", self.unit),
+            unit: format!("{k} × {}", self.unit),
             scale: self.scale * k,
             low: self.low / k,
             high: self.high / k,
