@@ -1,8 +1,7 @@
 //! Every option of the environment ([`EnvConfig`]) and its validation, run once per
 //! construction.
 
-use super::reward::Credit;
-use super::reward::{FailureLimits, RewardWeights};
+use super::reward::{Credit, FailureLimits, RewardWeights};
 use super::sensors::SensorModel;
 use super::spec::{self, ObservationScale, ObservationSet, Signal, ACTION_HIGH, ACTION_LOW};
 use crate::error::{Error, Result, Validator};

@@ -99,25 +99,24 @@ impl Randomization {
         }
     }
 
-    /// The documented ranges of a task (module docs): the common ranges and the task's own
-    /// ([`Task::preset`]); a task without its own gives [`Randomization::nominal`].
+    /// The documented ranges of a task (module docs): the nominal ranges of the plant (oil,
+    /// friction, clamp spring, mass, lining, kiss point) and the task's own ([`Task::preset`])
+    /// in place of the engagement's scenario ranges; a task without its own gives
+    /// [`Randomization::nominal`].
     pub fn for_task(task: Task) -> Self {
         let Some(own) = task.preset().ranges else {
             return Self::nominal();
         };
         Self {
-            oil_temperature: Some([-20.0, 100.0]),
-            friction_scale: Some([0.85, 1.15]),
-            clamp_spring_scale: Some([0.92, 1.08]),
-            vehicle_mass: Some([1100.0, 1700.0]),
-            friction_slope: Some([-0.002, 0.0]),
-            kiss_point_offset: Some([-0.3e-3, 0.3e-3]),
+            engine_torque: None,
+            slip_speed: None,
+            downshift_probability: None,
             gears: Some(own.gears.to_vec()),
             shift_engine_speed: own.shift_engine_speed,
             demand: own.demand,
             grade: own.grade,
             coasting_probability: own.coasting_probability,
-            ..Self::default()
+            ..Self::nominal()
         }
     }
 
