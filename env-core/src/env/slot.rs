@@ -256,16 +256,16 @@ impl Slot {
         st.length += 1;
         let terminated = success || failure.is_some();
         let truncated = !terminated && state.t >= c.time_limit - 1e-9;
-        let metrics = st.metrics.finish();
-        // What the step charges: the final metrics at the episode's end, else the so-far ones
-        // of the credit rule.
-        let charged = match c.credit {
-            Credit::Running if !(terminated || truncated) => st.metrics.running(),
-            Credit::Known | Credit::Running => metrics,
+        let ended = terminated || truncated;
+        // What the step charges: the final metrics at the episode's end (its summary's), else
+        // the so-far ones of the credit rule.
+        let metrics = match c.credit {
+            Credit::Running if !ended => st.metrics.running(),
+            Credit::Known | Credit::Running => st.metrics.finish(),
         };
         let (reward, running_cost) = c.reward.step_reward(
             st.running_cost,
-            &charged,
+            &metrics,
             StepEnd {
                 failure,
                 unsuccessful_end: truncated,
@@ -283,7 +283,7 @@ impl Slot {
             st.obs.iter_mut().for_each(|o| *o = 0.0);
         }
         st.last.summary = None;
-        if terminated || truncated {
+        if ended {
             st.last.summary = Some(EpisodeSummary {
                 metrics,
                 cost: CostWeights::default().cost(&metrics, !success),
