@@ -133,8 +133,10 @@ IDS: dict[str, dict[str, object]] = {
                 f"The {task} of Clutch{task.capitalize()}-v0, with the residual action over the task's best tuned "
                 "classical controller: slip control with its shipped tuned settings "
                 f"(`clutch_env/tuned/{task}/slip_control.json`), at 0.05 A of coil current per unit action, so that "
-                "a fresh policy's Gaussian noise of std 1 (stable-baselines3's default) is a small correction "
-                "around the base and the zero action scores the base. The id to start learning on; "
+                "the zero action scores the base and a fresh policy's Gaussian noise of std 1 (stable-baselines3's "
+                "default) is ±50 mA around it: small in current, not in cost (white noise at 5 ms steps charges "
+                "current variation and clamp-load travel; it doubles the gearshifts' J while it lasts, so start "
+                "quieter: the shipped zoo entries do). The id to start learning on; "
                 "the oracle bound of its held-out plants is `clutch_env/oracle/" + task + ".json`."
             ),
             "history": [

@@ -1,0 +1,43 @@
+"""The study script's agents (env-py/bench/study.py): every agent's own hyperparameter file
+exists for every task and holds the entry its action mode reads, so that a study run never
+fails after the runs before it have taken their minutes."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from clutch_env.policy import load_hyperparams, parse_policy_kwargs
+
+STUDY = Path(__file__).resolve().parents[2] / "env-py" / "bench" / "study.py"
+
+
+def study_module():
+    spec = importlib.util.spec_from_file_location("study", STUDY)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+study = study_module()
+
+
+@pytest.mark.parametrize("agent", sorted(study.OWN))
+@pytest.mark.parametrize("task", ["upshift", "downshift", "launch"])
+def test_every_agent_has_its_settings_for_every_task(agent, task):
+    algo, mode, _ = study.AGENTS[agent]
+    _, history, file = study.OWN[agent]
+    path = study.HYPERPARAMS / file.format(task="_launch" if task == "launch" else "")
+    assert path.exists(), f"{agent} on the {task}: {path} is missing"
+    settings = load_hyperparams(algo, mode, str(path))
+    assert settings["n_envs"] >= 1 and settings["n_timesteps"] >= 1
+    parse_policy_kwargs(settings.get("policy_kwargs", "dict()"))
+    assert history >= 0
+
+
+def test_the_discounted_agent_differs_from_the_fast_mlp_by_its_discount_only():
+    for suffix in ("", "_launch"):
+        fast = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_ppo{suffix}.yml"))
+        discounted = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_discounted{suffix}.yml"))
+        assert fast["gamma"] == 1.0 and discounted["gamma"] == 0.995
+        assert {k: v for k, v in fast.items() if k != "gamma"} == {k: v for k, v in discounted.items() if k != "gamma"}
