@@ -96,6 +96,29 @@ def evaluate(act, env_id: str, episodes: int, seed: int, options: dict | None = 
             "terms": {key: float(np.mean([t[key] for t in terms])) for key in terms[0]}}
 
 
+def mean_outside_box(model, env_id: str, episodes: int, seed: int, options: dict, low_pass: float) -> tuple[float, float]:
+    """Over the deterministic episodes: the share of agent steps whose Gaussian mean lies
+    outside the action box, and the largest |mean|. SB3 clips a sampled action to the box,
+    so a mean past a bound also clips away most of the exploration noise there."""
+    env = make(env_id, options, low_pass)
+    outside, largest, steps = 0, 0.0, 0
+    low, high = env.action_space.low, env.action_space.high
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        while True:
+            with torch.no_grad():
+                observation = model.policy.obs_to_tensor(obs)[0]
+                mean = model.policy.get_distribution(observation).distribution.mean.cpu().numpy()[0]
+            outside += int(np.any((mean < low) | (mean > high)))
+            largest = max(largest, float(np.max(np.abs(mean))))
+            steps += 1
+            obs, _, terminated, truncated, _ = env.step(np.clip(mean, low, high).astype(np.float32))
+            if terminated or truncated:
+                break
+    env.close()
+    return outside / steps, largest
+
+
 def print_terms(learnt: dict, zero: dict, noisy: dict) -> None:
     """Each cost term's mean: stock PPO, the zero action, their difference, the noisy zero action."""
     print(f"  {'term':24s} {'stock PPO':>10s} {'zero':>8s} {'difference':>10s} {'zero + noise':>12s}")
@@ -162,8 +185,11 @@ def main() -> None:
                       f"mean cost J {r['mean_cost']:.3f}", flush=True)
             if args.terms:
                 std = float(torch.exp(model.policy.log_std.detach()).mean())
-                print(f"  the policy's exploration std at the end: {std:.3f}; zero action + std-1 noise: "
-                      f"J {noisy['mean_cost']:.3f}")
+                share, largest = mean_outside_box(model, env_id, args.eval_episodes, 10_000, args.env_options,
+                                                  args.low_pass)
+                print(f"  the policy's exploration std at the end: {std:.3f}; its mean outside the action box "
+                      f"on {100 * share:.1f} % of the steps (largest |mean| {largest:.2f}); zero action + std-1 "
+                      f"noise: J {noisy['mean_cost']:.3f}")
                 print_terms(learnt, zero, noisy)
             venv.close()
         table.append((env_id, zero, learnt_costs))
