@@ -96,27 +96,25 @@ def evaluate(act, env_id: str, episodes: int, seed: int, options: dict | None = 
             "terms": {key: float(np.mean([t[key] for t in terms])) for key in terms[0]}}
 
 
-def mean_outside_box(model, env_id: str, episodes: int, seed: int, options: dict, low_pass: float) -> tuple[float, float]:
-    """Over the deterministic episodes: the share of agent steps whose Gaussian mean lies
-    outside the action box, and the largest |mean|. SB3 clips a sampled action to the box,
-    so a mean past a bound also clips away most of the exploration noise there."""
-    env = make(env_id, options, low_pass)
-    outside, largest, steps = 0, 0.0, 0
-    low, high = env.action_space.low, env.action_space.high
-    for k in range(episodes):
-        obs, _ = env.reset(seed=seed + k)
-        while True:
-            with torch.no_grad():
-                observation = model.policy.obs_to_tensor(obs)[0]
-                mean = model.policy.get_distribution(observation).distribution.mean.cpu().numpy()[0]
-            outside += int(np.any((mean < low) | (mean > high)))
-            largest = max(largest, float(np.max(np.abs(mean))))
-            steps += 1
-            obs, _, terminated, truncated, _ = env.step(np.clip(mean, low, high).astype(np.float32))
-            if terminated or truncated:
-                break
-    env.close()
-    return outside / steps, largest
+class DeterministicPolicy:
+    """``act(obs)`` of a trained model's deterministic policy: its Gaussian mean clipped to the
+    action box (what ``model.predict(obs, deterministic=True)`` returns), counting on the way
+    the steps whose mean lies outside the box and the largest |mean|. SB3 clips a sampled
+    action to the box, so a mean past a bound also clips away most of the exploration noise."""
+
+    def __init__(self, model):
+        self.model = model
+        self.low, self.high = model.action_space.low, model.action_space.high
+        self.steps, self.outside, self.largest = 0, 0, 0.0
+
+    def __call__(self, obs):
+        with torch.no_grad():
+            observation = self.model.policy.obs_to_tensor(obs)[0]
+            mean = self.model.policy.get_distribution(observation).distribution.mean.cpu().numpy()[0]
+        self.steps += 1
+        self.outside += int(np.any((mean < self.low) | (mean > self.high)))
+        self.largest = max(self.largest, float(np.max(np.abs(mean))))
+        return np.clip(mean, self.low, self.high)
 
 
 def print_terms(learnt: dict, zero: dict, noisy: dict) -> None:
@@ -176,8 +174,8 @@ def main() -> None:
             start = time.time()
             model.learn(total_timesteps=args.steps)
             wall = time.time() - start
-            learnt = evaluate(lambda o: model.predict(o, deterministic=True)[0], env_id, args.eval_episodes, 10_000,
-                              args.env_options, args.low_pass)
+            policy = DeterministicPolicy(model)
+            learnt = evaluate(policy, env_id, args.eval_episodes, 10_000, args.env_options, args.low_pass)
             learnt_costs.append(learnt["costs"])
             print(f"{env_id} seed {seed}: trained {model.num_timesteps} steps in {wall:.0f} s", flush=True)
             for name, r in (("stock PPO", learnt), ("zero action", zero)):
@@ -185,10 +183,9 @@ def main() -> None:
                       f"mean cost J {r['mean_cost']:.3f}", flush=True)
             if args.terms:
                 std = float(torch.exp(model.policy.log_std.detach()).mean())
-                share, largest = mean_outside_box(model, env_id, args.eval_episodes, 10_000, args.env_options,
-                                                  args.low_pass)
                 print(f"  the policy's exploration std at the end: {std:.3f}; its mean outside the action box "
-                      f"on {100 * share:.1f} % of the steps (largest |mean| {largest:.2f}); zero action + std-1 "
+                      f"on {100 * policy.outside / policy.steps:.1f} % of the steps (largest |mean| "
+                      f"{policy.largest:.2f}); zero action + std-1 "
                       f"noise: J {noisy['mean_cost']:.3f}")
                 print_terms(learnt, zero, noisy)
             venv.close()
