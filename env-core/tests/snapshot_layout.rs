@@ -23,8 +23,12 @@ fn a_snapshot_of_the_previous_layout_restores_and_continues_bit_for_bit() {
     // defaults (compared as JSON values: the text's key order is the structs').
     let mut again: serde_json::Value = serde_json::from_str(&snap.to_json()).unwrap();
     let config = again["config"].as_object_mut().unwrap();
-    for (added, default) in [("observation_scale", "engineering"), ("credit", "known")] {
-        assert_eq!(config.remove(added), Some(default.into()), "{added}");
+    for (added, default) in [
+        ("observation_scale", serde_json::json!("engineering")),
+        ("credit", serde_json::json!("known")),
+        ("action_bound", serde_json::json!(1.0)),
+    ] {
+        assert_eq!(config.remove(added), Some(default), "{added}");
     }
     let before: serde_json::Value = serde_json::from_str(SNAPSHOT).unwrap();
     assert_eq!(again, before, "the layout changed");

@@ -10,7 +10,8 @@ A benchmark, not a test (BENCHMARKS.md records its output):
 
     python env-py/bench/stock_sb3.py                          # the default task, 300k steps
     python env-py/bench/stock_sb3.py --all --steps 300000     # every registered -v1 task
-    python env-py/bench/stock_sb3.py --vehicle --seeds 0 1 2  # the -v1 vehicle ids, 3 seeds: a table
+    python env-py/bench/stock_sb3.py --vehicle --seeds 0 1 2  # the -v2 vehicle ids, 3 seeds: a table
+    python env-py/bench/stock_sb3.py --vehicle --version v1 --seeds 0 1 2   # the -v1 ids
     python env-py/bench/stock_sb3.py --env-id ClutchUpshift-v1 --env-options '{"residual_scale": 0.01}'
     python env-py/bench/stock_sb3.py --env-id ClutchUpshift-v1 --terms --ppo-kwargs '{"gamma": 1.0}'
     python env-py/bench/stock_sb3.py --vehicle --steps 0 --terms   # only what std-1 noise costs
@@ -133,7 +134,9 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=300_000, help="training budget (env steps; 0: no training, only the zero action)")
     p.add_argument("--n-envs", type=int, default=4)
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
-    p.add_argument("--vehicle", action="store_true", help="the -v1 vehicle ids (ClutchUpshift-v1, ...)")
+    p.add_argument("--vehicle", action="store_true", help="the vehicle ids of --version (ClutchUpshift-v2, ...)")
+    p.add_argument("--version", default="v2", choices=("v1", "v2"),
+                   help="the version of the vehicle ids of --vehicle (v1: 0.05 A per unit over ±1; v2: 5 mA over ±10)")
     p.add_argument("--eval-episodes", type=int, default=100)
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--env-options", type=json.loads, default={}, metavar="JSON",
@@ -148,7 +151,7 @@ def main() -> None:
     torch.set_num_threads(args.torch_threads)
     ids = [i for i in clutch_env.TASKS if i.endswith("-v1")] if args.all else [args.env_id]
     if args.vehicle:
-        ids = [i for i in clutch_env.TASKS if i.endswith("-v1") and clutch_env.TASKS[i].get("task")]
+        ids = [i for i in clutch_env.TASKS if i.endswith(f"-{args.version}") and clutch_env.TASKS[i].get("task")]
     print(f"clutch_env {clutch_env.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}, "
           f"Python {platform.python_version()}, {platform.machine()}; PPO('MlpPolicy') with SB3 defaults, "
           f"n_envs {args.n_envs}, seeds {args.seeds}, {args.steps} steps, options {args.env_options}, PPO arguments "
@@ -160,7 +163,8 @@ def main() -> None:
                         args.low_pass)
         if args.terms:
             rng = np.random.default_rng(0)
-            noisy = evaluate(lambda o: np.clip(rng.normal(size=1), -1.0, 1.0).astype(np.float32), env_id,
+            box = gym.make(env_id, **args.env_options).action_space
+            noisy = evaluate(lambda o: np.clip(rng.normal(size=1), box.low, box.high).astype(np.float32), env_id,
                              args.eval_episodes, 10_000, args.env_options, args.low_pass)
         if args.steps == 0:
             # No training: what the noise of a fresh policy costs, beside the zero action.

@@ -29,6 +29,9 @@ BAD = [
     ({"observation": "everything"}, ValueError, "observation"),
     ({"action_mode": "telepathic"}, ValueError, "action_mode"),
     ({"residual_scale": -1.0}, ValueError, "residual_scale"),
+    ({"action_bound": 10.0}, ValueError, "action_bound"),
+    ({"action_mode": "residual", "action_bound": 0.0}, ValueError, "action_bound"),
+    ({"action_mode": "residual", "action_bound": float("nan")}, ValueError, "action_bound"),
     ({"action_mode": "residual", "residual_controller": "oracle"}, ValueError, "residual_controller"),
     ({"reward": {"time": "a lot"}}, TypeError, "reward.time"),
     ({"reward": {"speed": 1.0}}, ValueError, "speed"),
@@ -109,6 +112,7 @@ def test_every_option_is_reachable(tmp_path):
                     "speed_step": 0.01, "delay": 3},
         "action_mode": "residual",
         "residual_scale": 0.2,
+        "action_bound": 2.5,
         "residual_controller": "pi",
         "residual_settings": {"k_p": 120.0},
         # The reward's weights are the engagement cost's (issue 12: the reward is the cost).
@@ -130,7 +134,7 @@ def test_every_option_is_reachable(tmp_path):
     assert c["params"]["scenario"]["initial_actuator"] == "kiss_point"
     assert c["randomization"] == clutch_env.nominal_randomization()
     for key in ("task", "control_period", "time_limit", "observation", "action_mode", "residual_scale",
-                "residual_controller", "threads", "action_repeat", "carry_temperatures", "credit",
+                "action_bound", "residual_controller", "threads", "action_repeat", "carry_temperatures", "credit",
                 "observation_scale"):
         assert c[key] == options[key], key
     for key in ("sensors", "reward", "lock", "limits"):
@@ -138,6 +142,7 @@ def test_every_option_is_reachable(tmp_path):
     assert [p["scenario"]["engine_torque"] for p in c["fixed_plants"]] == [70.0, 100.0]
     assert set(clutch_env.default_options()) == set(options) | {"autoreset"}
     assert len(env.observation_names) == env.observation_space.shape[0] > 6
+    assert (env.action_space.low[0], env.action_space.high[0]) == (-2.5, 2.5)
     # Parameter files (TOML and JSON, any subset of fields).
     (tmp_path / "p.toml").write_text("[scenario]\nengine_torque = 80.0\n")
     (tmp_path / "p.json").write_text(json.dumps({"scenario": {"engine_torque": 90.0}}))

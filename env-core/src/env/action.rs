@@ -1,5 +1,6 @@
-//! The action map: how an action in `[-1, 1]` becomes a coil current, and back (for the
-//! baseline policies that drive a direct-mode environment).
+//! The action map: how an action in `[-1, 1]` (`[-action_bound, action_bound]` in residual
+//! mode) becomes a coil current, and back (for the baseline policies that drive a
+//! direct-mode environment).
 
 use super::config::{ActionMode, EnvConfig};
 use crate::parts::solenoid::SolenoidParams;
@@ -11,6 +12,8 @@ pub struct ActionMap {
     current_min: f64,
     current_max: f64,
     residual_scale: f64,
+    /// Bound of the action's first entry (`action_bound`; 1 outside the residual mode).
+    bound: f64,
 }
 
 impl ActionMap {
@@ -21,6 +24,7 @@ impl ActionMap {
             current_min: solenoid.current_min,
             current_max: solenoid.current_max,
             residual_scale: config.residual_scale,
+            bound: config.action_bound,
         }
     }
 
@@ -31,7 +35,7 @@ impl ActionMap {
         0.5 * (action + 1.0)
     }
 
-    /// The coil current \[A\] commanded by `action` (already clipped to `[-1, 1]`); `base` is
+    /// The coil current \[A\] commanded by `action` (already clipped to its bounds); `base` is
     /// the residual baseline's current \[A\] (ignored in direct mode). Direct:
     /// `i_min + (a + 1)/2·(i_max − i_min)`; residual: `base + residual_scale·a`. The plant
     /// clips the current to its range.
@@ -46,7 +50,7 @@ impl ActionMap {
     }
 
     /// The action that commands `current` \[A\] (the inverse of [`ActionMap::current`]),
-    /// clipped to `[-1, 1]`.
+    /// clipped to the action's bounds.
     pub fn action(&self, current: f64, base: f64) -> f64 {
         let a = match self.mode {
             ActionMode::Direct | ActionMode::Coordinated => {
@@ -57,7 +61,7 @@ impl ActionMap {
             }
             ActionMode::Residual => 0.0,
         };
-        a.clamp(-1.0, 1.0)
+        a.clamp(-self.bound, self.bound)
     }
 }
 
@@ -84,5 +88,21 @@ mod tests {
         assert_eq!(direct.current(-1.0, f64::NAN), p.solenoid.current_min);
         assert_eq!(direct.current(1.0, f64::NAN), p.solenoid.current_max);
         assert_eq!(direct.action(1e3, f64::NAN), 1.0);
+    }
+
+    #[test]
+    fn a_wide_residual_bound_clips_the_inverse_there() {
+        let p = Params::default();
+        let config = EnvConfig {
+            action_mode: ActionMode::Residual,
+            residual_scale: 0.005,
+            action_bound: 10.0,
+            ..Default::default()
+        };
+        let map = ActionMap::new(&config, &p.solenoid);
+        assert!((map.current(10.0, 0.6) - 0.65).abs() < 1e-12);
+        assert!((map.action(0.63, 0.6) - 6.0).abs() < 1e-9);
+        assert_eq!(map.action(0.9, 0.6), 10.0);
+        assert_eq!(map.action(0.3, 0.6), -10.0);
     }
 }

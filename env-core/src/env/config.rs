@@ -50,6 +50,10 @@ pub enum AutoReset {
     Disabled,
 }
 
+/// Largest residual action bound (`action_bound`): a float32 action keeps seven significant
+/// digits over the whole range.
+pub const MAX_ACTION_BOUND: f64 = 1000.0;
+
 /// Largest number of stepping threads (each is an OS thread of the env's own pool).
 pub const MAX_THREADS: usize = 256;
 
@@ -117,6 +121,12 @@ pub struct EnvConfig {
     pub action_mode: ActionMode,
     /// Residual scale \[A per unit action\]. Default 0.375 (a quarter of the current range).
     pub residual_scale: f64,
+    /// Bound of the residual action: actions lie in `[-action_bound, action_bound]` and are
+    /// clipped there, so the residual's authority is `action_bound × residual_scale` \[A\].
+    /// A small scale with a wide bound keeps a fresh policy's unit noise small in current
+    /// without letting its mean hide that noise behind the box's clip. Default 1 (the only
+    /// value of the direct and coordinated modes, whose actions span the current range).
+    pub action_bound: f64,
     /// Baseline controller of the residual mode. Default `backstepping`.
     pub residual_controller: String,
     /// Settings of the residual baseline: a JSON object of any subset of the fields of its
@@ -160,6 +170,7 @@ impl Default for EnvConfig {
             sensors: SensorModel::default(),
             action_mode: ActionMode::Direct,
             residual_scale: 0.375,
+            action_bound: 1.0,
             residual_controller: "backstepping".into(),
             residual_settings: serde_json::Value::Null,
             reward: RewardWeights::default(),
@@ -246,6 +257,15 @@ impl EnvConfig {
             );
         }
         v.non_negative("residual_scale", self.residual_scale);
+        if self.action_mode == ActionMode::Residual {
+            v.within("action_bound", self.action_bound, 1e-3, MAX_ACTION_BOUND);
+        } else if self.action_bound != 1.0 {
+            v.fail(
+                "action_bound",
+                self.action_bound,
+                "must be 1 outside the residual mode (the action spans the current range)",
+            );
+        }
         if !(self.residual_settings.is_null() || self.residual_settings.is_object()) {
             v.fail(
                 "residual_settings",
@@ -322,10 +342,15 @@ impl EnvConfig {
             low: f64::from(ACTION_LOW),
             high: f64::from(ACTION_HIGH),
         };
+        let residual = Signal {
+            low: -self.action_bound,
+            high: self.action_bound,
+            ..signal("delta_i_c", self.residual_scale)
+        };
         let current = 0.5 * (s.current_max - s.current_min);
         match self.action_mode {
             ActionMode::Direct => vec![signal("i_c", current)],
-            ActionMode::Residual => vec![signal("delta_i_c", self.residual_scale)],
+            ActionMode::Residual => vec![residual],
             // The request's scale is its pedal span: half a pedal per unit action.
             ActionMode::Coordinated => vec![signal("i_c", current), signal("pedal", 0.5)],
         }
@@ -402,5 +427,27 @@ mod tests {
         );
         c.randomization.gears = Some(vec![2; crate::scenario::randomization::MAX_GEARS]);
         c.validate().unwrap();
+    }
+
+    #[test]
+    fn the_action_bound_is_the_residual_modes_and_sets_its_box() {
+        let mut c = EnvConfig {
+            action_mode: ActionMode::Residual,
+            residual_scale: 0.005,
+            action_bound: 10.0,
+            ..Default::default()
+        };
+        c.validate().unwrap();
+        let a = &c.action_signals()[0];
+        assert_eq!((a.low, a.high, a.scale), (-10.0, 10.0, 0.005));
+        for bad in [0.0, -1.0, f64::NAN, MAX_ACTION_BOUND * 2.0] {
+            c.action_bound = bad;
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains("action_bound"), "{e}");
+        }
+        c.action_mode = ActionMode::Direct;
+        c.action_bound = 10.0;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("action_bound") && e.contains("residual"), "{e}");
     }
 }

@@ -290,8 +290,8 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Steps every env with its action in `[-1, 1]` (values outside are clipped; NaN or
-    /// infinity is rejected): `num_envs × action_dim` entries, row-major (one per env, two in
+    /// Steps every env with its action in `[-1, 1]` (`[-action_bound, action_bound]` in
+    /// residual mode; values outside are clipped; NaN or infinity is rejected): `num_envs × action_dim` entries, row-major (one per env, two in
     /// `coordinated` mode). On error nothing changes.
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
         let dim = self.config.action_mode.dim();
@@ -307,8 +307,9 @@ impl VecEnv {
                 ));
             }
         }
+        let bound = self.config.action_bound;
         for (slot, a) in self.slots.iter_mut().zip(actions.chunks(dim)) {
-            slot.state.action = f64::from(a[0]).clamp(-1.0, 1.0);
+            slot.state.action = f64::from(a[0]).clamp(-bound, bound);
             if dim == 2 {
                 slot.state.engine_action = f64::from(a[1]).clamp(-1.0, 1.0);
             }

@@ -184,7 +184,8 @@ pub fn decode_observation(
     }
 }
 
-/// The action: one entry in `[-1, 1]` per env (two in `coordinated` mode).
+/// The action: one entry in `[-1, 1]` per env (two in `coordinated` mode; in residual mode
+/// `[-action_bound, action_bound]`, [`EnvConfig::action_signals`](super::config::EnvConfig::action_signals)).
 ///
 /// Direct mode maps it affinely onto the coil-current range; residual mode adds
 /// `residual_scale × action` \[A\] to the baseline's current. Either is clipped to the range.

@@ -118,11 +118,21 @@ PAPER_ENV_ID = TaskId("ClutchEngagementPaper-v0")
 #:   ``env_core`` (``task`` option: speeds from the vehicle speed and the gear ratios, the map
 #:   engine with the TCU's torque management; a launch from standstill at idle), residual
 #:   action, 5 ms agent step, each task's documented randomisation ranges.
+#: - ``Clutch{Upshift,Downshift,Launch}-v1``: the same tasks over tuned slip control at 0.05 A
+#:   per unit action (the study's ids); ``-v2``: at 5 mA per unit action over ±10 units.
 #: The residual action's scale of the ``-v1`` vehicle ids [A per unit action]: a fresh
 #: policy's Gaussian noise of std 1 (stable-baselines3's default) is then ±50 mA of coil
-#: current around the base, a small correction (the v0 ids' 0.375 A triples a tuned base's
-#: cost with that noise: BENCHMARKS.md, "Exploration noise").
+#: current around the base: small in current, not in cost (it doubles the gearshifts' J while
+#: it lasts), and a mean past the box's bound clips it away, which stock PPO learns to use
+#: (BENCHMARKS.md, "Why stock PPO loses on the upshift").
 V1_RESIDUAL_SCALE = 0.05
+#: The ``-v2`` vehicle ids' residual action: 5 mA per unit action over a box of ±10 units,
+#: the ``-v1`` ids' ±50 mA of authority. A fresh policy's std-1 noise is then 5 mA and
+#: seldom reaches the box, so SB3's clip of the sampled action cannot hide it and the
+#: policy's mean has no reason to leave the base (BENCHMARKS.md, "Why stock PPO loses on the
+#: upshift" and "Stock stable-baselines3 on the `-v2` vehicle ids").
+V2_RESIDUAL_SCALE = 0.005
+V2_ACTION_BOUND = 10.0
 
 
 def _over_tuned_slip_control(task: str) -> dict[str, Any]:
@@ -147,6 +157,11 @@ TASKS: dict[str, dict[str, Any]] = {
     **{f"Clutch{task.capitalize()}-v1": {"task": task, "action_mode": "residual", "action_repeat": 5,
                                          "randomization": "task", "residual_scale": V1_RESIDUAL_SCALE,
                                          **_over_tuned_slip_control(task)}
+       for task in _VEHICLE_TASKS},
+    # The same tasks with the small-scale, wide-box residual action.
+    **{f"Clutch{task.capitalize()}-v2": {"task": task, "action_mode": "residual", "action_repeat": 5,
+                                         "randomization": "task", "residual_scale": V2_RESIDUAL_SCALE,
+                                         "action_bound": V2_ACTION_BOUND, **_over_tuned_slip_control(task)}
        for task in _VEHICLE_TASKS},
 }
 TASKS = {TaskId(env_id): options for env_id, options in TASKS.items()}

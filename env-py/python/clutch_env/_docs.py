@@ -48,6 +48,8 @@ OPTION_DOCS = {
     "current as in direct mode and the engine torque request as a pedal position, replacing the "
     "TCU's; map engine only, i.e. a task other than ``engagement``)",
     "residual_scale": "current of a residual action of 1 [A]",
+    "action_bound": "bound of the residual action: it lies in [-action_bound, action_bound] and is "
+    "clipped there (1 in the other modes)",
     "residual_controller": "the baseline of the residual mode: "
     + ", ".join(f"``\"{b}\"``" for b in _native.BASELINES),
     "residual_settings": "settings of ``residual_controller`` (a dict of any subset of its "
@@ -255,7 +257,9 @@ def env_page(env_id: str) -> str:
         settings = c["residual_settings"]
         base = f"`{c['residual_controller']}`" + (" with its paper settings" if settings is None
                                                    else f" with the settings {_md(settings)}")
-        lines.append(f"`i_c = i_base + residual_scale · a` with `residual_scale` = {c['residual_scale']:g} A and "
+        bound = c["action_bound"]
+        lines.append(f"`i_c = i_base + residual_scale · a` with `residual_scale` = {c['residual_scale']:g} A, "
+                     f"`a` in [−{bound:g}, {bound:g}] (±{1e3 * bound * c['residual_scale']:g} mA of authority) and "
                      f"`i_base` the current of {base} (built on the nominal plant; `info[\"base_current\"]`); "
                      f"the action 0 is that baseline. The plant clips `i_c` to {rng}.")
     elif c["action_mode"] == "direct":

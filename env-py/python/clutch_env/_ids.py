@@ -140,8 +140,34 @@ IDS: dict[str, dict[str, object]] = {
                 "the oracle bound of its held-out plants is `clutch_env/oracle/" + task + ".json`."
             ),
             "history": [
+                ("v2", f"2026-12-24: Clutch{task.capitalize()}-v2 (5 mA per unit action over ±10 units, the same "
+                       "authority); this id is kept for the study's agents and Gymnasium notes that v2 exists."),
                 ("v1", "2026-12-24: the base became tuned slip control (was the paper's backstepping) and the "
                        "residual scale 0.05 A (was 0.375 A); quiet zoo entries (issue #33)."),
+                ("v0", "2026-12-15: residual over the paper's backstepping at 0.375 A per unit action."),
+            ],
+        }
+        for task in _native.VEHICLE_TASKS
+    },
+    **{
+        f"Clutch{task.capitalize()}-v2": {
+            "summary": f"the {task} over tuned slip control, 5 mA per unit action over ±10 units: for stock libraries",
+            "description": (
+                f"Clutch{task.capitalize()}-v1 with its action rescaled: 5 mA of coil current per unit action "
+                "over a box of ±10 units, the same ±50 mA of authority around tuned slip control "
+                f"(`clutch_env/tuned/{task}/slip_control.json`). A fresh policy's Gaussian noise of std 1 "
+                "(stable-baselines3's default) is then 5 mA and seldom reaches the box, so clipping the "
+                "sampled action cannot hide it and the policy's mean has no reason to leave the base: stock "
+                "SB3 PPO ends at or below the base here on every vehicle task, where on the upshift's v1 it "
+                "ends above (BENCHMARKS.md). The id to start a library with unit initial noise on; an action "
+                "of 10 here is an action of 1 of the v1 id, whose plants and base it shares (the study's "
+                "agents were trained on v1). The oracle bound of its held-out plants is "
+                f"`clutch_env/oracle/{task}.json`."
+            ),
+            "history": [
+                ("v2", "2026-12-24: the residual action at 5 mA per unit over ±10 units (`action_bound`; was 50 mA "
+                       "over ±1), so that unit noise is small and unclipped (issue #33, point 4)."),
+                ("v1", "2026-12-24: residual over tuned slip control at 0.05 A per unit action."),
                 ("v0", "2026-12-15: residual over the paper's backstepping at 0.375 A per unit action."),
             ],
         }

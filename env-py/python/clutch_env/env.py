@@ -30,8 +30,9 @@ class ClutchEnv(NativeFront, gym.Env[np.ndarray, np.ndarray]):
     ## Action Space
     ``{_docs.action_space()!r}`` (from the core's action table). ``action_mode="direct"``:
     the coil current ``i_c = i_min + (a + 1)/2 · (i_max − i_min)`` (default 0 … 1.5 A). ``"residual"``:
-    ``i_c = i_base + residual_scale · a``, ``i_base`` the current of the baseline controller
-    ``residual_controller`` (reported as ``info["base_current"]``). Both clipped to the range.
+    ``i_c = i_base + residual_scale · a``, ``a`` in ``[-action_bound, action_bound]``, ``i_base``
+    the current of the baseline controller ``residual_controller`` (reported as
+    ``info["base_current"]``). Both clipped to the range.
 
     ## Observation Space
     ``Box(low, high, ({len(_native.observation_signals("sensors"))},), float32)`` with ``observation="sensors"`` (what a production AMT

@@ -47,6 +47,16 @@ ClutchLaunch-v1:
   # 3.5 s episodes accumulate the noise's current variation: 2.5 mA (exp(-3) of 0.05 A).
   <<: *vehicle_v1
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.0)"
+ClutchUpshift-v2: &vehicle_v2
+  # The v2 vehicle ids: the v1 ids' action over ten times the box at a tenth of the scale
+  # (5 mA per unit action). The same noise in amperes as v1's entries: 10 mA, exp(0.7) = 2
+  # units (2.5 mA on the launch, exp(-0.7)).
+  <<: *vehicle_v1
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=0.7)"
+ClutchDownshift-v2: *vehicle_v2
+ClutchLaunch-v2:
+  <<: *vehicle_v1
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.7)"
 
 # The entries of `python -m clutch_env train --mode {residual,direct}`: the same
 # hyperparameters on the native batch, with the options of the ids above (clutch_env.TASKS;

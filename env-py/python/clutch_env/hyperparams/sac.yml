@@ -30,6 +30,11 @@ ClutchUpshift-v1: &vehicle_v1
   target_entropy: -0.2
 ClutchDownshift-v1: *vehicle_v1
 ClutchLaunch-v1: *vehicle_v1
+# The v2 vehicle ids (5 mA per unit action over ±10 units): SAC squashes its actions into
+# the box, so the same entropy target is the same noise relative to the box, 10 mA as on v1.
+ClutchUpshift-v2: *vehicle_v1
+ClutchDownshift-v2: *vehicle_v1
+ClutchLaunch-v2: *vehicle_v1
 
 # The entries of `python -m clutch_env train --mode {residual,direct}` (see ppo.yml).
 residual:
