@@ -20,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+import clutch_env
+
 #: agent name -> (algorithm, action mode, residual over the *tuned* base controller).
 AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "direct", False),
           "sac_residual": ("sac", "residual", False), "sac_direct": ("sac", "direct", False),
@@ -35,17 +37,21 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           # ... and the fast MLP on the running credit (the shuffle charged as its window fills).
           "fast_running": ("ppo", "residual", True),
           # ... and the fast MLP with γ = 0.995 (the launch's measured discount, BENCHMARKS.md).
-          "fast_discounted": ("ppo", "residual", True)}
+          "fast_discounted": ("ppo", "residual", True),
+          # ... and the fast MLP on the -v2 ids' action (5 mA per unit over ±10: ±50 mA).
+          "fast_fine": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
        "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml"),
        "fast_zero": ("sbx", 0, "fast_zero{task}.yml"), "fast_running": ("sbx", 0, "fast_ppo{task}.yml"),
-       "fast_discounted": ("sbx", 0, "fast_discounted{task}.yml")}
+       "fast_discounted": ("sbx", 0, "fast_discounted{task}.yml"),
+       "fast_fine": ("sbx", 0, "fast_fine{task}.yml")}
 #: Agents whose critic sees the drawn plant (``train --privileged``).
 PRIVILEGED = {"asym_mlp"}
 #: Environment options of an agent's training env beyond the task's (the cost J is the same).
-ENV_OPTIONS = {"fast_running": {"credit": "running"}}
+ENV_OPTIONS = {"fast_running": {"credit": "running"},
+               "fast_fine": {"residual_scale": clutch_env.V2_RESIDUAL_SCALE, "action_bound": clutch_env.V2_ACTION_BOUND}}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 
 

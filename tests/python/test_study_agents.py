@@ -41,3 +41,23 @@ def test_the_discounted_agent_differs_from_the_fast_mlp_by_its_discount_only():
         discounted = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_discounted{suffix}.yml"))
         assert fast["gamma"] == 1.0 and discounted["gamma"] == 0.995
         assert {k: v for k, v in fast.items() if k != "gamma"} == {k: v for k, v in discounted.items() if k != "gamma"}
+
+
+def test_the_fine_agent_acts_as_the_v2_ids_with_the_fast_mlps_noise_in_amperes():
+    import math
+
+    import clutch_env
+
+    v2 = clutch_env.TASKS["ClutchUpshift-v2"]
+    assert study.ENV_OPTIONS["fast_fine"] == {"residual_scale": v2["residual_scale"],
+                                               "action_bound": v2["action_bound"]}
+    for suffix in ("", "_launch"):
+        fast = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_ppo{suffix}.yml"))
+        fine = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_fine{suffix}.yml"))
+        std = {name: math.exp(parse_policy_kwargs(h["policy_kwargs"])["log_std_init"]) for name, h in
+               (("fast", fast), ("fine", fine))}
+        # About the same exploration noise in amperes (10 against 11 mA; 2.5 on the launch): fast_ppo
+        # acts at the study's 0.375 A per unit.
+        assert std["fine"] * v2["residual_scale"] == pytest.approx(std["fast"] * 0.375, rel=0.15)
+        strip = lambda h: {k: v for k, v in h.items() if k != "policy_kwargs"}  # noqa: E731
+        assert strip(fast) == strip(fine)
