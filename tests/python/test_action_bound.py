@@ -66,3 +66,15 @@ def test_actions_past_the_bound_are_clipped_to_it():
     obs_beyond, beyond = _episode("ClutchUpshift-v2", lambda k: 40.0 if k % 7 < 3 else -1e6)
     assert beyond == at_bound
     np.testing.assert_array_equal(obs_beyond, obs_at)
+
+
+def test_every_local_front_declares_the_v2_box():
+    from clutch_env.sb3 import ClutchVecEnv
+
+    options = clutch_env.TASKS["ClutchUpshift-v2"]
+    single = gym.make("ClutchUpshift-v2").action_space
+    vector = gym.make_vec("ClutchUpshift-v2", num_envs=2, vectorization_mode="vector_entry_point")
+    sb3 = ClutchVecEnv(2, **options)
+    for space in (single, vector.single_action_space, sb3.action_space):
+        assert (float(space.low[0]), float(space.high[0])) == (-10.0, 10.0)
+    vector.close(), sb3.close()
