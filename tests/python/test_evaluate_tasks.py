@@ -130,5 +130,9 @@ def test_runs_of_other_hyperparameters_are_their_own_configuration():
     running = _run()
     running["env_options"] = {"credit": "running", "observation_scale": "engineering"}
     assert evaluate.run_group(running) == "ppo-residual credit=running"
+    # So is another action scale (the -v2 ids' action).
+    fine = _run()
+    fine["env_options"] = {"residual_scale": 0.005, "action_bound": 10.0}
+    assert evaluate.run_group(fine) == "ppo-residual residual_scale=0.005 action_bound=10.0"
     assert evaluate.run_group(_run(learning_rate=1e-4, ent_coef=0.01)) == \
         "ppo-residual [ent_coef=0.01, learning_rate=0.0001]"

@@ -75,10 +75,11 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
 def run_group(run: dict[str, Any]) -> str:
     """The training configuration of a run (``run.json``), whose seeds form one group:
     ``algo-mode``, the backend when it is not SB3, the observation history, the privileged
-    critic, the ``credit`` and ``observation_scale`` options when not the default, the base
-    controller when it has other settings than the paper's (the tuned ones), and ``[key=value, ...]`` of every hyperparameter that differs from the shipped entry
-    of the algorithm and mode (``clutch_env/hyperparams``), so that runs of other
-    hyperparameters are never pooled with the shipped ones."""
+    critic, the ``credit``, ``observation_scale``, ``residual_scale`` and ``action_bound``
+    options when not the default, the base controller when it has other settings than the
+    paper's (the tuned ones), and ``[key=value, ...]`` of every hyperparameter that differs
+    from the shipped entry of the algorithm and mode (``clutch_env/hyperparams``), so that runs
+    of other hyperparameters are never pooled with the shipped ones."""
     group = f"{run['algo']}-{run['mode']}"
     if run.get("backend", "sb3") != "sb3":
         group += f" ({run['backend']})"
@@ -86,9 +87,13 @@ def run_group(run: dict[str, Any]) -> str:
         group += f" history {run['history']}"
     if run.get("privileged"):
         group += " privileged critic"
-    # What the agent is rewarded with or sees, when not the default: the same J, other training.
-    for option, default in (("credit", "known"), ("observation_scale", "engineering")):
-        if run["env_options"].get(option, default) != default:
+    # What the agent is rewarded with, sees or acts through, when not the default: the same J,
+    # other training.
+    from . import default_options
+
+    defaults = default_options()
+    for option in ("credit", "observation_scale", "residual_scale", "action_bound"):
+        if run["env_options"].get(option, defaults[option]) != defaults[option]:
             group += f" {option}={run['env_options'][option]}"
     if run["mode"] == "residual" and run["env_options"].get("residual_settings"):
         base = run["env_options"].get("residual_controller", "backstepping")
