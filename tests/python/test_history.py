@@ -111,3 +111,17 @@ def test_next_step_autoreset_starts_the_window_at_the_reset_observation():
             assert (w == w[0]).all() and w[0, 0] == 0.0  # the new episode's t = 0
         ended_before = term | trunc
     vec.close()
+
+
+def test_an_action_past_the_box_is_recorded_as_the_env_applies_it():
+    k = 2
+    env = HistoryObservation(gym.make("ClutchUpshift-v2"), k)
+    vec = HistoryVectorObservation(clutch_env.ClutchVectorEnv(2, **clutch_env.TASKS["ClutchUpshift-v2"]), k)
+    env.reset(seed=0)
+    vec.reset(seed=0)
+    obs, *_ = env.step(np.array([1e6], np.float32))
+    vobs, *_ = vec.step(np.array([[-50.0], [3.0]], np.float32))
+    assert obs.reshape(k, -1)[-1, -1] == 10.0
+    assert list(vobs.reshape(2, k, -1)[:, -1, -1]) == [-10.0, 3.0]
+    assert env.observation_space.contains(obs) and vec.observation_space.contains(vobs)
+    env.close(), vec.close()

@@ -47,12 +47,22 @@ def history_space(observation: gym.spaces.Box, action: gym.spaces.Box, length: i
 
 
 class History:
-    """Rolling windows of ``length`` entries ``[obs, action]`` for ``num_envs`` envs."""
+    """Rolling windows of ``length`` entries ``[obs, action]`` for ``num_envs`` envs. With
+    ``action_space`` an action is recorded clipped to its box, as the env applies it (so the
+    window stays within :func:`history_space`)."""
 
-    def __init__(self, num_envs: int, obs_dim: int, act_dim: int, length: int):
+    def __init__(self, num_envs: int, obs_dim: int, act_dim: int, length: int,
+                 action_space: gym.spaces.Box | None = None):
         self.length = check_length(length)
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.window = np.zeros((num_envs, self.length, obs_dim + act_dim), np.float32)
+        self._bounds = (None if action_space is None else
+                        (action_space.low.ravel().astype(np.float32), action_space.high.ravel().astype(np.float32)))
+
+    def _applied(self, actions: np.ndarray, rows: int) -> np.ndarray:
+        """``actions`` as ``(rows, act_dim)``, clipped to the action box when there is one."""
+        a = np.asarray(actions, np.float32).reshape(rows, -1)
+        return a if self._bounds is None else np.clip(a, *self._bounds)
 
     def start(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
         """New episodes (all envs, or those of ``mask``) at their first observation."""
@@ -67,7 +77,7 @@ class History:
         n = len(self.window)
         entry = np.empty((n, self.obs_dim + self.act_dim), np.float32)
         entry[:, :self.obs_dim] = np.asarray(obs, np.float32).reshape(n, -1)
-        entry[:, self.obs_dim:] = np.asarray(actions, np.float32).reshape(n, -1)
+        entry[:, self.obs_dim:] = self._applied(actions, n)
         self.window[:, :-1] = self.window[:, 1:]
         self.window[:, -1] = entry
         if started is not None and np.any(started):
@@ -79,7 +89,7 @@ class History:
         w = self.window[index].copy()
         w[:-1] = w[1:]
         w[-1, :self.obs_dim] = np.asarray(obs, np.float32).ravel()
-        w[-1, self.obs_dim:] = np.asarray(action, np.float32).ravel()
+        w[-1, self.obs_dim:] = self._applied(action, 1)[0]
         return w.ravel()
 
     def observations(self) -> np.ndarray:
@@ -93,7 +103,7 @@ class HistoryObservation(gym.Wrapper):
     def __init__(self, env: gym.Env, length: int):
         super().__init__(env)
         self._history = History(1, int(np.prod(env.observation_space.shape)),
-                                int(np.prod(env.action_space.shape)), length)
+                                int(np.prod(env.action_space.shape)), length, env.action_space)
         self.observation_space = history_space(env.observation_space, env.action_space, length)
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
@@ -117,7 +127,7 @@ class HistoryVectorObservation(gym.vector.VectorWrapper):
         self.single_observation_space = single
         self.observation_space = gym.vector.utils.batch_space(single, env.num_envs)
         self._history = History(env.num_envs, int(np.prod(env.single_observation_space.shape)),
-                                int(np.prod(env.single_action_space.shape)), length)
+                                int(np.prod(env.single_action_space.shape)), length, env.single_action_space)
         self._mode = env.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
         self._ended = np.zeros(env.num_envs, bool)
 
@@ -149,7 +159,7 @@ def VecHistory(venv: Any, length: int) -> Any:
     class _VecHistory(VecEnvWrapper):
         def __init__(self, venv: Any, length: int):
             self._history = History(venv.num_envs, int(np.prod(venv.observation_space.shape)),
-                                    int(np.prod(venv.action_space.shape)), length)
+                                    int(np.prod(venv.action_space.shape)), length, venv.action_space)
             super().__init__(venv, observation_space=history_space(venv.observation_space, venv.action_space, length))
             self._actions = np.zeros((venv.num_envs, self._history.act_dim), np.float32)
 
