@@ -291,8 +291,9 @@ impl VecEnv {
     }
 
     /// Steps every env with its action in `[-1, 1]` (`[-action_bound, action_bound]` in
-    /// residual mode; values outside are clipped; NaN or infinity is rejected): `num_envs × action_dim` entries, row-major (one per env, two in
-    /// `coordinated` mode). On error nothing changes.
+    /// residual mode; values outside are clipped; NaN or infinity is rejected):
+    /// `num_envs × action_dim` entries, row-major (one per env, two in `coordinated` mode).
+    /// On error nothing changes.
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
         let dim = self.config.action_mode.dim();
         let n = self.num_envs();
