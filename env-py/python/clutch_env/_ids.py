@@ -136,8 +136,9 @@ IDS: dict[str, dict[str, object]] = {
                 "the zero action scores the base and a fresh policy's Gaussian noise of std 1 (stable-baselines3's "
                 "default) is ±50 mA around it: small in current, not in cost (white noise at 5 ms steps charges "
                 "current variation and clamp-load travel; it doubles the gearshifts' J while it lasts, so start "
-                "quieter: the shipped zoo entries do). The id to start learning on; "
-                "the oracle bound of its held-out plants is `clutch_env/oracle/" + task + ".json`."
+                "quieter: the shipped zoo entries do). The study's agents were trained here; a library "
+                f"with unit initial noise starts better on Clutch{task.capitalize()}-v2 (the same task at 5 mA per "
+                "unit action over ±10). The oracle bound of its held-out plants is `clutch_env/oracle/" + task + ".json`."
             ),
             "history": [
                 ("v2", f"2026-12-24: Clutch{task.capitalize()}-v2 (5 mA per unit action over ±10 units, the same "
