@@ -163,7 +163,9 @@ def main() -> None:
                         args.low_pass)
         if args.terms:
             rng = np.random.default_rng(0)
-            box = gym.make(env_id, **args.env_options).action_space
+            box_env = make(env_id, args.env_options, args.low_pass)
+            box = box_env.action_space
+            box_env.close()
             noisy = evaluate(lambda o: np.clip(rng.normal(size=1), box.low, box.high).astype(np.float32), env_id,
                              args.eval_episodes, 10_000, args.env_options, args.low_pass)
         if args.steps == 0:
