@@ -143,26 +143,26 @@ def _over_tuned_slip_control(task: str) -> dict[str, Any]:
     return over_tuned(task, "slip_control")
 
 
+#: The vehicle tasks (map engine, TCU torque management; issue #11), with their own ranges,
+#: each declared once in env-core (`Task::preset`); every later version of a vehicle id is
+#: derived from the one before, so a version states only what it changes.
+_VEHICLE_V0 = {task: {"task": task, "action_mode": "residual", "action_repeat": 5, "randomization": "task"}
+               for task in _VEHICLE_TASKS}
+#: ... over their best tuned classical controller (issue #33) ...
+_VEHICLE_V1 = {task: {**options, "residual_scale": V1_RESIDUAL_SCALE, **_over_tuned_slip_control(task)}
+               for task, options in _VEHICLE_V0.items()}
+#: ... and with the small-scale, wide-box residual action.
+_VEHICLE_V2 = {task: {**options, "residual_scale": V2_RESIDUAL_SCALE, "action_bound": V2_ACTION_BOUND}
+               for task, options in _VEHICLE_V1.items()}
+
 TASKS: dict[str, dict[str, Any]] = {
     ENV_ID: {"action_mode": "residual", "action_repeat": 5, "randomization": "nominal"},
     "ClutchEngagementDirect-v1": {"action_mode": "direct", "action_repeat": 5, "randomization": "nominal"},
     PAPER_ENV_ID: {},
     "ClutchEngagement-v0": {},
-    # The vehicle tasks (map engine, TCU torque management; issue #11), with their own ranges,
-    # each declared once in env-core (`Task::preset`).
-    **{f"Clutch{task.capitalize()}-v0": {"task": task, "action_mode": "residual", "action_repeat": 5,
-                                         "randomization": "task"}
-       for task in _VEHICLE_TASKS},
-    # The vehicle tasks over their best tuned classical controller (issue #33).
-    **{f"Clutch{task.capitalize()}-v1": {"task": task, "action_mode": "residual", "action_repeat": 5,
-                                         "randomization": "task", "residual_scale": V1_RESIDUAL_SCALE,
-                                         **_over_tuned_slip_control(task)}
-       for task in _VEHICLE_TASKS},
-    # The same tasks with the small-scale, wide-box residual action.
-    **{f"Clutch{task.capitalize()}-v2": {"task": task, "action_mode": "residual", "action_repeat": 5,
-                                         "randomization": "task", "residual_scale": V2_RESIDUAL_SCALE,
-                                         "action_bound": V2_ACTION_BOUND, **_over_tuned_slip_control(task)}
-       for task in _VEHICLE_TASKS},
+    **{f"Clutch{task.capitalize()}-{version}": options
+       for version, tasks in (("v0", _VEHICLE_V0), ("v1", _VEHICLE_V1), ("v2", _VEHICLE_V2))
+       for task, options in tasks.items()},
 }
 TASKS = {TaskId(env_id): options for env_id, options in TASKS.items()}
 
