@@ -39,14 +39,16 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           # ... and the fast MLP with γ = 0.995 (the launch's measured discount, BENCHMARKS.md).
           "fast_discounted": ("ppo", "residual", True),
           # ... and the fast MLP on the -v2 ids' action (5 mA per unit over ±10: ±50 mA).
-          "fast_fine": ("ppo", "residual", True)}
+          "fast_fine": ("ppo", "residual", True),
+          # ... and the fast MLP exploring with noise held over 16 steps, on a falling rate.
+          "fast_held": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
        "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml"),
        "fast_zero": ("sbx", 0, "fast_zero{task}.yml"), "fast_running": ("sbx", 0, "fast_ppo{task}.yml"),
        "fast_discounted": ("sbx", 0, "fast_discounted{task}.yml"),
-       "fast_fine": ("sbx", 0, "fast_fine{task}.yml")}
+       "fast_fine": ("sbx", 0, "fast_fine{task}.yml"), "fast_held": ("sbx", 0, "fast_held{task}.yml")}
 #: Agents whose critic sees the drawn plant (``train --privileged``).
 PRIVILEGED = {"asym_mlp"}
 #: Environment options of an agent's training env beyond the task's (the cost J is the same).
@@ -89,6 +91,8 @@ def command(args: argparse.Namespace, task: str, agent: str, seed: int) -> list[
         cmd += ["--hyperparams", str(args.hyperparams)]
     if args.validate_every:
         cmd += ["--validate-every", str(args.validate_every)]
+        if args.validation_plants is not None:
+            cmd += ["--validation-plants", str(args.validation_plants)]
     if (out / "model.zip").exists() or any(out.glob("checkpoints/*.zip")):
         cmd.append("--resume")
     return cmd
@@ -110,6 +114,8 @@ def main() -> None:
     p.add_argument("--root", type=Path, default=Path("runs/study"))
     p.add_argument("--validate-every", type=int, default=0,
                    help="each run's validation curve: the deterministic policy scored every N steps")
+    p.add_argument("--validation-plants", type=int, default=None,
+                   help="randomised plants of the validation draw (None: train's own)")
     args = p.parse_args()
     if not 1 <= args.parallel <= 8:
         raise SystemExit(f"--parallel: {args.parallel} must be within 1..8")

@@ -61,3 +61,21 @@ def test_the_fine_agent_acts_as_the_v2_ids_with_the_fast_mlps_noise_in_amperes()
         assert std["fine"] * v2["residual_scale"] == pytest.approx(std["fast"] * 0.375, rel=0.15)
         strip = lambda h: {k: v for k, v in h.items() if k != "policy_kwargs"}  # noqa: E731
         assert strip(fast) == strip(fine)
+
+
+def test_the_held_agent_differs_from_the_fast_mlp_by_its_exploration_and_schedule_only():
+    import math
+
+    from clutch_env.policy import schedules
+
+    for suffix in ("", "_launch"):
+        fast = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_ppo{suffix}.yml"))
+        held = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_held{suffix}.yml"))
+        assert held["use_sde"] is True and held["sde_sample_freq"] == 16
+        assert schedules(held)["learning_rate"](1.0) == pytest.approx(2e-4)
+        # 7 mA of held noise at the study's 0.375 A per unit action.
+        assert math.exp(parse_policy_kwargs(held["policy_kwargs"])["log_std_init"]) * 0.375 == pytest.approx(0.0069, rel=0.01)
+        own = {"use_sde", "sde_sample_freq", "learning_rate", "policy_kwargs"}
+        assert {k: v for k, v in fast.items() if k not in own} == {k: v for k, v in held.items() if k not in own}
+        strip = lambda h: {k: v for k, v in parse_policy_kwargs(h["policy_kwargs"]).items() if k != "log_std_init"}  # noqa: E731
+        assert strip(fast) == strip(held)

@@ -64,6 +64,44 @@ def load_hyperparams(algo: str, mode: str, path: str | None = None) -> dict[str,
     return dict(table[mode])
 
 
+#: Hyperparameters that take the RL Zoo's schedule strings.
+SCHEDULED = ("learning_rate", "clip_range")
+
+
+def schedules(hp: dict[str, Any]) -> dict[str, Any]:
+    """``hp`` with the RL Zoo's ``"lin_<x>"`` strings of :data:`SCHEDULED` as linear schedules
+    from ``x`` at the start to 0 at the end of the run (the algorithm passes the fraction of
+    the run's total steps still to come; a run resumed to a larger total takes the schedule
+    over that total from where its steps so far leave it); every other value as given."""
+    out = dict(hp)
+    for key in SCHEDULED:
+        value = out.get(key)
+        if isinstance(value, str):
+            try:
+                if not value.startswith("lin_"):
+                    raise ValueError
+                start = float(value[len("lin_"):])
+            except ValueError:
+                raise _options.invalid_input(key, f"{value!r}: a number or 'lin_<number>' (a linear schedule to 0)") from None
+            if not (np.isfinite(start) and start > 0):
+                raise _options.invalid_input(key, f"{value!r}: the schedule's start must be finite and positive")
+            out[key] = _Linear(start)
+    return out
+
+
+class _Linear:
+    """A linear schedule (picklable, so saved models load without this module's closures)."""
+
+    def __init__(self, start: float):
+        self.start = start
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining
+
+    def __repr__(self) -> str:
+        return f"lin_{self.start}"
+
+
 def parse_policy_kwargs(text: str) -> dict[str, Any]:
     """``"dict(net_arch=[64, 64], log_std_init=-1)"`` (zoo style) as a dict, without eval."""
     tree = ast.parse(text.strip(), mode="eval").body

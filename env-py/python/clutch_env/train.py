@@ -31,7 +31,7 @@ import time
 from typing import Any
 
 from . import _native, _options
-from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs, wrap_observations
+from .policy import ALGOS, BACKENDS, algorithm_class, load_hyperparams, parse_policy_kwargs, schedules, wrap_observations
 
 #: The validation draw of ``--validate-every`` (and of the study's model selection): the task's
 #: nominal plant and this many plants drawn with this seed (neither the tuner's 0 nor evaluate's
@@ -212,6 +212,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = parse_policy_kwargs(hp["policy_kwargs"])
     hp["policy_kwargs"] = backend_policy_kwargs(args.algo, backend, hp.get("policy_kwargs"))
+    algo_hp = schedules(hp)  # checked before any env is built
     torch.set_num_threads(max(1, args.torch_threads))
     os.makedirs(out, exist_ok=True)
     # The batch writes Monitor's episode records itself (no VecMonitor).
@@ -228,7 +229,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     else:
         if normalize:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
-        model = algo_cls(policy, venv, seed=args.seed, verbose=0, tensorboard_log=tb, **hp)
+        model = algo_cls(policy, venv, seed=args.seed, verbose=0, tensorboard_log=tb, **algo_hp)
         if zero_head:
             start_at_base(model, backend)
     checkpoints = CheckpointCallback(
