@@ -41,14 +41,17 @@ AGENTS = {"ppo_residual": ("ppo", "residual", False), "ppo_direct": ("ppo", "dir
           # ... and the fast MLP on the -v2 ids' action (5 mA per unit over ±10: ±50 mA).
           "fast_fine": ("ppo", "residual", True),
           # ... and the fast MLP exploring with noise held over 16 steps, on a falling rate.
-          "fast_held": ("ppo", "residual", True)}
+          "fast_held": ("ppo", "residual", True),
+          # ... and that agent with its noise falling to exp(-6) over the run.
+          "fast_anneal": ("ppo", "residual", True)}
 #: The issue-33 agents' own settings: backend, observation history and hyperparameter file
 #: (``{task}`` is ``_launch`` for the launch, empty for the gearshifts).
 OWN = {"fast_mlp": ("sbx", 0, "fast_ppo{task}.yml"), "fast_history": ("sbx", 16, "fast_ppo{task}.yml"),
        "recurrent": ("sb3", 0, "recurrent_quiet{task}.yml"), "asym_mlp": ("sb3", 0, "asym_ppo{task}.yml"),
        "fast_zero": ("sbx", 0, "fast_zero{task}.yml"), "fast_running": ("sbx", 0, "fast_ppo{task}.yml"),
        "fast_discounted": ("sbx", 0, "fast_discounted{task}.yml"),
-       "fast_fine": ("sbx", 0, "fast_fine{task}.yml"), "fast_held": ("sbx", 0, "fast_held{task}.yml")}
+       "fast_fine": ("sbx", 0, "fast_fine{task}.yml"), "fast_held": ("sbx", 0, "fast_held{task}.yml"),
+       "fast_anneal": ("sbx", 0, "fast_anneal{task}.yml")}
 #: Agents whose critic sees the drawn plant (``train --privileged``).
 PRIVILEGED = {"asym_mlp"}
 #: Environment options of an agent's training env beyond the task's (the cost J is the same).

@@ -3,6 +3,7 @@
 import json
 import pickle
 
+import numpy as np
 import pytest
 
 import clutch_env
@@ -48,12 +49,45 @@ def test_a_run_on_a_schedule_ends_at_a_lower_rate_resumes_on_it_and_records_the_
 
 
 def learning_rates(out):
-    """Every ``train/learning_rate`` of the run's TensorBoard logs, in step order."""
+    return scalars(out, "train/learning_rate")
+
+
+def scalars(out, tag):
+    """Every ``tag`` of the run's TensorBoard logs, in step order."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    rates = []
+    values = []
     for events in sorted((out / "tb").rglob("events*")):
         acc = EventAccumulator(str(events))
         acc.Reload()
-        rates += [(e.step, e.value) for e in acc.Scalars("train/learning_rate")]
-    return [v for _, v in sorted(rates)]
+        values += [(e.step, e.value) for e in acc.Scalars(tag)]
+    return [v for _, v in sorted(values)]
+
+
+@pytest.mark.parametrize("backend", ["sb3", "sbx"])
+def test_log_std_final_lowers_the_exploration_noise_on_a_line_over_the_run(tmp_path, backend):
+    hp = tmp_path / "hp.yml"
+    hp.write_text("residual:\n  n_steps: 128\n  batch_size: 256\n  n_epochs: 1\n  log_std_final: -3.0\n"
+                  "  policy_kwargs: \"dict(net_arch=[8], log_std_init=-1.0)\"\n")
+    out = tmp_path / "run"
+    cli.main(["train", "--algo", "ppo", "--mode", "residual", "--n-envs", "2", "--out", str(out),
+              "--backend", backend, "--no-progress-bar", "--hyperparams", str(hp), "--total-steps", "1024",
+              "--env-options", json.dumps({"time_limit": 0.3})])
+    run = json.loads((out / "run.json").read_text())
+    assert run["hyperparams"]["log_std_final"] == -3.0
+    # SB3 logs the std each update; the fourth rollout started 3/4 of the way: log std -2.5.
+    stds = scalars(out, "train/std")
+    assert len(stds) == 3
+    assert np.log(stds) == pytest.approx([-1.0, -1.5, -2.0], abs=0.02)
+
+
+def test_log_std_final_is_refused_where_it_has_no_meaning(tmp_path):
+    hp = tmp_path / "hp.yml"
+    hp.write_text("residual:\n  log_std_final: .nan\n")
+    with pytest.raises(clutch_env.InvalidInputError, match="log_std_final: nan: a finite number"):
+        cli.main(["train", "--algo", "ppo", "--mode", "residual", "--n-envs", "2", "--out", str(tmp_path / "r"),
+                  "--no-progress-bar", "--hyperparams", str(hp), "--total-steps", "256"])
+    hp.write_text("residual:\n  log_std_final: -3\n")
+    with pytest.raises(clutch_env.InvalidInputError, match="log_std_final: an exploration schedule of PPO"):
+        cli.main(["train", "--algo", "sac", "--mode", "residual", "--n-envs", "2", "--out", str(tmp_path / "r"),
+                  "--no-progress-bar", "--hyperparams", str(hp), "--total-steps", "256"])

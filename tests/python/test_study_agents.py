@@ -79,3 +79,10 @@ def test_the_held_agent_differs_from_the_fast_mlp_by_its_exploration_and_schedul
         assert {k: v for k, v in fast.items() if k not in own} == {k: v for k, v in held.items() if k not in own}
         strip = lambda h: {k: v for k, v in parse_policy_kwargs(h["policy_kwargs"]).items() if k != "log_std_init"}  # noqa: E731
         assert strip(fast) == strip(held)
+
+
+def test_the_annealed_agent_is_the_held_agent_with_a_falling_noise():
+    for suffix in ("", "_launch"):
+        held = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_held{suffix}.yml"))
+        anneal = load_hyperparams("ppo", "residual", str(study.HYPERPARAMS / f"fast_anneal{suffix}.yml"))
+        assert anneal.pop("log_std_final") == -6.0 and anneal == held

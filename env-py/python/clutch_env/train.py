@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import time
@@ -204,6 +205,12 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     zero_head = bool(hp.pop("start_at_base", False))
     if zero_head and (args.mode != "residual" or args.algo == "sac"):
         raise _options.invalid_input("start_at_base", f"a zero mean starts at the base of the residual mode's PPO, not {args.algo} {args.mode}")
+    final_log_std = hp.pop("log_std_final", None)
+    if final_log_std is not None:
+        if args.algo == "sac":
+            raise _options.invalid_input("log_std_final", "an exploration schedule of PPO's Gaussian, not of SAC's entropy-tuned noise")
+        if not (isinstance(final_log_std, (int, float)) and math.isfinite(final_log_std)):
+            raise _options.invalid_input("log_std_final", f"{final_log_std!r}: a finite number")
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if privileged:
         from .privileged import AsymmetricActorCriticPolicy
@@ -240,6 +247,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     )
     start = time.time()
     callbacks = [checkpoints, EngagementMetrics()]
+    if final_log_std is not None:
+        initial_log_std = float((hp.get("policy_kwargs") or {}).get("log_std_init", 0.0))
+        callbacks.append(ExplorationSchedule(initial_log_std, float(final_log_std), backend))
     if getattr(args, "validate_every", 0):
         callbacks.append(ValidationCurve(out, args.validate_every, args.validation_plants,
                                          args.validation_seed, env_options, history, privileged))
@@ -266,7 +276,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "resumed_from": resumed_from,
         "env_options": env_options,
         "hyperparams": {**hp, "policy": policy if isinstance(policy, str) else policy.__name__, "normalize": normalize,
-                        "start_at_base": zero_head, "policy_kwargs": str(hp.get("policy_kwargs"))},
+                        "start_at_base": zero_head, "policy_kwargs": str(hp.get("policy_kwargs")),
+                        **({} if final_log_std is None else {"log_std_final": final_log_std})},
         "remote": args.remote,
         "versions": versions(),
         "git_commit": git_commit(),
@@ -283,6 +294,40 @@ LOGGED_METRICS = (
     "engagement_time", "dissipated_energy", "peak_jerk", "rms_jerk", "shuffle", "lurch",
     "min_engine_speed", "time_above_limiter", "clamp_load_rms_error", "duration",
 )
+
+
+def set_log_std(model: Any, backend: str, value: float) -> None:
+    """Sets every entry of the policy's state-independent log standard deviation to ``value``."""
+    if backend == "sbx":
+        state = model.policy.actor_state
+        params = dict(state.params["params"])
+        params["log_std"] = params["log_std"] * 0 + value
+        model.policy.actor_state = state.replace(params={**state.params, "params": params})
+        return
+    import torch
+
+    with torch.no_grad():
+        model.policy.log_std.fill_(value)
+
+
+def ExplorationSchedule(start: float, end: float, backend: str):
+    """A callback that sets the Gaussian's log standard deviation at every rollout's start to
+    ``start + (end - start) * (fraction of the run done)`` (hyperparameter ``log_std_final``),
+    overriding what the update learnt for it. Why: the policy's mean learns to soften the cost of
+    its own exploration noise (BENCHMARKS.md, "Exploration noise masks the deterministic
+    policy's cost"), so a noise that falls towards zero moves the objective towards the
+    deterministic policy's J that is evaluated."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Schedule(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            done = 1.0 - float(self.model._current_progress_remaining)
+            set_log_std(self.model, backend, start + (end - start) * min(max(done, 0.0), 1.0))
+
+        def _on_step(self) -> bool:
+            return True
+
+    return _Schedule()
 
 
 def EngagementMetrics():
