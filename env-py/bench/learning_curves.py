@@ -2,8 +2,9 @@
 
 By default the curve of the training episodes; with ``--validation`` that of the deterministic
 policy on the fixed validation draw (the ``validation.csv`` that ``train --validate-every``
-writes: the task's nominal plant and 16 plants of seed 4242), beside the base controller's
-cost on the same draw (tuned slip control, computed here; ``--base`` another):
+writes: the task's nominal plant and 16 plants of seed 4242, or the run's ``--validation-plants``),
+as the difference to the base controller's cost on the same draw in per cent (tuned slip
+control, computed here; ``--base`` another), so that runs on draws of other sizes compare:
 
     python env-py/bench/learning_curves.py --validation --root runs/study33 --out env-py/results/study33/validation_curves.png
 
@@ -20,6 +21,7 @@ several roots):
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 import matplotlib
@@ -66,12 +68,24 @@ def validation_curve(run: Path) -> tuple[list[int], list[float]]:
     return [int(r["timesteps"]) for r in rows], [float(r["mean_cost"]) for r in rows]
 
 
-def base_cost(task: str, base: str) -> float:
-    """The mean cost of ``base`` on the validation draw of ``task``."""
-    from clutch_env import evaluate
+def validation_draw(run: Path) -> tuple[int, int]:
+    """(plants, seed) of a run's validation draw: its ``run.json``'s, or train's defaults for
+    runs recorded before the draw was."""
+    import json
+
     from clutch_env.train import VALIDATION_PLANTS, VALIDATION_SEED
 
-    scenarios = evaluate.task_scenarios(task, VALIDATION_PLANTS, VALIDATION_SEED)
+    record = json.loads((run / "run.json").read_text()) if (run / "run.json").exists() else {}
+    draw = record.get("validation") or {}
+    return int(draw.get("plants", VALIDATION_PLANTS)), int(draw.get("seed", VALIDATION_SEED))
+
+
+@functools.cache
+def base_cost(task: str, base: str, plants: int, seed: int) -> float:
+    """The mean cost of ``base`` on the validation draw (``plants``, ``seed``) of ``task``."""
+    from clutch_env import evaluate
+
+    scenarios = evaluate.task_scenarios(task, plants, seed)
     return evaluate.mean_cost(evaluate.Policy(base, task), scenarios, task)[0]
 
 
@@ -98,19 +112,22 @@ def main() -> None:
     fig, axes = plt.subplots(1, len(series), figsize=(5 * len(series), 3.6), squeeze=False)
     for ax, task in zip(axes[0], sorted(series)):
         if args.validation:
-            base = base_cost(task, args.base)
-            ax.axhline(base, color="k", ls="--", lw=1, label=f"{args.base} (base)")
-            print(f"{task}: base {base:.4f} on the validation draw")
+            # Each run against the base on its own draw (runs may use draws of other sizes).
+            ax.axhline(0.0, color="k", ls="--", lw=1, label=f"{args.base} (base)")
         for label, agent in series[task]:
             for j, run in enumerate(sorted(agent.glob("seed*"))):
                 steps, cost = read(run)
                 if args.validation and steps:
-                    print(f"  {label} {run.name}: first {cost[0]:.4f}, lowest {min(cost):.4f}, last {cost[-1]:.4f} at {steps[-1]}")
+                    plants, seed = validation_draw(run)
+                    base = base_cost(task, args.base, plants, seed)
+                    print(f"  {label} {run.name}: first {cost[0]:.4f}, lowest {min(cost):.4f}, last {cost[-1]:.4f} "
+                          f"at {steps[-1]}; base {base:.4f} ({plants} plants of seed {seed})")
+                    cost = [100.0 * (c / base - 1.0) for c in cost]
                 ax.plot(steps, cost, color=f"C{labels.index(label)}", alpha=0.8, lw=1,
                         label=label if j == 0 else None)
         ax.set_title(task)
         ax.set_xlabel("environment steps")
-        ax.set_ylabel("validation mean J (deterministic)" if args.validation else "training episodes' mean cost J")
+        ax.set_ylabel("validation J against the base [%]" if args.validation else "training episodes' mean cost J")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()

@@ -91,6 +91,7 @@ def test_train_privileged_saves_a_run_that_evaluate_scores(tmp_path):
     assert run["privileged"] is True and run["hyperparams"]["policy"] == "AsymmetricActorCriticPolicy"
     # The validation curve scored the model in training through the same wrapper.
     assert len((out / "validation.csv").read_text().splitlines()) >= 3
+    assert run["validation"] == {"every": 256, "plants": 1, "seed": 4242}  # the draw the curve used
     policy = evaluate.Policy(str(out))
     assert policy.privileged and "privileged critic" in policy.group
     cost, success = evaluate.mean_cost(policy, heldout.task_scenarios("upshift", 2, 777), "upshift")

@@ -274,6 +274,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "n_envs": n_envs,
         "wall_time_s": round(wall, 1),
         "resumed_from": resumed_from,
+        "validation": ({"every": args.validate_every, "plants": args.validation_plants, "seed": args.validation_seed}
+                       if getattr(args, "validate_every", 0) else None),
         "env_options": env_options,
         "hyperparams": {**hp, "policy": policy if isinstance(policy, str) else policy.__name__, "normalize": normalize,
                         "start_at_base": zero_head, "policy_kwargs": str(hp.get("policy_kwargs")),
