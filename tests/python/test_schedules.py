@@ -87,6 +87,10 @@ def test_log_std_final_is_refused_where_it_has_no_meaning(tmp_path):
     with pytest.raises(clutch_env.InvalidInputError, match="log_std_final: nan: a finite number"):
         cli.main(["train", "--algo", "ppo", "--mode", "residual", "--n-envs", "2", "--out", str(tmp_path / "r"),
                   "--no-progress-bar", "--hyperparams", str(hp), "--total-steps", "256"])
+    hp.write_text("residual:\n  log_std_final: true\n")
+    with pytest.raises(clutch_env.InvalidInputError, match="log_std_final: True: a finite number"):
+        cli.main(["train", "--algo", "ppo", "--mode", "residual", "--n-envs", "2", "--out", str(tmp_path / "r"),
+                  "--no-progress-bar", "--hyperparams", str(hp), "--total-steps", "256"])
     hp.write_text("residual:\n  log_std_final: -3\n")
     with pytest.raises(clutch_env.InvalidInputError, match="log_std_final: an exploration schedule of PPO"):
         cli.main(["train", "--algo", "sac", "--mode", "residual", "--n-envs", "2", "--out", str(tmp_path / "r"),

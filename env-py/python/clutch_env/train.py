@@ -209,7 +209,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     if final_log_std is not None:
         if args.algo == "sac":
             raise _options.invalid_input("log_std_final", "an exploration schedule of PPO's Gaussian, not of SAC's entropy-tuned noise")
-        if not (isinstance(final_log_std, (int, float)) and math.isfinite(final_log_std)):
+        if isinstance(final_log_std, bool) or not (isinstance(final_log_std, (int, float)) and math.isfinite(final_log_std)):
             raise _options.invalid_input("log_std_final", f"{final_log_std!r}: a finite number")
     policy = hp.pop("policy", "MlpLstmPolicy" if args.algo == "recurrent_ppo" else "MlpPolicy")
     if privileged:
