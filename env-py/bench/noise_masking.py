@@ -61,17 +61,20 @@ def main() -> None:
     scenarios = evaluate.task_scenarios(args.task, args.plants, VALIDATION_SEED)
     print(f"{args.task}: nominal plant + {args.plants} plants of seed {VALIDATION_SEED}; mean J, "
           "and the policy's paired difference to the base under the same noise [± 1.96 SE over plants]")
+    noises = []
     for pair in args.noise:
         std_text, _, hold_text = pair.partition(":")
         std, hold = float(std_text), int(hold_text or 1)
         if not (np.isfinite(std) and std >= 0 and hold >= 1):
             raise SystemExit(f"--noise {pair}: STD >= 0 and HOLD >= 1")
+        noises.append((std, hold))
+    # Each run's model loaded once; the first run's env (the zero action in it) is the base.
+    policies = [evaluate.Policy(run, args.task) for run in args.runs]
+    for std, hold in noises:
         draws = range(args.noise_seeds if std > 0 else 1)
-        base_policy = evaluate.Policy(args.runs[0], args.task)
-        base = np.mean([episode_costs(base_policy, scenarios, args.task, std, hold, s, zero=True) for s in draws], axis=0)
+        base = np.mean([episode_costs(policies[0], scenarios, args.task, std, hold, s, zero=True) for s in draws], axis=0)
         line = f"| std {std:g}, hold {hold} | base {base.mean():.4f} |"
-        for run in args.runs:
-            policy = evaluate.Policy(run, args.task)
+        for policy in policies:
             j = np.mean([episode_costs(policy, scenarios, args.task, std, hold, s) for s in draws], axis=0)
             d = j - base
             line += f" {j.mean():.4f} ({d.mean():+.4f} ± {1.96 * d.std(ddof=1) / np.sqrt(len(d)):.4f}) |"

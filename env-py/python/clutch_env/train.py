@@ -29,6 +29,7 @@ import math
 import os
 import platform
 import time
+from collections.abc import Callable
 from typing import Any
 
 from . import _native, _options
@@ -58,6 +59,15 @@ def backend_policy_kwargs(algo: str, backend: str, policy_kwargs: dict[str, Any]
     return policy_kwargs
 
 
+def _update_sbx_actor(model: Any, update: Callable[[dict[str, Any]], Any]) -> None:
+    """Applies ``update`` (which changes a dict of the actor's top-level parameters in place) to
+    an sbx policy's actor: its train state is immutable, so the parameters are replaced."""
+    state = model.policy.actor_state
+    params = dict(state.params["params"])
+    update(params)
+    model.policy.actor_state = state.replace(params={**state.params, "params": params})
+
+
 def start_at_base(model: Any, backend: str) -> None:
     """Zeroes the output layer of the policy's mean (weights and bias), so that a new policy's
     mean action is 0 for every observation: with the residual action, exactly the base
@@ -67,11 +77,11 @@ def start_at_base(model: Any, backend: str) -> None:
     step 0 up to 38 % above the base's in the fast-MLP study). The gradient still reaches the
     layer (it is the outer product of the error and the hidden features), so it learns."""
     if backend == "sbx":
-        state = model.policy.actor_state
-        params = dict(state.params["params"])
-        head = max((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
-        params[head] = {k: v * 0 for k, v in params[head].items()}
-        model.policy.actor_state = state.replace(params={**state.params, "params": params})
+        def zero_head(params: dict[str, Any]) -> None:
+            head = max((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+            params[head] = {k: v * 0 for k, v in params[head].items()}
+
+        _update_sbx_actor(model, zero_head)
         return
     import torch
 
@@ -301,10 +311,7 @@ LOGGED_METRICS = (
 def set_log_std(model: Any, backend: str, value: float) -> None:
     """Sets every entry of the policy's state-independent log standard deviation to ``value``."""
     if backend == "sbx":
-        state = model.policy.actor_state
-        params = dict(state.params["params"])
-        params["log_std"] = params["log_std"] * 0 + value
-        model.policy.actor_state = state.replace(params={**state.params, "params": params})
+        _update_sbx_actor(model, lambda params: params.update(log_std=params["log_std"] * 0 + value))
         return
     import torch
 
