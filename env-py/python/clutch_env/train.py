@@ -327,11 +327,13 @@ def ExplorationSchedule(start: float, end: float, backend: str):
     policy's cost"), so a noise that falls towards zero moves the objective towards the
     deterministic policy's J that is evaluated."""
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.utils import LinearSchedule
+
+    line = LinearSchedule(start, end, end_fraction=1.0)
 
     class _Schedule(BaseCallback):
         def _on_rollout_start(self) -> None:
-            done = 1.0 - float(self.model._current_progress_remaining)
-            set_log_std(self.model, backend, start + (end - start) * min(max(done, 0.0), 1.0))
+            set_log_std(self.model, backend, line(float(self.model._current_progress_remaining)))
 
         def _on_step(self) -> bool:
             return True
