@@ -1,4 +1,4 @@
-"""``python -m clutch_env {demo,train,evaluate,fit,tune,oracle,dataset}``."""
+"""``python -m clutch_env {demo,train,search,evaluate,fit,tune,oracle,dataset}``."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ COMMANDS = {
     "evaluate": ("evaluate", "compare policies on the held-out set"),
     "fit": ("fit", "fit the plant's parameters to a measured trace (CMA-ES; needs the [fit] extra)"),
     "tune": ("tune", "tune a baseline's settings on a training plant set (CMA-ES; needs the [fit] extra)"),
+    "search": ("search", "CMA-ES on a trained policy's deterministic cost (needs the [fit] and [train] extras)"),
     "oracle": ("oracle", "the achievable bound of a task's held-out plants (CMA-ES per plant; needs the [fit] extra)"),
     "dataset": ("dataset", "write engagements as a Minari dataset (offline RL; needs the [dataset] extra)"),
 }

@@ -59,7 +59,7 @@ def backend_policy_kwargs(algo: str, backend: str, policy_kwargs: dict[str, Any]
     return policy_kwargs
 
 
-def _update_sbx_actor(model: Any, update: Callable[[dict[str, Any]], Any]) -> None:
+def update_sbx_actor(model: Any, update: Callable[[dict[str, Any]], Any]) -> None:
     """Applies ``update`` (which changes a dict of the actor's top-level parameters in place) to
     an sbx policy's actor: its train state is immutable, so the parameters are replaced."""
     state = model.policy.actor_state
@@ -81,7 +81,7 @@ def start_at_base(model: Any, backend: str) -> None:
             head = max((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
             params[head] = {k: v * 0 for k, v in params[head].items()}
 
-        _update_sbx_actor(model, zero_head)
+        update_sbx_actor(model, zero_head)
         return
     import torch
 
@@ -311,7 +311,7 @@ LOGGED_METRICS = (
 def set_log_std(model: Any, backend: str, value: float) -> None:
     """Sets every entry of the policy's state-independent log standard deviation to ``value``."""
     if backend == "sbx":
-        _update_sbx_actor(model, lambda params: params.update(log_std=params["log_std"] * 0 + value))
+        update_sbx_actor(model, lambda params: params.update(log_std=params["log_std"] * 0 + value))
         return
     import torch
 
