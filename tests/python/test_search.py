@@ -98,3 +98,16 @@ def test_a_run_it_cannot_search_is_refused_with_the_reason(tmp_path):
     (history / "run.json").write_text(json.dumps({**record, "history": 4}))
     with pytest.raises(clutch_env.InvalidInputError, match="without history or privileged critic"):
         search.search(str(history), str(tmp_path / "o"), generations=1)
+
+
+def test_an_interrupted_search_resumes_to_the_uninterrupted_result(tmp_path):
+    run = trained(tmp_path, "sbx")
+    common = dict(popsize=4, plants=1, sigma0=0.1, validate_every=2, validation_plants=1)
+    whole = search.search(str(run), str(tmp_path / "whole"), generations=4, **common)
+    search.search(str(run), str(tmp_path / "parts"), generations=2, **common)
+    parts = search.search(str(run), str(tmp_path / "parts"), generations=4, **common)
+    assert parts["validation"] == whole["validation"]
+    assert (tmp_path / "parts" / "search.csv").read_text() == (tmp_path / "whole" / "search.csv").read_text()
+    # Another search's directory is not overwritten.
+    with pytest.raises(clutch_env.InvalidInputError, match="holds a search with other popsize"):
+        search.search(str(run), str(tmp_path / "parts"), generations=4, **{**common, "popsize": 5})

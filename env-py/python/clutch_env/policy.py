@@ -117,7 +117,8 @@ def run_group(run: dict[str, Any]) -> str:
     options when not the default, the base controller when it has other settings than the
     paper's (the tuned ones), and ``[key=value, ...]`` of every hyperparameter that differs
     from the shipped entry of the algorithm and mode (``clutch_env/hyperparams``), so that runs
-    of other hyperparameters are never pooled with the shipped ones."""
+    of other hyperparameters are never pooled with the shipped ones; then the policy search
+    that followed the training, if any (``search``: :mod:`clutch_env.search`)."""
     group = f"{run['algo']}-{run['mode']}"
     if run.get("backend", "sb3") != "sb3":
         group += f" ({run['backend']})"
@@ -137,7 +138,10 @@ def run_group(run: dict[str, Any]) -> str:
         base = run["env_options"].get("residual_controller", "backstepping")
         group += f" over {base} (tuned)"
     changes = hyperparameter_changes(run)
-    return f"{group} [{', '.join(changes)}]" if changes else group
+    group = f"{group} [{', '.join(changes)}]" if changes else group
+    if run.get("search"):  # the run's policy, then CMA-ES on its deterministic cost (clutch_env.search)
+        group += f" + search ({run['search']['layers']}, {run['search']['generations']} generations)"
+    return group
 
 
 def hyperparameter_changes(run: dict[str, Any]) -> list[str]:

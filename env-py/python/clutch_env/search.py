@@ -23,6 +23,9 @@ covariance keeps a generation's cost linear in the parameters).
 The run directory (``--out``) is a trained run like ``train``'s (``model.zip``,
 ``vecnormalize.pkl``, ``run.json`` with a ``search`` record, ``search.csv`` of the
 generations, ``validation.csv``), so ``evaluate`` and the study scripts read it unchanged.
+The search's state is saved at every validation (``search_state.pkl``): the same command
+resumes an interrupted search where that left it, and a larger ``--generations`` extends a
+finished one, drawing exactly what an uninterrupted search would.
 It supports sbx and SB3 PPO runs of MLP actors without observation history or privileged
 critic (their observation wrappers are not re-implemented here). Needs the ``fit`` extra
 (``cma``) and the ``train`` extra.
@@ -211,15 +214,29 @@ def search(
     def validate(x: np.ndarray) -> float:
         return float(costs(policy, actor, x[None], layers, [s["params"] for s in validation], task).mean())
 
+    settings = {"from": os.path.abspath(run), "layers": layers, "popsize": popsize, "plants": plants,
+                "sigma0": sigma0, "plant_seed": plant_seed, "seed": seed, "validation_plants": validation_plants,
+                "validate_every": validate_every}
     os.makedirs(out, exist_ok=True)
-    best_cost, best_x, best_gen = validate(x0), x0.copy(), 0
-    curve = [(0, best_cost)]
-    log(f"search {task}: {len(x0)} parameters, validation J at the start {best_cost:.4f}")
-    started = time.time()
-    with open(os.path.join(out, "search.csv"), "w") as f:
-        f.write("generation,mean_cost,best_cost,sigma\n")
-        for g in range(1, generations + 1):
-            drawn = evaluate.task_scenarios(task, plants - 1, plant_seed + g)
+    state_path = os.path.join(out, "search_state.pkl")
+    state = _resumed(state_path, settings)
+    if state is None:
+        start = validate(x0)
+        state = {"settings": settings, "es": es, "generation": 0, "best": (start, x0.copy(), 0),
+                 "curve": [(0, start)], "wall_time_s": 0.0}
+        with open(os.path.join(out, "search.csv"), "w") as f:
+            f.write("generation,mean_cost,best_cost,sigma\n")
+        log(f"search {task}: {len(x0)} parameters, validation J at the start {start:.4f}")
+    else:
+        es = state["es"]
+        np.random.set_state(state["numpy_random"])
+        _truncate(os.path.join(out, "search.csv"), state["generation"])
+        log(f"search {task}: resumed at generation {state['generation']}")
+    started = time.time() - state["wall_time_s"]
+    with open(os.path.join(out, "search.csv"), "a") as f:
+        for g in range(state["generation"] + 1, generations + 1):
+            # The nominal plant and plants - 1 drawn ones (the draw needs at least one env).
+            drawn = evaluate.task_scenarios(task, max(plants - 1, 1), plant_seed + g)[:plants]
             xs = np.asarray(es.ask())
             j = costs(policy, actor, xs, layers, [s["params"] for s in drawn], task).mean(axis=1)
             es.tell(list(xs), list(j))
@@ -227,11 +244,17 @@ def search(
             f.flush()
             if g % validate_every == 0 or g == generations:
                 v = validate(np.asarray(es.mean))
-                curve.append((g, v))
-                if v < best_cost:
-                    best_cost, best_x, best_gen = v, np.asarray(es.mean).copy(), g
+                state["curve"].append((g, v))
+                if v < state["best"][0]:
+                    state["best"] = (v, np.asarray(es.mean).copy(), g)
+                # cma samples from NumPy's global generator: its state resumes with the search's.
+                state.update(es=es, generation=g, wall_time_s=time.time() - started,
+                             numpy_random=np.random.get_state())
+                _save(state_path, state)
                 log(f"generation {g}: candidates' mean J {j.mean():.4f}, validation J of the mean {v:.4f} "
-                    f"(best {best_cost:.4f} at {best_gen}), sigma {es.sigma:.4g}")
+                    f"(best {state['best'][0]:.4f} at {state['best'][2]}), sigma {es.sigma:.4g}")
+    best_cost, best_x, best_gen = state["best"]
+    curve = state["curve"]
 
     actor.write(policy.model, best_x, layers)
     policy.model.save(os.path.join(out, "model.zip"))
@@ -243,7 +266,7 @@ def search(
         "from": os.path.abspath(run), "optimizer": f"CMA-ES (cma {cma.__version__})", "layers": layers,
         "parameters": int(len(x0)), "generations": generations, "popsize": popsize, "plants": plants,
         "sigma0": sigma0, "plant_seed": plant_seed, "seed": seed,
-        "episodes": generations * popsize * plants, "wall_time_s": round(time.time() - started, 1),
+        "episodes": generations * popsize * plants, "wall_time_s": round(state["wall_time_s"], 1),
         "validation": {"plants": validation_plants, "seed": train.VALIDATION_SEED, "every": validate_every,
                        "start_cost": curve[0][1], "best_cost": best_cost, "best_generation": best_gen},
         "command": command,
@@ -254,6 +277,39 @@ def search(
         json.dump(record, f, indent=1)
         f.write("\n")
     return found
+
+
+def _resumed(path: str, settings: dict[str, Any]) -> dict[str, Any] | None:
+    """The saved state of a search into the same directory with the same settings (``None``
+    when there is none); another search's state is refused, not overwritten."""
+    import pickle
+
+    if not os.path.exists(path):
+        return None
+    with open(path, "rb") as f:
+        state = pickle.load(f)
+    if state["settings"] != settings:
+        changed = sorted(k for k in settings if state["settings"].get(k) != settings[k])
+        raise _options.invalid_input(
+            "out", f"{os.path.dirname(path)}: holds a search with other {', '.join(changed)} (a new --out, or the same settings to resume)")
+    return state
+
+
+def _save(path: str, state: dict[str, Any]) -> None:
+    """Writes the state atomically: an interrupted write never leaves a broken file."""
+    import pickle
+
+    with open(path + ".tmp", "wb") as f:
+        pickle.dump(state, f)
+    os.replace(path + ".tmp", path)
+
+
+def _truncate(path: str, generation: int) -> None:
+    """Drops the lines of ``search.csv`` after ``generation`` (written before an interruption)."""
+    with open(path) as f:
+        lines = f.read().splitlines()
+    with open(path, "w") as f:
+        f.write("\n".join(lines[:generation + 1]) + "\n")
 
 
 def main(args: argparse.Namespace) -> None:
