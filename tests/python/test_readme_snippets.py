@@ -121,8 +121,10 @@ def _inputs(args: list[str], work) -> None:
 def _run(doc, line, cmd, work):
     args, cwd = _args(cmd, work)
     _inputs(args, work)
-    if "evaluate" in args:  # the runs it scores: those its page's train commands write
-        for a in args:
+    # The runs it reads (an evaluate's policies, a search's --run): those its page's train writes.
+    read = args if "evaluate" in args else args[args.index("--run") + 1:][:1] if "search" in args else []
+    if read:
+        for a in read:
             if a.startswith("runs/") and not (work / a).exists():
                 producer = next((c for d, _, c in COMMANDS if " train " in f" {c} " and f"--out {a}" in c), None)
                 assert producer, f"{doc}:{line}: no command of the docs writes {a}"
