@@ -111,3 +111,14 @@ def test_an_interrupted_search_resumes_to_the_uninterrupted_result(tmp_path):
     # Another search's directory is not overwritten.
     with pytest.raises(clutch_env.InvalidInputError, match="holds a search with other popsize"):
         search.search(str(run), str(tmp_path / "parts"), generations=4, **{**common, "popsize": 5})
+
+
+def test_every_layer_is_searched_with_a_diagonal_covariance_and_the_run_reproduces(tmp_path):
+    run = trained(tmp_path, "sbx")
+    found = search.search(str(run), str(tmp_path / "all"), generations=2, popsize=4, plants=1, sigma0=0.05,
+                          layers="all", validate_every=1, validation_plants=1)
+    actor = search.Actor(Policy(str(run), "upshift").model, "sbx")
+    assert found["parameters"] == actor.vector("all").size > 4000
+    cost, _ = evaluate.mean_cost(Policy(str(tmp_path / "all"), "upshift"),
+                                 heldout.task_scenarios("upshift", 1, train.VALIDATION_SEED), "upshift")
+    assert cost == pytest.approx(found["validation"]["best_cost"], abs=1e-4)
