@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -23,14 +24,21 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def shown(path: Path) -> str:
+    """``path`` relative to the working directory when below it: the command each run records
+    does not name this machine's directories."""
+    rel = os.path.relpath(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
 def command(args: argparse.Namespace, task: str, seed: int) -> list[str] | None:
     """The search command of one (task, seed), or None when it has finished."""
     out = args.runs / task / f"{args.agent}-s{seed}"
     record = out / "run.json"
     if record.exists() and json.loads(record.read_text()).get("search", {}).get("generations", 0) >= args.generations:
         return None
-    return [sys.executable, "-m", "clutch_env", "search", "--run", str(args.runs / task / f"{args.source}-s{seed}"),
-            "--out", str(out), "--generations", str(args.generations), "--seed", str(seed),
+    return [sys.executable, "-m", "clutch_env", "search", "--run", shown(args.runs / task / f"{args.source}-s{seed}"),
+            "--out", shown(out), "--generations", str(args.generations), "--seed", str(seed),
             "--popsize", str(args.popsize), "--plants", str(args.plants), "--sigma0", str(args.sigma0),
             "--layers", args.layers, "--validation-plants", str(args.validation_plants)]
 

@@ -263,7 +263,7 @@ def search(
     with open(os.path.join(out, "validation.csv"), "w") as f:
         f.write("generation,mean_cost\n" + "".join(f"{g},{v:.6f}\n" for g, v in curve))
     found = {
-        "from": os.path.abspath(run), "optimizer": f"CMA-ES (cma {cma.__version__})", "layers": layers,
+        "from": _shown(run), "optimizer": f"CMA-ES (cma {cma.__version__})", "layers": layers,
         "parameters": int(len(x0)), "generations": generations, "popsize": popsize, "plants": plants,
         "sigma0": sigma0, "plant_seed": plant_seed, "seed": seed,
         "episodes": generations * popsize * plants, "wall_time_s": round(state["wall_time_s"], 1),
@@ -277,6 +277,13 @@ def search(
         json.dump(record, f, indent=1)
         f.write("\n")
     return found
+
+
+def _shown(path: str) -> str:
+    """``path`` relative to the working directory when it lies below it (a record that does not
+    name the machine's directories), else absolute."""
+    rel = os.path.relpath(path)
+    return rel if not rel.startswith("..") else os.path.abspath(path)
 
 
 def _resumed(path: str, settings: dict[str, Any]) -> dict[str, Any] | None:
