@@ -130,10 +130,15 @@ def main() -> None:
         ax.set_ylabel("validation J against the base [%]" if args.validation else "training episodes' mean cost J")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+    save(fig, args.out)
+
+
+def save(fig, out: Path) -> None:
+    """Writes the figure (and the directory it goes in)."""
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import functools
 import json
 from pathlib import Path
 
@@ -19,16 +18,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from clutch_env import evaluate  # noqa: E402
+from learning_curves import base_cost, save  # noqa: E402  (this directory: the scripts' own)
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-@functools.cache
-def base_cost(task: str, plants: int, seed: int) -> float:
-    """Tuned slip control's mean J on a validation draw."""
-    return evaluate.mean_cost(evaluate.Policy("slip_control:tuned", task), evaluate.task_scenarios(task, plants, seed),
-                              task)[0]
 
 
 def main() -> None:
@@ -43,7 +35,7 @@ def main() -> None:
         agents = sorted({run.name.rsplit("-s", 1)[0] for run in runs})
         for run in runs:
             found = json.loads((run / "run.json").read_text())["search"]["validation"]
-            base = base_cost(task, found["plants"], found["seed"])
+            base = base_cost(task, "slip_control:tuned", found["plants"], found["seed"])
             with open(run / "validation.csv") as f:
                 rows = list(csv.DictReader(f))
             agent = run.name.rsplit("-s", 1)[0]
@@ -53,10 +45,7 @@ def main() -> None:
         ax.axhline(0, color="k", lw=0.8)
         ax.set(title=task, xlabel="generation", ylabel="validation J vs tuned slip control [%]")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    save(fig, args.out)
 
 
 if __name__ == "__main__":
