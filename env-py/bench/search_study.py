@@ -15,20 +15,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+# Paths below the working directory as relative ones: the command each run records does not
+# name this machine's directories.
+from clutch_env.search import shown
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def shown(path: Path) -> str:
-    """``path`` relative to the working directory when below it: the command each run records
-    does not name this machine's directories."""
-    rel = os.path.relpath(path)
-    return rel if not rel.startswith("..") else str(path)
 
 
 def command(args: argparse.Namespace, task: str, seed: int) -> list[str] | None:

@@ -74,8 +74,8 @@ def test_search_lowers_the_cost_of_a_bad_policy_and_its_run_reproduces_it(tmp_pa
 
 @pytest.mark.parametrize("option, value, message", [
     ("--layers", "middle", "invalid choice"),
-    ("--popsize", "2", "popsize: 2: must be an integer within 4..256"),
-    ("--plants", "0", "plants: 0: must be an integer within 1..1024"),
+    ("--popsize", "2", "popsize: 2 must lie in [4, 256]"),
+    ("--plants", "0", "plants: 0 must lie in [1, 1024]"),
     ("--sigma0", "nan", "sigma0: nan: must be within"),
 ])
 def test_bad_options_are_refused_before_any_episode(tmp_path, option, value, message):

@@ -68,19 +68,22 @@ class Actor:
         else:
             import torch
 
-            linears = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
             if any(not isinstance(m, (torch.nn.Linear, torch.nn.Tanh)) for m in model.policy.mlp_extractor.policy_net):
                 raise _options.invalid_input("run", "the actor is not a tanh MLP (activation_fn must be Tanh)")
-            linears.append(model.policy.action_net)
+            linears = _torch_linears(model)
             self.weights = [m.weight.detach().numpy().T.astype(np.float64) for m in linears]
             self.biases = [m.bias.detach().numpy().astype(np.float64) for m in linears]
         if self.weights[-1].shape[1] != 1:
             raise _options.invalid_input("run", f"action dimension {self.weights[-1].shape[1]}: search takes one action")
 
+    def _chosen(self, layers: str) -> range:
+        """The indices of the searched layers: the output layer, or every layer."""
+        n = len(self.weights)
+        return range(n) if layers == "all" else range(n - 1, n)
+
     def vector(self, layers: str) -> np.ndarray:
         """The searched parameters, flattened: the output layer's, or every layer's."""
-        chosen = range(len(self.weights)) if layers == "all" else [len(self.weights) - 1]
-        return np.concatenate([np.concatenate([self.weights[i].ravel(), self.biases[i]]) for i in chosen])
+        return np.concatenate([np.concatenate([self.weights[i].ravel(), self.biases[i]]) for i in self._chosen(layers)])
 
     def unflatten(self, x: np.ndarray, layers: str) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """``(P, n)`` vectors as per-layer ``(P, in, out)`` weights and ``(P, out)`` biases
@@ -88,9 +91,8 @@ class Actor:
         p = len(x)
         weights = [np.broadcast_to(w, (p, *w.shape)) for w in self.weights]
         biases = [np.broadcast_to(b, (p, *b.shape)) for b in self.biases]
-        chosen = range(len(self.weights)) if layers == "all" else [len(self.weights) - 1]
         k = 0
-        for i in chosen:
+        for i in self._chosen(layers):
             n_w, n_b = self.weights[i].size, self.biases[i].size
             weights[i] = x[:, k:k + n_w].reshape(p, *self.weights[i].shape)
             biases[i] = x[:, k + n_w:k + n_w + n_b]
@@ -125,12 +127,18 @@ class Actor:
             return
         import torch
 
-        linears = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
-        linears.append(model.policy.action_net)
         with torch.no_grad():
-            for m, w, b in zip(linears, weights, biases):
+            for m, w, b in zip(_torch_linears(model), weights, biases):
                 m.weight.copy_(torch.as_tensor(w[0].T, dtype=m.weight.dtype))
                 m.bias.copy_(torch.as_tensor(b[0], dtype=m.bias.dtype))
+
+
+def _torch_linears(model: Any) -> list[Any]:
+    """The linear layers of an SB3 actor's mean, input to output (``Actor`` reads and writes them)."""
+    import torch
+
+    linears = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+    return [*linears, model.policy.action_net]
 
 
 def costs(policy: Policy, actor: Actor, x: np.ndarray, layers: str, plants: list[dict[str, Any]],
@@ -185,8 +193,7 @@ def search(
     for name, value, lo, hi in (("generations", generations, 1, 100_000), ("popsize", popsize, 4, 256),
                                 ("plants", plants, 1, 1024), ("validate_every", validate_every, 1, 100_000),
                                 ("validation_plants", validation_plants, 1, 1000)):
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise _options.invalid_input(name, f"{value!r}: must be an integer within {lo}..{hi}")
+        _options.check_count(value, name, lo, hi)
     if popsize * plants > 16_384:
         raise _options.invalid_input("plants", f"{plants} with popsize {popsize}: at most 16384 envs per batch")
     if not (np.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
@@ -263,7 +270,7 @@ def search(
     with open(os.path.join(out, "validation.csv"), "w") as f:
         f.write("generation,mean_cost\n" + "".join(f"{g},{v:.6f}\n" for g, v in curve))
     found = {
-        "from": _shown(run), "optimizer": f"CMA-ES (cma {cma.__version__})", "layers": layers,
+        "from": shown(run), "optimizer": f"CMA-ES (cma {cma.__version__})", "layers": layers,
         "parameters": int(len(x0)), "generations": generations, "popsize": popsize, "plants": plants,
         "sigma0": sigma0, "plant_seed": plant_seed, "seed": seed,
         "episodes": generations * popsize * plants, "wall_time_s": round(state["wall_time_s"], 1),
@@ -279,7 +286,7 @@ def search(
     return found
 
 
-def _shown(path: str) -> str:
+def shown(path: str) -> str:
     """``path`` relative to the working directory when it lies below it (a record that does not
     name the machine's directories), else absolute."""
     rel = os.path.relpath(path)
